@@ -1,0 +1,543 @@
+//! The whole plant: spool loop → valve flows (eqs. 1–7) → two lumped hoses → chambers (eqs. 8–9)
+//! → mechanics (eqs. 10–15) with stick/slip friction and vane end stops, integrated with classical
+//! RK4 at a fixed step. Everything is deterministic: the same inputs give bit-identical outputs.
+
+use crate::friction::{stribeck_torque_nm, StickSlip};
+use crate::params::{LoadCondition, Mechanics, ParamError, PlantParams};
+use crate::sensors::{Measurement, Sensors};
+use crate::valve::{ValveFlowLaw, ValveFlows};
+use std::f64::consts::PI;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    #[error("invalid plant parameter {0}")]
+    Param(#[from] ParamError),
+    #[error("valve command must be finite, got {0} V")]
+    NonFiniteCommand(f64),
+    #[error("duration must be finite and ≥ 0, got {0} s")]
+    BadDuration(f64),
+}
+
+/// Index layout of the state vector for `n` segments per hose:
+/// `[x_v, ẋ_v, p_A[0..n], f_A[0..n], p_B[0..n], f_B[0..n], P_A, P_B, q_act, q̇_act, q_load, q̇_load]`.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    n: usize,
+}
+
+impl Layout {
+    const SPOOL_X: usize = 0;
+    const SPOOL_V: usize = 1;
+    fn hose_a_p(&self) -> usize {
+        2
+    }
+    fn hose_a_f(&self) -> usize {
+        2 + self.n
+    }
+    fn hose_b_p(&self) -> usize {
+        2 + 2 * self.n
+    }
+    fn hose_b_f(&self) -> usize {
+        2 + 3 * self.n
+    }
+    fn chamber_a(&self) -> usize {
+        2 + 4 * self.n
+    }
+    fn chamber_b(&self) -> usize {
+        3 + 4 * self.n
+    }
+    fn q_act(&self) -> usize {
+        4 + 4 * self.n
+    }
+    fn qd_act(&self) -> usize {
+        5 + 4 * self.n
+    }
+    fn q_load(&self) -> usize {
+        6 + 4 * self.n
+    }
+    fn qd_load(&self) -> usize {
+        7 + 4 * self.n
+    }
+    fn len(&self) -> usize {
+        8 + 4 * self.n
+    }
+}
+
+/// Constants derived once from the parameters.
+#[derive(Debug, Clone)]
+struct Model {
+    p: PlantParams,
+    layout: Layout,
+    law: ValveFlowLaw,
+    /// V_seg/β_eff, m³/Pa
+    seg_capacitance: f64,
+    /// ρ·L_seg/A, Pa·s²/m³
+    seg_inertance: f64,
+    /// 128·μ·L_seg/(π·d⁴), Pa·s/m³
+    seg_resistance: f64,
+    spool_omega_rad_s: f64,
+}
+
+/// Which mechanical bodies move: SEHA free (actuator + load), SEHA blocked (actuator), rigid free
+/// (one body), rigid blocked (none).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Bodies {
+    TwoBody,
+    ActuatorOnly,
+    Rigid,
+    None,
+}
+
+impl Model {
+    fn new(p: PlantParams) -> Result<Self, ParamError> {
+        p.validate()?;
+        let n = p.hose.segments;
+        let seg_len = p.hose.length_m / n as f64;
+        let area = p.hose_cross_section_m2();
+        let law = ValveFlowLaw {
+            orifice_coefficient: p.orifice_coefficient(),
+            underlap_m: p.valve.underlap_m,
+            stroke_m: p.spool_stroke_m(),
+            laminar_pressure_pa: p.valve.laminar_pressure_pa,
+            supply_pressure_pa: p.supply_pressure_pa,
+            tank_pressure_pa: p.tank_pressure_pa,
+        };
+        Ok(Self {
+            layout: Layout { n },
+            law,
+            seg_capacitance: area * seg_len / p.fluid.bulk_modulus_pa,
+            seg_inertance: p.fluid.density_kg_m3 * seg_len / area,
+            seg_resistance: 128.0 * p.fluid.viscosity_pa_s * seg_len / (PI * p.hose.bore_m.powi(4)),
+            spool_omega_rad_s: 2.0 * PI * p.valve.spool_natural_frequency_hz,
+            p,
+        })
+    }
+
+    fn bodies(&self) -> Bodies {
+        match (self.p.mechanics, self.p.load) {
+            (Mechanics::Seha, LoadCondition::Free) => Bodies::TwoBody,
+            (Mechanics::Seha, LoadCondition::Blocked) => Bodies::ActuatorOnly,
+            (Mechanics::Rigid, LoadCondition::Free) => Bodies::Rigid,
+            (Mechanics::Rigid, LoadCondition::Blocked) => Bodies::None,
+        }
+    }
+
+    fn initial_state(&self) -> Vec<f64> {
+        let l = self.layout;
+        let mut y = vec![0.0; l.len()];
+        let p0 = self.p.null_pressure_pa();
+        for i in 0..l.n {
+            y[l.hose_a_p() + i] = p0;
+            y[l.hose_b_p() + i] = p0;
+        }
+        y[l.chamber_a()] = p0;
+        y[l.chamber_b()] = p0;
+        y
+    }
+
+    /// T_act = V_r·(P_A − P_B) (eq. 11)
+    fn actuator_torque(&self, y: &[f64]) -> f64 {
+        self.p.actuator.displacement_m3_per_rad * (y[self.layout.chamber_a()] - y[self.layout.chamber_b()])
+    }
+
+    /// T_spring = k·(q_act − q_load) (eq. 14); zero for rigid mechanics.
+    fn spring_torque(&self, y: &[f64]) -> f64 {
+        match self.p.mechanics {
+            Mechanics::Seha => self.p.spring.stiffness_nm_per_rad * (y[self.layout.q_act()] - y[self.layout.q_load()]),
+            Mechanics::Rigid => 0.0,
+        }
+    }
+
+    /// Net torque on each moving body except friction: [actuator (or rigid body), load].
+    fn driving_torques(&self, y: &[f64]) -> [f64; 2] {
+        let t_act = self.actuator_torque(y);
+        match self.bodies() {
+            Bodies::TwoBody | Bodies::ActuatorOnly => {
+                let spring = self.spring_torque(y);
+                [t_act - spring, spring] // eqs. 10 and 15
+            }
+            Bodies::Rigid => [t_act, 0.0],
+            Bodies::None => [0.0, 0.0],
+        }
+    }
+
+    /// Breakaway torques [actuator (or rigid body), load].
+    fn breakaway_torques(&self) -> [f64; 2] {
+        let a = self.p.actuator.friction.static_torque_nm;
+        let l = self.p.load_body.friction.static_torque_nm;
+        match self.bodies() {
+            Bodies::Rigid => [a + l, l],
+            _ => [a, l],
+        }
+    }
+
+    fn valve_flows(&self, y: &[f64]) -> ValveFlows {
+        let l = self.layout;
+        self.law.flows(y[Layout::SPOOL_X], y[l.hose_a_p()], y[l.hose_b_p()])
+    }
+
+    /// dy/dt for valve command `u_v` (already clamped) with the stick/slip modes frozen.
+    fn derivatives(&self, y: &[f64], u_v: f64, friction: &[StickSlip; 2], dy: &mut [f64]) {
+        let l = self.layout;
+        let n = l.n;
+        let p = &self.p;
+
+        // spool loop: 2nd-order low-pass towards K_ux·u
+        let w = self.spool_omega_rad_s;
+        dy[Layout::SPOOL_X] = y[Layout::SPOOL_V];
+        dy[Layout::SPOOL_V] = w * w * (p.valve.gain_m_per_v * u_v - y[Layout::SPOOL_X]) - 2.0 * p.valve.spool_damping_ratio * w * y[Layout::SPOOL_V];
+
+        // valve at the valve-port nodes (eqs. 1–2); line B's inflow is −Q_B
+        let flows = self.valve_flows(y);
+        let chamber = [y[l.chamber_a()], y[l.chamber_b()]];
+        let hose_end_flow = [
+            self.hose_derivatives(y, dy, l.hose_a_p(), l.hose_a_f(), flows.q_a_m3_s, chamber[0]),
+            self.hose_derivatives(y, dy, l.hose_b_p(), l.hose_b_f(), -flows.q_b_m3_s, chamber[1]),
+        ];
+        debug_assert_eq!(l.hose_b_f() + n, l.chamber_a());
+
+        // chambers (eqs. 8–9), hose end flows as inflow
+        let a = &p.actuator;
+        let q_act = y[l.q_act()];
+        let qd_act = y[l.qd_act()];
+        let volume_a = a.displacement_m3_per_rad * (a.half_stroke_rad + q_act) + a.dead_volume_m3;
+        let volume_b = a.displacement_m3_per_rad * (a.half_stroke_rad - q_act) + a.dead_volume_m3;
+        let leak = a.leakage_m3_per_s_pa * (chamber[0] - chamber[1]);
+        let displacement_flow = a.displacement_m3_per_rad * qd_act;
+        let beta = p.fluid.bulk_modulus_pa;
+        dy[l.chamber_a()] = beta / volume_a * (hose_end_flow[0] - displacement_flow - leak); // eq. 8
+        dy[l.chamber_b()] = beta / volume_b * (hose_end_flow[1] + displacement_flow + leak); // eq. 9
+
+        // mechanics (eqs. 10–15)
+        let drive = self.driving_torques(y);
+        let fa = &p.actuator.friction;
+        let fl = &p.load_body.friction;
+        let accel = |stuck: bool, drive: f64, friction_nm: f64, inertia: f64| if stuck { 0.0 } else { (drive - friction_nm) / inertia };
+        dy[l.q_act()] = 0.0;
+        dy[l.qd_act()] = 0.0;
+        dy[l.q_load()] = 0.0;
+        dy[l.qd_load()] = 0.0;
+        match self.bodies() {
+            Bodies::TwoBody => {
+                let qd_load = y[l.qd_load()];
+                dy[l.q_act()] = qd_act;
+                dy[l.qd_act()] = accel(friction[0].stuck, drive[0], stribeck_torque_nm(fa, qd_act, friction[0].direction), a.inertia_kg_m2);
+                dy[l.q_load()] = qd_load;
+                dy[l.qd_load()] = accel(friction[1].stuck, drive[1], stribeck_torque_nm(fl, qd_load, friction[1].direction), p.load_body.inertia_kg_m2);
+            }
+            Bodies::ActuatorOnly => {
+                dy[l.q_act()] = qd_act;
+                dy[l.qd_act()] = accel(friction[0].stuck, drive[0], stribeck_torque_nm(fa, qd_act, friction[0].direction), a.inertia_kg_m2);
+            }
+            Bodies::Rigid => {
+                let dir = friction[0].direction;
+                let friction_nm = stribeck_torque_nm(fa, qd_act, dir) + stribeck_torque_nm(fl, qd_act, dir);
+                let acc = accel(friction[0].stuck, drive[0], friction_nm, a.inertia_kg_m2 + p.load_body.inertia_kg_m2);
+                dy[l.q_act()] = qd_act;
+                dy[l.qd_act()] = acc;
+                dy[l.q_load()] = qd_act;
+                dy[l.qd_load()] = acc;
+            }
+            Bodies::None => {}
+        }
+    }
+
+    /// One hose: node i (capacitance) then flow element i (inertance + laminar resistance) towards
+    /// node i+1, the last one into the chamber at `end_pressure_pa`. Writes the derivatives and returns
+    /// the flow entering the chamber.
+    #[inline]
+    fn hose_derivatives(&self, y: &[f64], dy: &mut [f64], p0: usize, f0: usize, inflow_m3_s: f64, end_pressure_pa: f64) -> f64 {
+        let n = self.layout.n;
+        let c = self.seg_capacitance;
+        let inertance = self.seg_inertance;
+        let r = self.seg_resistance;
+        let mut upstream = inflow_m3_s;
+        for i in 0..n {
+            let flow = y[f0 + i];
+            let downstream_p = if i + 1 < n { y[p0 + i + 1] } else { end_pressure_pa };
+            dy[p0 + i] = (upstream - flow) / c;
+            dy[f0 + i] = (y[p0 + i] - downstream_p - r * flow) / inertance;
+            upstream = flow;
+        }
+        upstream
+    }
+}
+
+/// Scratch buffers of the RK4 step.
+#[derive(Debug, Clone)]
+struct Rk4 {
+    k1: Vec<f64>,
+    k2: Vec<f64>,
+    k3: Vec<f64>,
+    k4: Vec<f64>,
+    stage: Vec<f64>,
+}
+
+impl Rk4 {
+    fn new(len: usize) -> Self {
+        Self { k1: vec![0.0; len], k2: vec![0.0; len], k3: vec![0.0; len], k4: vec![0.0; len], stage: vec![0.0; len] }
+    }
+}
+
+/// True (not quantised) plant signals at one instant, SI units, pressures gauge.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantOutputs {
+    pub time_s: f64,
+    /// the valve command being applied (after clamping to ±u_max)
+    pub u_v: f64,
+    pub spool_position_m: f64,
+    pub spool_velocity_m_s: f64,
+    /// Q_A into line A and Q_B out of line B at the valve (eqs. 1–2)
+    pub valve_flow_a_m3_s: f64,
+    pub valve_flow_b_m3_s: f64,
+    /// first hose node of each line
+    pub port_pressure_a_pa: f64,
+    pub port_pressure_b_pa: f64,
+    pub chamber_pressure_a_pa: f64,
+    pub chamber_pressure_b_pa: f64,
+    pub supply_pressure_pa: f64,
+    pub q_act_rad: f64,
+    pub qd_act_rad_s: f64,
+    pub q_load_rad: f64,
+    pub qd_load_rad_s: f64,
+    /// V_r·(P_A − P_B) (eq. 11)
+    pub torque_act_nm: f64,
+    /// k·(q_act − q_load) (eq. 14); 0 for rigid mechanics
+    pub torque_spring_nm: f64,
+    /// lowest pressure anywhere in the hydraulic circuit (below tank pressure means cavitation, which
+    /// this model does not represent)
+    pub min_pressure_pa: f64,
+    pub actuator_stuck: bool,
+    pub load_stuck: bool,
+}
+
+/// The simulated hydraulic elbow.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    model: Model,
+    state: Vec<f64>,
+    friction: [StickSlip; 2],
+    rk4: Rk4,
+    time_s: f64,
+    u_applied_v: f64,
+    sensors: Sensors,
+    end_stop_hits: u64,
+}
+
+impl Plant {
+    /// Builds the plant in its initial state; refuses invalid parameters naming the field.
+    pub fn new(params: PlantParams) -> Result<Self, PlantError> {
+        let model = Model::new(params)?;
+        let state = model.initial_state();
+        let len = state.len();
+        let sensors = Sensors::new(&model.p.sensors, model.p.spring.stiffness_nm_per_rad, model.p.mechanics);
+        Ok(Self {
+            state,
+            rk4: Rk4::new(len),
+            friction: [StickSlip::default(); 2],
+            time_s: 0.0,
+            u_applied_v: 0.0,
+            sensors,
+            end_stop_hits: 0,
+            model,
+        })
+    }
+
+    pub fn params(&self) -> &PlantParams {
+        &self.model.p
+    }
+
+    /// Back to the initial state: at rest and stuck, spool at 0, every node at the null pressure,
+    /// time 0, sensor noise re-seeded.
+    pub fn reset(&mut self) {
+        self.state = self.model.initial_state();
+        self.friction = [StickSlip::default(); 2];
+        self.time_s = 0.0;
+        self.u_applied_v = 0.0;
+        self.sensors.reset();
+        self.end_stop_hits = 0;
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Puts the joint at rest at the given angles (stuck), e.g. to start a test from a deflected
+    /// spring. Positions of bodies that are held by the configuration stay at 0.
+    pub fn place_at_rest(&mut self, q_act_rad: f64, q_load_rad: f64) {
+        let l = self.model.layout;
+        let s = self.model.p.actuator.half_stroke_rad;
+        let (qa, ql) = match self.model.bodies() {
+            Bodies::TwoBody => (q_act_rad.clamp(-s, s), q_load_rad),
+            Bodies::ActuatorOnly => (q_act_rad.clamp(-s, s), 0.0),
+            Bodies::Rigid => (q_load_rad.clamp(-s, s), q_load_rad.clamp(-s, s)),
+            Bodies::None => (0.0, 0.0),
+        };
+        self.state[l.q_act()] = qa;
+        self.state[l.q_load()] = ql;
+        self.state[l.qd_act()] = 0.0;
+        self.state[l.qd_load()] = 0.0;
+        self.friction = [StickSlip::default(); 2];
+    }
+
+    /// Integrates for `duration_s` with the valve command `u_v` held (zero-order hold), in fixed RK4
+    /// steps of `integration.step_s` and, when `duration_s` is not a multiple of it, one shorter last
+    /// step. The command is clamped to ±u_max.
+    pub fn advance(&mut self, u_v: f64, duration_s: f64) -> Result<(), PlantError> {
+        if !u_v.is_finite() {
+            return Err(PlantError::NonFiniteCommand(u_v));
+        }
+        if !duration_s.is_finite() || duration_s < 0.0 {
+            return Err(PlantError::BadDuration(duration_s));
+        }
+        let u_max = self.model.p.valve.u_max_v;
+        let u = u_v.clamp(-u_max, u_max);
+        self.u_applied_v = u;
+        let h = self.model.p.integration.step_s;
+        let ratio = duration_s / h;
+        let nearest = ratio.round();
+        let (full_steps, rest) = if (ratio - nearest).abs() < 1e-9 { (nearest as u64, 0.0) } else { (ratio.floor() as u64, duration_s - ratio.floor() * h) };
+        for _ in 0..full_steps {
+            self.step(u, h);
+        }
+        if rest > 0.0 {
+            self.step(u, rest);
+        }
+        self.time_s += duration_s;
+        Ok(())
+    }
+
+    fn step(&mut self, u: f64, h: f64) {
+        let model = &self.model;
+        let l = model.layout;
+        let bodies = model.bodies();
+        let breakaway = model.breakaway_torques();
+        let moving: &[usize] = match bodies {
+            Bodies::TwoBody => &[0, 1],
+            Bodies::ActuatorOnly | Bodies::Rigid => &[0],
+            Bodies::None => &[],
+        };
+        let drive = model.driving_torques(&self.state);
+        for &b in moving {
+            self.friction[b].before_step(drive[b], breakaway[b]);
+        }
+
+        // classical RK4 with the friction modes frozen for the whole step
+        let rk = &mut self.rk4;
+        let y = &mut self.state;
+        let len = y.len();
+        model.derivatives(y, u, &self.friction, &mut rk.k1);
+        for i in 0..len {
+            rk.stage[i] = y[i] + 0.5 * h * rk.k1[i];
+        }
+        model.derivatives(&rk.stage, u, &self.friction, &mut rk.k2);
+        for i in 0..len {
+            rk.stage[i] = y[i] + 0.5 * h * rk.k2[i];
+        }
+        model.derivatives(&rk.stage, u, &self.friction, &mut rk.k3);
+        for i in 0..len {
+            rk.stage[i] = y[i] + h * rk.k3[i];
+        }
+        model.derivatives(&rk.stage, u, &self.friction, &mut rk.k4);
+        for i in 0..len {
+            y[i] += h / 6.0 * (rk.k1[i] + 2.0 * rk.k2[i] + 2.0 * rk.k3[i] + rk.k4[i]);
+        }
+
+        // slip → stick where the velocity reached zero and friction can hold the body
+        let drive = model.driving_torques(y);
+        let velocity_index = [l.qd_act(), l.qd_load()];
+        for &b in moving {
+            if self.friction[b].after_step(y[velocity_index[b]], drive[b], breakaway[b]) {
+                y[velocity_index[b]] = 0.0;
+            }
+        }
+
+        // vane end stops at ±S: an inelastic stop
+        if matches!(bodies, Bodies::TwoBody | Bodies::ActuatorOnly | Bodies::Rigid) {
+            let s = model.p.actuator.half_stroke_rad;
+            let q = y[l.q_act()];
+            if q.abs() > s {
+                y[l.q_act()] = s.copysign(q);
+                if y[l.qd_act()] * q > 0.0 {
+                    y[l.qd_act()] = 0.0;
+                }
+                self.end_stop_hits += 1;
+            }
+        }
+        if bodies == Bodies::Rigid {
+            y[l.q_load()] = y[l.q_act()];
+            y[l.qd_load()] = y[l.qd_act()];
+        }
+    }
+
+    /// The true signals now.
+    pub fn outputs(&self) -> PlantOutputs {
+        let m = &self.model;
+        let l = m.layout;
+        let y = &self.state;
+        let flows = m.valve_flows(y);
+        let min_pressure_pa = y[l.hose_a_p()..l.hose_a_p() + l.n]
+            .iter()
+            .chain(&y[l.hose_b_p()..l.hose_b_p() + l.n])
+            .chain(&y[l.chamber_a()..=l.chamber_b()])
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        PlantOutputs {
+            time_s: self.time_s,
+            u_v: self.u_applied_v,
+            spool_position_m: y[Layout::SPOOL_X],
+            spool_velocity_m_s: y[Layout::SPOOL_V],
+            valve_flow_a_m3_s: flows.q_a_m3_s,
+            valve_flow_b_m3_s: flows.q_b_m3_s,
+            port_pressure_a_pa: y[l.hose_a_p()],
+            port_pressure_b_pa: y[l.hose_b_p()],
+            chamber_pressure_a_pa: y[l.chamber_a()],
+            chamber_pressure_b_pa: y[l.chamber_b()],
+            supply_pressure_pa: m.p.supply_pressure_pa,
+            q_act_rad: y[l.q_act()],
+            qd_act_rad_s: y[l.qd_act()],
+            q_load_rad: y[l.q_load()],
+            qd_load_rad_s: y[l.qd_load()],
+            torque_act_nm: m.actuator_torque(y),
+            torque_spring_nm: m.spring_torque(y),
+            min_pressure_pa,
+            actuator_stuck: self.friction[0].stuck,
+            load_stuck: self.friction[1].stuck,
+        }
+    }
+
+    /// What the sensors read now (encoders, chamber pressure sensors, spring torque from the
+    /// encoders, velocity by backward difference since the previous call). Call once per
+    /// controller period.
+    pub fn measure(&mut self) -> Measurement {
+        let out = self.outputs();
+        self.sensors.measure(&out)
+    }
+
+    /// Number of stick → slip transitions of [actuator (or rigid body), load] since the start.
+    pub fn breakaways(&self) -> [u64; 2] {
+        [self.friction[0].breakaways, self.friction[1].breakaways]
+    }
+
+    pub fn end_stop_hits(&self) -> u64 {
+        self.end_stop_hits
+    }
+
+    /// Pressures of hose nodes [line A, line B], valve end first (for tests and recording).
+    pub fn hose_pressures_pa(&self) -> (&[f64], &[f64]) {
+        let l = self.model.layout;
+        (&self.state[l.hose_a_p()..l.hose_a_p() + l.n], &self.state[l.hose_b_p()..l.hose_b_p() + l.n])
+    }
+
+    /// Fluid stored in line A and chamber A as volume at zero gauge pressure Σ (V/β)·p plus the
+    /// hose flow states, for mass-balance checks. Linear compressibility, as the model.
+    pub fn stored_volume_a_m3(&self) -> f64 {
+        let m = &self.model;
+        let l = m.layout;
+        let a = &m.p.actuator;
+        let (pa, _) = self.hose_pressures_pa();
+        let hose: f64 = pa.iter().map(|p| m.seg_capacitance * p).sum();
+        let volume_a = a.displacement_m3_per_rad * (a.half_stroke_rad + self.state[l.q_act()]) + a.dead_volume_m3;
+        hose + volume_a / m.p.fluid.bulk_modulus_pa * self.state[l.chamber_a()]
+    }
+}
