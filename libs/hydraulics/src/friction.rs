@@ -20,7 +20,9 @@ use crate::params::FrictionParams;
 #[inline]
 pub fn stribeck_torque_nm(f: &FrictionParams, velocity_rad_s: f64, direction: f64) -> f64 {
     let s = direction;
-    let level = f.coulomb_torque_nm + (f.static_torque_nm - f.coulomb_torque_nm) * (-velocity_rad_s.abs() / f.stribeck_velocity_rad_s).exp();
+    let level = f.coulomb_torque_nm
+        + (f.static_torque_nm - f.coulomb_torque_nm)
+            * (-velocity_rad_s.abs() / f.stribeck_velocity_rad_s).exp();
     level * s + f.viscous_nm_s_per_rad * velocity_rad_s
 }
 
@@ -36,7 +38,11 @@ pub struct StickSlip {
 
 impl Default for StickSlip {
     fn default() -> Self {
-        Self { stuck: true, direction: 0.0, breakaways: 0 }
+        Self {
+            stuck: true,
+            direction: 0.0,
+            breakaways: 0,
+        }
     }
 }
 
@@ -51,7 +57,12 @@ impl StickSlip {
     }
 
     /// End of a step: returns true when the body must be stopped (velocity set to 0).
-    pub fn after_step(&mut self, velocity_rad_s: f64, driving_torque_nm: f64, breakaway_torque_nm: f64) -> bool {
+    pub fn after_step(
+        &mut self,
+        velocity_rad_s: f64,
+        driving_torque_nm: f64,
+        breakaway_torque_nm: f64,
+    ) -> bool {
         if self.stuck {
             return true;
         }
@@ -61,7 +72,11 @@ impl StickSlip {
                 self.stuck = true;
                 return true;
             }
-            self.direction = if velocity_rad_s != 0.0 { velocity_rad_s.signum() } else { driving_torque_nm.signum() };
+            self.direction = if velocity_rad_s != 0.0 {
+                velocity_rad_s.signum()
+            } else {
+                driving_torque_nm.signum()
+            };
         }
         false
     }
@@ -79,6 +94,8 @@ mod tests {
         let fast = stribeck_torque_nm(&f, 10.0, 1.0);
         assert!((fast - (2.0 + 1.0)).abs() < 1e-9, "{fast}"); // T_c + f_v·10
         let v = 0.05;
-        assert!((stribeck_torque_nm(&f, -v, -1.0) + (2.0 + (-1.0_f64).exp() + 0.1 * v)).abs() < 1e-12);
+        assert!(
+            (stribeck_torque_nm(&f, -v, -1.0) + (2.0 + (-1.0_f64).exp() + 0.1 * v)).abs() < 1e-12
+        );
     }
 }

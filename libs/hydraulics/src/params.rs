@@ -173,7 +173,11 @@ pub struct PlantParams {
 
 impl Default for FluidParams {
     fn default() -> Self {
-        Self { density_kg_m3: 870.0, viscosity_pa_s: 0.028, bulk_modulus_pa: 2.2e8 }
+        Self {
+            density_kg_m3: 870.0,
+            viscosity_pa_s: 0.028,
+            bulk_modulus_pa: 2.2e8,
+        }
     }
 }
 impl Default for ValveParams {
@@ -192,14 +196,26 @@ impl Default for ValveParams {
 }
 impl FrictionParams {
     pub fn actuator_reference() -> Self {
-        Self { static_torque_nm: 3.0, coulomb_torque_nm: 2.0, stribeck_velocity_rad_s: 0.05, viscous_nm_s_per_rad: 0.10 }
+        Self {
+            static_torque_nm: 3.0,
+            coulomb_torque_nm: 2.0,
+            stribeck_velocity_rad_s: 0.05,
+            viscous_nm_s_per_rad: 0.10,
+        }
     }
     pub fn load_reference() -> Self {
-        Self { static_torque_nm: 0.5, coulomb_torque_nm: 0.3, stribeck_velocity_rad_s: 0.05, viscous_nm_s_per_rad: 0.02 }
+        Self {
+            static_torque_nm: 0.5,
+            coulomb_torque_nm: 0.3,
+            stribeck_velocity_rad_s: 0.05,
+            viscous_nm_s_per_rad: 0.02,
+        }
     }
     /// Friction of the rigid body: the two frictions summed (plant-model.md, Mechanics).
     pub fn summed(&self, other: &Self) -> SummedFriction {
-        SummedFriction { parts: [self.clone(), other.clone()] }
+        SummedFriction {
+            parts: [self.clone(), other.clone()],
+        }
     }
 }
 impl Default for FrictionParams {
@@ -226,17 +242,26 @@ impl Default for ActuatorParams {
 }
 impl Default for HoseParams {
     fn default() -> Self {
-        Self { length_m: 4.0, bore_m: 4.0e-3, segments: 8 }
+        Self {
+            length_m: 4.0,
+            bore_m: 4.0e-3,
+            segments: 8,
+        }
     }
 }
 impl Default for LoadBodyParams {
     fn default() -> Self {
-        Self { inertia_kg_m2: 0.10, friction: FrictionParams::load_reference() }
+        Self {
+            inertia_kg_m2: 0.10,
+            friction: FrictionParams::load_reference(),
+        }
     }
 }
 impl Default for SpringParams {
     fn default() -> Self {
-        Self { stiffness_nm_per_rad: 250.0 }
+        Self {
+            stiffness_nm_per_rad: 250.0,
+        }
     }
 }
 impl Default for SensorParams {
@@ -284,7 +309,10 @@ pub struct ParamError {
 }
 
 fn err(field: &str, reason: impl Into<String>) -> ParamError {
-    ParamError { field: field.to_string(), reason: reason.into() }
+    ParamError {
+        field: field.to_string(),
+        reason: reason.into(),
+    }
 }
 
 fn finite(field: &str, v: f64) -> Result<f64, ParamError> {
@@ -321,7 +349,10 @@ impl FrictionParams {
         if self.static_torque_nm < self.coulomb_torque_nm {
             return Err(err(
                 &f("static_torque_nm"),
-                format!("breakaway torque {} must be ≥ coulomb_torque_nm {}", self.static_torque_nm, self.coulomb_torque_nm),
+                format!(
+                    "breakaway torque {} must be ≥ coulomb_torque_nm {}",
+                    self.static_torque_nm, self.coulomb_torque_nm
+                ),
             ));
         }
         positive(&f("stribeck_velocity_rad_s"), self.stribeck_velocity_rad_s)?;
@@ -340,7 +371,10 @@ impl PlantParams {
         if self.supply_pressure_pa <= self.tank_pressure_pa {
             return Err(err(
                 "supply_pressure_pa",
-                format!("must exceed tank_pressure_pa ({} ≤ {})", self.supply_pressure_pa, self.tank_pressure_pa),
+                format!(
+                    "must exceed tank_pressure_pa ({} ≤ {})",
+                    self.supply_pressure_pa, self.tank_pressure_pa
+                ),
             ));
         }
         positive("fluid.density_kg_m3", self.fluid.density_kg_m3)?;
@@ -350,12 +384,18 @@ impl PlantParams {
         let v = &self.valve;
         positive("valve.gain_m_per_v", v.gain_m_per_v)?;
         positive("valve.u_max_v", v.u_max_v)?;
-        positive("valve.spool_natural_frequency_hz", v.spool_natural_frequency_hz)?;
+        positive(
+            "valve.spool_natural_frequency_hz",
+            v.spool_natural_frequency_hz,
+        )?;
         positive("valve.spool_damping_ratio", v.spool_damping_ratio)?;
         positive("valve.port_height_m", v.port_height_m)?;
         positive("valve.discharge_coefficient", v.discharge_coefficient)?;
         if v.discharge_coefficient > 1.0 {
-            return Err(err("valve.discharge_coefficient", format!("must be ≤ 1, got {}", v.discharge_coefficient)));
+            return Err(err(
+                "valve.discharge_coefficient",
+                format!("must be ≤ 1, got {}", v.discharge_coefficient),
+            ));
         }
         positive("valve.laminar_pressure_pa", v.laminar_pressure_pa)?;
         let stroke_m = v.gain_m_per_v * v.u_max_v;
@@ -373,10 +413,19 @@ impl PlantParams {
         }
 
         let a = &self.actuator;
-        positive("actuator.displacement_m3_per_rad", a.displacement_m3_per_rad)?;
+        positive(
+            "actuator.displacement_m3_per_rad",
+            a.displacement_m3_per_rad,
+        )?;
         positive("actuator.half_stroke_rad", a.half_stroke_rad)?;
         if a.half_stroke_rad >= PI {
-            return Err(err("actuator.half_stroke_rad", format!("a rotary vane cannot exceed ±π rad, got {}", a.half_stroke_rad)));
+            return Err(err(
+                "actuator.half_stroke_rad",
+                format!(
+                    "a rotary vane cannot exceed ±π rad, got {}",
+                    a.half_stroke_rad
+                ),
+            ));
         }
         non_negative("actuator.leakage_m3_per_s_pa", a.leakage_m3_per_s_pa)?;
         positive("actuator.dead_volume_m3", a.dead_volume_m3)?;
@@ -386,15 +435,24 @@ impl PlantParams {
         positive("hose.length_m", self.hose.length_m)?;
         positive("hose.bore_m", self.hose.bore_m)?;
         if !(1..=256).contains(&self.hose.segments) {
-            return Err(err("hose.segments", format!("must be in 1..=256, got {}", self.hose.segments)));
+            return Err(err(
+                "hose.segments",
+                format!("must be in 1..=256, got {}", self.hose.segments),
+            ));
         }
         positive("load_body.inertia_kg_m2", self.load_body.inertia_kg_m2)?;
         self.load_body.friction.validate("load_body")?;
-        positive("spring.stiffness_nm_per_rad", self.spring.stiffness_nm_per_rad)?;
+        positive(
+            "spring.stiffness_nm_per_rad",
+            self.spring.stiffness_nm_per_rad,
+        )?;
 
         let s = &self.sensors;
         if s.encoder_counts_per_rev < 2 {
-            return Err(err("sensors.encoder_counts_per_rev", format!("must be ≥ 2, got {}", s.encoder_counts_per_rev)));
+            return Err(err(
+                "sensors.encoder_counts_per_rev",
+                format!("must be ≥ 2, got {}", s.encoder_counts_per_rev),
+            ));
         }
         non_negative("sensors.pressure_resolution_pa", s.pressure_resolution_pa)?;
         non_negative("sensors.encoder_noise_sd_rad", s.encoder_noise_sd_rad)?;
@@ -402,7 +460,13 @@ impl PlantParams {
 
         positive("integration.step_s", self.integration.step_s)?;
         if self.integration.step_s > 1.0e-3 {
-            return Err(err("integration.step_s", format!("must be ≤ 1e-3 s (one controller period), got {}", self.integration.step_s)));
+            return Err(err(
+                "integration.step_s",
+                format!(
+                    "must be ≤ 1e-3 s (one controller period), got {}",
+                    self.integration.step_s
+                ),
+            ));
         }
         let lambda = self.stiffest_eigenvalue_estimate_per_s();
         if self.integration.step_s * lambda > RK4_STABILITY_LIMIT {
@@ -422,7 +486,9 @@ impl PlantParams {
 
     /// K_c = h·C_d·√(2/ρ) (eq. 7).
     pub fn orifice_coefficient(&self) -> f64 {
-        self.valve.port_height_m * self.valve.discharge_coefficient * (2.0 / self.fluid.density_kg_m3).sqrt()
+        self.valve.port_height_m
+            * self.valve.discharge_coefficient
+            * (2.0 / self.fluid.density_kg_m3).sqrt()
     }
 
     /// Spool stroke limit ±K_ux·u_max.
@@ -455,11 +521,17 @@ impl PlantParams {
     pub fn stiffest_eigenvalue_estimate_per_s(&self) -> f64 {
         let n = self.hose.segments.max(1) as f64;
         let seg_capacitance = self.hose_volume_m3() / n / self.fluid.bulk_modulus_pa;
-        let d_max = self.valve.underlap_m.iter().cloned().fold(0.0_f64, f64::max);
+        let d_max = self
+            .valve
+            .underlap_m
+            .iter()
+            .cloned()
+            .fold(0.0_f64, f64::max);
         let conductance = self.orifice_coefficient() * (self.spool_stroke_m() + d_max);
         let laminar_slope = 1.25 / self.valve.laminar_pressure_pa.sqrt();
         let orifice_rate = conductance * laminar_slope / seg_capacitance;
-        let inertance = self.fluid.density_kg_m3 * self.hose.length_m / n / self.hose_cross_section_m2();
+        let inertance =
+            self.fluid.density_kg_m3 * self.hose.length_m / n / self.hose_cross_section_m2();
         let lc_rate = 2.0 / (inertance * seg_capacitance).sqrt();
         orifice_rate.max(lc_rate)
     }
@@ -494,7 +566,10 @@ mod tests {
         assert!(e.reason.contains("never open"), "{e}");
         let mut p = PlantParams::default();
         p.load_body.friction.static_torque_nm = 0.1;
-        assert_eq!(p.validate().unwrap_err().field, "load_body.friction.static_torque_nm");
+        assert_eq!(
+            p.validate().unwrap_err().field,
+            "load_body.friction.static_torque_nm"
+        );
         let mut p = PlantParams::default();
         p.supply_pressure_pa = -1.0;
         assert_eq!(p.validate().unwrap_err().field, "supply_pressure_pa");

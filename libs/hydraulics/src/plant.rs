@@ -71,10 +71,11 @@ struct Model {
     law: ValveFlowLaw,
     /// V_seg/β_eff, m³/Pa
     seg_capacitance: f64,
-    /// ρ·L_seg/A, Pa·s²/m³
-    seg_inertance: f64,
-    /// 128·μ·L_seg/(π·d⁴), Pa·s/m³
-    seg_resistance: f64,
+    /// 1/capacitance, 1/inertance (ρ·L_seg/A) and resistance (128·μ·L_seg/(π·d⁴)) over inertance:
+    /// the hot loop multiplies instead of dividing
+    inv_seg_capacitance: f64,
+    inv_seg_inertance: f64,
+    resistance_over_inertance: f64,
     spool_omega_rad_s: f64,
 }
 
@@ -102,12 +103,17 @@ impl Model {
             supply_pressure_pa: p.supply_pressure_pa,
             tank_pressure_pa: p.tank_pressure_pa,
         };
+        let seg_capacitance = area * seg_len / p.fluid.bulk_modulus_pa;
+        let seg_inertance = p.fluid.density_kg_m3 * seg_len / area;
+        let seg_resistance =
+            128.0 * p.fluid.viscosity_pa_s * seg_len / (PI * p.hose.bore_m.powi(4));
         Ok(Self {
             layout: Layout { n },
             law,
-            seg_capacitance: area * seg_len / p.fluid.bulk_modulus_pa,
-            seg_inertance: p.fluid.density_kg_m3 * seg_len / area,
-            seg_resistance: 128.0 * p.fluid.viscosity_pa_s * seg_len / (PI * p.hose.bore_m.powi(4)),
+            seg_capacitance,
+            inv_seg_capacitance: 1.0 / seg_capacitance,
+            inv_seg_inertance: 1.0 / seg_inertance,
+            resistance_over_inertance: seg_resistance / seg_inertance,
             spool_omega_rad_s: 2.0 * PI * p.valve.spool_natural_frequency_hz,
             p,
         })
@@ -137,13 +143,17 @@ impl Model {
 
     /// T_act = V_r·(P_A − P_B) (eq. 11)
     fn actuator_torque(&self, y: &[f64]) -> f64 {
-        self.p.actuator.displacement_m3_per_rad * (y[self.layout.chamber_a()] - y[self.layout.chamber_b()])
+        self.p.actuator.displacement_m3_per_rad
+            * (y[self.layout.chamber_a()] - y[self.layout.chamber_b()])
     }
 
     /// T_spring = k·(q_act − q_load) (eq. 14); zero for rigid mechanics.
     fn spring_torque(&self, y: &[f64]) -> f64 {
         match self.p.mechanics {
-            Mechanics::Seha => self.p.spring.stiffness_nm_per_rad * (y[self.layout.q_act()] - y[self.layout.q_load()]),
+            Mechanics::Seha => {
+                self.p.spring.stiffness_nm_per_rad
+                    * (y[self.layout.q_act()] - y[self.layout.q_load()])
+            }
             Mechanics::Rigid => 0.0,
         }
     }
@@ -173,7 +183,8 @@ impl Model {
 
     fn valve_flows(&self, y: &[f64]) -> ValveFlows {
         let l = self.layout;
-        self.law.flows(y[Layout::SPOOL_X], y[l.hose_a_p()], y[l.hose_b_p()])
+        self.law
+            .flows(y[Layout::SPOOL_X], y[l.hose_a_p()], y[l.hose_b_p()])
     }
 
     /// dy/dt for valve command `u_v` (already clamped) with the stick/slip modes frozen.
@@ -185,14 +196,29 @@ impl Model {
         // spool loop: 2nd-order low-pass towards K_ux·u
         let w = self.spool_omega_rad_s;
         dy[Layout::SPOOL_X] = y[Layout::SPOOL_V];
-        dy[Layout::SPOOL_V] = w * w * (p.valve.gain_m_per_v * u_v - y[Layout::SPOOL_X]) - 2.0 * p.valve.spool_damping_ratio * w * y[Layout::SPOOL_V];
+        dy[Layout::SPOOL_V] = w * w * (p.valve.gain_m_per_v * u_v - y[Layout::SPOOL_X])
+            - 2.0 * p.valve.spool_damping_ratio * w * y[Layout::SPOOL_V];
 
         // valve at the valve-port nodes (eqs. 1–2); line B's inflow is −Q_B
         let flows = self.valve_flows(y);
         let chamber = [y[l.chamber_a()], y[l.chamber_b()]];
         let hose_end_flow = [
-            self.hose_derivatives(y, dy, l.hose_a_p(), l.hose_a_f(), flows.q_a_m3_s, chamber[0]),
-            self.hose_derivatives(y, dy, l.hose_b_p(), l.hose_b_f(), -flows.q_b_m3_s, chamber[1]),
+            self.hose_derivatives(
+                y,
+                dy,
+                l.hose_a_p(),
+                l.hose_a_f(),
+                flows.q_a_m3_s,
+                chamber[0],
+            ),
+            self.hose_derivatives(
+                y,
+                dy,
+                l.hose_b_p(),
+                l.hose_b_f(),
+                -flows.q_b_m3_s,
+                chamber[1],
+            ),
         ];
         debug_assert_eq!(l.hose_b_f() + n, l.chamber_a());
 
@@ -212,7 +238,13 @@ impl Model {
         let drive = self.driving_torques(y);
         let fa = &p.actuator.friction;
         let fl = &p.load_body.friction;
-        let accel = |stuck: bool, drive: f64, friction_nm: f64, inertia: f64| if stuck { 0.0 } else { (drive - friction_nm) / inertia };
+        let accel = |stuck: bool, drive: f64, friction_nm: f64, inertia: f64| {
+            if stuck {
+                0.0
+            } else {
+                (drive - friction_nm) / inertia
+            }
+        };
         dy[l.q_act()] = 0.0;
         dy[l.qd_act()] = 0.0;
         dy[l.q_load()] = 0.0;
@@ -221,18 +253,39 @@ impl Model {
             Bodies::TwoBody => {
                 let qd_load = y[l.qd_load()];
                 dy[l.q_act()] = qd_act;
-                dy[l.qd_act()] = accel(friction[0].stuck, drive[0], stribeck_torque_nm(fa, qd_act, friction[0].direction), a.inertia_kg_m2);
+                dy[l.qd_act()] = accel(
+                    friction[0].stuck,
+                    drive[0],
+                    stribeck_torque_nm(fa, qd_act, friction[0].direction),
+                    a.inertia_kg_m2,
+                );
                 dy[l.q_load()] = qd_load;
-                dy[l.qd_load()] = accel(friction[1].stuck, drive[1], stribeck_torque_nm(fl, qd_load, friction[1].direction), p.load_body.inertia_kg_m2);
+                dy[l.qd_load()] = accel(
+                    friction[1].stuck,
+                    drive[1],
+                    stribeck_torque_nm(fl, qd_load, friction[1].direction),
+                    p.load_body.inertia_kg_m2,
+                );
             }
             Bodies::ActuatorOnly => {
                 dy[l.q_act()] = qd_act;
-                dy[l.qd_act()] = accel(friction[0].stuck, drive[0], stribeck_torque_nm(fa, qd_act, friction[0].direction), a.inertia_kg_m2);
+                dy[l.qd_act()] = accel(
+                    friction[0].stuck,
+                    drive[0],
+                    stribeck_torque_nm(fa, qd_act, friction[0].direction),
+                    a.inertia_kg_m2,
+                );
             }
             Bodies::Rigid => {
                 let dir = friction[0].direction;
-                let friction_nm = stribeck_torque_nm(fa, qd_act, dir) + stribeck_torque_nm(fl, qd_act, dir);
-                let acc = accel(friction[0].stuck, drive[0], friction_nm, a.inertia_kg_m2 + p.load_body.inertia_kg_m2);
+                let friction_nm =
+                    stribeck_torque_nm(fa, qd_act, dir) + stribeck_torque_nm(fl, qd_act, dir);
+                let acc = accel(
+                    friction[0].stuck,
+                    drive[0],
+                    friction_nm,
+                    a.inertia_kg_m2 + p.load_body.inertia_kg_m2,
+                );
                 dy[l.q_act()] = qd_act;
                 dy[l.qd_act()] = acc;
                 dy[l.q_load()] = qd_act;
@@ -246,18 +299,37 @@ impl Model {
     /// node i+1, the last one into the chamber at `end_pressure_pa`. Writes the derivatives and returns
     /// the flow entering the chamber.
     #[inline]
-    fn hose_derivatives(&self, y: &[f64], dy: &mut [f64], p0: usize, f0: usize, inflow_m3_s: f64, end_pressure_pa: f64) -> f64 {
+    fn hose_derivatives(
+        &self,
+        y: &[f64],
+        dy: &mut [f64],
+        p0: usize,
+        f0: usize,
+        inflow_m3_s: f64,
+        end_pressure_pa: f64,
+    ) -> f64 {
         let n = self.layout.n;
-        let c = self.seg_capacitance;
-        let inertance = self.seg_inertance;
-        let r = self.seg_resistance;
+        let inv_c = self.inv_seg_capacitance;
+        let inv_i = self.inv_seg_inertance;
+        let r_over_i = self.resistance_over_inertance;
+        let pressures = &y[p0..p0 + n];
+        let flows = &y[f0..f0 + n];
         let mut upstream = inflow_m3_s;
+        {
+            let dp = &mut dy[p0..p0 + n];
+            for i in 0..n {
+                dp[i] = (upstream - flows[i]) * inv_c;
+                upstream = flows[i];
+            }
+        }
+        let df = &mut dy[f0..f0 + n];
         for i in 0..n {
-            let flow = y[f0 + i];
-            let downstream_p = if i + 1 < n { y[p0 + i + 1] } else { end_pressure_pa };
-            dy[p0 + i] = (upstream - flow) / c;
-            dy[f0 + i] = (y[p0 + i] - downstream_p - r * flow) / inertance;
-            upstream = flow;
+            let downstream_p = if i + 1 < n {
+                pressures[i + 1]
+            } else {
+                end_pressure_pa
+            };
+            df[i] = (pressures[i] - downstream_p) * inv_i - r_over_i * flows[i];
         }
         upstream
     }
@@ -275,7 +347,13 @@ struct Rk4 {
 
 impl Rk4 {
     fn new(len: usize) -> Self {
-        Self { k1: vec![0.0; len], k2: vec![0.0; len], k3: vec![0.0; len], k4: vec![0.0; len], stage: vec![0.0; len] }
+        Self {
+            k1: vec![0.0; len],
+            k2: vec![0.0; len],
+            k3: vec![0.0; len],
+            k4: vec![0.0; len],
+            stage: vec![0.0; len],
+        }
     }
 }
 
@@ -330,7 +408,11 @@ impl Plant {
         let model = Model::new(params)?;
         let state = model.initial_state();
         let len = state.len();
-        let sensors = Sensors::new(&model.p.sensors, model.p.spring.stiffness_nm_per_rad, model.p.mechanics);
+        let sensors = Sensors::new(
+            &model.p.sensors,
+            model.p.spring.stiffness_nm_per_rad,
+            model.p.mechanics,
+        );
         Ok(Self {
             state,
             rk4: Rk4::new(len),
@@ -396,7 +478,11 @@ impl Plant {
         let h = self.model.p.integration.step_s;
         let ratio = duration_s / h;
         let nearest = ratio.round();
-        let (full_steps, rest) = if (ratio - nearest).abs() < 1e-9 { (nearest as u64, 0.0) } else { (ratio.floor() as u64, duration_s - ratio.floor() * h) };
+        let (full_steps, rest) = if (ratio - nearest).abs() < 1e-9 {
+            (nearest as u64, 0.0)
+        } else {
+            (ratio.floor() as u64, duration_s - ratio.floor() * h)
+        };
         for _ in 0..full_steps {
             self.step(u, h);
         }
@@ -425,22 +511,23 @@ impl Plant {
         // classical RK4 with the friction modes frozen for the whole step
         let rk = &mut self.rk4;
         let y = &mut self.state;
-        let len = y.len();
+        fn stage(out: &mut [f64], y: &[f64], k: &[f64], factor: f64) {
+            for ((o, y), k) in out.iter_mut().zip(y).zip(k) {
+                *o = y + factor * k;
+            }
+        }
         model.derivatives(y, u, &self.friction, &mut rk.k1);
-        for i in 0..len {
-            rk.stage[i] = y[i] + 0.5 * h * rk.k1[i];
-        }
+        stage(&mut rk.stage, y, &rk.k1, 0.5 * h);
         model.derivatives(&rk.stage, u, &self.friction, &mut rk.k2);
-        for i in 0..len {
-            rk.stage[i] = y[i] + 0.5 * h * rk.k2[i];
-        }
+        stage(&mut rk.stage, y, &rk.k2, 0.5 * h);
         model.derivatives(&rk.stage, u, &self.friction, &mut rk.k3);
-        for i in 0..len {
-            rk.stage[i] = y[i] + h * rk.k3[i];
-        }
+        stage(&mut rk.stage, y, &rk.k3, h);
         model.derivatives(&rk.stage, u, &self.friction, &mut rk.k4);
-        for i in 0..len {
-            y[i] += h / 6.0 * (rk.k1[i] + 2.0 * rk.k2[i] + 2.0 * rk.k3[i] + rk.k4[i]);
+        let sixth = h / 6.0;
+        for ((((y, k1), k2), k3), k4) in
+            y.iter_mut().zip(&rk.k1).zip(&rk.k2).zip(&rk.k3).zip(&rk.k4)
+        {
+            *y += sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
         }
 
         // slip → stick where the velocity reached zero and friction can hold the body
@@ -453,7 +540,10 @@ impl Plant {
         }
 
         // vane end stops at ±S: an inelastic stop
-        if matches!(bodies, Bodies::TwoBody | Bodies::ActuatorOnly | Bodies::Rigid) {
+        if matches!(
+            bodies,
+            Bodies::TwoBody | Bodies::ActuatorOnly | Bodies::Rigid
+        ) {
             let s = model.p.actuator.half_stroke_rad;
             let q = y[l.q_act()];
             if q.abs() > s {
@@ -526,7 +616,10 @@ impl Plant {
     /// Pressures of hose nodes [line A, line B], valve end first (for tests and recording).
     pub fn hose_pressures_pa(&self) -> (&[f64], &[f64]) {
         let l = self.model.layout;
-        (&self.state[l.hose_a_p()..l.hose_a_p() + l.n], &self.state[l.hose_b_p()..l.hose_b_p() + l.n])
+        (
+            &self.state[l.hose_a_p()..l.hose_a_p() + l.n],
+            &self.state[l.hose_b_p()..l.hose_b_p() + l.n],
+        )
     }
 
     /// Fluid stored in line A and chamber A as volume at zero gauge pressure Σ (V/β)·p plus the
@@ -537,7 +630,8 @@ impl Plant {
         let a = &m.p.actuator;
         let (pa, _) = self.hose_pressures_pa();
         let hose: f64 = pa.iter().map(|p| m.seg_capacitance * p).sum();
-        let volume_a = a.displacement_m3_per_rad * (a.half_stroke_rad + self.state[l.q_act()]) + a.dead_volume_m3;
+        let volume_a = a.displacement_m3_per_rad * (a.half_stroke_rad + self.state[l.q_act()])
+            + a.dead_volume_m3;
         hose + volume_a / m.p.fluid.bulk_modulus_pa * self.state[l.chamber_a()]
     }
 }

@@ -68,8 +68,18 @@ pub fn quantise(value: f64, resolution: f64) -> f64 {
 }
 
 impl Sensors {
-    pub fn new(params: &SensorParams, spring_stiffness_nm_per_rad: f64, mechanics: Mechanics) -> Self {
-        Self { params: params.clone(), spring_stiffness_nm_per_rad, mechanics, rng: SplitMix64::new(params.noise_seed), previous: None }
+    pub fn new(
+        params: &SensorParams,
+        spring_stiffness_nm_per_rad: f64,
+        mechanics: Mechanics,
+    ) -> Self {
+        Self {
+            params: params.clone(),
+            spring_stiffness_nm_per_rad,
+            mechanics,
+            rng: SplitMix64::new(params.noise_seed),
+            previous: None,
+        }
     }
 
     pub fn reset(&mut self) {
@@ -99,7 +109,10 @@ impl Sensors {
         let q_load = quantise(truth.q_load_rad + n_ql, enc);
         let res_p = self.params.pressure_resolution_pa;
         let (qd_act, qd_load) = match self.previous {
-            Some((t, qa, ql)) if truth.time_s > t => ((q_act - qa) / (truth.time_s - t), (q_load - ql) / (truth.time_s - t)),
+            Some((t, qa, ql)) if truth.time_s > t => (
+                (q_act - qa) / (truth.time_s - t),
+                (q_load - ql) / (truth.time_s - t),
+            ),
             _ => (0.0, 0.0),
         };
         self.previous = Some((truth.time_s, q_act, q_load));
@@ -141,6 +154,9 @@ mod tests {
         assert_eq!(xs, ys);
         let mean = xs.iter().sum::<f64>() / xs.len() as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;
-        assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
+        assert!(
+            mean.abs() < 0.03 && (var - 1.0).abs() < 0.05,
+            "{mean} {var}"
+        );
     }
 }

@@ -16,7 +16,11 @@ pub fn regularised_root(delta_p_pa: f64, laminar_pressure_pa: f64) -> f64 {
 /// The four port conductances K_v,1..4(x_v) (eqs. 3–6), in m³/(s·√Pa):
 /// P→A and B→T open with positive x_v, A→T and P→B with negative x_v; `underlap_m[i]` = d_{i+1}.
 #[inline]
-pub fn port_conductances(spool_position_m: f64, orifice_coefficient: f64, underlap_m: &[f64; 4]) -> [f64; 4] {
+pub fn port_conductances(
+    spool_position_m: f64,
+    orifice_coefficient: f64,
+    underlap_m: &[f64; 4],
+) -> [f64; 4] {
     let x = spool_position_m;
     let kc = orifice_coefficient;
     let [d1, d2, d3, d4] = *underlap_m;
@@ -77,14 +81,21 @@ mod tests {
             let above = regularised_root(sign * (p_lam + 1e-6), p_lam);
             assert!((below - above).abs() < 1e-6);
             let h = 1e-3;
-            let slope_below = (regularised_root(sign * (p_lam - h), p_lam) - regularised_root(sign * (p_lam - 2.0 * h), p_lam)) / h;
-            let slope_above = (regularised_root(sign * (p_lam + 2.0 * h), p_lam) - regularised_root(sign * (p_lam + h), p_lam)) / h;
+            let slope_below = (regularised_root(sign * (p_lam - h), p_lam)
+                - regularised_root(sign * (p_lam - 2.0 * h), p_lam))
+                / h;
+            let slope_above = (regularised_root(sign * (p_lam + 2.0 * h), p_lam)
+                - regularised_root(sign * (p_lam + h), p_lam))
+                / h;
             assert!((slope_below - slope_above).abs() / slope_above.abs() < 1e-4);
         }
         assert_eq!(regularised_root(0.0, p_lam), 0.0);
         assert_eq!(regularised_root(-3.0e6, p_lam), -(3.0e6_f64).sqrt());
         // odd
-        assert_eq!(regularised_root(-1234.0, p_lam), -regularised_root(1234.0, p_lam));
+        assert_eq!(
+            regularised_root(-1234.0, p_lam),
+            -regularised_root(1234.0, p_lam)
+        );
     }
 
     #[test]
@@ -103,7 +114,11 @@ mod tests {
         let expected_qa = 8.77e-5 * (x + 5.0e-6) * (3.5e6_f64).sqrt();
         assert!((f.q_a_m3_s - expected_qa).abs() < 1e-12 * expected_qa.abs().max(1.0));
         // ≈ 5 L/min per land at full stroke and 35 bar (plant-model.md)
-        assert!((f.q_a_m3_s * 60_000.0 - 5.0).abs() < 0.2, "{} L/min", f.q_a_m3_s * 60_000.0);
+        assert!(
+            (f.q_a_m3_s * 60_000.0 - 5.0).abs() < 0.2,
+            "{} L/min",
+            f.q_a_m3_s * 60_000.0
+        );
         assert!((f.q_b_m3_s - f.q_a_m3_s).abs() < 1e-15);
         // beyond the stroke the spool is limited
         assert_eq!(law.flows(1.0, 3.5e6, 3.5e6), f);

@@ -3,7 +3,11 @@
 use limbact_hydraulics::{LoadCondition, Mechanics, Plant, PlantParams};
 
 fn params(mechanics: Mechanics, load: LoadCondition) -> PlantParams {
-    PlantParams { mechanics, load, ..PlantParams::default() }
+    PlantParams {
+        mechanics,
+        load,
+        ..PlantParams::default()
+    }
 }
 
 const PERIOD_S: f64 = 1.0e-3;
@@ -21,11 +25,22 @@ fn blocked_actuator_with_zero_command_settles_at_the_null_pressure() {
     // disturbed by a pulse, it returns to it
     plant.advance(2.0, 0.05).unwrap();
     let disturbed = plant.outputs();
-    assert!((disturbed.chamber_pressure_a_pa - null).abs() > 5.0e5, "{disturbed:?}");
+    assert!(
+        (disturbed.chamber_pressure_a_pa - null).abs() > 5.0e5,
+        "{disturbed:?}"
+    );
     plant.advance(0.0, 15.0).unwrap();
     let o = plant.outputs();
-    assert!((o.chamber_pressure_a_pa - null).abs() < 1.0e3, "P_A = {}", o.chamber_pressure_a_pa);
-    assert!((o.chamber_pressure_b_pa - null).abs() < 1.0e3, "P_B = {}", o.chamber_pressure_b_pa);
+    assert!(
+        (o.chamber_pressure_a_pa - null).abs() < 1.0e3,
+        "P_A = {}",
+        o.chamber_pressure_a_pa
+    );
+    assert!(
+        (o.chamber_pressure_b_pa - null).abs() < 1.0e3,
+        "P_B = {}",
+        o.chamber_pressure_b_pa
+    );
 }
 
 #[test]
@@ -36,11 +51,16 @@ fn unequal_underlaps_settle_at_the_analytic_null_pressure() {
     p.actuator.leakage_m3_per_s_pa = 0.0;
     p.tank_pressure_pa = 2.0e5;
     let (d1, d2) = (6.0e-6_f64, 4.0e-6_f64);
-    let expected = (d1 * d1 * p.supply_pressure_pa + d2 * d2 * p.tank_pressure_pa) / (d1 * d1 + d2 * d2);
+    let expected =
+        (d1 * d1 * p.supply_pressure_pa + d2 * d2 * p.tank_pressure_pa) / (d1 * d1 + d2 * d2);
     let mut plant = Plant::new(p).unwrap();
     plant.advance(0.0, 20.0).unwrap();
     let o = plant.outputs();
-    assert!((o.chamber_pressure_a_pa - expected).abs() < 2.0e3, "P_A = {} expected {expected}", o.chamber_pressure_a_pa);
+    assert!(
+        (o.chamber_pressure_a_pa - expected).abs() < 2.0e3,
+        "P_A = {} expected {expected}",
+        o.chamber_pressure_a_pa
+    );
     assert!((o.valve_flow_a_m3_s).abs() < 1.0e-9);
 }
 
@@ -55,15 +75,23 @@ fn a_closed_hose_holds_its_volume() {
     plant.advance(2.0, 0.02).unwrap();
     plant.advance(0.0, 0.06).unwrap();
     let o = plant.outputs();
-    assert!(o.spool_position_m.abs() < 1.0e-6, "spool not closed: {}", o.spool_position_m);
+    assert!(
+        o.spool_position_m.abs() < 1.0e-6,
+        "spool not closed: {}",
+        o.spool_position_m
+    );
     let start = plant.stored_volume_a_m3();
     let (hose_a, _) = plant.hose_pressures_pa();
-    let spread_start = hose_a.iter().cloned().fold(f64::MIN, f64::max) - hose_a.iter().cloned().fold(f64::MAX, f64::min);
+    let spread_start = hose_a.iter().cloned().fold(f64::MIN, f64::max)
+        - hose_a.iter().cloned().fold(f64::MAX, f64::min);
     assert!(spread_start > 1.0e4, "no wave to slosh: {spread_start}");
     for _ in 0..1000 {
         plant.advance(0.0, PERIOD_S).unwrap();
         let v = plant.stored_volume_a_m3();
-        assert!((v - start).abs() <= 1.0e-12 * start.abs(), "stored volume drifted: {start} → {v}");
+        assert!(
+            (v - start).abs() <= 1.0e-12 * start.abs(),
+            "stored volume drifted: {start} → {v}"
+        );
     }
 }
 
@@ -96,7 +124,10 @@ fn hose_transport_delay_is_about_length_over_wave_speed() {
     // the front: half of the port's rise at the moment the port has risen by 5 bar
     let level = 2.5e5;
     let delay = first_crossing(&t, &chamber, level) - first_crossing(&t, &port, level);
-    assert!((delay - delay_expected).abs() < 0.2 * delay_expected, "delay {delay} s, expected ≈ {delay_expected} s");
+    assert!(
+        (delay - delay_expected).abs() < 0.2 * delay_expected,
+        "delay {delay} s, expected ≈ {delay_expected} s"
+    );
 }
 
 #[test]
@@ -108,7 +139,8 @@ fn spring_and_load_oscillate_at_the_square_root_of_k_over_j() {
     p.load_body.friction.static_torque_nm = 0.0;
     p.load_body.friction.coulomb_torque_nm = 0.0;
     p.load_body.friction.viscous_nm_s_per_rad = 0.0;
-    let expected_hz = (p.spring.stiffness_nm_per_rad / p.load_body.inertia_kg_m2).sqrt() / (2.0 * std::f64::consts::PI);
+    let expected_hz = (p.spring.stiffness_nm_per_rad / p.load_body.inertia_kg_m2).sqrt()
+        / (2.0 * std::f64::consts::PI);
     let mut plant = Plant::new(p).unwrap();
     plant.place_at_rest(0.0, 0.01);
     let mut crossings = vec![];
@@ -124,7 +156,10 @@ fn spring_and_load_oscillate_at_the_square_root_of_k_over_j() {
     assert!(crossings.len() >= 10);
     let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
     let f = 1.0 / period;
-    assert!((f - expected_hz).abs() < 0.01 * expected_hz, "{f} Hz, expected {expected_hz} Hz");
+    assert!(
+        (f - expected_hz).abs() < 0.01 * expected_hz,
+        "{f} Hz, expected {expected_hz} Hz"
+    );
     assert_eq!(plant.outputs().q_act_rad, 0.0);
 }
 
@@ -164,7 +199,11 @@ fn stiction_breaks_above_the_breakaway_torque_and_sticks_again() {
     // it stops where the spring torque is within the breakaway torque, after few slides
     let spring_on_load = 250.0 * (0.0021 - o.q_load_rad);
     assert!(spring_on_load.abs() <= 0.5 + 1e-9, "{spring_on_load}");
-    assert!(plant.breakaways()[1] < 10, "chatter: {} breakaways", plant.breakaways()[1]);
+    assert!(
+        plant.breakaways()[1] < 10,
+        "chatter: {} breakaways",
+        plant.breakaways()[1]
+    );
 }
 
 #[test]
@@ -180,10 +219,17 @@ fn rigid_body_breaks_away_at_the_summed_static_friction() {
             torque_at_start = Some(o.torque_act_nm);
             break;
         }
-        assert!(o.torque_act_nm.abs() <= breakaway + 0.05, "held beyond breakaway: {}", o.torque_act_nm);
+        assert!(
+            o.torque_act_nm.abs() <= breakaway + 0.05,
+            "held beyond breakaway: {}",
+            o.torque_act_nm
+        );
     }
     let t = torque_at_start.expect("never broke away");
-    assert!((t - breakaway).abs() < 0.1, "broke away at {t} N·m, expected {breakaway}");
+    assert!(
+        (t - breakaway).abs() < 0.1,
+        "broke away at {t} N·m, expected {breakaway}"
+    );
 }
 
 #[test]
@@ -242,7 +288,10 @@ fn sensors_quantise_encoders_and_pressures() {
     let res = 2.0 * std::f64::consts::PI / 65536.0;
     assert!((m.q_act_rad / res - (m.q_act_rad / res).round()).abs() < 1e-6);
     assert!((m.q_act_rad - o.q_act_rad).abs() <= 0.5 * res + 1e-15);
-    assert!((m.chamber_pressure_a_pa / 1000.0 - (m.chamber_pressure_a_pa / 1000.0).round()).abs() < 1e-9);
+    assert!(
+        (m.chamber_pressure_a_pa / 1000.0 - (m.chamber_pressure_a_pa / 1000.0).round()).abs()
+            < 1e-9
+    );
     assert!((m.chamber_pressure_a_pa - o.chamber_pressure_a_pa).abs() <= 500.0 + 1e-6);
     assert!((m.torque_spring_nm - 250.0 * (m.q_act_rad - m.q_load_rad)).abs() < 1e-12);
 }
@@ -257,10 +306,24 @@ fn reference_parameter_file_loads_into_the_defaults() {
 
 #[test]
 fn unknown_or_mistyped_parameters_in_a_file_are_refused() {
-    let file = limbact_params::ParamsFile::parse("plant_sim:\n  ros__parameters:\n    valve: {underlap: [1, 2, 3, 4]}\n", "x.yaml").unwrap();
-    let e = file.deserialize_node::<PlantParams>("/plant_sim").unwrap_err().to_string();
+    let file = limbact_params::ParamsFile::parse(
+        "plant_sim:\n  ros__parameters:\n    valve: {underlap: [1, 2, 3, 4]}\n",
+        "x.yaml",
+    )
+    .unwrap();
+    let e = file
+        .deserialize_node::<PlantParams>("/plant_sim")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("x.yaml") && e.contains("underlap"), "{e}");
-    let file = limbact_params::ParamsFile::parse("plant_sim:\n  ros__parameters:\n    supply_pressure_pa: high\n", "x.yaml").unwrap();
-    let e = file.deserialize_node::<PlantParams>("/plant_sim").unwrap_err().to_string();
+    let file = limbact_params::ParamsFile::parse(
+        "plant_sim:\n  ros__parameters:\n    supply_pressure_pa: high\n",
+        "x.yaml",
+    )
+    .unwrap();
+    let e = file
+        .deserialize_node::<PlantParams>("/plant_sim")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("supply_pressure_pa"), "{e}");
 }

@@ -22,19 +22,32 @@ use serde::de::DeserializeOwned;
 use serde_yaml::{Mapping, Value};
 use std::path::{Path, PathBuf};
 
+mod typed;
+pub use typed::{flatten, ParamValue};
+
 /// The key under a node name that holds its parameters.
 pub const ROS_PARAMETERS_KEY: &str = "ros__parameters";
 
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsError {
     #[error("{path}: cannot read parameter file: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: not valid YAML: {source}")]
-    Yaml { path: PathBuf, source: serde_yaml::Error },
+    Yaml {
+        path: PathBuf,
+        source: serde_yaml::Error,
+    },
     #[error("{path}: {what}")]
     Format { path: PathBuf, what: String },
     #[error("{path}: parameters of node '{node}': {reason}")]
-    Invalid { path: PathBuf, node: String, reason: String },
+    Invalid {
+        path: PathBuf,
+        node: String,
+        reason: String,
+    },
 }
 
 /// One parsed parameter file.
@@ -49,26 +62,43 @@ impl ParamsFile {
     /// Reads and checks the overall shape of a parameter file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ParamsError> {
         let path = path.as_ref().to_path_buf();
-        let text = std::fs::read_to_string(&path).map_err(|source| ParamsError::Read { path: path.clone(), source })?;
+        let text = std::fs::read_to_string(&path).map_err(|source| ParamsError::Read {
+            path: path.clone(),
+            source,
+        })?;
         Self::parse(&text, path)
     }
 
     /// Parses the text of a parameter file; `path` is only used in error messages.
     pub fn parse(text: &str, path: impl Into<PathBuf>) -> Result<Self, ParamsError> {
         let path = path.into();
-        let root: Value = serde_yaml::from_str(text).map_err(|source| ParamsError::Yaml { path: path.clone(), source })?;
+        let root: Value = serde_yaml::from_str(text).map_err(|source| ParamsError::Yaml {
+            path: path.clone(),
+            source,
+        })?;
         let root = match root {
             Value::Mapping(m) => m,
             Value::Null => Mapping::new(),
-            _ => return Err(ParamsError::Format { path, what: "top level must be a mapping of node names".into() }),
+            _ => {
+                return Err(ParamsError::Format {
+                    path,
+                    what: "top level must be a mapping of node names".into(),
+                })
+            }
         };
         let mut sections = Vec::new();
         for (key, body) in root {
             let Value::String(node) = key else {
-                return Err(ParamsError::Format { path, what: format!("node name {key:?} is not a string") });
+                return Err(ParamsError::Format {
+                    path,
+                    what: format!("node name {key:?} is not a string"),
+                });
             };
             let Value::Mapping(body) = body else {
-                return Err(ParamsError::Format { path, what: format!("'{node}' must be a mapping holding '{ROS_PARAMETERS_KEY}'") });
+                return Err(ParamsError::Format {
+                    path,
+                    what: format!("'{node}' must be a mapping holding '{ROS_PARAMETERS_KEY}'"),
+                });
             };
             let mut params = None;
             for (k, v) in body {
@@ -86,7 +116,10 @@ impl ParamsFile {
                     }
                 }
             }
-            let params = params.ok_or_else(|| ParamsError::Format { path: path.clone(), what: format!("'{node}' has no '{ROS_PARAMETERS_KEY}'") })?;
+            let params = params.ok_or_else(|| ParamsError::Format {
+                path: path.clone(),
+                what: format!("'{node}' has no '{ROS_PARAMETERS_KEY}'"),
+            })?;
             sections.push((absolute_node_pattern(&node), params));
         }
         Ok(Self { path, sections })
@@ -115,7 +148,9 @@ impl ParamsFile {
 
     /// True when at least one section of the file applies to `fq_node`.
     pub fn applies_to(&self, fq_node: &str) -> bool {
-        self.sections.iter().any(|(p, _)| node_pattern_matches(p, fq_node))
+        self.sections
+            .iter()
+            .any(|(p, _)| node_pattern_matches(p, fq_node))
     }
 
     /// Deserializes the merged parameters of `fq_node` into `T` (missing keys take `T`'s serde defaults).
@@ -215,7 +250,16 @@ plant_sim:
         let ns = f.for_node("/elbow/plant_sim");
         assert_eq!(ns.get("supply_pressure_pa").unwrap().as_f64(), Some(8.0e6));
         // the relative key means /plant_sim, so it does not reach the namespaced node
-        assert_eq!(ns.get("valve").unwrap().as_mapping().unwrap().get("gain_m_per_v").unwrap().as_f64(), Some(1.0));
+        assert_eq!(
+            ns.get("valve")
+                .unwrap()
+                .as_mapping()
+                .unwrap()
+                .get("gain_m_per_v")
+                .unwrap()
+                .as_f64(),
+            Some(1.0)
+        );
     }
 
     #[test]
@@ -230,13 +274,24 @@ plant_sim:
 
     #[test]
     fn malformed_files_are_refused_with_the_reason() {
-        let e = ParamsFile::parse("plant_sim: {parameters: {}}", "bad.yaml").unwrap_err().to_string();
-        assert!(e.contains("bad.yaml") && e.contains("unexpected key") && e.contains("parameters"), "{e}");
-        let e = ParamsFile::parse("plant_sim: 3", "bad.yaml").unwrap_err().to_string();
+        let e = ParamsFile::parse("plant_sim: {parameters: {}}", "bad.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("bad.yaml") && e.contains("unexpected key") && e.contains("parameters"),
+            "{e}"
+        );
+        let e = ParamsFile::parse("plant_sim: 3", "bad.yaml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("must be a mapping"), "{e}");
-        let e = ParamsFile::parse("plant_sim: {ros__parameters: [1]}", "bad.yaml").unwrap_err().to_string();
+        let e = ParamsFile::parse("plant_sim: {ros__parameters: [1]}", "bad.yaml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("must be a mapping"), "{e}");
-        let e = ParamsFile::parse("a: [", "bad.yaml").unwrap_err().to_string();
+        let e = ParamsFile::parse("a: [", "bad.yaml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not valid YAML"), "{e}");
     }
 }

@@ -1,0 +1,185 @@
+//! Position control of q_load: the paper's structures and the cascades that make them work.
+//!
+//! - `seha_pi`: the paper's PI on q_load through the SEHA (Fig. 6), output straight to the valve.
+//!   The valve acts as a velocity source, which leaves the spring/load mode undamped: kept as the
+//!   paper's baseline.
+//! - `seha_cascade`: PID on q_load → torque reference → SEHA torque PI.
+//! - `mb_cascade`: PID on q_load → torque reference → MB torque loop (Fig. 7). Over the linearised
+//!   MB plant the load is a double integrator, so the paper's PI gets a D term on the measurement
+//!   (velocity feedback); with `d = 0` it is exactly the paper's PI.
+
+use crate::feedback::{JointFeedback, LoopState};
+use crate::pid::{GainError, Pid, PidGains};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PositionMode {
+    SehaPi,
+    SehaCascade,
+    MbCascade,
+}
+
+impl std::str::FromStr for PositionMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "seha_pi" => Ok(Self::SehaPi),
+            "seha_cascade" => Ok(Self::SehaCascade),
+            "mb_cascade" => Ok(Self::MbCascade),
+            _ => Err(format!(
+                "position controller mode must be seha_pi, seha_cascade or mb_cascade, not '{s}'"
+            )),
+        }
+    }
+}
+
+/// `params/position_controller.yaml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PositionControllerParams {
+    pub mode: PositionMode,
+    pub period_s: f64,
+    /// valve command from position error: p in V/rad, i in V/(rad·s), clamps in V
+    pub seha_pi: PidGains,
+    /// torque reference: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
+    pub seha_cascade: PidGains,
+    /// torque reference: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
+    pub mb_cascade: PidGains,
+}
+
+impl Default for PositionControllerParams {
+    fn default() -> Self {
+        Self {
+            mode: PositionMode::MbCascade,
+            period_s: 1.0e-3,
+            seha_pi: PidGains {
+                p: 6.0,
+                i: 1.0,
+                u_clamp_max: 10.0,
+                u_clamp_min: -10.0,
+                ..PidGains::default()
+            },
+            seha_cascade: PidGains {
+                p: 200.0,
+                i: 0.0,
+                d: 5.0,
+                u_clamp_max: 60.0,
+                u_clamp_min: -60.0,
+                ..PidGains::default()
+            },
+            mb_cascade: PidGains {
+                p: 200.0,
+                i: 500.0,
+                d: 10.0,
+                u_clamp_max: 60.0,
+                u_clamp_min: -60.0,
+                ..PidGains::default()
+            },
+        }
+    }
+}
+
+impl PositionControllerParams {
+    pub fn validate(&self) -> Result<(), GainError> {
+        if !(self.period_s.is_finite() && self.period_s > 0.0) {
+            return Err(GainError {
+                field: "period_s".into(),
+                reason: format!("must be finite and > 0, got {}", self.period_s),
+            });
+        }
+        self.seha_pi.validate("seha_pi")?;
+        self.seha_cascade.validate("seha_cascade")?;
+        self.mb_cascade.validate("mb_cascade")
+    }
+}
+
+/// What the position loop sends on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PositionCommand {
+    /// straight to the valve (seha_pi), V
+    Valve { u_v: f64 },
+    /// to the torque loop (cascades); the rate is the backward difference of the reference
+    Torque { torque_nm: f64, rate_nm_s: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub struct PositionController {
+    params: PositionControllerParams,
+    pid: Pid,
+    previous_torque_nm: Option<f64>,
+}
+
+impl PositionController {
+    pub fn new(params: PositionControllerParams) -> Result<Self, GainError> {
+        params.validate()?;
+        let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s);
+        Ok(Self {
+            params,
+            pid,
+            previous_torque_nm: None,
+        })
+    }
+
+    fn gains_of(p: &PositionControllerParams) -> &PidGains {
+        match p.mode {
+            PositionMode::SehaPi => &p.seha_pi,
+            PositionMode::SehaCascade => &p.seha_cascade,
+            PositionMode::MbCascade => &p.mb_cascade,
+        }
+    }
+
+    pub fn params(&self) -> &PositionControllerParams {
+        &self.params
+    }
+
+    pub fn mode(&self) -> PositionMode {
+        self.params.mode
+    }
+
+    /// Gains take effect at the next sample; a mode change resets the integrator.
+    pub fn set_params(&mut self, params: PositionControllerParams) -> Result<(), GainError> {
+        params.validate()?;
+        if params.period_s != self.params.period_s {
+            return Err(GainError {
+                field: "period_s".into(),
+                reason: "is read-only once the controller runs".into(),
+            });
+        }
+        let mode_changed = params.mode != self.params.mode;
+        self.pid.set_gains(Self::gains_of(&params).clone());
+        self.params = params;
+        if mode_changed {
+            self.reset();
+        }
+        Ok(())
+    }
+
+    pub fn reset(&mut self) {
+        self.pid.reset();
+        self.previous_torque_nm = None;
+    }
+
+    pub fn update(
+        &mut self,
+        position_reference_rad: f64,
+        fb: &JointFeedback,
+    ) -> (PositionCommand, LoopState) {
+        let terms = self.pid.update(position_reference_rad, fb.q_load_rad, 0.0);
+        let state = LoopState::from_terms(position_reference_rad, fb.q_load_rad, &terms);
+        let command = match self.params.mode {
+            PositionMode::SehaPi => PositionCommand::Valve { u_v: terms.output },
+            PositionMode::SehaCascade | PositionMode::MbCascade => {
+                let rate = self
+                    .previous_torque_nm
+                    .map_or(0.0, |prev| (terms.output - prev) / self.params.period_s);
+                self.previous_torque_nm = Some(terms.output);
+                PositionCommand::Torque {
+                    torque_nm: terms.output,
+                    rate_nm_s: rate,
+                }
+            }
+        };
+        (command, state)
+    }
+}

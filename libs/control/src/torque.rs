@@ -1,0 +1,146 @@
+//! The torque controller: SEHA PI on the spring deflection, or the MB controller.
+
+use crate::feedback::{JointFeedback, LoopState};
+use crate::mb::{MbParams, MbTorqueController};
+use crate::pid::{GainError, Pid, PidGains};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TorqueMode {
+    /// PI on the spring torque k·(q_act − q_load) of the SEHA (Fig. 3)
+    SehaPi,
+    /// model-based, eq. 19 (rigid actuator)
+    Mb,
+}
+
+impl std::str::FromStr for TorqueMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "seha_pi" => Ok(Self::SehaPi),
+            "mb" => Ok(Self::Mb),
+            _ => Err(format!(
+                "torque controller mode must be 'seha_pi' or 'mb', not '{s}'"
+            )),
+        }
+    }
+}
+
+/// `params/torque_controller.yaml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TorqueControllerParams {
+    pub mode: TorqueMode,
+    /// controller period T
+    pub period_s: f64,
+    /// p in V/(N·m), i in V/(N·m·s), clamps in V
+    pub seha_pi: PidGains,
+    pub mb: MbParams,
+}
+
+impl Default for TorqueControllerParams {
+    fn default() -> Self {
+        Self {
+            mode: TorqueMode::Mb,
+            period_s: 1.0e-3,
+            seha_pi: PidGains {
+                p: 0.5,
+                i: 5.0,
+                u_clamp_max: 10.0,
+                u_clamp_min: -10.0,
+                ..PidGains::default()
+            },
+            mb: MbParams::default(),
+        }
+    }
+}
+
+impl TorqueControllerParams {
+    pub fn validate(&self) -> Result<(), GainError> {
+        if !(self.period_s.is_finite() && self.period_s > 0.0) {
+            return Err(GainError {
+                field: "period_s".into(),
+                reason: format!("must be finite and > 0, got {}", self.period_s),
+            });
+        }
+        self.seha_pi.validate("seha_pi")?;
+        self.mb.validate("mb")
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct TorqueController {
+    params: TorqueControllerParams,
+    seha: Pid,
+    mb: MbTorqueController,
+}
+
+impl TorqueController {
+    pub fn new(params: TorqueControllerParams) -> Result<Self, GainError> {
+        params.validate()?;
+        Ok(Self {
+            seha: Pid::new(params.seha_pi.clone(), params.period_s),
+            mb: MbTorqueController::new(params.mb.clone(), params.period_s),
+            params,
+        })
+    }
+
+    pub fn params(&self) -> &TorqueControllerParams {
+        &self.params
+    }
+
+    pub fn mode(&self) -> TorqueMode {
+        self.params.mode
+    }
+
+    /// New gains take effect at the next sample. A mode change resets both loops' integrators
+    /// (bumpless in the sense that no stale integral of the other loop is carried over). The period
+    /// is fixed at construction.
+    pub fn set_params(&mut self, params: TorqueControllerParams) -> Result<(), GainError> {
+        params.validate()?;
+        if params.period_s != self.params.period_s {
+            return Err(GainError {
+                field: "period_s".into(),
+                reason: "is read-only once the controller runs".into(),
+            });
+        }
+        let mode_changed = params.mode != self.params.mode;
+        self.seha.set_gains(params.seha_pi.clone());
+        self.mb.set_params(params.mb.clone());
+        self.params = params;
+        if mode_changed {
+            self.reset();
+        }
+        Ok(())
+    }
+
+    pub fn reset(&mut self) {
+        self.seha.reset();
+        self.mb.reset();
+    }
+
+    /// One sample: the valve command (V) and the loop state. The SEHA loop reports N·m, the MB loop
+    /// pressure difference (Pa) and its ΔṖ demand terms (Pa/s).
+    pub fn update(
+        &mut self,
+        torque_reference_nm: f64,
+        torque_reference_rate_nm_s: f64,
+        fb: &JointFeedback,
+    ) -> (f64, LoopState) {
+        match self.params.mode {
+            TorqueMode::SehaPi => {
+                let t = self
+                    .seha
+                    .update(torque_reference_nm, fb.torque_spring_nm, 0.0);
+                (
+                    t.output,
+                    LoopState::from_terms(torque_reference_nm, fb.torque_spring_nm, &t),
+                )
+            }
+            TorqueMode::Mb => self
+                .mb
+                .update(torque_reference_nm, torque_reference_rate_nm_s, fb),
+        }
+    }
+}

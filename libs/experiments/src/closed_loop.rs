@@ -1,0 +1,295 @@
+//! The closed loop in one process: plant → sensors → (position loop) → torque loop → valve, one
+//! controller period at a time, zero-order hold on the valve command. The node graph runs the same
+//! sequence over DDS; in lockstep it must give the same numbers.
+
+use crate::matrix::{ControllerFamily, ExperimentSpec, LoopKind};
+use crate::metrics::{chirp_bode, rms_error, step_metrics, BodePoint, StepMetrics};
+use crate::reference::Reference;
+use limbact_control::{
+    GainError, JointFeedback, LoopState, PositionCommand, PositionController,
+    PositionControllerParams, TorqueController, TorqueControllerParams, TorqueMode,
+};
+use limbact_hydraulics::{
+    LoadCondition, Measurement, Mechanics, Plant, PlantError, PlantOutputs, PlantParams,
+};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, thiserror::Error)]
+pub enum LoopError {
+    #[error("plant: {0}")]
+    Plant(#[from] PlantError),
+    #[error("controller parameter {0}")]
+    Gains(#[from] GainError),
+    #[error("{0}")]
+    Setup(String),
+}
+
+/// Plant and controller parameters for a whole study (the contents of `params/`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Setup {
+    pub plant: PlantParams,
+    pub torque: TorqueControllerParams,
+    pub position: PositionControllerParams,
+}
+
+impl Setup {
+    /// The configuration an experiment needs: mechanics and load condition of the plant, modes of the
+    /// controllers (gains untouched).
+    pub fn for_experiment(&self, spec: &ExperimentSpec) -> Setup {
+        let mut s = self.clone();
+        s.plant.mechanics = match spec.controller {
+            ControllerFamily::Seha => Mechanics::Seha,
+            ControllerFamily::Mb => Mechanics::Rigid,
+        };
+        s.plant.load = match spec.loop_kind {
+            LoopKind::Torque => LoadCondition::Blocked,
+            LoopKind::Position => LoadCondition::Free,
+        };
+        s.torque.mode = match spec.controller {
+            ControllerFamily::Seha => TorqueMode::SehaPi,
+            ControllerFamily::Mb => TorqueMode::Mb,
+        };
+        s.position.mode = spec.position_mode;
+        s
+    }
+
+    /// Loads `plant_sim`, `torque_controller` and `position_controller` sections from parameter files
+    /// (later files win); a node with no section keeps the reference values.
+    pub fn load(files: &[limbact_params::ParamsFile]) -> Result<Setup, LoopError> {
+        let names: Vec<String> = files
+            .iter()
+            .map(|f| f.path().display().to_string())
+            .collect();
+        let names = names.join(", ");
+        fn section<T: serde::de::DeserializeOwned>(
+            files: &[limbact_params::ParamsFile],
+            names: &str,
+            node: &str,
+        ) -> Result<T, LoopError> {
+            limbact_params::deserialize_mapping(limbact_params::merged_for_node(
+                files,
+                &format!("/{node}"),
+            ))
+            .map_err(|e| LoopError::Setup(format!("{names}: {node}: {e}")))
+        }
+        let plant: PlantParams = section(files, &names, "plant_sim")?;
+        let torque: TorqueControllerParams = section(files, &names, "torque_controller")?;
+        let position: PositionControllerParams = section(files, &names, "position_controller")?;
+        plant
+            .validate()
+            .map_err(|e| LoopError::Setup(format!("{names}: plant_sim: {e}")))?;
+        torque
+            .validate()
+            .map_err(|e| LoopError::Setup(format!("{names}: torque_controller: {e}")))?;
+        position
+            .validate()
+            .map_err(|e| LoopError::Setup(format!("{names}: position_controller: {e}")))?;
+        Ok(Setup {
+            plant,
+            torque,
+            position,
+        })
+    }
+}
+
+/// Sensor values in the form the controllers take.
+pub fn feedback_from(m: &Measurement) -> JointFeedback {
+    JointFeedback {
+        q_act_rad: m.q_act_rad,
+        qd_act_rad_s: m.qd_act_rad_s,
+        q_load_rad: m.q_load_rad,
+        qd_load_rad_s: m.qd_load_rad_s,
+        chamber_pressure_a_pa: m.chamber_pressure_a_pa,
+        chamber_pressure_b_pa: m.chamber_pressure_b_pa,
+        torque_spring_nm: m.torque_spring_nm,
+    }
+}
+
+/// Everything about one controller period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub time_s: f64,
+    pub reference: f64,
+    pub reference_rate: f64,
+    /// the torque reference given to the torque loop (the chirp, or the position loop's output)
+    pub torque_reference_nm: f64,
+    /// valve command sent for this period
+    pub u_v: f64,
+    pub measured: Measurement,
+    pub truth: PlantOutputs,
+    pub torque_loop: LoopState,
+    pub position_loop: Option<LoopState>,
+}
+
+/// The signal the metrics judge: spring torque (SEHA) or V_r·ΔP (MB) in torque experiments, q_load in
+/// position experiments; true values, not quantised.
+pub fn judged_output(spec: &ExperimentSpec, s: &Sample) -> f64 {
+    match (spec.loop_kind, spec.controller) {
+        (LoopKind::Torque, ControllerFamily::Seha) => s.truth.torque_spring_nm,
+        (LoopKind::Torque, ControllerFamily::Mb) => s.truth.torque_act_nm,
+        (LoopKind::Position, _) => s.truth.q_load_rad,
+    }
+}
+
+/// The controllers of one run, wired as the experiment needs.
+pub struct ClosedLoop {
+    pub plant: Plant,
+    pub torque: TorqueController,
+    pub position: Option<PositionController>,
+    period_s: f64,
+    periods: u64,
+}
+
+impl ClosedLoop {
+    pub fn new(setup: &Setup, loop_kind: LoopKind) -> Result<Self, LoopError> {
+        if setup.torque.period_s != setup.position.period_s {
+            return Err(LoopError::Setup(format!(
+                "torque and position controller periods differ: {} vs {} s",
+                setup.torque.period_s, setup.position.period_s
+            )));
+        }
+        Ok(Self {
+            plant: Plant::new(setup.plant.clone())?,
+            torque: TorqueController::new(setup.torque.clone())?,
+            position: match loop_kind {
+                LoopKind::Torque => None,
+                LoopKind::Position => Some(PositionController::new(setup.position.clone())?),
+            },
+            period_s: setup.torque.period_s,
+            periods: 0,
+        })
+    }
+
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// One period: measure, compute the commands, hold the valve command over the period.
+    pub fn step(&mut self, reference: f64, reference_rate: f64) -> Result<Sample, LoopError> {
+        let time_s = self.periods as f64 * self.period_s;
+        let measured = self.plant.measure();
+        let truth = self.plant.outputs();
+        let fb = feedback_from(&measured);
+        let (u_v, torque_reference_nm, torque_loop, position_loop) = match &mut self.position {
+            None => {
+                let (u, st) = self.torque.update(reference, reference_rate, &fb);
+                (u, reference, st, None)
+            }
+            Some(pos) => {
+                let (cmd, pst) = pos.update(reference, &fb);
+                match cmd {
+                    PositionCommand::Valve { u_v } => (u_v, 0.0, LoopState::default(), Some(pst)),
+                    PositionCommand::Torque {
+                        torque_nm,
+                        rate_nm_s,
+                    } => {
+                        let (u, st) = self.torque.update(torque_nm, rate_nm_s, &fb);
+                        (u, torque_nm, st, Some(pst))
+                    }
+                }
+            }
+        };
+        self.plant.advance(u_v, self.period_s)?;
+        self.periods += 1;
+        Ok(Sample {
+            time_s,
+            reference,
+            reference_rate,
+            torque_reference_nm,
+            u_v,
+            measured,
+            truth,
+            torque_loop,
+            position_loop,
+        })
+    }
+}
+
+/// Metrics of one experiment, in the shape of `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExperimentResult {
+    pub id: String,
+    #[serde(rename = "loop")]
+    pub loop_kind: LoopKind,
+    pub controller: ControllerFamily,
+    pub amplitude: f64,
+    #[serde(flatten)]
+    pub metrics: ResultMetrics,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ResultMetrics {
+    Torque {
+        rms_error: f64,
+        bode: Vec<BodePoint>,
+    },
+    Position(StepMetrics),
+}
+
+/// A finished run: every period's sample and the metrics.
+pub struct RunRecord {
+    pub spec: ExperimentSpec,
+    pub samples: Vec<Sample>,
+    pub result: ExperimentResult,
+}
+
+/// Number of controller periods in an experiment.
+pub fn period_count(spec: &ExperimentSpec, period_s: f64) -> usize {
+    (spec.duration_s / period_s).round() as usize
+}
+
+/// Computes the metrics of a recorded run (shared with the scenario node).
+pub fn evaluate(
+    spec: &ExperimentSpec,
+    times: &[f64],
+    reference: &[f64],
+    output: &[f64],
+) -> ExperimentResult {
+    let metrics = match spec.reference {
+        Reference::Chirp(c) => ResultMetrics::Torque {
+            rms_error: rms_error(reference, output),
+            bode: chirp_bode(times, reference, output, &c, &spec.bode_frequencies_hz),
+        },
+        Reference::Step(s) => {
+            ResultMetrics::Position(step_metrics(times, output, s.amplitude, s.start_s))
+        }
+    };
+    ExperimentResult {
+        id: spec.id.clone(),
+        loop_kind: spec.loop_kind,
+        controller: spec.controller,
+        amplitude: spec.amplitude,
+        metrics,
+    }
+}
+
+/// Runs one experiment of the matrix in-process. `on_progress(done, total)` is called every 100
+/// periods.
+pub fn run_experiment(
+    spec: &ExperimentSpec,
+    setup: &Setup,
+    mut on_progress: impl FnMut(usize, usize),
+) -> Result<RunRecord, LoopError> {
+    let setup = setup.for_experiment(spec);
+    let mut cl = ClosedLoop::new(&setup, spec.loop_kind)?;
+    let n = period_count(spec, cl.period_s());
+    let mut samples = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = k as f64 * cl.period_s();
+        let s = cl.step(spec.reference.value(t), spec.reference.rate(t))?;
+        samples.push(s);
+        if k % 100 == 99 {
+            on_progress(k + 1, n);
+        }
+    }
+    let times: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
+    let reference: Vec<f64> = samples.iter().map(|s| s.reference).collect();
+    let output: Vec<f64> = samples.iter().map(|s| judged_output(spec, s)).collect();
+    let result = evaluate(spec, &times, &reference, &output);
+    Ok(RunRecord {
+        spec: spec.clone(),
+        samples,
+        result,
+    })
+}

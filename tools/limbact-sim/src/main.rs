@@ -1,0 +1,259 @@
+//! `limbact-sim`: the offline runner. No DDS: the closed loop runs in this process.
+//!
+//! ```text
+//! limbact-sim experiment --id T-MB-50 [--params FILE]... --out DIR
+//! limbact-sim experiment --id all --out DIR
+//! limbact-sim replay --params FILE --mechanics seha|rigid --load free|blocked \
+//!                    --input IN.csv --output OUT.csv [--compare MEASURED.csv]
+//! ```
+
+mod replay;
+mod table;
+mod tune;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use limbact_experiments::{run_experiment, MatrixConfig, Setup};
+use limbact_hydraulics::{LoadCondition, Mechanics};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "limbact-sim",
+    version,
+    about = "Offline runner of the Limbact elbow model and controllers (no DDS)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one experiment of the matrix (or `all`) with the closed loop in-process.
+    Experiment {
+        /// experiment id (T-SEHA-5 … P-MB-200) or `all`
+        #[arg(long)]
+        id: String,
+        /// ROS 2 parameter files (plant_sim, torque_controller, position_controller sections); later files win.
+        /// Without any, the reference parameters (= params/*.yaml) are used.
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// output folder (created)
+        #[arg(long)]
+        out: PathBuf,
+        /// chirp length in seconds (default 10)
+        #[arg(long)]
+        chirp_duration: Option<f64>,
+        /// position structure of the SEHA column: seha_pi (the paper's) or seha_cascade
+        #[arg(long, default_value = "seha_pi")]
+        seha_position_mode: limbact_control::PositionMode,
+    },
+    /// Grid-search gains on one experiment (how the gains in params/ were found).
+    Tune {
+        #[arg(long)]
+        id: String,
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// NAME=V1,V2,… with NAME a dotted field of the setup, e.g. torque.mb.pressure_pi.p (repeatable)
+        #[arg(long = "set", required = true)]
+        set: Vec<String>,
+        /// position steps: candidates above this overshoot ratio rank last
+        #[arg(long, default_value_t = 1.2)]
+        max_overshoot: f64,
+        #[arg(long)]
+        chirp_duration: Option<f64>,
+        #[arg(long, default_value = "seha_pi")]
+        seha_position_mode: limbact_control::PositionMode,
+    },
+    /// Run the plant open loop on a recorded valve input.
+    Replay {
+        /// parameter file with a plant_sim section
+        #[arg(long = "params")]
+        params: Option<PathBuf>,
+        #[arg(long)]
+        mechanics: Mechanics,
+        #[arg(long)]
+        load: LoadCondition,
+        /// CSV with header and columns t,u (s, V); u is held between rows
+        #[arg(long)]
+        input: PathBuf,
+        /// CSV written with one row per input row
+        #[arg(long)]
+        output: PathBuf,
+        /// measured CSV (any subset of the output columns) to compare with: RMS error and VAF per signal
+        #[arg(long)]
+        compare: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Experiment {
+            id,
+            params,
+            out,
+            chirp_duration,
+            seha_position_mode,
+        } => experiment(
+            &id,
+            &params,
+            &out,
+            matrix_config(chirp_duration, seha_position_mode),
+        ),
+        Command::Tune {
+            id,
+            params,
+            set,
+            max_overshoot,
+            chirp_duration,
+            seha_position_mode,
+        } => tune_cmd(
+            &id,
+            &params,
+            &set,
+            max_overshoot,
+            matrix_config(chirp_duration, seha_position_mode),
+        ),
+        Command::Replay {
+            params,
+            mechanics,
+            load,
+            input,
+            output,
+            compare,
+        } => replay::run(
+            params.as_deref(),
+            mechanics,
+            load,
+            &input,
+            &output,
+            compare.as_deref(),
+        ),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("limbact-sim: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+pub fn load_setup(params: &[PathBuf]) -> Result<Setup, String> {
+    let files = params
+        .iter()
+        .map(limbact_params::ParamsFile::load)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
+    Setup::load(&files).map_err(|e| e.to_string())
+}
+
+fn tune_cmd(
+    id: &str,
+    params: &[PathBuf],
+    set: &[String],
+    max_overshoot: f64,
+    matrix: Result<MatrixConfig, String>,
+) -> Result<(), String> {
+    let setup = load_setup(params)?;
+    let matrix = matrix?;
+    let spec = matrix
+        .find(id)
+        .ok_or_else(|| format!("unknown experiment id '{id}'"))?;
+    let axes = set
+        .iter()
+        .map(|s| tune::parse_axis(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    print!("{}", tune::run(&spec, &setup, &axes, max_overshoot)?);
+    Ok(())
+}
+
+fn matrix_config(
+    chirp_duration: Option<f64>,
+    seha_position_mode: limbact_control::PositionMode,
+) -> Result<MatrixConfig, String> {
+    if seha_position_mode == limbact_control::PositionMode::MbCascade {
+        return Err("--seha-position-mode must be seha_pi or seha_cascade".into());
+    }
+    let mut matrix = MatrixConfig {
+        seha_position_mode,
+        ..MatrixConfig::default()
+    };
+    if let Some(d) = chirp_duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!("--chirp-duration must be > 0 s, got {d}"));
+        }
+        matrix.chirp_duration_s = d;
+    }
+    Ok(matrix)
+}
+
+fn experiment(
+    id: &str,
+    params: &[PathBuf],
+    out: &Path,
+    matrix: Result<MatrixConfig, String>,
+) -> Result<(), String> {
+    let setup = load_setup(params)?;
+    let matrix = matrix?;
+    let specs = if id == "all" {
+        matrix.experiments()
+    } else {
+        let ids: Vec<String> = matrix.experiments().into_iter().map(|e| e.id).collect();
+        vec![matrix.find(id).ok_or_else(|| {
+            format!(
+                "unknown experiment id '{id}'; known: all, {}",
+                ids.join(", ")
+            )
+        })?]
+    };
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+    let total_periods: u64 = specs
+        .iter()
+        .map(|s| (s.duration_s / setup.torque.period_s).round() as u64)
+        .sum();
+    let bar = ProgressBar::new(total_periods);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:40}] {percent:>3}% {msg} ({elapsed})")
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> "),
+    );
+    let mut results = Vec::new();
+    let mut done_before = 0u64;
+    for spec in &specs {
+        bar.set_message(spec.id.clone());
+        let run = run_experiment(spec, &setup, |done, _| {
+            bar.set_position(done_before + done as u64)
+        })
+        .map_err(|e| format!("{}: {e}", spec.id))?;
+        done_before += run.samples.len() as u64;
+        bar.set_position(done_before);
+        let dir = out.join(&spec.id);
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let csv_path = dir.join("signals.csv");
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?,
+        );
+        limbact_experiments::record::write_csv(&run, &mut f)
+            .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+        let metrics_path = dir.join("metrics.json");
+        let json = serde_json::to_string_pretty(&run.result).map_err(|e| e.to_string())?;
+        std::fs::write(&metrics_path, json + "\n")
+            .map_err(|e| format!("{}: {e}", metrics_path.display()))?;
+        results.push(run.result);
+    }
+    bar.finish_and_clear();
+    let all = serde_json::json!({ "params": setup, "experiments": results });
+    let path = out.join("metrics.json");
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&all).map_err(|e| e.to_string())? + "\n",
+    )
+    .map_err(|e| format!("{}: {e}", path.display()))?;
+    print!("{}", table::render(&results));
+    println!("results in {}", out.display());
+    Ok(())
+}

@@ -1,0 +1,131 @@
+//! `limbact-sim tune`: grid search of gains on one experiment, the way the gains in `params/` were
+//! found (each controller tuned once, at the largest amplitude, as the paper did).
+//!
+//! `--set torque.mb.pressure_pi.p=20,40,80 --set torque.mb.pressure_pi.i=0,500` runs every
+//! combination and prints them ranked by the RMS tracking error of the judged output (for steps,
+//! candidates with an overshoot ratio above `--max-overshoot` or that never settle are ranked last).
+
+use limbact_experiments::{run_experiment, ExperimentResult, ExperimentSpec, ResultMetrics, Setup};
+
+/// Sets one dotted field (`torque.mb.pressure_pi.p`) of the setup, through its serde form.
+pub fn set_field(setup: &Setup, path: &str, value: f64) -> Result<Setup, String> {
+    let mut v = serde_json::to_value(setup).map_err(|e| e.to_string())?;
+    let mut node = &mut v;
+    for part in path.split('.') {
+        node = node
+            .get_mut(part)
+            .ok_or_else(|| format!("--set {path}: no parameter '{part}' here"))?;
+    }
+    if !node.is_number() {
+        return Err(format!("--set {path}: not a numeric parameter"));
+    }
+    *node = serde_json::json!(value);
+    serde_json::from_value(v).map_err(|e| format!("--set {path}={value}: {e}"))
+}
+
+pub struct Axis {
+    pub path: String,
+    pub values: Vec<f64>,
+}
+
+pub fn parse_axis(s: &str) -> Result<Axis, String> {
+    let (path, list) = s
+        .split_once('=')
+        .ok_or_else(|| format!("--set '{s}': expected NAME=V1,V2,…"))?;
+    let values = list
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("--set '{s}': '{x}' is not a number"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    if values.is_empty() {
+        return Err(format!("--set '{s}': no values"));
+    }
+    Ok(Axis {
+        path: path.to_string(),
+        values,
+    })
+}
+
+fn cost(r: &ExperimentResult, rms: f64, max_overshoot: f64) -> f64 {
+    match &r.metrics {
+        ResultMetrics::Torque { .. } => rms,
+        ResultMetrics::Position(m) => {
+            if m.overshoot_ratio > max_overshoot || m.settling_time_s.is_none() {
+                1.0e6 + rms
+            } else {
+                rms
+            }
+        }
+    }
+}
+
+pub fn run(
+    spec: &ExperimentSpec,
+    base: &Setup,
+    axes: &[Axis],
+    max_overshoot: f64,
+) -> Result<String, String> {
+    let mut combos: Vec<Vec<f64>> = vec![vec![]];
+    for a in axes {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| a.values.iter().map(move |v| [c.clone(), vec![*v]].concat()))
+            .collect();
+    }
+    let mut rows = Vec::new();
+    for combo in &combos {
+        let mut setup = base.clone();
+        for (a, v) in axes.iter().zip(combo) {
+            setup = set_field(&setup, &a.path, *v)?;
+        }
+        if let Err(e) = setup
+            .torque
+            .validate()
+            .and_then(|_| setup.position.validate())
+        {
+            return Err(format!("{combo:?}: {e}"));
+        }
+        let run = run_experiment(spec, &setup, |_, _| {}).map_err(|e| e.to_string())?;
+        let reference: Vec<f64> = run.samples.iter().map(|s| s.reference).collect();
+        let output: Vec<f64> = run
+            .samples
+            .iter()
+            .map(|s| limbact_experiments::judged_output(spec, s))
+            .collect();
+        let rms = limbact_experiments::metrics::rms_error(&reference, &output);
+        rows.push((
+            cost(&run.result, rms, max_overshoot),
+            combo.clone(),
+            run.result,
+        ));
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut s = format!("{} candidates on {}, best first\n", rows.len(), spec.id);
+    let names: Vec<&str> = axes.iter().map(|a| a.path.as_str()).collect();
+    s.push_str(&format!("{:>12}  {}  metrics\n", "cost", names.join("  ")));
+    for (c, combo, r) in rows {
+        let vals: Vec<String> = combo.iter().map(|v| format!("{v}")).collect();
+        let m = match &r.metrics {
+            ResultMetrics::Torque { bode, .. } => bode
+                .iter()
+                .filter(|p| [1.0, 5.0, 10.0].contains(&p.freq_hz))
+                .map(|p| format!("{}Hz {:+.2}dB/{:+.0}°", p.freq_hz, p.gain_db, p.phase_deg))
+                .collect::<Vec<_>>()
+                .join(" "),
+            ResultMetrics::Position(m) => format!(
+                "rise {} ms, overshoot {:.3}, settling {} ms, sse {:.3} mrad",
+                m.rise_time_s
+                    .map_or("-".into(), |v| format!("{:.1}", v * 1e3)),
+                m.overshoot_ratio,
+                m.settling_time_s
+                    .map_or("-".into(), |v| format!("{:.0}", v * 1e3)),
+                m.steady_state_error * 1e3
+            ),
+        };
+        s.push_str(&format!("{c:>12.5}  {}  {m}\n", vals.join("  ")));
+    }
+    Ok(s)
+}
