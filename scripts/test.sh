@@ -1,6 +1,28 @@
 #!/usr/bin/env bash
 # The project's test command (README "Testing"; .ci/run runs exactly this).
-# Rust: every crate's unit and integration tests, release profile (the simulations are heavy).
+#   1. builds every crate, node and example in release mode (the process-level tests start them);
+#   2. cargo test: unit, integration and process-level DDS tests (each DDS test makes its own
+#      loopback-only network namespace and runs inside it);
+#   3. the Python interop harness (rclpy/ros2cli conventions over Cyclone DDS) in a venv, inside a
+#      loopback-only namespace.
+# Needs root (ip netns) and python3. SKIP_PYTHON=1 skips step 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo test --release --workspace --locked "$@"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+
+echo "== cargo build (release: nodes, tools, examples)"
+cargo build --release --workspace --locked --bins --examples
+echo "== cargo test"
+cargo test --release --workspace --locked
+
+if [ "${SKIP_PYTHON:-0}" = 1 ]; then
+    exit 0
+fi
+echo "== python interop harness"
+target_dir=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
+if [ ! -x .venv/bin/python ]; then
+    python3 -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+LIMBACT_EXAMPLES_DIR="$target_dir/release/examples" LIMBACT_BIN_DIR="$target_dir/release" \
+    scripts/netns_run.sh "limbact-py-$$" -- .venv/bin/python -m pytest tests/python -q

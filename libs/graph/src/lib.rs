@@ -1,0 +1,58 @@
+//! What the limbact nodes share, so that each node's `main.rs` stays a thin shell: topic names
+//! ([`topics`]), conversions between the libraries' types and ROS messages ([`convert`]),
+//! simulation stamps ([`stamps`]), matching the inputs of one period ([`inbox`]) and parameter specs
+//! generated from the libraries' parameter structs ([`spec`]).
+
+pub mod convert;
+pub mod inbox;
+pub mod spec;
+pub mod stamps;
+
+/// Relative topic and service names (resolved under the node's namespace, so `/elbow/joint_states`).
+pub mod topics {
+    pub const JOINT_STATES: &str = "joint_states";
+    pub const CHAMBER_A_PRESSURE: &str = "chamber_a/pressure";
+    pub const CHAMBER_B_PRESSURE: &str = "chamber_b/pressure";
+    pub const SUPPLY_PRESSURE: &str = "supply/pressure";
+    pub const HYDRAULIC_STATE: &str = "hydraulic_state";
+    pub const VALVE_COMMAND: &str = "valve_command";
+    pub const TORQUE_REFERENCE: &str = "torque_reference";
+    pub const POSITION_REFERENCE: &str = "position_reference";
+    /// private: `/elbow/torque_controller/state`
+    pub const CONTROLLER_STATE: &str = "~/state";
+    /// private reset service (`std_srvs/srv/Trigger`)
+    pub const RESET: &str = "~/reset";
+    /// joint names in `joint_states`
+    pub const ACTUATOR_JOINT: &str = "actuator";
+    pub const LOAD_JOINT: &str = "load";
+}
+
+/// How a node paces itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeMode {
+    /// Simulation: the plant advances one period only when the commands for the current period
+    /// have arrived; every node acts on the stamp of the period. Deterministic.
+    Lockstep,
+    /// Wall clock: the plant ticks at 1/period and applies the latest command.
+    Realtime,
+}
+
+impl std::str::FromStr for TimeMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "lockstep" => Ok(Self::Lockstep),
+            "realtime" => Ok(Self::Realtime),
+            _ => Err(format!("time_mode must be 'lockstep' or 'realtime', not '{s}'")),
+        }
+    }
+}
+
+/// The node-level `time_mode` parameter, shared by every node.
+pub fn time_mode_spec() -> limbact_ros::spec::ParamSpec {
+    limbact_ros::spec::ParamSpec::string("time_mode", "lockstep")
+        .choices(&["lockstep", "realtime"])
+        .describe("lockstep: simulation stepped by the plant, deterministic; realtime: 1 kHz wall-clock timer")
+}
+
+pub mod reset;

@@ -1,0 +1,41 @@
+//! The `~/reset` service (`std_srvs/srv/Trigger`) of every node. The service thread hands the
+//! request to the node's own loop and waits (bounded) for its answer, so the reply says what was
+//! actually done.
+
+use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
+use limbact_ros::services::{ServiceDef, ServiceServer};
+use limbact_ros::RosNode;
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// A reset asked for; answer it with [`ResetRequest::done`].
+pub struct ResetRequest {
+    reply: mpsc::Sender<TriggerResponse>,
+}
+
+impl ResetRequest {
+    pub fn done(self, success: bool, message: impl Into<String>) {
+        // the caller may have given up waiting: nothing to do then
+        let _ = self.reply.send(TriggerResponse { success, message: message.into() });
+    }
+}
+
+/// How long the service thread waits for the node loop before answering "busy".
+pub const RESET_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Starts `~/reset`; the receiver yields the requests for the node loop to handle.
+pub fn serve_reset(node: &mut RosNode) -> Result<(ServiceServer, mpsc::Receiver<ResetRequest>), String> {
+    let name = node.resolve(crate::topics::RESET).map_err(|e| e.to_string())?;
+    let (tx, rx) = mpsc::channel::<ResetRequest>();
+    let tx = std::sync::Mutex::new(tx);
+    let def = ServiceDef::new(name, move |_req: &TriggerRequest| {
+        let (reply, answer) = mpsc::channel();
+        let sent = tx.lock().map(|t| t.send(ResetRequest { reply }).is_ok()).unwrap_or(false);
+        if !sent {
+            return TriggerResponse { success: false, message: "node is shutting down".into() };
+        }
+        answer.recv_timeout(RESET_ANSWER_TIMEOUT).unwrap_or(TriggerResponse { success: false, message: "node loop did not answer within 2 s".into() })
+    });
+    let server = node.serve(vec![def]).map_err(|e| e.to_string())?;
+    Ok((server, rx))
+}

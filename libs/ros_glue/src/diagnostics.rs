@@ -1,0 +1,100 @@
+//! A small helper for `/diagnostics` (`diagnostic_msgs/msg/DiagnosticArray`): statuses are named
+//! `<node>: <what>` (the diagnostic_updater convention) and stamped with the node's clock.
+
+use crate::clock::NodeClock;
+use limbact_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+use limbact_msgs::std_msgs::Header;
+use ros2_client::Publisher;
+
+/// Severity of a status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    Ok,
+    Warn,
+    Error,
+    Stale,
+}
+
+impl Level {
+    pub fn code(self) -> u8 {
+        match self {
+            Level::Ok => DiagnosticStatus::LEVEL_OK,
+            Level::Warn => DiagnosticStatus::LEVEL_WARN,
+            Level::Error => DiagnosticStatus::LEVEL_ERROR,
+            Level::Stale => DiagnosticStatus::LEVEL_STALE,
+        }
+    }
+}
+
+/// Builds one `DiagnosticStatus`.
+#[derive(Debug, Clone)]
+pub struct Status(DiagnosticStatus);
+
+impl Status {
+    pub fn new(level: Level, what: &str, message: impl Into<String>) -> Self {
+        Status(DiagnosticStatus {
+            level: level.code(),
+            name: what.to_string(),
+            message: message.into(),
+            ..Default::default()
+        })
+    }
+    pub fn hardware_id(mut self, id: impl Into<String>) -> Self {
+        self.0.hardware_id = id.into();
+        self
+    }
+    pub fn value(mut self, key: impl Into<String>, value: impl ToString) -> Self {
+        self.0.values.push(KeyValue {
+            key: key.into(),
+            value: value.to_string(),
+        });
+        self
+    }
+    pub fn into_msg(self) -> DiagnosticStatus {
+        self.0
+    }
+}
+
+pub struct Diagnostics {
+    publisher: Publisher<DiagnosticArray>,
+    node_name: String,
+    clock: NodeClock,
+}
+
+impl Diagnostics {
+    pub(crate) fn new(
+        publisher: Publisher<DiagnosticArray>,
+        node_name: &str,
+        clock: NodeClock,
+    ) -> Self {
+        Self {
+            publisher,
+            node_name: node_name.to_string(),
+            clock,
+        }
+    }
+
+    /// The message that [`Self::publish`] sends (names prefixed with the node name).
+    pub fn message(&self, statuses: impl IntoIterator<Item = Status>) -> DiagnosticArray {
+        DiagnosticArray {
+            header: Header {
+                stamp: self.clock.now(),
+                frame_id: String::new(),
+            },
+            status: statuses
+                .into_iter()
+                .map(|s| {
+                    let mut m = s.into_msg();
+                    m.name = format!("{}: {}", self.node_name, m.name);
+                    m
+                })
+                .collect(),
+        }
+    }
+
+    pub fn publish(&self, statuses: impl IntoIterator<Item = Status>) -> Result<(), String> {
+        self.publisher
+            .publish(self.message(statuses))
+            .map_err(|e| format!("/diagnostics: {e:?}"))
+    }
+}

@@ -1,0 +1,27 @@
+//! ROS 2 glue shared by every limbact node (on ros2-client 0.12 / rustdds 0.15).
+//!
+//! * [`RosNode`] ([`node`]): builds a node from the command line and the environment.
+//! * [`args`]: `--ros-args` parsing with rcl's rules.
+//! * [`names`]: name validation, expansion (`~/`, relative) and remapping.
+//! * [`spec`]: the declarative parameter spec (declaration, validation, describe, docs);
+//!   [`params`]: the live parameters of a node and the six parameter services' logic.
+//! * [`services`]: services answering both Fast-DDS-style and rmw_cyclonedds-style requests.
+//! * [`env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`, `ROS_LOCALHOST_ONLY`.
+//! * [`qos`]: the project's QoS table. [`clock`]: `/clock` and `use_sim_time`.
+//! * [`rosout`]: logging to `/rosout`. [`diagnostics`]: `/diagnostics` helper.
+pub mod args;
+pub mod clock;
+pub mod convert;
+pub mod diagnostics;
+pub mod env;
+pub mod names;
+pub mod node;
+pub mod params;
+pub mod qos;
+pub mod rosout;
+pub mod services;
+pub mod spec;
+pub mod wire;
+
+pub use limbact_msgs as msgs;
+pub use node::{NodeError, RosNode};

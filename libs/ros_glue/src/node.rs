@@ -1,0 +1,334 @@
+//! [`RosNode`]: one call gives a node its command line, parameters (with services that answer
+//! both RMW styles), names, clock, `/rosout` and typed publishers/subscriptions with the
+//! project's QoS.
+//!
+//! ```no_run
+//! use limbact_ros::{RosNode, spec::{ParamSpec, ParamSpecSet}, qos::TopicQos};
+//! use limbact_msgs::limbact_interfaces::ValveCommand;
+//! let spec = ParamSpecSet::new().param(ParamSpec::double("kp_v_per_nm", 0.05).unit("V/(N·m)").live());
+//! let (mut node, _own_args) = RosNode::from_command_line("torque_controller", "/", spec).expect("start");
+//! let cmd = node.publisher::<ValveCommand>("valve_command", TopicQos::CommandPublisher).expect("publisher");
+//! let changes = node.params().subscribe();
+//! let kp = node.params().f64("kp_v_per_nm").expect("declared");
+//! ```
+
+use crate::args::{LogLevel, RosArgs};
+use crate::clock::NodeClock;
+use crate::diagnostics::Diagnostics;
+use crate::env::DdsEnv;
+use crate::names::NameResolver;
+use crate::params::{DeclareError, Params};
+use crate::qos::TopicQos;
+use crate::rosout::Logger;
+use crate::services::{ServiceDef, ServiceServer};
+use crate::spec::ParamSpecSet;
+use limbact_msgs::rcl_interfaces as rcl;
+use limbact_msgs::rosgraph_msgs::Clock;
+use limbact_msgs::RosMessage;
+use limbact_params::ParamsFile;
+use ros2_client::{Context, MessageTypeName, Node, NodeName, NodeOptions, Publisher, Subscription};
+
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Args(#[from] crate::args::ArgsError),
+    #[error(transparent)]
+    Params(#[from] limbact_params::ParamsError),
+    #[error(transparent)]
+    Declare(#[from] DeclareError),
+    #[error("{0}")]
+    Name(String),
+    #[error("environment: {0}")]
+    Env(String),
+    #[error("DDS: {0}")]
+    Dds(String),
+}
+
+/// Everything a node needs from ROS 2.
+pub struct RosNode {
+    // field order = drop order: the service thread stops before the node and the context go
+    services: ServiceServer,
+    params: Params,
+    names: NameResolver,
+    clock: NodeClock,
+    logger: Logger,
+    node: Node,
+    context: Context,
+    args: RosArgs,
+    env: DdsEnv,
+}
+
+impl RosNode {
+    /// Reads `std::env::args()` and the ROS environment; returns the node and the program's own
+    /// (non-ROS) arguments.
+    pub fn from_command_line(
+        default_name: &str,
+        default_namespace: &str,
+        spec: ParamSpecSet,
+    ) -> Result<(Self, Vec<String>), NodeError> {
+        let (args, own) = RosArgs::from_env()?;
+        let env = DdsEnv::from_env().map_err(NodeError::Env)?;
+        Ok((
+            Self::new(default_name, default_namespace, spec, args, env)?,
+            own,
+        ))
+    }
+
+    pub fn new(
+        default_name: &str,
+        default_namespace: &str,
+        spec: ParamSpecSet,
+        args: RosArgs,
+        env: DdsEnv,
+    ) -> Result<Self, NodeError> {
+        let node_name = args.resolved_node_name(default_name);
+        let namespace = args.resolved_namespace(default_name, default_namespace);
+        let names =
+            NameResolver::new(&namespace, &node_name, &args.remaps).map_err(NodeError::Name)?;
+        let fq = names.fully_qualified_node_name();
+
+        let files = args
+            .params_files
+            .iter()
+            .map(ParamsFile::load)
+            .collect::<Result<Vec<_>, _>>()?;
+        let cli: Vec<_> = args.params_for(&node_name).cloned().collect();
+        let params = Params::declare(spec, &fq, &files, &cli)?;
+
+        let participant = env.build_participant().map_err(NodeError::Dds)?;
+        let context = Context::from_domain_participant(participant.clone())
+            .map_err(|e| NodeError::Dds(format!("{e:?}")))?;
+        let ros_name =
+            NodeName::new(&namespace, &node_name).map_err(|e| NodeError::Name(format!("{e}")))?;
+        let options = NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false);
+        let mut node = context
+            .new_node(ros_name, options)
+            .map_err(|e| NodeError::Dds(format!("{e}")))?;
+
+        let clock_sub =
+            create_subscription::<Clock>(&context, &mut node, "/clock", TopicQos::Clock)?;
+        let clock = NodeClock::new(clock_sub, params.clone());
+        let clock_for_params = clock.clone();
+        params.set_clock(move || clock_for_params.now());
+
+        let rosout = if args.rosout_logs.unwrap_or(true) {
+            Some(create_publisher::<rcl::Log>(
+                &context,
+                &mut node,
+                "/rosout",
+                TopicQos::Rosout,
+            )?)
+        } else {
+            None
+        };
+        let level = args
+            .logger_levels
+            .iter()
+            .rev()
+            .find(|(n, _)| *n == node_name)
+            .map(|(_, l)| *l)
+            .or(args.log_level)
+            .unwrap_or(LogLevel::Info);
+        let logger = Logger::new(
+            &fq,
+            level,
+            rosout,
+            args.stdout_logs.unwrap_or(true),
+            clock.clone(),
+        );
+
+        let events = create_publisher::<rcl::ParameterEvent>(
+            &context,
+            &mut node,
+            "/parameter_events",
+            TopicQos::ParameterEvents,
+        )?;
+        let event_logger = logger.clone();
+        params.set_event_sink(move |e| {
+            if let Err(err) = events.publish(e.clone()) {
+                event_logger.warn(&format!("cannot publish /parameter_events: {err:?}"));
+            }
+        });
+
+        let services = ServiceServer::start(&participant, parameter_services(&fq, &params))
+            .map_err(NodeError::Dds)?;
+        Ok(Self {
+            services,
+            params,
+            names,
+            clock,
+            logger,
+            node,
+            context,
+            args,
+            env,
+        })
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    pub fn logger(&self) -> &Logger {
+        &self.logger
+    }
+
+    /// Routes the `log` crate's records (this glue's warnings, rustdds, ros2-client) through the
+    /// node logger; honours `--enable-external-lib-logs`. Once per process.
+    pub fn install_log_backend(&self) -> Result<(), String> {
+        self.logger
+            .install_as_log_backend(self.args.external_lib_logs.unwrap_or(false))
+    }
+    pub fn clock(&self) -> &NodeClock {
+        &self.clock
+    }
+    pub fn now(&self) -> limbact_msgs::builtin_interfaces::Time {
+        self.clock.now()
+    }
+    pub fn name(&self) -> &str {
+        self.names.node_name()
+    }
+    pub fn namespace(&self) -> &str {
+        self.names.namespace()
+    }
+    pub fn fully_qualified_name(&self) -> String {
+        self.names.fully_qualified_node_name()
+    }
+    pub fn args(&self) -> &RosArgs {
+        &self.args
+    }
+    pub fn dds_env(&self) -> &DdsEnv {
+        &self.env
+    }
+    pub fn service_stats(&self) -> &crate::services::ServiceStats {
+        self.services.stats()
+    }
+
+    /// Resolves a topic or service name (relative, `~/`, remaps).
+    pub fn resolve(&self, name: &str) -> Result<String, NodeError> {
+        self.names.resolve(name).map_err(NodeError::Name)
+    }
+
+    /// A publisher on `topic` (resolved and remapped) with the QoS of `qos`.
+    pub fn publisher<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: TopicQos,
+    ) -> Result<Publisher<M>, NodeError> {
+        let resolved = self.resolve(topic)?;
+        create_publisher::<M>(&self.context, &mut self.node, &resolved, qos)
+    }
+
+    /// A subscription on `topic` (resolved and remapped) with the QoS of `qos`.
+    pub fn subscription<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: TopicQos,
+    ) -> Result<Subscription<M>, NodeError> {
+        let resolved = self.resolve(topic)?;
+        create_subscription::<M>(&self.context, &mut self.node, &resolved, qos)
+    }
+
+    /// A `/clock` publisher (for the simulator).
+    pub fn clock_publisher(&mut self) -> Result<Publisher<Clock>, NodeError> {
+        create_publisher::<Clock>(&self.context, &mut self.node, "/clock", TopicQos::Clock)
+    }
+
+    /// A `/diagnostics` helper.
+    pub fn diagnostics(&mut self) -> Result<Diagnostics, NodeError> {
+        let p = create_publisher(
+            &self.context,
+            &mut self.node,
+            "/diagnostics",
+            TopicQos::Diagnostics,
+        )?;
+        Ok(Diagnostics::new(
+            p,
+            self.names.node_name(),
+            self.clock.clone(),
+        ))
+    }
+
+    /// Serves more services (e.g. `std_srvs/Trigger` resets) in both RMW styles.
+    pub fn serve(&mut self, defs: Vec<ServiceDef>) -> Result<ServiceServer, NodeError> {
+        ServiceServer::start(&self.context.domain_participant(), defs).map_err(NodeError::Dds)
+    }
+
+    /// The underlying ros2-client node, for what this crate does not wrap.
+    pub fn ros2_client_node(&mut self) -> &mut Node {
+        &mut self.node
+    }
+}
+
+fn topic<M: RosMessage>(
+    context: &Context,
+    resolved: &str,
+    qos: TopicQos,
+) -> Result<rustdds::Topic, NodeError> {
+    let (pkg, _, name) = M::ros_type_parts();
+    context
+        .create_topic(
+            format!("rt{resolved}"),
+            MessageTypeName::new(pkg, name),
+            &qos.profile(),
+        )
+        .map_err(|e| NodeError::Dds(format!("topic {resolved}: {e}")))
+}
+
+fn create_publisher<M: RosMessage>(
+    context: &Context,
+    node: &mut Node,
+    resolved: &str,
+    qos: TopicQos,
+) -> Result<Publisher<M>, NodeError> {
+    let t = topic::<M>(context, resolved, qos)?;
+    node.create_publisher::<M>(&t, Some(qos.profile()))
+        .map_err(|e| NodeError::Dds(format!("publisher {resolved}: {e}")))
+}
+
+fn create_subscription<M: RosMessage>(
+    context: &Context,
+    node: &mut Node,
+    resolved: &str,
+    qos: TopicQos,
+) -> Result<Subscription<M>, NodeError> {
+    let t = topic::<M>(context, resolved, qos)?;
+    node.create_subscription::<M>(&t, Some(qos.profile()))
+        .map_err(|e| NodeError::Dds(format!("subscription {resolved}: {e}")))
+}
+
+/// The six `rcl_interfaces` services of a node.
+fn parameter_services(fq: &str, params: &Params) -> Vec<ServiceDef> {
+    let p = params.clone();
+    let get = ServiceDef::new(
+        format!("{fq}/get_parameters"),
+        move |r: &rcl::GetParametersRequest| p.get_parameters(r),
+    );
+    let p = params.clone();
+    let types = ServiceDef::new(
+        format!("{fq}/get_parameter_types"),
+        move |r: &rcl::GetParameterTypesRequest| p.get_parameter_types(r),
+    );
+    let p = params.clone();
+    let set = ServiceDef::new(
+        format!("{fq}/set_parameters"),
+        move |r: &rcl::SetParametersRequest| p.set_parameters(r),
+    );
+    let p = params.clone();
+    let atomic = ServiceDef::new(
+        format!("{fq}/set_parameters_atomically"),
+        move |r: &rcl::SetParametersAtomicallyRequest| p.set_parameters_atomically(r),
+    );
+    let p = params.clone();
+    let list = ServiceDef::new(
+        format!("{fq}/list_parameters"),
+        move |r: &rcl::ListParametersRequest| p.list_parameters(r),
+    );
+    let p = params.clone();
+    let describe = ServiceDef::new(
+        format!("{fq}/describe_parameters"),
+        move |r: &rcl::DescribeParametersRequest| p.describe_parameters(r),
+    );
+    vec![get, types, set, atomic, list, describe]
+}

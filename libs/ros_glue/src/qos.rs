@@ -1,0 +1,178 @@
+//! The project's QoS table: one deliberate choice per kind of topic.
+//!
+//! Publishers of data are reliable and volatile: a default `ros2 topic echo` (which asks for
+//! reliable only if every publisher offers it) and a sensor-data (best-effort) subscriber both
+//! receive. Control loops subscribe best-effort, keep-last 1: they want the newest sample, and a
+//! best-effort reader matches any publisher. The rows are printed by [`markdown_table`].
+
+use ros2_client::ros2::policy::{Durability, History, Reliability};
+use ros2_client::ros2::QosPolicyBuilder;
+
+pub use ros2_client::QosProfile;
+
+/// The kinds of topics of the project, each with its QoS.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TopicQos {
+    /// Publishing plant/controller state (`/joint_states`, `~/hydraulic_state`, pressures, controller state).
+    StatePublisher,
+    /// Publishing commands and references (`/valve_command`, `/torque_reference`, …).
+    CommandPublisher,
+    /// A control loop reading state or commands: newest sample only.
+    ControlSubscription,
+    /// A recorder or monitor that wants every sample it can get (reliable, keep last 100).
+    RecorderSubscription,
+    /// `/clock` publisher and subscription (rclcpp's ClockQoS).
+    Clock,
+    /// `/diagnostics`.
+    Diagnostics,
+    /// `/rosout` (rcl's rosout QoS: transient local, so late joiners see recent lines).
+    Rosout,
+    /// `/parameter_events` (`rmw_qos_profile_parameter_events`).
+    ParameterEvents,
+}
+
+impl TopicQos {
+    pub const ALL: [TopicQos; 8] = [
+        TopicQos::StatePublisher,
+        TopicQos::CommandPublisher,
+        TopicQos::ControlSubscription,
+        TopicQos::RecorderSubscription,
+        TopicQos::Clock,
+        TopicQos::Diagnostics,
+        TopicQos::Rosout,
+        TopicQos::ParameterEvents,
+    ];
+
+    /// (reliable, transient_local, depth, lifespan seconds)
+    fn row(self) -> (bool, bool, i32, Option<f64>) {
+        match self {
+            TopicQos::StatePublisher => (true, false, 10, None),
+            TopicQos::CommandPublisher => (true, false, 10, None),
+            TopicQos::ControlSubscription => (false, false, 1, None),
+            TopicQos::RecorderSubscription => (true, false, 100, None),
+            TopicQos::Clock => (false, false, 1, None),
+            TopicQos::Diagnostics => (true, false, 10, None),
+            TopicQos::Rosout => (true, true, 1000, Some(10.0)),
+            TopicQos::ParameterEvents => (true, false, 1000, None),
+        }
+    }
+
+    pub fn policies(self) -> rustdds::QosPolicies {
+        let (reliable, transient, depth, lifespan) = self.row();
+        let mut b = QosPolicyBuilder::new()
+            .reliability(if reliable {
+                Reliability::Reliable {
+                    max_blocking_time: rustdds::Duration::from_millis(100),
+                }
+            } else {
+                Reliability::BestEffort
+            })
+            .durability(if transient {
+                Durability::TransientLocal
+            } else {
+                Durability::Volatile
+            })
+            .history(History::KeepLast { depth });
+        if let Some(s) = lifespan {
+            b = b.lifespan(rustdds::policy::Lifespan {
+                duration: rustdds::Duration::from_frac_seconds(s),
+            });
+        }
+        b.build()
+    }
+
+    /// The profile in ros2-client's terms.
+    pub fn profile(self) -> QosProfile {
+        QosProfile::from(&self.policies())
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            TopicQos::StatePublisher => {
+                "state publishers: /joint_states, hydraulic state, pressures, controller state"
+            }
+            TopicQos::CommandPublisher => "command and reference publishers",
+            TopicQos::ControlSubscription => "control-loop subscriptions (newest sample wins)",
+            TopicQos::RecorderSubscription => "recorder / monitor subscriptions",
+            TopicQos::Clock => "/clock (publisher and subscription)",
+            TopicQos::Diagnostics => "/diagnostics",
+            TopicQos::Rosout => "/rosout",
+            TopicQos::ParameterEvents => "/parameter_events",
+        }
+    }
+}
+
+/// The QoS table as Markdown, for the README.
+pub fn markdown_table() -> String {
+    let mut t = String::from("| topics | reliability | durability | history | lifespan |\n| --- | --- | --- | --- | --- |\n");
+    for q in TopicQos::ALL {
+        let (reliable, transient, depth, lifespan) = q.row();
+        t.push_str(&format!(
+            "| {} | {} | {} | keep last {} | {} |\n",
+            q.describe(),
+            if reliable { "reliable" } else { "best effort" },
+            if transient {
+                "transient local"
+            } else {
+                "volatile"
+            },
+            depth,
+            lifespan
+                .map(|s| format!("{s} s"))
+                .unwrap_or_else(|| "∞".into())
+        ));
+    }
+    t.push_str("| services (parameters, triggers) | reliable | volatile | keep last 10 | ∞ |\n");
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn publishers_are_compatible_with_echo_and_sensor_data_subscribers() {
+        let echo_default = QosPolicyBuilder::new()
+            .reliability(Reliability::Reliable {
+                max_blocking_time: rustdds::Duration::from_millis(100),
+            })
+            .durability(Durability::Volatile)
+            .build();
+        let sensor_data = QosPolicyBuilder::new()
+            .reliability(Reliability::BestEffort)
+            .durability(Durability::Volatile)
+            .build();
+        for publisher in [
+            TopicQos::StatePublisher,
+            TopicQos::CommandPublisher,
+            TopicQos::Diagnostics,
+            TopicQos::Rosout,
+            TopicQos::ParameterEvents,
+        ] {
+            let offered = publisher.policies();
+            assert_eq!(
+                offered.compliance_failure_wrt(&echo_default),
+                None,
+                "{publisher:?} vs ros2 topic echo"
+            );
+            assert_eq!(
+                offered.compliance_failure_wrt(&sensor_data),
+                None,
+                "{publisher:?} vs sensor-data reader"
+            );
+            assert_eq!(
+                offered.compliance_failure_wrt(&TopicQos::ControlSubscription.policies()),
+                None
+            );
+        }
+        // /clock is best effort, so a reliable reader would not match: echo adapts (best effort)
+        assert_eq!(
+            TopicQos::Clock
+                .policies()
+                .compliance_failure_wrt(&sensor_data),
+            None
+        );
+        assert!(markdown_table()
+            .contains("| /rosout | reliable | transient local | keep last 1000 | 10 s |"));
+    }
+}

@@ -1,0 +1,3 @@
+# Servo-valve command.
+std_msgs/Header header
+float64 u_v  # valve command, V

@@ -1,0 +1,182 @@
+//! `position_controller`: position control of q_load as a ROS 2 node.
+//!
+//! ```text
+//! position_controller --ros-args --params-file params/position_controller.yaml [-r __ns:=/elbow] [-p mode:=seha_pi]
+//! ```
+//!
+//! Takes `joint_states` and `position_reference`; publishes `torque_reference` (cascade modes, into
+//! the torque controller) or, for the paper's direct SEHA PI (`mode: seha_pi`), `valve_command`,
+//! stamped with the state it answers, and its loop state on `~/state`. Gains are live parameters.
+
+use limbact_control::{JointFeedback, PositionCommand, PositionController, PositionControllerParams};
+use limbact_graph::convert::{self, JointNames};
+use limbact_graph::inbox::Inbox;
+use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_graph::{time_mode_spec, topics, TimeMode};
+use limbact_msgs::builtin_interfaces::Time;
+use limbact_msgs::limbact_interfaces::{ControllerState, PositionReference, TorqueReference, ValveCommand};
+use limbact_msgs::sensor_msgs::JointState;
+use limbact_msgs::std_msgs::Header;
+use limbact_ros::diagnostics::{Level, Status};
+use limbact_ros::qos::TopicQos;
+use limbact_ros::spec::{ParamSpec, ParamSpecSet};
+use limbact_ros::RosNode;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+const DOCS: &[Doc] = &[
+    doc("mode", "seha_pi (the paper's PI to the valve), seha_cascade, mb_cascade (into the torque controller) or a mode beyond the paper (docs/); a switch resets the integrator", Change::Live),
+    doc("period_s", "controller period T", Change::ReadOnly),
+    doc("seha_pi.", "direct SEHA PI (V per rad of error)", Change::Live),
+    doc("seha_cascade.", "PID giving the SEHA torque reference (N·m per rad)", Change::Live),
+    doc("mb_cascade.", "PI (+ D on the measurement) giving the MB torque reference (N·m per rad)", Change::Live),
+];
+
+fn spec() -> Result<ParamSpecSet, String> {
+    let aw: &[&str] = &["none", "conditional_integration", "back_calculation"];
+    spec_for(
+        &PositionControllerParams::default(),
+        DOCS,
+        &[("seha_pi.antiwindup_strategy", aw), ("seha_cascade.antiwindup_strategy", aw), ("mb_cascade.antiwindup_strategy", aw)],
+        vec![time_mode_spec(), ParamSpec::string("joint_prefix", "elbow_").read_only().describe("expected joint names: <prefix>actuator, <prefix>load")],
+        |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
+    )
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("position_controller: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+const JOINTS: usize = 0;
+const REFERENCE: usize = 1;
+
+#[derive(Debug, Clone)]
+enum Input {
+    Joints(JointFeedback),
+    Reference(f64),
+}
+
+/// What was sent for a period, re-sent if the plant re-publishes that period.
+#[derive(Clone)]
+enum Sent {
+    Valve(ValveCommand),
+    Torque(TorqueReference),
+}
+
+fn mode_name(c: &PositionController) -> String {
+    serde_json::to_value(c.mode()).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+}
+
+fn run() -> Result<(), String> {
+    let (mut node, own) = RosNode::from_command_line("position_controller", "/", spec()?).map_err(|e| e.to_string())?;
+    if let Some(a) = own.first() {
+        return Err(format!("unknown argument '{a}' (position_controller takes only ROS arguments after --ros-args)"));
+    }
+    let params = node.params().clone();
+    let time_mode: TimeMode = params.str("time_mode")?.parse()?;
+    let names = JointNames::with_prefix(&params.str("joint_prefix")?);
+    let mut controller = PositionController::new(values_as(&params.values(), &PositionControllerParams::default())?).map_err(|e| e.to_string())?;
+
+    let input_qos = match time_mode {
+        TimeMode::Lockstep => TopicQos::RecorderSubscription,
+        TimeMode::Realtime => TopicQos::ControlSubscription,
+    };
+    let e = |e: limbact_ros::NodeError| e.to_string();
+    let joints = node.subscription::<JointState>(topics::JOINT_STATES, input_qos).map_err(e)?;
+    let references = node.subscription::<PositionReference>(topics::POSITION_REFERENCE, input_qos).map_err(e)?;
+    let torque_out = node.publisher::<TorqueReference>(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher).map_err(e)?;
+    let valve_out = node.publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher).map_err(e)?;
+    let state = node.publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher).map_err(e)?;
+    let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
+    let changes = params.subscribe();
+    let diagnostics = node.diagnostics().map_err(e)?;
+    let logger = node.logger().clone();
+    logger.info(&format!("{} running, {:?}, mode {}", node.fully_qualified_name(), time_mode, mode_name(&controller)));
+
+    let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().map_err(|e| format!("tokio runtime: {e}"))?;
+    runtime.block_on(async move {
+        let mut inbox: Inbox<Input> = Inbox::new(2);
+        let mut last_answer: Option<(Time, Sent)> = None;
+        let (mut dropped, mut samples) = (0u64, 0u64);
+        let mut last_error = String::new();
+        let mut last_diagnostics = Instant::now();
+        loop {
+            let mut fresh_joints = false;
+            tokio::select! {
+                r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map(|fb| (m.header.stamp, fb))) {
+                    Ok((stamp, fb)) => { inbox.put(JOINTS, stamp, Input::Joints(fb)); fresh_joints = true; }
+                    Err(err) => { dropped += 1; last_error = format!("joint_states: {err}"); }
+                },
+                r = references.async_take() => match r {
+                    Ok((m, _)) if m.position_rad.is_finite() => inbox.put(REFERENCE, m.header.stamp, Input::Reference(m.position_rad)),
+                    Ok((m, _)) => { dropped += 1; last_error = format!("position_reference {} rad dropped", m.position_rad); }
+                    Err(err) => { dropped += 1; last_error = format!("position_reference: {err:?}"); }
+                },
+                _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+            }
+            let ready = match time_mode {
+                TimeMode::Lockstep => inbox.common_stamp(),
+                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
+            };
+            if let Some(stamp) = ready {
+                let sent = match &last_answer {
+                    Some((t, sent)) if *t == stamp => Some(sent.clone()),
+                    _ => {
+                        let (Some((_, Input::Joints(fb))), Some((_, Input::Reference(position_rad)))) = (inbox.get(JOINTS).cloned(), inbox.get(REFERENCE).cloned()) else {
+                            continue;
+                        };
+                        let (cmd, loop_state) = controller.update(position_rad, &fb);
+                        if let Err(err) = state.publish(convert::controller_state(&mode_name(&controller), &loop_state, stamp)) {
+                            last_error = format!("state: {err:?}");
+                        }
+                        samples += 1;
+                        let header = Header::new(stamp, "");
+                        let sent = match cmd {
+                            PositionCommand::Valve { u_v } => Sent::Valve(ValveCommand { header, u_v }),
+                            PositionCommand::Torque { torque_nm, rate_nm_s } => Sent::Torque(TorqueReference { header, torque_nm, torque_rate_nm_s: rate_nm_s }),
+                        };
+                        last_answer = Some((stamp, sent.clone()));
+                        Some(sent)
+                    }
+                };
+                let result = match sent {
+                    Some(Sent::Valve(v)) => valve_out.publish(v).map_err(|e| format!("valve_command: {e:?}")),
+                    Some(Sent::Torque(t)) => torque_out.publish(t).map_err(|e| format!("torque_reference: {e:?}")),
+                    None => Ok(()),
+                };
+                if let Err(err) = result {
+                    last_error = err;
+                }
+            }
+            while let Ok(change) = changes.try_recv() {
+                match values_as::<PositionControllerParams>(&change.values, &PositionControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
+                    Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
+                    Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
+                }
+            }
+            while let Ok(request) = resets.try_recv() {
+                controller.reset();
+                inbox.clear();
+                last_answer = None;
+                request.done(true, "integrator and filters cleared");
+            }
+            if last_diagnostics.elapsed() >= Duration::from_secs(1) {
+                last_diagnostics = Instant::now();
+                let level = if dropped > 0 { Level::Warn } else { Level::Ok };
+                let status = Status::new(level, "position_controller: loop", format!("mode {}, {samples} samples", mode_name(&controller)))
+                    .value("samples", samples)
+                    .value("dropped_messages", dropped)
+                    .value("last_error", &last_error);
+                if let Err(err) = diagnostics.publish([status]) {
+                    logger.warn(&format!("cannot publish /diagnostics: {err}"));
+                }
+            }
+        }
+    })
+}

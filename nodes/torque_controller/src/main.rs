@@ -1,0 +1,193 @@
+//! `torque_controller`: the SEHA torque PI or the model-based controller (eqs. 17–19) as a ROS 2 node.
+//!
+//! ```text
+//! torque_controller --ros-args --params-file params/torque_controller.yaml [-r __ns:=/elbow] [-p mode:=seha_pi]
+//! ```
+//!
+//! Takes `joint_states`, `chamber_a/pressure`, `chamber_b/pressure` and `torque_reference`; publishes
+//! `valve_command` stamped with the state it answers, and its loop state on `~/state`
+//! (`limbact_interfaces/ControllerState`). Gains and the MB model are live parameters (`ros2 param set`
+//! takes effect at the next sample; a mode switch resets the integrators). In lockstep it acts on a
+//! period only when every input carries that period's stamp; in realtime on each `joint_states` with
+//! the latest reference.
+
+use limbact_control::{JointFeedback, TorqueController, TorqueControllerParams};
+use limbact_graph::convert::{self, JointNames};
+use limbact_graph::inbox::Inbox;
+use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_graph::{time_mode_spec, topics, TimeMode};
+use limbact_msgs::builtin_interfaces::Time;
+use limbact_msgs::limbact_interfaces::{ControllerState, TorqueReference, ValveCommand};
+use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
+use limbact_msgs::std_msgs::Header;
+use limbact_ros::diagnostics::{Level, Status};
+use limbact_ros::qos::TopicQos;
+use limbact_ros::spec::{ParamSpec, ParamSpecSet};
+use limbact_ros::RosNode;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+const DOCS: &[Doc] = &[
+    doc("mode", "seha_pi (PI on the spring torque, Fig. 3), mb (model-based, eq. 19) or a mode beyond the paper (docs/); a switch resets the integrators", Change::Live),
+    doc("period_s", "controller period T", Change::ReadOnly),
+    doc("seha_pi.", "SEHA torque PI (V per N·m of error)", Change::Live),
+    doc("mb.pressure_pi.", "MB: PI of Fig. 4 on ΔP giving the ΔṖ demand (p 1/s, i 1/s², clamps Pa/s)", Change::Live),
+    doc("mb.reference_rate_feedforward", "MB: weight of the reference rate ΔṖ_r added to the ΔṖ demand (0 = the paper)", Change::Live),
+    doc("mb.velocity_filter_time_constant_s", "MB: filter on the velocity of the 2·V_r·q̇ term", Change::Live),
+    doc("mb.model.", "MB: the controller's own plant model", Change::Live),
+];
+
+fn spec() -> Result<ParamSpecSet, String> {
+    spec_for(
+        &TorqueControllerParams::default(),
+        DOCS,
+        &[
+            ("seha_pi.antiwindup_strategy", &["none", "conditional_integration", "back_calculation"]),
+            ("mb.pressure_pi.antiwindup_strategy", &["none", "conditional_integration", "back_calculation"]),
+        ],
+        vec![time_mode_spec(), ParamSpec::string("joint_prefix", "elbow_").read_only().describe("expected joint names: <prefix>actuator, <prefix>load")],
+        |p: &TorqueControllerParams| p.validate().map_err(|e| e.to_string()),
+    )
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("torque_controller: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Inbox slots.
+const JOINTS: usize = 0;
+const PRESSURE_A: usize = 1;
+const PRESSURE_B: usize = 2;
+const REFERENCE: usize = 3;
+
+#[derive(Debug, Clone)]
+enum Input {
+    Joints(JointFeedback),
+    Pressure(f64),
+    Reference { torque_nm: f64, rate_nm_s: f64 },
+}
+
+/// The mode's parameter spelling (its serde name).
+fn mode_name(c: &TorqueController) -> String {
+    serde_json::to_value(c.mode()).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+}
+
+fn run() -> Result<(), String> {
+    let (mut node, own) = RosNode::from_command_line("torque_controller", "/", spec()?).map_err(|e| e.to_string())?;
+    if let Some(a) = own.first() {
+        return Err(format!("unknown argument '{a}' (torque_controller takes only ROS arguments after --ros-args)"));
+    }
+    let params = node.params().clone();
+    let time_mode: TimeMode = params.str("time_mode")?.parse()?;
+    let names = JointNames::with_prefix(&params.str("joint_prefix")?);
+    let mut controller = TorqueController::new(values_as(&params.values(), &TorqueControllerParams::default())?).map_err(|e| e.to_string())?;
+
+    let input_qos = match time_mode {
+        TimeMode::Lockstep => TopicQos::RecorderSubscription,
+        TimeMode::Realtime => TopicQos::ControlSubscription,
+    };
+    let e = |e: limbact_ros::NodeError| e.to_string();
+    let joints = node.subscription::<JointState>(topics::JOINT_STATES, input_qos).map_err(e)?;
+    let pressure_a = node.subscription::<FluidPressure>(topics::CHAMBER_A_PRESSURE, input_qos).map_err(e)?;
+    let pressure_b = node.subscription::<FluidPressure>(topics::CHAMBER_B_PRESSURE, input_qos).map_err(e)?;
+    let references = node.subscription::<TorqueReference>(topics::TORQUE_REFERENCE, input_qos).map_err(e)?;
+    let command = node.publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher).map_err(e)?;
+    let state = node.publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher).map_err(e)?;
+    let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
+    let changes = params.subscribe();
+    let diagnostics = node.diagnostics().map_err(e)?;
+    let logger = node.logger().clone();
+    logger.info(&format!("{} running, {:?}, mode {}", node.fully_qualified_name(), time_mode, mode_name(&controller)));
+
+    let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().map_err(|e| format!("tokio runtime: {e}"))?;
+    runtime.block_on(async move {
+        let mut inbox: Inbox<Input> = Inbox::new(4);
+        let mut last_answer: Option<(Time, ValveCommand)> = None;
+        let mut dropped: u64 = 0;
+        let mut samples: u64 = 0;
+        let mut last_error = String::new();
+        let mut last_diagnostics = Instant::now();
+        loop {
+            let mut fresh_joints = false;
+            tokio::select! {
+                r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map(|fb| (m.header.stamp, fb))) {
+                    Ok((stamp, fb)) => { inbox.put(JOINTS, stamp, Input::Joints(fb)); fresh_joints = true; }
+                    Err(err) => { dropped += 1; last_error = format!("joint_states: {err}"); }
+                },
+                r = pressure_a.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::pressure_pa(&m, "chamber_a/pressure").map(|p| (m.header.stamp, p))) {
+                    Ok((stamp, p)) => inbox.put(PRESSURE_A, stamp, Input::Pressure(p)),
+                    Err(err) => { dropped += 1; last_error = err; }
+                },
+                r = pressure_b.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::pressure_pa(&m, "chamber_b/pressure").map(|p| (m.header.stamp, p))) {
+                    Ok((stamp, p)) => inbox.put(PRESSURE_B, stamp, Input::Pressure(p)),
+                    Err(err) => { dropped += 1; last_error = err; }
+                },
+                r = references.async_take() => match r {
+                    Ok((m, _)) if m.torque_nm.is_finite() && m.torque_rate_nm_s.is_finite() => inbox.put(REFERENCE, m.header.stamp, Input::Reference { torque_nm: m.torque_nm, rate_nm_s: m.torque_rate_nm_s }),
+                    Ok((m, _)) => { dropped += 1; last_error = format!("torque_reference {} N·m / {} N·m/s dropped", m.torque_nm, m.torque_rate_nm_s); }
+                    Err(err) => { dropped += 1; last_error = format!("torque_reference: {err:?}"); }
+                },
+                _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+            }
+
+            // which period to act on
+            let ready = match time_mode {
+                TimeMode::Lockstep => inbox.common_stamp(),
+                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
+            };
+            if let Some(stamp) = ready {
+                match &last_answer {
+                    // the plant re-published a period already answered: answer the same again
+                    Some((t, cmd)) if *t == stamp => {
+                        if let Err(err) = command.publish(cmd.clone()) { last_error = format!("valve_command: {err:?}"); }
+                    }
+                    _ => {
+                        let (Some((_, Input::Joints(mut fb))), Some((_, Input::Pressure(pa))), Some((_, Input::Pressure(pb))), Some((_, Input::Reference { torque_nm, rate_nm_s }))) =
+                            (inbox.get(JOINTS).cloned(), inbox.get(PRESSURE_A).cloned(), inbox.get(PRESSURE_B).cloned(), inbox.get(REFERENCE).cloned())
+                        else {
+                            continue;
+                        };
+                        fb.chamber_pressure_a_pa = pa;
+                        fb.chamber_pressure_b_pa = pb;
+                        let (u, loop_state) = controller.update(torque_nm, rate_nm_s, &fb);
+                        let cmd = ValveCommand { header: Header::new(stamp, ""), u_v: u };
+                        if let Err(err) = command.publish(cmd.clone()) { last_error = format!("valve_command: {err:?}"); }
+                        if let Err(err) = state.publish(convert::controller_state(&mode_name(&controller), &loop_state, stamp)) { last_error = format!("state: {err:?}"); }
+                        last_answer = Some((stamp, cmd));
+                        samples += 1;
+                    }
+                }
+            }
+
+            while let Ok(change) = changes.try_recv() {
+                match values_as::<TorqueControllerParams>(&change.values, &TorqueControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
+                    Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
+                    Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
+                }
+            }
+            while let Ok(request) = resets.try_recv() {
+                controller.reset();
+                inbox.clear();
+                last_answer = None;
+                request.done(true, "integrators and filters cleared");
+            }
+            if last_diagnostics.elapsed() >= Duration::from_secs(1) {
+                last_diagnostics = Instant::now();
+                let level = if dropped > 0 { Level::Warn } else { Level::Ok };
+                let status = Status::new(level, "torque_controller: loop", format!("mode {}, {samples} samples", mode_name(&controller)))
+                    .value("samples", samples)
+                    .value("dropped_messages", dropped)
+                    .value("last_error", &last_error);
+                if let Err(err) = diagnostics.publish([status]) {
+                    logger.warn(&format!("cannot publish /diagnostics: {err}"));
+                }
+            }
+        }
+    })
+}

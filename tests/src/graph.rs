@@ -1,0 +1,87 @@
+//! Starting and stopping the real node processes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+/// The directory of the node executables: next to this test binary's `deps/` folder.
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test binary path");
+    exe.parent().and_then(Path::parent).map(Path::to_path_buf).expect("target/<profile>")
+}
+
+pub fn node_exe(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    assert!(p.exists(), "{} not built: run `cargo build --release --workspace` first (scripts/test.sh does)", p.display());
+    p
+}
+
+/// The repository's `params/` folder.
+pub fn params_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../params")
+}
+
+pub fn params_file(name: &str) -> String {
+    params_dir().join(name).display().to_string()
+}
+
+/// Node processes, killed when dropped; their stderr goes to log files for the failure message.
+pub struct Graph {
+    children: Vec<(String, Child, PathBuf)>,
+    log_dir: PathBuf,
+}
+
+impl Graph {
+    pub fn new(label: &str) -> Self {
+        let log_dir = std::env::temp_dir().join(format!("limbact-graph-{}-{label}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&log_dir);
+        std::fs::create_dir_all(&log_dir).expect("log dir");
+        Self { children: Vec::new(), log_dir }
+    }
+
+    /// Starts `exe --ros-args ARGS…`.
+    pub fn start(&mut self, exe: &str, ros_args: &[&str]) -> &mut Self {
+        let tag = format!("{}-{}", self.children.len(), exe);
+        let log = self.log_dir.join(format!("{tag}.log"));
+        let file = std::fs::File::create(&log).expect("log file");
+        let child = Command::new(node_exe(exe))
+            .arg("--ros-args")
+            .args(ros_args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::from(file))
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
+        self.children.push((tag, child, log));
+        self
+    }
+
+    /// Kills one process (by start order), e.g. to test a controller crash.
+    pub fn kill(&mut self, index: usize) {
+        let (_, child, _) = &mut self.children[index];
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+
+    /// Every process still running? Returns the first that exited, with its log.
+    pub fn check_alive(&mut self) -> Result<(), String> {
+        for (tag, child, log) in &mut self.children {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Err(format!("{tag} exited ({status}): {}", std::fs::read_to_string(log).unwrap_or_default()));
+            }
+        }
+        Ok(())
+    }
+
+    /// All logs, for failure messages.
+    pub fn logs(&self) -> String {
+        self.children.iter().map(|(tag, _, log)| format!("--- {tag}\n{}", std::fs::read_to_string(log).unwrap_or_default())).collect()
+    }
+}
+
+impl Drop for Graph {
+    fn drop(&mut self) {
+        for (_, child, _) in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}

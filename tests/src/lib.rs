@@ -1,0 +1,14 @@
+//! Harness for process-level tests: keeps every DDS participant inside a loopback-only network
+//! namespace, starts the real node executables, and gives the test a ROS node of its own (a probe)
+//! that publishes references, records topics and calls services the way `ros2` and rclpy do.
+//!
+//! The node executables must be built first (`cargo build --release --workspace`, which
+//! `scripts/test.sh` does); a missing one fails the test with that instruction.
+
+pub mod graph;
+pub mod netns;
+pub mod probe;
+
+pub use graph::Graph;
+pub use netns::isolate;
+pub use probe::Probe;
