@@ -6,12 +6,19 @@ use std::process::{Child, Command, Stdio};
 /// The directory of the node executables: next to this test binary's `deps/` folder.
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test binary path");
-    exe.parent().and_then(Path::parent).map(Path::to_path_buf).expect("target/<profile>")
+    exe.parent()
+        .and_then(Path::parent)
+        .map(Path::to_path_buf)
+        .expect("target/<profile>")
 }
 
 pub fn node_exe(name: &str) -> PathBuf {
     let p = bin_dir().join(name);
-    assert!(p.exists(), "{} not built: run `cargo build --release --workspace` first (scripts/test.sh does)", p.display());
+    assert!(
+        p.exists(),
+        "{} not built: run `cargo build --release --workspace` first (scripts/test.sh does)",
+        p.display()
+    );
     p
 }
 
@@ -32,10 +39,14 @@ pub struct Graph {
 
 impl Graph {
     pub fn new(label: &str) -> Self {
-        let log_dir = std::env::temp_dir().join(format!("limbact-graph-{}-{label}", std::process::id()));
+        let log_dir =
+            std::env::temp_dir().join(format!("limbact-graph-{}-{label}", std::process::id()));
         let _ = std::fs::remove_dir_all(&log_dir);
         std::fs::create_dir_all(&log_dir).expect("log dir");
-        Self { children: Vec::new(), log_dir }
+        Self {
+            children: Vec::new(),
+            log_dir,
+        }
     }
 
     /// Starts `exe --ros-args ARGS…`.
@@ -65,7 +76,10 @@ impl Graph {
     pub fn check_alive(&mut self) -> Result<(), String> {
         for (tag, child, log) in &mut self.children {
             if let Ok(Some(status)) = child.try_wait() {
-                return Err(format!("{tag} exited ({status}): {}", std::fs::read_to_string(log).unwrap_or_default()));
+                return Err(format!(
+                    "{tag} exited ({status}): {}",
+                    std::fs::read_to_string(log).unwrap_or_default()
+                ));
             }
         }
         Ok(())
@@ -73,7 +87,15 @@ impl Graph {
 
     /// All logs, for failure messages.
     pub fn logs(&self) -> String {
-        self.children.iter().map(|(tag, _, log)| format!("--- {tag}\n{}", std::fs::read_to_string(log).unwrap_or_default())).collect()
+        self.children
+            .iter()
+            .map(|(tag, _, log)| {
+                format!(
+                    "--- {tag}\n{}",
+                    std::fs::read_to_string(log).unwrap_or_default()
+                )
+            })
+            .collect()
     }
 }
 

@@ -3,8 +3,12 @@
 
 use limbact_graph::topics;
 use limbact_msgs::builtin_interfaces::Time;
-use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand};
-use limbact_msgs::rcl_interfaces::{parameter_type, Parameter, ParameterValue, SetParametersRequest, SetParametersResponse};
+use limbact_msgs::limbact_interfaces::{
+    ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
+};
+use limbact_msgs::rcl_interfaces::{
+    parameter_type, Parameter, ParameterValue, SetParametersRequest, SetParametersResponse,
+};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
@@ -53,17 +57,30 @@ fn ns_of(t: &Time) -> u64 {
 impl Probe {
     /// A probe in namespace `ns` (e.g. `/elbow`), loopback only.
     pub fn new(ns: &str) -> Self {
-        let (args, _) = RosArgs::parse(["--ros-args", "-r", &format!("__ns:={ns}")]).expect("probe args");
-        let env = DdsEnv { domain_id: 0, discovery_range: DiscoveryRange::Localhost };
-        let mut node = RosNode::new("probe", "/", ParamSpecSet::new(), args, env).expect("probe node");
+        let (args, _) =
+            RosArgs::parse(["--ros-args", "-r", &format!("__ns:={ns}")]).expect("probe args");
+        let env = DdsEnv {
+            domain_id: 0,
+            discovery_range: DiscoveryRange::Localhost,
+        };
+        let mut node =
+            RosNode::new("probe", "/", ParamSpecSet::new(), args, env).expect("probe node");
         let rec = TopicQos::RecorderSubscription;
         Self {
             joints: node.subscription(topics::JOINT_STATES, rec).expect("sub"),
-            hydraulic: node.subscription(topics::HYDRAULIC_STATE, rec).expect("sub"),
+            hydraulic: node
+                .subscription(topics::HYDRAULIC_STATE, rec)
+                .expect("sub"),
             valve: node.subscription(topics::VALVE_COMMAND, rec).expect("sub"),
-            torque_state: node.subscription("torque_controller/state", rec).expect("sub"),
-            torque_reference: node.publisher(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher).expect("pub"),
-            position_reference: node.publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher).expect("pub"),
+            torque_state: node
+                .subscription("torque_controller/state", rec)
+                .expect("sub"),
+            torque_reference: node
+                .publisher(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+                .expect("pub"),
+            position_reference: node
+                .publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher)
+                .expect("pub"),
             ns: ns.to_string(),
             node,
             last_stamp: None,
@@ -73,22 +90,49 @@ impl Probe {
     fn send(&self, stamp: Time, r: Reference) {
         let header = Header::new(stamp, "");
         match r {
-            Reference::Torque { torque_nm, rate_nm_s } => self.torque_reference.publish(TorqueReference { header, torque_nm, torque_rate_nm_s: rate_nm_s }).expect("publish"),
-            Reference::Position { position_rad } => self.position_reference.publish(PositionReference { header, position_rad, velocity_rad_s: 0.0, acceleration_rad_s2: 0.0 }).expect("publish"),
+            Reference::Torque {
+                torque_nm,
+                rate_nm_s,
+            } => self
+                .torque_reference
+                .publish(TorqueReference {
+                    header,
+                    torque_nm,
+                    torque_rate_nm_s: rate_nm_s,
+                })
+                .expect("publish"),
+            Reference::Position { position_rad } => self
+                .position_reference
+                .publish(PositionReference {
+                    header,
+                    position_rad,
+                    velocity_rad_s: 0.0,
+                    acceleration_rad_s2: 0.0,
+                })
+                .expect("publish"),
         }
     }
 
     /// Lockstep: answers `periods` consecutive plant periods with `reference(k)` (k from 0), and
     /// returns what was recorded for them. Re-sends a period's reference when the plant re-publishes
     /// it (a reference sent before the controller matched is lost).
-    pub fn drive(&mut self, periods: usize, mut reference: impl FnMut(usize) -> Reference, timeout: Duration) -> Recording {
+    pub fn drive(
+        &mut self,
+        periods: usize,
+        mut reference: impl FnMut(usize) -> Reference,
+        timeout: Duration,
+    ) -> Recording {
         let start = Instant::now();
         let mut rec = Recording::default();
         let mut valve: BTreeMap<u64, f64> = BTreeMap::new();
         let mut hydraulic: BTreeMap<u64, HydraulicState> = BTreeMap::new();
         let mut current: Option<(Time, Reference)> = None;
         loop {
-            assert!(start.elapsed() < timeout, "lockstep drive stalled after {} of {periods} periods", rec.stamps.len());
+            assert!(
+                start.elapsed() < timeout,
+                "lockstep drive stalled after {} of {periods} periods",
+                rec.stamps.len()
+            );
             let mut idle = true;
             while let Ok(Some((js, _))) = self.joints.take() {
                 idle = false;
@@ -119,7 +163,11 @@ impl Probe {
                 idle = false;
                 hydraulic.insert(ns_of(&h.header.stamp), h);
             }
-            let done = rec.stamps.len() == periods && rec.stamps.iter().all(|s| valve.contains_key(&ns_of(s)) && hydraulic.contains_key(&ns_of(s)));
+            let done = rec.stamps.len() == periods
+                && rec
+                    .stamps
+                    .iter()
+                    .all(|s| valve.contains_key(&ns_of(s)) && hydraulic.contains_key(&ns_of(s)));
             if done {
                 break;
             }
@@ -128,7 +176,11 @@ impl Probe {
             }
         }
         rec.valve_v = rec.stamps.iter().map(|s| valve[&ns_of(s)]).collect();
-        rec.hydraulic = rec.stamps.iter().map(|s| hydraulic[&ns_of(s)].clone()).collect();
+        rec.hydraulic = rec
+            .stamps
+            .iter()
+            .map(|s| hydraulic[&ns_of(s)].clone())
+            .collect();
         rec
     }
 
@@ -155,8 +207,17 @@ impl Probe {
 
     /// Calls a service Fast-DDS style (as `ros2 service call` under the default RMW), resending every
     /// 500 ms until answered or `timeout`.
-    pub fn call<Req: RosMessage, Resp: RosMessage>(&mut self, service: &str, pkg: &str, ty: &str, req: Req, timeout: Duration) -> Result<Resp, String> {
-        let (base, leaf) = service.rsplit_once('/').ok_or_else(|| format!("service name {service} needs a namespace"))?;
+    pub fn call<Req: RosMessage, Resp: RosMessage>(
+        &mut self,
+        service: &str,
+        pkg: &str,
+        ty: &str,
+        req: Req,
+        timeout: Duration,
+    ) -> Result<Resp, String> {
+        let (base, leaf) = service
+            .rsplit_once('/')
+            .ok_or_else(|| format!("service name {service} needs a namespace"))?;
         let base = if base.is_empty() { "/" } else { base };
         let qos = TopicQos::StatePublisher.profile();
         let client = self
@@ -172,7 +233,9 @@ impl Probe {
             .map_err(|e| format!("{e:?}"))?;
         let start = Instant::now();
         while start.elapsed() < timeout {
-            let id = client.send_request(req.clone()).map_err(|e| format!("{e:?}"))?;
+            let id = client
+                .send_request(req.clone())
+                .map_err(|e| format!("{e:?}"))?;
             let sent = Instant::now();
             while sent.elapsed() < Duration::from_millis(500) {
                 match client.receive_response() {
@@ -188,9 +251,24 @@ impl Probe {
     /// `ros2 param set NODE NAME VALUE` for a double; returns (successful, reason).
     pub fn set_double(&mut self, node: &str, name: &str, value: f64) -> (bool, String) {
         let req = SetParametersRequest {
-            parameters: vec![Parameter { name: name.into(), value: ParameterValue { type_: parameter_type::DOUBLE, double_value: value, ..Default::default() } }],
+            parameters: vec![Parameter {
+                name: name.into(),
+                value: ParameterValue {
+                    type_: parameter_type::DOUBLE,
+                    double_value: value,
+                    ..Default::default()
+                },
+            }],
         };
-        let resp: SetParametersResponse = self.call(&format!("{node}/set_parameters"), "rcl_interfaces", "SetParameters", req, Duration::from_secs(20)).expect("set_parameters answered");
+        let resp: SetParametersResponse = self
+            .call(
+                &format!("{node}/set_parameters"),
+                "rcl_interfaces",
+                "SetParameters",
+                req,
+                Duration::from_secs(20),
+            )
+            .expect("set_parameters answered");
         let r = &resp.results[0];
         (r.successful, r.reason.clone())
     }
@@ -198,15 +276,37 @@ impl Probe {
     /// `ros2 param set NODE NAME VALUE` for a string.
     pub fn set_string(&mut self, node: &str, name: &str, value: &str) -> (bool, String) {
         let req = SetParametersRequest {
-            parameters: vec![Parameter { name: name.into(), value: ParameterValue { type_: parameter_type::STRING, string_value: value.into(), ..Default::default() } }],
+            parameters: vec![Parameter {
+                name: name.into(),
+                value: ParameterValue {
+                    type_: parameter_type::STRING,
+                    string_value: value.into(),
+                    ..Default::default()
+                },
+            }],
         };
-        let resp: SetParametersResponse = self.call(&format!("{node}/set_parameters"), "rcl_interfaces", "SetParameters", req, Duration::from_secs(20)).expect("set_parameters answered");
+        let resp: SetParametersResponse = self
+            .call(
+                &format!("{node}/set_parameters"),
+                "rcl_interfaces",
+                "SetParameters",
+                req,
+                Duration::from_secs(20),
+            )
+            .expect("set_parameters answered");
         let r = &resp.results[0];
         (r.successful, r.reason.clone())
     }
 
     /// `ros2 service call NODE/reset std_srvs/srv/Trigger`.
     pub fn reset(&mut self, node: &str) -> TriggerResponse {
-        self.call(&format!("{node}/reset"), "std_srvs", "Trigger", TriggerRequest::default(), Duration::from_secs(20)).expect("reset answered")
+        self.call(
+            &format!("{node}/reset"),
+            "std_srvs",
+            "Trigger",
+            TriggerRequest::default(),
+            Duration::from_secs(20),
+        )
+        .expect("reset answered")
     }
 }

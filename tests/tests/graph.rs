@@ -12,17 +12,32 @@ use std::time::Duration;
 const DRIVE_TIMEOUT: Duration = Duration::from_secs(120);
 
 fn reference_setup() -> Setup {
-    let files: Vec<_> = ["plant_sim.yaml", "torque_controller.yaml", "position_controller.yaml"].iter().map(|f| limbact_params::ParamsFile::load(params_file(f)).unwrap()).collect();
+    let files: Vec<_> = [
+        "plant_sim.yaml",
+        "torque_controller.yaml",
+        "position_controller.yaml",
+    ]
+    .iter()
+    .map(|f| limbact_params::ParamsFile::load(params_file(f)).unwrap())
+    .collect();
     Setup::load(&files).unwrap()
 }
 
 /// The same run in-process: (valve command, true chamber pressure A, measured q_load) per period.
-fn in_process(setup: &Setup, kind: LoopKind, periods: usize, reference: impl Fn(usize) -> Reference) -> Vec<(f64, f64, f64)> {
+fn in_process(
+    setup: &Setup,
+    kind: LoopKind,
+    periods: usize,
+    reference: impl Fn(usize) -> Reference,
+) -> Vec<(f64, f64, f64)> {
     let mut cl = ClosedLoop::new(setup, kind).unwrap();
     (0..periods)
         .map(|k| {
             let (r, rate) = match reference(k) {
-                Reference::Torque { torque_nm, rate_nm_s } => (torque_nm, rate_nm_s),
+                Reference::Torque {
+                    torque_nm,
+                    rate_nm_s,
+                } => (torque_nm, rate_nm_s),
                 Reference::Position { position_rad } => (position_rad, 0.0),
             };
             let s = cl.step(r, rate).unwrap();
@@ -34,22 +49,61 @@ fn in_process(setup: &Setup, kind: LoopKind, periods: usize, reference: impl Fn(
 fn assert_bit_identical(rec: &Recording, expected: &[(f64, f64, f64)], graph: &Graph) {
     assert_eq!(rec.valve_v.len(), expected.len());
     for (k, (u, pa, ql)) in expected.iter().enumerate() {
-        assert_eq!(rec.valve_v[k].to_bits(), u.to_bits(), "valve command differs at period {k}: graph {} vs in-process {u}\n{}", rec.valve_v[k], graph.logs());
-        assert_eq!(rec.hydraulic[k].chamber_pressure_a_pa.to_bits(), pa.to_bits(), "P_A differs at period {k}");
-        assert_eq!(rec.joints[k].position[1].to_bits(), ql.to_bits(), "measured q_load differs at period {k}");
+        assert_eq!(
+            rec.valve_v[k].to_bits(),
+            u.to_bits(),
+            "valve command differs at period {k}: graph {} vs in-process {u}\n{}",
+            rec.valve_v[k],
+            graph.logs()
+        );
+        assert_eq!(
+            rec.hydraulic[k].chamber_pressure_a_pa.to_bits(),
+            pa.to_bits(),
+            "P_A differs at period {k}"
+        );
+        assert_eq!(
+            rec.joints[k].position[1].to_bits(),
+            ql.to_bits(),
+            "measured q_load differs at period {k}"
+        );
     }
 }
 
 fn torque_step(k: usize) -> Reference {
-    Reference::Torque { torque_nm: if k >= 5 { 10.0 } else { 0.0 }, rate_nm_s: 0.0 }
+    Reference::Torque {
+        torque_nm: if k >= 5 { 10.0 } else { 0.0 },
+        rate_nm_s: 0.0,
+    }
 }
 
 fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
     let ns = "/t";
     let mut graph = Graph::new(mode);
     graph
-        .start("plant_sim", &["--params-file", &params_file("plant_sim.yaml"), "-r", &format!("__ns:={ns}"), "-p", &format!("mechanics:={mechanics}"), "-p", "load:=blocked"])
-        .start("torque_controller", &["--params-file", &params_file("torque_controller.yaml"), "-r", &format!("__ns:={ns}"), "-p", &format!("mode:={mode}")]);
+        .start(
+            "plant_sim",
+            &[
+                "--params-file",
+                &params_file("plant_sim.yaml"),
+                "-r",
+                &format!("__ns:={ns}"),
+                "-p",
+                &format!("mechanics:={mechanics}"),
+                "-p",
+                "load:=blocked",
+            ],
+        )
+        .start(
+            "torque_controller",
+            &[
+                "--params-file",
+                &params_file("torque_controller.yaml"),
+                "-r",
+                &format!("__ns:={ns}"),
+                "-p",
+                &format!("mode:={mode}"),
+            ],
+        );
     let mut probe = Probe::new(ns);
     probe.wait_for_plant(Duration::from_secs(30));
     let periods = 300;
@@ -64,7 +118,11 @@ fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
     assert_bit_identical(&rec, &expected, &graph);
     // and it did something: the torque rose towards the step
     let last = rec.hydraulic.last().unwrap();
-    let torque = if mechanics == "seha" { last.spring_torque_nm } else { last.actuator_torque_nm };
+    let torque = if mechanics == "seha" {
+        last.spring_torque_nm
+    } else {
+        last.actuator_torque_nm
+    };
     assert!(torque > 5.0, "torque after 0.3 s: {torque}");
 }
 
@@ -90,9 +148,41 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
     let ns = "/t";
     let mut graph = Graph::new("pos");
     graph
-        .start("plant_sim", &["--params-file", &params_file("plant_sim.yaml"), "-r", "__ns:=/t", "-p", "mechanics:=rigid", "-p", "load:=free"])
-        .start("torque_controller", &["--params-file", &params_file("torque_controller.yaml"), "-r", "__ns:=/t", "-p", "mode:=mb"])
-        .start("position_controller", &["--params-file", &params_file("position_controller.yaml"), "-r", "__ns:=/t", "-p", "mode:=mb_cascade"]);
+        .start(
+            "plant_sim",
+            &[
+                "--params-file",
+                &params_file("plant_sim.yaml"),
+                "-r",
+                "__ns:=/t",
+                "-p",
+                "mechanics:=rigid",
+                "-p",
+                "load:=free",
+            ],
+        )
+        .start(
+            "torque_controller",
+            &[
+                "--params-file",
+                &params_file("torque_controller.yaml"),
+                "-r",
+                "__ns:=/t",
+                "-p",
+                "mode:=mb",
+            ],
+        )
+        .start(
+            "position_controller",
+            &[
+                "--params-file",
+                &params_file("position_controller.yaml"),
+                "-r",
+                "__ns:=/t",
+                "-p",
+                "mode:=mb_cascade",
+            ],
+        );
     let mut probe = Probe::new(ns);
     probe.wait_for_plant(Duration::from_secs(30));
     let step = |_k: usize| Reference::Position { position_rad: 0.05 };
@@ -107,5 +197,210 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
     let expected = in_process(&setup, LoopKind::Position, periods, step);
     assert_bit_identical(&rec, &expected, &graph);
     let q_final = rec.joints.last().unwrap().position[1];
-    assert!((q_final - 0.05).abs() < 0.05 * 0.05, "q_load after 0.8 s = {q_final}");
+    assert!(
+        (q_final - 0.05).abs() < 0.05 * 0.05,
+        "q_load after 0.8 s = {q_final}"
+    );
+}
+
+fn seha_graph(graph: &mut Graph, ns: &str, extra_plant: &[&str]) {
+    let ns_arg = format!("__ns:={ns}");
+    let pf = params_file("plant_sim.yaml");
+    let mut plant = vec![
+        "--params-file",
+        &pf,
+        "-r",
+        &ns_arg,
+        "-p",
+        "mechanics:=seha",
+        "-p",
+        "load:=blocked",
+    ];
+    plant.extend_from_slice(extra_plant);
+    graph.start("plant_sim", &plant);
+    graph.start(
+        "torque_controller",
+        &[
+            "--params-file",
+            &params_file("torque_controller.yaml"),
+            "-r",
+            &ns_arg,
+            "-p",
+            "mode:=seha_pi",
+        ],
+    );
+}
+
+/// p_term / error of the latest controller state (the P gain in use at that sample).
+fn gain_in_use(probe: &Probe) -> f64 {
+    let states = probe.torque_states();
+    let s = states.last().expect("controller state");
+    assert!(s.error.abs() > 1e-6, "{s:?}");
+    s.p_term / s.error
+}
+
+#[test]
+fn a_live_gain_change_acts_at_the_next_sample_and_a_bad_one_changes_nothing() {
+    if !isolate("a_live_gain_change_acts_at_the_next_sample_and_a_bad_one_changes_nothing") {
+        return;
+    }
+    let mut graph = Graph::new("params");
+    seha_graph(&mut graph, "/t", &[]);
+    let mut probe = Probe::new("/t");
+    probe.wait_for_plant(Duration::from_secs(30));
+    probe.drive(50, torque_step, DRIVE_TIMEOUT);
+    std::thread::sleep(Duration::from_millis(100));
+    assert!((gain_in_use(&probe) - 0.5).abs() < 1e-12);
+
+    // ros2 param set /t/torque_controller seha_pi.p 1.0
+    let (ok, reason) = probe.set_double("/t/torque_controller", "seha_pi.p", 1.0);
+    assert!(ok, "{reason}");
+    probe.drive(1, torque_step, DRIVE_TIMEOUT);
+    std::thread::sleep(Duration::from_millis(100));
+    let g = gain_in_use(&probe);
+    assert!(
+        (g - 1.0).abs() < 1e-12,
+        "new gain not in use at the next sample: {g}\n{}",
+        graph.logs()
+    );
+
+    // refused: out of the library's range, an inconsistent pair, a wrong type, an unknown mode
+    let (ok, reason) = probe.set_double("/t/torque_controller", "seha_pi.p", -1.0);
+    assert!(!ok && reason.contains("seha_pi.p"), "{reason}");
+    let (ok, reason) = probe.set_double("/t/torque_controller", "seha_pi.u_clamp_min", 20.0);
+    assert!(!ok && reason.contains("u_clamp_min"), "{reason}");
+    let (ok, reason) = probe.set_string("/t/torque_controller", "seha_pi.p", "fast");
+    assert!(!ok && reason.contains("seha_pi.p"), "{reason}");
+    let (ok, reason) = probe.set_string("/t/torque_controller", "mode", "fast");
+    assert!(!ok && reason.contains("mode"), "{reason}");
+    let (ok, reason) = probe.set_double("/t/plant_sim", "fluid.bulk_modulus_pa", 1.0e9);
+    assert!(!ok && reason.contains("read-only"), "{reason}");
+    probe.drive(1, torque_step, DRIVE_TIMEOUT);
+    std::thread::sleep(Duration::from_millis(100));
+    assert!(
+        (gain_in_use(&probe) - 1.0).abs() < 1e-12,
+        "a refused set changed the gain"
+    );
+    graph.check_alive().unwrap();
+}
+
+#[test]
+fn after_a_reset_the_same_lockstep_run_gives_the_same_numbers() {
+    if !isolate("after_a_reset_the_same_lockstep_run_gives_the_same_numbers") {
+        return;
+    }
+    let mut graph = Graph::new("repeat");
+    seha_graph(&mut graph, "/t", &[]);
+    let mut probe = Probe::new("/t");
+    probe.wait_for_plant(Duration::from_secs(30));
+    let first = probe.drive(200, torque_step, DRIVE_TIMEOUT);
+    for node in ["/t/plant_sim", "/t/torque_controller"] {
+        let r = probe.reset(node);
+        assert!(r.success, "{node}: {}", r.message);
+    }
+    let second = probe.drive(200, torque_step, DRIVE_TIMEOUT);
+    assert!(
+        second.stamps[0] > first.stamps[199],
+        "time ran backwards across the reset"
+    );
+    for k in 0..200 {
+        assert_eq!(
+            first.valve_v[k].to_bits(),
+            second.valve_v[k].to_bits(),
+            "period {k}"
+        );
+        assert_eq!(
+            first.hydraulic[k].spring_torque_nm.to_bits(),
+            second.hydraulic[k].spring_torque_nm.to_bits(),
+            "period {k}"
+        );
+    }
+}
+
+#[test]
+fn two_joints_in_one_graph_run_side_by_side_without_crosstalk() {
+    if !isolate("two_joints_in_one_graph_run_side_by_side_without_crosstalk") {
+        return;
+    }
+    let mut graph = Graph::new("two");
+    // the elbow: MB on the rigid actuator; the shoulder: SEHA with a higher supply pressure
+    graph
+        .start(
+            "plant_sim",
+            &[
+                "--params-file",
+                &params_file("plant_sim.yaml"),
+                "-r",
+                "__ns:=/elbow",
+                "-p",
+                "mechanics:=rigid",
+                "-p",
+                "load:=blocked",
+            ],
+        )
+        .start(
+            "torque_controller",
+            &[
+                "--params-file",
+                &params_file("torque_controller.yaml"),
+                "-r",
+                "__ns:=/elbow",
+                "-p",
+                "mode:=mb",
+            ],
+        );
+    seha_graph(
+        &mut graph,
+        "/shoulder",
+        &["-p", "supply_pressure_pa:=1.0e7"],
+    );
+    let mut elbow = Probe::new("/elbow");
+    let mut shoulder = Probe::new("/shoulder");
+    elbow.wait_for_plant(Duration::from_secs(30));
+    shoulder.wait_for_plant(Duration::from_secs(30));
+    // interleave the two so that both graphs run at once
+    let mut e_rec = Vec::new();
+    let mut s_rec = Vec::new();
+    for chunk in 0..4 {
+        e_rec.push(elbow.drive(50, |k| torque_step(k + 50 * chunk), DRIVE_TIMEOUT));
+        s_rec.push(shoulder.drive(50, |k| torque_step(k + 50 * chunk), DRIVE_TIMEOUT));
+    }
+    let flatten =
+        |recs: &[Recording]| -> Vec<f64> { recs.iter().flat_map(|r| r.valve_v.clone()).collect() };
+    let mut setup = reference_setup();
+    setup.plant.mechanics = Mechanics::Rigid;
+    setup.plant.load = LoadCondition::Blocked;
+    setup.torque.mode = limbact_control::TorqueMode::Mb;
+    let expected_elbow: Vec<f64> = in_process(&setup, LoopKind::Torque, 200, torque_step)
+        .iter()
+        .map(|e| e.0)
+        .collect();
+    let mut setup = reference_setup();
+    setup.plant.mechanics = Mechanics::Seha;
+    setup.plant.load = LoadCondition::Blocked;
+    setup.plant.supply_pressure_pa = 1.0e7;
+    setup.torque.mode = limbact_control::TorqueMode::SehaPi;
+    let expected_shoulder: Vec<f64> = in_process(&setup, LoopKind::Torque, 200, torque_step)
+        .iter()
+        .map(|e| e.0)
+        .collect();
+    assert_eq!(
+        flatten(&e_rec),
+        expected_elbow,
+        "elbow differs from its own in-process run\n{}",
+        graph.logs()
+    );
+    assert_eq!(
+        flatten(&s_rec),
+        expected_shoulder,
+        "shoulder differs from its own in-process run"
+    );
+    assert_ne!(expected_elbow, expected_shoulder);
+    // each namespace only saw its own plant's supply pressure
+    assert!(s_rec
+        .iter()
+        .all(|r| r.hydraulic.iter().all(|h| h.supply_pressure_pa == 1.0e7)));
+    assert!(e_rec
+        .iter()
+        .all(|r| r.hydraulic.iter().all(|h| h.supply_pressure_pa == 7.0e6)));
 }

@@ -5,15 +5,24 @@
 
 pub mod feedback;
 pub mod mb;
+pub mod mb_feedforward;
+pub mod mb_trajectory;
 pub mod pid;
 pub mod position;
 pub mod torque;
+pub mod trajectory;
 
 pub use feedback::{JointFeedback, LoopState};
 pub use mb::{MbModel, MbParams, MbTorqueController};
+pub use mb_feedforward::{MbFeedforwardController, MbFeedforwardParams};
+pub use mb_trajectory::{MbTrajectoryLoop, MbTrajectoryParams};
 pub use pid::{AntiWindup, GainError, Pid, PidGains, PidTerms};
 pub use position::{PositionCommand, PositionController, PositionControllerParams, PositionMode};
 pub use torque::{TorqueController, TorqueControllerParams, TorqueMode};
+pub use trajectory::{
+    QuinticSegment, SetpointTrajectory, ShaperParams, TrajectoryHistory, TrajectoryLimits,
+    TrajectoryPoint,
+};
 
 /// First-order low-pass (backward Euler) for velocity signals differenced from encoders.
 #[derive(Debug, Clone)]

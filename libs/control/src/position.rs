@@ -7,8 +7,12 @@
 //! - `mb_cascade`: PID on q_load → torque reference → MB torque loop (Fig. 7). Over the linearised
 //!   MB plant the load is a double integrator, so the paper's PI gets a D term on the measurement
 //!   (velocity feedback); with `d = 0` it is exactly the paper's PI.
+//! - `mb_trajectory` (beyond the paper): smooth set-point trajectory, inverse rigid-body model
+//!   feed-forward and a PID on the tracking error → MB torque loop with ΔṖ_r feed-forward
+//!   ([`crate::mb_trajectory`]).
 
 use crate::feedback::{JointFeedback, LoopState};
+use crate::mb_trajectory::{MbTrajectoryLoop, MbTrajectoryParams};
 use crate::pid::{GainError, Pid, PidGains};
 use serde::{Deserialize, Serialize};
 
@@ -18,6 +22,8 @@ pub enum PositionMode {
     SehaPi,
     SehaCascade,
     MbCascade,
+    /// beyond the paper: trajectory + inverse-model feed-forward + PID on the tracking error
+    MbTrajectory,
 }
 
 impl std::str::FromStr for PositionMode {
@@ -27,8 +33,9 @@ impl std::str::FromStr for PositionMode {
             "seha_pi" => Ok(Self::SehaPi),
             "seha_cascade" => Ok(Self::SehaCascade),
             "mb_cascade" => Ok(Self::MbCascade),
+            "mb_trajectory" => Ok(Self::MbTrajectory),
             _ => Err(format!(
-                "position controller mode must be seha_pi, seha_cascade or mb_cascade, not '{s}'"
+                "position controller mode must be seha_pi, seha_cascade, mb_cascade or mb_trajectory, not '{s}'"
             )),
         }
     }
@@ -46,6 +53,8 @@ pub struct PositionControllerParams {
     pub seha_cascade: PidGains,
     /// torque reference: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
     pub mb_cascade: PidGains,
+    /// beyond the paper; see `mb_trajectory.rs` for units
+    pub mb_trajectory: MbTrajectoryParams,
 }
 
 impl Default for PositionControllerParams {
@@ -76,6 +85,7 @@ impl Default for PositionControllerParams {
                 u_clamp_min: -60.0,
                 ..PidGains::default()
             },
+            mb_trajectory: MbTrajectoryParams::default(),
         }
     }
 }
@@ -90,7 +100,8 @@ impl PositionControllerParams {
         }
         self.seha_pi.validate("seha_pi")?;
         self.seha_cascade.validate("seha_cascade")?;
-        self.mb_cascade.validate("mb_cascade")
+        self.mb_cascade.validate("mb_cascade")?;
+        self.mb_trajectory.validate("mb_trajectory")
     }
 }
 
@@ -108,6 +119,7 @@ pub struct PositionController {
     params: PositionControllerParams,
     pid: Pid,
     previous_torque_nm: Option<f64>,
+    trajectory: MbTrajectoryLoop,
 }
 
 impl PositionController {
@@ -115,6 +127,7 @@ impl PositionController {
         params.validate()?;
         let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s);
         Ok(Self {
+            trajectory: MbTrajectoryLoop::new(params.mb_trajectory.clone(), params.period_s),
             params,
             pid,
             previous_torque_nm: None,
@@ -126,6 +139,7 @@ impl PositionController {
             PositionMode::SehaPi => &p.seha_pi,
             PositionMode::SehaCascade => &p.seha_cascade,
             PositionMode::MbCascade => &p.mb_cascade,
+            PositionMode::MbTrajectory => &p.mb_trajectory.pid,
         }
     }
 
@@ -148,6 +162,7 @@ impl PositionController {
         }
         let mode_changed = params.mode != self.params.mode;
         self.pid.set_gains(Self::gains_of(&params).clone());
+        self.trajectory.set_params(params.mb_trajectory.clone());
         self.params = params;
         if mode_changed {
             self.reset();
@@ -158,6 +173,7 @@ impl PositionController {
     pub fn reset(&mut self) {
         self.pid.reset();
         self.previous_torque_nm = None;
+        self.trajectory.reset();
     }
 
     pub fn update(
@@ -165,11 +181,21 @@ impl PositionController {
         position_reference_rad: f64,
         fb: &JointFeedback,
     ) -> (PositionCommand, LoopState) {
+        if self.params.mode == PositionMode::MbTrajectory {
+            let out = self.trajectory.update(position_reference_rad, fb);
+            return (
+                PositionCommand::Torque {
+                    torque_nm: out.torque_nm,
+                    rate_nm_s: out.rate_nm_s,
+                },
+                out.state,
+            );
+        }
         let terms = self.pid.update(position_reference_rad, fb.q_load_rad, 0.0);
         let state = LoopState::from_terms(position_reference_rad, fb.q_load_rad, &terms);
         let command = match self.params.mode {
             PositionMode::SehaPi => PositionCommand::Valve { u_v: terms.output },
-            PositionMode::SehaCascade | PositionMode::MbCascade => {
+            PositionMode::SehaCascade | PositionMode::MbCascade | PositionMode::MbTrajectory => {
                 let rate = self
                     .previous_torque_nm
                     .map_or(0.0, |prev| (terms.output - prev) / self.params.period_s);

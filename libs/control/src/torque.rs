@@ -2,6 +2,7 @@
 
 use crate::feedback::{JointFeedback, LoopState};
 use crate::mb::{MbParams, MbTorqueController};
+use crate::mb_feedforward::{MbFeedforwardController, MbFeedforwardParams};
 use crate::pid::{GainError, Pid, PidGains};
 use serde::{Deserialize, Serialize};
 
@@ -12,6 +13,9 @@ pub enum TorqueMode {
     SehaPi,
     /// model-based, eq. 19 (rigid actuator)
     Mb,
+    /// beyond the paper: the MB loop with its own gains (group `mb_feedforward`), the reference rate
+    /// ΔṖ_r fed forward through the inverse model
+    MbFeedforward,
 }
 
 impl std::str::FromStr for TorqueMode {
@@ -20,8 +24,9 @@ impl std::str::FromStr for TorqueMode {
         match s {
             "seha_pi" => Ok(Self::SehaPi),
             "mb" => Ok(Self::Mb),
+            "mb_feedforward" => Ok(Self::MbFeedforward),
             _ => Err(format!(
-                "torque controller mode must be 'seha_pi' or 'mb', not '{s}'"
+                "torque controller mode must be 'seha_pi', 'mb' or 'mb_feedforward', not '{s}'"
             )),
         }
     }
@@ -37,6 +42,8 @@ pub struct TorqueControllerParams {
     /// p in V/(N·m), i in V/(N·m·s), clamps in V
     pub seha_pi: PidGains,
     pub mb: MbParams,
+    /// beyond the paper (mode `mb_feedforward`): same structure as `mb`, tuned with ΔṖ_r feed-forward
+    pub mb_feedforward: MbFeedforwardParams,
 }
 
 impl Default for TorqueControllerParams {
@@ -52,6 +59,7 @@ impl Default for TorqueControllerParams {
                 ..PidGains::default()
             },
             mb: MbParams::default(),
+            mb_feedforward: MbFeedforwardParams::default(),
         }
     }
 }
@@ -65,7 +73,8 @@ impl TorqueControllerParams {
             });
         }
         self.seha_pi.validate("seha_pi")?;
-        self.mb.validate("mb")
+        self.mb.validate("mb")?;
+        self.mb_feedforward.validate("mb_feedforward")
     }
 }
 
@@ -74,6 +83,7 @@ pub struct TorqueController {
     params: TorqueControllerParams,
     seha: Pid,
     mb: MbTorqueController,
+    mb_feedforward: MbFeedforwardController,
 }
 
 impl TorqueController {
@@ -82,6 +92,10 @@ impl TorqueController {
         Ok(Self {
             seha: Pid::new(params.seha_pi.clone(), params.period_s),
             mb: MbTorqueController::new(params.mb.clone(), params.period_s),
+            mb_feedforward: MbFeedforwardController::new(
+                params.mb_feedforward.clone(),
+                params.period_s,
+            ),
             params,
         })
     }
@@ -108,6 +122,8 @@ impl TorqueController {
         let mode_changed = params.mode != self.params.mode;
         self.seha.set_gains(params.seha_pi.clone());
         self.mb.set_params(params.mb.clone());
+        self.mb_feedforward
+            .set_params(params.mb_feedforward.clone());
         self.params = params;
         if mode_changed {
             self.reset();
@@ -118,6 +134,7 @@ impl TorqueController {
     pub fn reset(&mut self) {
         self.seha.reset();
         self.mb.reset();
+        self.mb_feedforward.reset();
     }
 
     /// One sample: the valve command (V) and the loop state. The SEHA loop reports N·m, the MB loop
@@ -141,6 +158,10 @@ impl TorqueController {
             TorqueMode::Mb => self
                 .mb
                 .update(torque_reference_nm, torque_reference_rate_nm_s, fb),
+            TorqueMode::MbFeedforward => {
+                self.mb_feedforward
+                    .update(torque_reference_nm, torque_reference_rate_nm_s, fb)
+            }
         }
     }
 }

@@ -39,7 +39,9 @@ impl Setup {
         let mut s = self.clone();
         s.plant.mechanics = match spec.controller {
             ControllerFamily::Seha => Mechanics::Seha,
-            ControllerFamily::Mb => Mechanics::Rigid,
+            // the MBFF family is a model-based controller too: rigid mechanics (no spring), the
+            // plant on which the MB inverse is exact and the 11 ms physical rise is possible
+            ControllerFamily::Mb | ControllerFamily::Mbff => Mechanics::Rigid,
         };
         s.plant.load = match spec.loop_kind {
             LoopKind::Torque => LoadCondition::Blocked,
@@ -48,6 +50,7 @@ impl Setup {
         s.torque.mode = match spec.controller {
             ControllerFamily::Seha => TorqueMode::SehaPi,
             ControllerFamily::Mb => TorqueMode::Mb,
+            ControllerFamily::Mbff => TorqueMode::MbFeedforward,
         };
         s.position.mode = spec.position_mode;
         s
@@ -126,7 +129,7 @@ pub struct Sample {
 pub fn judged_output(spec: &ExperimentSpec, s: &Sample) -> f64 {
     match (spec.loop_kind, spec.controller) {
         (LoopKind::Torque, ControllerFamily::Seha) => s.truth.torque_spring_nm,
-        (LoopKind::Torque, ControllerFamily::Mb) => s.truth.torque_act_nm,
+        (LoopKind::Torque, ControllerFamily::Mb | ControllerFamily::Mbff) => s.truth.torque_act_nm,
         (LoopKind::Position, _) => s.truth.q_load_rad,
     }
 }

@@ -3,6 +3,7 @@
 //! the experiment matrix ([`matrix`]), an in-process closed loop ([`closed_loop`]) and CSV recording
 //! ([`record`]).
 
+pub mod beyond;
 pub mod closed_loop;
 pub mod matrix;
 pub mod metrics;

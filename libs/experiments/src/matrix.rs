@@ -18,6 +18,9 @@ pub enum ControllerFamily {
     Seha,
     /// model-based controller, eq. 19 (rigid mechanics)
     Mb,
+    /// beyond the paper (rigid mechanics): MB torque loop with ΔṖ_r feed-forward; position by a
+    /// smooth trajectory with inverse-model feed-forward (`docs/beyond-the-paper.md`)
+    Mbff,
 }
 
 impl ControllerFamily {
@@ -25,6 +28,7 @@ impl ControllerFamily {
         match self {
             ControllerFamily::Seha => "SEHA",
             ControllerFamily::Mb => "MB",
+            ControllerFamily::Mbff => "MBFF",
         }
     }
 }
@@ -75,7 +79,11 @@ impl Default for MatrixConfig {
             step_start_s: 0.05,
             step_duration_s: 1.5,
             bode_frequencies_hz: (1..=10).map(|f| f as f64).collect(),
-            controllers: vec![ControllerFamily::Seha, ControllerFamily::Mb],
+            controllers: vec![
+                ControllerFamily::Seha,
+                ControllerFamily::Mb,
+                ControllerFamily::Mbff,
+            ],
             seha_position_mode: limbact_control::PositionMode::SehaPi,
         }
     }
@@ -153,6 +161,7 @@ impl MatrixConfig {
         match c {
             ControllerFamily::Seha => self.seha_position_mode,
             ControllerFamily::Mb => limbact_control::PositionMode::MbCascade,
+            ControllerFamily::Mbff => limbact_control::PositionMode::MbTrajectory,
         }
     }
 
@@ -167,11 +176,11 @@ mod tests {
 
     #[test]
     fn the_full_matrix_has_the_sixteen_ids_of_experiments_md() {
-        let ids: Vec<String> = MatrixConfig::default()
-            .experiments()
-            .into_iter()
-            .map(|e| e.id)
-            .collect();
+        let paper = MatrixConfig {
+            controllers: vec![ControllerFamily::Seha, ControllerFamily::Mb],
+            ..MatrixConfig::default()
+        };
+        let ids: Vec<String> = paper.experiments().into_iter().map(|e| e.id).collect();
         assert_eq!(
             ids,
             [
@@ -196,5 +205,20 @@ mod tests {
         let e = MatrixConfig::default().find("P-MB-50").unwrap();
         assert_eq!(e.amplitude, 0.05);
         assert!(MatrixConfig::default().find("P-MB-51").is_none());
+    }
+
+    #[test]
+    fn the_default_matrix_adds_the_mbff_column() {
+        let ids: Vec<String> = MatrixConfig::default()
+            .experiments()
+            .into_iter()
+            .map(|e| e.id)
+            .collect();
+        assert_eq!(ids.len(), 24);
+        for id in ["T-MBFF-5", "T-MBFF-50", "P-MBFF-10", "P-MBFF-200"] {
+            assert!(ids.iter().any(|i| i == id), "{id}");
+        }
+        let e = MatrixConfig::default().find("P-MBFF-50").unwrap();
+        assert_eq!(e.position_mode, limbact_control::PositionMode::MbTrajectory);
     }
 }

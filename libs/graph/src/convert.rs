@@ -14,14 +14,23 @@ pub struct JointNames(pub [String; 2]);
 
 impl JointNames {
     pub fn with_prefix(prefix: &str) -> Self {
-        Self([format!("{prefix}{}", crate::topics::ACTUATOR_JOINT), format!("{prefix}{}", crate::topics::LOAD_JOINT)])
+        Self([
+            format!("{prefix}{}", crate::topics::ACTUATOR_JOINT),
+            format!("{prefix}{}", crate::topics::LOAD_JOINT),
+        ])
     }
 }
 
 /// `sensor_msgs/JointState` of the measured joint: positions from the encoders, velocities by
 /// difference, efforts [actuator torque V_r·ΔP from the pressure sensors, torque on the load (the
 /// spring torque k·(q_act − q_load) for SEHA, V_r·ΔP for rigid mechanics)].
-pub fn joint_state(m: &Measurement, actuator_torque_nm: f64, load_torque_nm: f64, names: &JointNames, stamp: Time) -> JointState {
+pub fn joint_state(
+    m: &Measurement,
+    actuator_torque_nm: f64,
+    load_torque_nm: f64,
+    names: &JointNames,
+    stamp: Time,
+) -> JointState {
     JointState {
         header: Header::new(stamp, ""),
         name: names.0.to_vec(),
@@ -31,8 +40,17 @@ pub fn joint_state(m: &Measurement, actuator_torque_nm: f64, load_torque_nm: f64
     }
 }
 
-pub fn fluid_pressure(pressure_pa: f64, variance_pa2: f64, frame: &str, stamp: Time) -> FluidPressure {
-    FluidPressure { header: Header::new(stamp, frame), fluid_pressure: pressure_pa, variance: variance_pa2 }
+pub fn fluid_pressure(
+    pressure_pa: f64,
+    variance_pa2: f64,
+    frame: &str,
+    stamp: Time,
+) -> FluidPressure {
+    FluidPressure {
+        header: Header::new(stamp, frame),
+        fluid_pressure: pressure_pa,
+        variance: variance_pa2,
+    }
 }
 
 pub fn hydraulic_state(o: &PlantOutputs, stamp: Time) -> HydraulicState {
@@ -79,7 +97,11 @@ fn finite(what: &str, v: f64) -> Result<f64, String> {
 
 /// The joint part of the controllers' feedback from a `joint_states` message.
 pub fn joint_feedback(js: &JointState, names: &JointNames) -> Result<JointFeedback, String> {
-    if js.name.len() != 2 || js.position.len() != 2 || js.velocity.len() != 2 || js.effort.len() != 2 {
+    if js.name.len() != 2
+        || js.position.len() != 2
+        || js.velocity.len() != 2
+        || js.effort.len() != 2
+    {
         return Err(format!(
             "joint_states must carry 2 joints with position, velocity and effort; got {} names, {}/{}/{} values",
             js.name.len(),
@@ -89,7 +111,10 @@ pub fn joint_feedback(js: &JointState, names: &JointNames) -> Result<JointFeedba
         ));
     }
     if js.name[..] != names.0[..] {
-        return Err(format!("joint_states names {:?}, expected {:?}", js.name, names.0));
+        return Err(format!(
+            "joint_states names {:?}, expected {:?}",
+            js.name, names.0
+        ));
     }
     Ok(JointFeedback {
         q_act_rad: finite("joint_states position[actuator]", js.position[0])?,
@@ -114,17 +139,36 @@ mod tests {
     #[test]
     fn joint_state_round_trip_and_bad_messages() {
         let names = JointNames::with_prefix("elbow_");
-        let m = Measurement { q_act_rad: 0.1, q_load_rad: 0.09, qd_act_rad_s: 1.0, qd_load_rad_s: 0.5, torque_spring_nm: 2.5, ..Default::default() };
+        let m = Measurement {
+            q_act_rad: 0.1,
+            q_load_rad: 0.09,
+            qd_act_rad_s: 1.0,
+            qd_load_rad_s: 0.5,
+            torque_spring_nm: 2.5,
+            ..Default::default()
+        };
         let js = joint_state(&m, 3.0, 2.5, &names, Time { sec: 1, nanosec: 2 });
         assert_eq!(js.name, ["elbow_actuator", "elbow_load"]);
         let fb = joint_feedback(&js, &names).unwrap();
-        assert_eq!((fb.q_act_rad, fb.q_load_rad, fb.qd_act_rad_s, fb.torque_spring_nm), (0.1, 0.09, 1.0, 2.5));
+        assert_eq!(
+            (
+                fb.q_act_rad,
+                fb.q_load_rad,
+                fb.qd_act_rad_s,
+                fb.torque_spring_nm
+            ),
+            (0.1, 0.09, 1.0, 2.5)
+        );
         let mut bad = js.clone();
         bad.position[1] = f64::NAN;
-        assert!(joint_feedback(&bad, &names).unwrap_err().contains("position[load]"));
+        assert!(joint_feedback(&bad, &names)
+            .unwrap_err()
+            .contains("position[load]"));
         let mut bad = js.clone();
         bad.effort.pop();
         assert!(joint_feedback(&bad, &names).is_err());
-        assert!(joint_feedback(&js, &JointNames::with_prefix("shoulder_")).unwrap_err().contains("names"));
+        assert!(joint_feedback(&js, &JointNames::with_prefix("shoulder_"))
+            .unwrap_err()
+            .contains("names"));
     }
 }

@@ -11,7 +11,9 @@ pub struct Inbox<T: Clone> {
 
 impl<T: Clone> Inbox<T> {
     pub fn new(slots: usize) -> Self {
-        Self { slots: vec![None; slots] }
+        Self {
+            slots: vec![None; slots],
+        }
     }
 
     pub fn put(&mut self, slot: usize, stamp: Time, value: T) {
@@ -25,7 +27,10 @@ impl<T: Clone> Inbox<T> {
     /// The stamp every slot has, if they all hold the same one.
     pub fn common_stamp(&self) -> Option<Time> {
         let first = self.slots.first()?.as_ref()?.0;
-        self.slots.iter().all(|s| matches!(s, Some((t, _)) if *t == first)).then_some(first)
+        self.slots
+            .iter()
+            .all(|s| matches!(s, Some((t, _)) if *t == first))
+            .then_some(first)
     }
 
     /// True when every slot holds a value (any stamp).
@@ -43,7 +48,10 @@ mod tests {
     use super::*;
 
     fn t(ns: u32) -> Time {
-        Time { sec: 0, nanosec: ns }
+        Time {
+            sec: 0,
+            nanosec: ns,
+        }
     }
 
     #[test]

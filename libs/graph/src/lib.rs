@@ -43,7 +43,9 @@ impl std::str::FromStr for TimeMode {
         match s {
             "lockstep" => Ok(Self::Lockstep),
             "realtime" => Ok(Self::Realtime),
-            _ => Err(format!("time_mode must be 'lockstep' or 'realtime', not '{s}'")),
+            _ => Err(format!(
+                "time_mode must be 'lockstep' or 'realtime', not '{s}'"
+            )),
         }
     }
 }

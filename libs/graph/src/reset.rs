@@ -16,7 +16,10 @@ pub struct ResetRequest {
 impl ResetRequest {
     pub fn done(self, success: bool, message: impl Into<String>) {
         // the caller may have given up waiting: nothing to do then
-        let _ = self.reply.send(TriggerResponse { success, message: message.into() });
+        let _ = self.reply.send(TriggerResponse {
+            success,
+            message: message.into(),
+        });
     }
 }
 
@@ -24,17 +27,32 @@ impl ResetRequest {
 pub const RESET_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// Starts `~/reset`; the receiver yields the requests for the node loop to handle.
-pub fn serve_reset(node: &mut RosNode) -> Result<(ServiceServer, mpsc::Receiver<ResetRequest>), String> {
-    let name = node.resolve(crate::topics::RESET).map_err(|e| e.to_string())?;
+pub fn serve_reset(
+    node: &mut RosNode,
+) -> Result<(ServiceServer, mpsc::Receiver<ResetRequest>), String> {
+    let name = node
+        .resolve(crate::topics::RESET)
+        .map_err(|e| e.to_string())?;
     let (tx, rx) = mpsc::channel::<ResetRequest>();
     let tx = std::sync::Mutex::new(tx);
     let def = ServiceDef::new(name, move |_req: &TriggerRequest| {
         let (reply, answer) = mpsc::channel();
-        let sent = tx.lock().map(|t| t.send(ResetRequest { reply }).is_ok()).unwrap_or(false);
+        let sent = tx
+            .lock()
+            .map(|t| t.send(ResetRequest { reply }).is_ok())
+            .unwrap_or(false);
         if !sent {
-            return TriggerResponse { success: false, message: "node is shutting down".into() };
+            return TriggerResponse {
+                success: false,
+                message: "node is shutting down".into(),
+            };
         }
-        answer.recv_timeout(RESET_ANSWER_TIMEOUT).unwrap_or(TriggerResponse { success: false, message: "node loop did not answer within 2 s".into() })
+        answer
+            .recv_timeout(RESET_ANSWER_TIMEOUT)
+            .unwrap_or(TriggerResponse {
+                success: false,
+                message: "node loop did not answer within 2 s".into(),
+            })
     });
     let server = node.serve(vec![def]).map_err(|e| e.to_string())?;
     Ok((server, rx))

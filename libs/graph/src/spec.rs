@@ -30,7 +30,11 @@ pub struct Doc {
 }
 
 pub const fn doc(name: &'static str, description: &'static str, change: Change) -> Doc {
-    Doc { name, description, change }
+    Doc {
+        name,
+        description,
+        change,
+    }
 }
 
 /// Unit from the name's suffix (the project names carry their unit).
@@ -55,15 +59,26 @@ pub fn unit_of(name: &str) -> &'static str {
         ("_s", "s"),
         ("_v", "V"),
     ];
-    SUFFIXES.iter().find(|(s, _)| leaf.ends_with(s)).map_or("", |(_, u)| u)
+    SUFFIXES
+        .iter()
+        .find(|(s, _)| leaf.ends_with(s))
+        .map_or("", |(_, u)| u)
 }
 
 fn describe(name: &str, docs: &[Doc]) -> (String, Change) {
     for d in docs {
-        let matches = if let Some(prefix) = d.name.strip_suffix('.') { name.starts_with(&format!("{prefix}.")) } else { d.name == name };
+        let matches = if let Some(prefix) = d.name.strip_suffix('.') {
+            name.starts_with(&format!("{prefix}."))
+        } else {
+            d.name == name
+        };
         if matches {
             let leaf = name.rsplit('.').next().unwrap_or(name).replace('_', " ");
-            let text = if d.name.ends_with('.') { format!("{}: {leaf}", d.description) } else { d.description.to_string() };
+            let text = if d.name.ends_with('.') {
+                format!("{}: {leaf}", d.description)
+            } else {
+                d.description.to_string()
+            };
             return (text, d.change);
         }
     }
@@ -74,7 +89,11 @@ fn leaves(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
     match v {
         Value::Object(m) => {
             for (k, v) in m {
-                let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let name = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 leaves(&name, v, out);
             }
         }
@@ -93,7 +112,13 @@ pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Val
 /// The spec of a node whose library parameters are `T` (defaults `defaults`), plus node-level
 /// parameters `extra` (which `T` does not know; they are left out when deserializing `T`).
 /// `choices` lists the allowed strings of enum-valued parameters.
-pub fn spec_for<T, F>(defaults: &T, docs: &[Doc], choices: &[(&str, &[&str])], extra: Vec<ParamSpec>, validate: F) -> Result<ParamSpecSet, String>
+pub fn spec_for<T, F>(
+    defaults: &T,
+    docs: &[Doc],
+    choices: &[(&str, &[&str])],
+    extra: Vec<ParamSpec>,
+    validate: F,
+) -> Result<ParamSpecSet, String>
 where
     T: Serialize + DeserializeOwned + 'static,
     F: Fn(&T) -> Result<(), String> + Send + Sync + 'static,
@@ -104,7 +129,11 @@ where
         let (description, change) = describe(&name, docs);
         let spec = match &value {
             Value::Bool(b) => ParamSpec::bool(name.clone(), *b),
-            Value::Number(n) if n.is_i64() || n.is_u64() => ParamSpec::integer(name.clone(), n.as_i64().ok_or_else(|| format!("{name}: default {n} out of range"))?),
+            Value::Number(n) if n.is_i64() || n.is_u64() => ParamSpec::integer(
+                name.clone(),
+                n.as_i64()
+                    .ok_or_else(|| format!("{name}: default {n} out of range"))?,
+            ),
             Value::Number(n) => ParamSpec::double(name.clone(), n.as_f64().unwrap_or(f64::NAN)),
             Value::String(s) => {
                 let spec = ParamSpec::string(name.clone(), s.clone());
@@ -115,10 +144,15 @@ where
             }
             Value::Array(items) => {
                 let numbers: Option<Vec<f64>> = items.iter().map(Value::as_f64).collect();
-                let numbers = numbers.ok_or_else(|| format!("{name}: only arrays of numbers are supported"))?;
+                let numbers = numbers
+                    .ok_or_else(|| format!("{name}: only arrays of numbers are supported"))?;
                 ParamSpec::double_array(name.clone(), numbers.clone()).array_len(numbers.len())
             }
-            Value::Null => return Err(format!("{name}: a default of null (infinite or NaN?) cannot be a parameter")),
+            Value::Null => {
+                return Err(format!(
+                    "{name}: a default of null (infinite or NaN?) cannot be a parameter"
+                ))
+            }
             Value::Object(_) => unreachable!("leaves are not objects"),
         };
         let spec = spec.unit(unit_of(&name)).describe(description);
@@ -133,17 +167,26 @@ where
         set = set.param(s);
     }
     let rule_names = library_names.clone();
-    Ok(set.rule("the library's own validation of the whole set", move |values| {
-        let parsed: T = library_values(values, &rule_names)?;
-        validate(&parsed)
-    }))
+    Ok(set.rule(
+        "the library's own validation of the whole set",
+        move |values| {
+            let parsed: T = library_values(values, &rule_names)?;
+            validate(&parsed)
+        },
+    ))
 }
 
 /// Deserializes the library struct from the node's values (only the names that belong to it).
-pub fn library_values<T: DeserializeOwned>(values: &ParamValues, names: &[String]) -> Result<T, String> {
+pub fn library_values<T: DeserializeOwned>(
+    values: &ParamValues,
+    names: &[String],
+) -> Result<T, String> {
     let all = values.group_yaml("");
     let mut keep = serde_yaml::Mapping::new();
-    let tops: std::collections::BTreeSet<&str> = names.iter().map(|n| n.split('.').next().unwrap_or(n)).collect();
+    let tops: std::collections::BTreeSet<&str> = names
+        .iter()
+        .map(|n| n.split('.').next().unwrap_or(n))
+        .collect();
     for (k, v) in all {
         if k.as_str().is_some_and(|k| tops.contains(k)) {
             keep.insert(k, v);
@@ -153,8 +196,14 @@ pub fn library_values<T: DeserializeOwned>(values: &ParamValues, names: &[String
 }
 
 /// Same as [`library_values`], with the names taken from `T`'s defaults.
-pub fn values_as<T: Serialize + DeserializeOwned>(values: &ParamValues, defaults: &T) -> Result<T, String> {
-    let names: Vec<String> = parameter_defaults(defaults)?.into_iter().map(|(n, _)| n).collect();
+pub fn values_as<T: Serialize + DeserializeOwned>(
+    values: &ParamValues,
+    defaults: &T,
+) -> Result<T, String> {
+    let names: Vec<String> = parameter_defaults(defaults)?
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
     library_values(values, &names)
 }
 
@@ -174,10 +223,20 @@ mod tests {
 
     #[test]
     fn the_plant_struct_becomes_a_spec_that_validates_with_the_library() {
-        let docs = [doc("valve.", "valve", Change::ReadOnly), doc("mechanics", "seha or rigid", Change::Live)];
-        let spec = spec_for(&PlantParams::default(), &docs, &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked"])], vec![], |p: &PlantParams| {
-            p.validate().map_err(|e| e.to_string())
-        })
+        let docs = [
+            doc("valve.", "valve", Change::ReadOnly),
+            doc("mechanics", "seha or rigid", Change::Live),
+        ];
+        let spec = spec_for(
+            &PlantParams::default(),
+            &docs,
+            &[
+                ("mechanics", &["seha", "rigid"]),
+                ("load", &["free", "blocked"]),
+            ],
+            vec![],
+            |p: &PlantParams| p.validate().map_err(|e| e.to_string()),
+        )
         .unwrap();
         let s = spec.get("valve.underlap_m").unwrap();
         assert_eq!(s.unit, "m");
@@ -186,6 +245,9 @@ mod tests {
         let back: PlantParams = values_as(&defaults, &PlantParams::default()).unwrap();
         assert_eq!(back, PlantParams::default());
         let table = spec.markdown_table();
-        assert!(table.contains("`valve.underlap_m`") && table.contains("seha or rigid"), "{table}");
+        assert!(
+            table.contains("`valve.underlap_m`") && table.contains("seha or rigid"),
+            "{table}"
+        );
     }
 }

@@ -10,13 +10,18 @@ pub fn period_ns(period_s: f64) -> Result<u64, String> {
     }
     let ns = (period_s * 1e9).round();
     if (ns - period_s * 1e9).abs() > 1e-3 {
-        return Err(format!("period_s {period_s} is not a whole number of nanoseconds"));
+        return Err(format!(
+            "period_s {period_s} is not a whole number of nanoseconds"
+        ));
     }
     Ok(ns as u64)
 }
 
 pub fn time_from_ns(ns: u64) -> Time {
-    Time { sec: (ns / 1_000_000_000) as i32, nanosec: (ns % 1_000_000_000) as u32 }
+    Time {
+        sec: (ns / 1_000_000_000) as i32,
+        nanosec: (ns % 1_000_000_000) as u32,
+    }
 }
 
 pub fn ns_from_time(t: &Time) -> Option<u64> {

@@ -133,7 +133,8 @@ impl Outputs {
 }
 
 fn publish<M: limbact_msgs::RosMessage>(p: &Publisher<M>, m: M, what: &str) -> Result<(), String> {
-    p.publish(m).map_err(|e| format!("publishing {what}: {e:?}"))
+    p.publish(m)
+        .map_err(|e| format!("publishing {what}: {e:?}"))
 }
 
 /// Counters for `/diagnostics`.
@@ -155,23 +156,37 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 fn run() -> Result<(), String> {
-    let (mut node, own) = RosNode::from_command_line("plant_sim", "/", spec()?).map_err(|e| e.to_string())?;
+    let (mut node, own) =
+        RosNode::from_command_line("plant_sim", "/", spec()?).map_err(|e| e.to_string())?;
     if let Some(a) = own.first() {
-        return Err(format!("unknown argument '{a}' (plant_sim takes only ROS arguments after --ros-args)"));
+        return Err(format!(
+            "unknown argument '{a}' (plant_sim takes only ROS arguments after --ros-args)"
+        ));
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
     let period_s = params.f64("period_s")?;
     let period = period_ns(period_s)?;
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
-    let mut plant = Plant::new(values_as(&params.values(), &PlantParams::default())?).map_err(|e| e.to_string())?;
+    let mut plant = Plant::new(values_as(&params.values(), &PlantParams::default())?)
+        .map_err(|e| e.to_string())?;
 
     let outputs = Outputs {
-        joints: node.publisher(topics::JOINT_STATES, TopicQos::StatePublisher).map_err(|e| e.to_string())?,
-        chamber_a: node.publisher(topics::CHAMBER_A_PRESSURE, TopicQos::StatePublisher).map_err(|e| e.to_string())?,
-        chamber_b: node.publisher(topics::CHAMBER_B_PRESSURE, TopicQos::StatePublisher).map_err(|e| e.to_string())?,
-        supply: node.publisher(topics::SUPPLY_PRESSURE, TopicQos::StatePublisher).map_err(|e| e.to_string())?,
-        hydraulic: node.publisher(topics::HYDRAULIC_STATE, TopicQos::StatePublisher).map_err(|e| e.to_string())?,
+        joints: node
+            .publisher(topics::JOINT_STATES, TopicQos::StatePublisher)
+            .map_err(|e| e.to_string())?,
+        chamber_a: node
+            .publisher(topics::CHAMBER_A_PRESSURE, TopicQos::StatePublisher)
+            .map_err(|e| e.to_string())?,
+        chamber_b: node
+            .publisher(topics::CHAMBER_B_PRESSURE, TopicQos::StatePublisher)
+            .map_err(|e| e.to_string())?,
+        supply: node
+            .publisher(topics::SUPPLY_PRESSURE, TopicQos::StatePublisher)
+            .map_err(|e| e.to_string())?,
+        hydraulic: node
+            .publisher(topics::HYDRAULIC_STATE, TopicQos::StatePublisher)
+            .map_err(|e| e.to_string())?,
         clock: match time_mode {
             TimeMode::Lockstep => Some(node.clock_publisher().map_err(|e| e.to_string())?),
             TimeMode::Realtime => None,
@@ -182,7 +197,9 @@ fn run() -> Result<(), String> {
         TimeMode::Lockstep => TopicQos::RecorderSubscription,
         TimeMode::Realtime => TopicQos::ControlSubscription,
     };
-    let commands = node.subscription::<ValveCommand>(topics::VALVE_COMMAND, command_qos).map_err(|e| e.to_string())?;
+    let commands = node
+        .subscription::<ValveCommand>(topics::VALVE_COMMAND, command_qos)
+        .map_err(|e| e.to_string())?;
     let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
     let diagnostics = node.diagnostics().map_err(|e| e.to_string())?;
@@ -195,7 +212,10 @@ fn run() -> Result<(), String> {
         plant.params().load
     ));
 
-    let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().map_err(|e| format!("tokio runtime: {e}"))?;
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(|e| format!("tokio runtime: {e}"))?;
     runtime.block_on(async move {
         let mut stats = Stats::default();
         let mut period_index: u64 = 0;

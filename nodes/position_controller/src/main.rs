@@ -8,13 +8,17 @@
 //! the torque controller) or, for the paper's direct SEHA PI (`mode: seha_pi`), `valve_command`,
 //! stamped with the state it answers, and its loop state on `~/state`. Gains are live parameters.
 
-use limbact_control::{JointFeedback, PositionCommand, PositionController, PositionControllerParams};
+use limbact_control::{
+    JointFeedback, PositionCommand, PositionController, PositionControllerParams,
+};
 use limbact_graph::convert::{self, JointNames};
 use limbact_graph::inbox::Inbox;
 use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
 use limbact_graph::{time_mode_spec, topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
-use limbact_msgs::limbact_interfaces::{ControllerState, PositionReference, TorqueReference, ValveCommand};
+use limbact_msgs::limbact_interfaces::{
+    ControllerState, PositionReference, TorqueReference, ValveCommand,
+};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Header;
 use limbact_ros::diagnostics::{Level, Status};
@@ -37,8 +41,17 @@ fn spec() -> Result<ParamSpecSet, String> {
     spec_for(
         &PositionControllerParams::default(),
         DOCS,
-        &[("seha_pi.antiwindup_strategy", aw), ("seha_cascade.antiwindup_strategy", aw), ("mb_cascade.antiwindup_strategy", aw)],
-        vec![time_mode_spec(), ParamSpec::string("joint_prefix", "elbow_").read_only().describe("expected joint names: <prefix>actuator, <prefix>load")],
+        &[
+            ("seha_pi.antiwindup_strategy", aw),
+            ("seha_cascade.antiwindup_strategy", aw),
+            ("mb_cascade.antiwindup_strategy", aw),
+        ],
+        vec![
+            time_mode_spec(),
+            ParamSpec::string("joint_prefix", "elbow_")
+                .read_only()
+                .describe("expected joint names: <prefix>actuator, <prefix>load"),
+        ],
         |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
     )
 }
@@ -70,36 +83,62 @@ enum Sent {
 }
 
 fn mode_name(c: &PositionController) -> String {
-    serde_json::to_value(c.mode()).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+    serde_json::to_value(c.mode())
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
 }
 
 fn run() -> Result<(), String> {
-    let (mut node, own) = RosNode::from_command_line("position_controller", "/", spec()?).map_err(|e| e.to_string())?;
+    let (mut node, own) = RosNode::from_command_line("position_controller", "/", spec()?)
+        .map_err(|e| e.to_string())?;
     if let Some(a) = own.first() {
         return Err(format!("unknown argument '{a}' (position_controller takes only ROS arguments after --ros-args)"));
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
-    let mut controller = PositionController::new(values_as(&params.values(), &PositionControllerParams::default())?).map_err(|e| e.to_string())?;
+    let mut controller = PositionController::new(values_as(
+        &params.values(),
+        &PositionControllerParams::default(),
+    )?)
+    .map_err(|e| e.to_string())?;
 
     let input_qos = match time_mode {
         TimeMode::Lockstep => TopicQos::RecorderSubscription,
         TimeMode::Realtime => TopicQos::ControlSubscription,
     };
     let e = |e: limbact_ros::NodeError| e.to_string();
-    let joints = node.subscription::<JointState>(topics::JOINT_STATES, input_qos).map_err(e)?;
-    let references = node.subscription::<PositionReference>(topics::POSITION_REFERENCE, input_qos).map_err(e)?;
-    let torque_out = node.publisher::<TorqueReference>(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher).map_err(e)?;
-    let valve_out = node.publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher).map_err(e)?;
-    let state = node.publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher).map_err(e)?;
+    let joints = node
+        .subscription::<JointState>(topics::JOINT_STATES, input_qos)
+        .map_err(e)?;
+    let references = node
+        .subscription::<PositionReference>(topics::POSITION_REFERENCE, input_qos)
+        .map_err(e)?;
+    let torque_out = node
+        .publisher::<TorqueReference>(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+        .map_err(e)?;
+    let valve_out = node
+        .publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
+        .map_err(e)?;
+    let state = node
+        .publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher)
+        .map_err(e)?;
     let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
     let diagnostics = node.diagnostics().map_err(e)?;
     let logger = node.logger().clone();
-    logger.info(&format!("{} running, {:?}, mode {}", node.fully_qualified_name(), time_mode, mode_name(&controller)));
+    logger.info(&format!(
+        "{} running, {:?}, mode {}",
+        node.fully_qualified_name(),
+        time_mode,
+        mode_name(&controller)
+    ));
 
-    let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().map_err(|e| format!("tokio runtime: {e}"))?;
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(|e| format!("tokio runtime: {e}"))?;
     runtime.block_on(async move {
         let mut inbox: Inbox<Input> = Inbox::new(2);
         let mut last_answer: Option<(Time, Sent)> = None;
@@ -119,6 +158,19 @@ fn run() -> Result<(), String> {
                     Err(err) => { dropped += 1; last_error = format!("position_reference: {err:?}"); }
                 },
                 _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+            }
+            // parameter changes and resets that arrived before this message act on it
+            while let Ok(change) = changes.try_recv() {
+                match values_as::<PositionControllerParams>(&change.values, &PositionControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
+                    Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
+                    Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
+                }
+            }
+            while let Ok(request) = resets.try_recv() {
+                controller.reset();
+                inbox.clear();
+                last_answer = None;
+                request.done(true, "integrator and filters cleared");
             }
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
@@ -153,18 +205,6 @@ fn run() -> Result<(), String> {
                 if let Err(err) = result {
                     last_error = err;
                 }
-            }
-            while let Ok(change) = changes.try_recv() {
-                match values_as::<PositionControllerParams>(&change.values, &PositionControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
-                    Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
-                    Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
-                }
-            }
-            while let Ok(request) = resets.try_recv() {
-                controller.reset();
-                inbox.clear();
-                last_answer = None;
-                request.done(true, "integrator and filters cleared");
             }
             if last_diagnostics.elapsed() >= Duration::from_secs(1) {
                 last_diagnostics = Instant::now();

@@ -42,10 +42,21 @@ fn spec() -> Result<ParamSpecSet, String> {
         &TorqueControllerParams::default(),
         DOCS,
         &[
-            ("seha_pi.antiwindup_strategy", &["none", "conditional_integration", "back_calculation"]),
-            ("mb.pressure_pi.antiwindup_strategy", &["none", "conditional_integration", "back_calculation"]),
+            (
+                "seha_pi.antiwindup_strategy",
+                &["none", "conditional_integration", "back_calculation"],
+            ),
+            (
+                "mb.pressure_pi.antiwindup_strategy",
+                &["none", "conditional_integration", "back_calculation"],
+            ),
         ],
-        vec![time_mode_spec(), ParamSpec::string("joint_prefix", "elbow_").read_only().describe("expected joint names: <prefix>actuator, <prefix>load")],
+        vec![
+            time_mode_spec(),
+            ParamSpec::string("joint_prefix", "elbow_")
+                .read_only()
+                .describe("expected joint names: <prefix>actuator, <prefix>load"),
+        ],
         |p: &TorqueControllerParams| p.validate().map_err(|e| e.to_string()),
     )
 }
@@ -75,37 +86,67 @@ enum Input {
 
 /// The mode's parameter spelling (its serde name).
 fn mode_name(c: &TorqueController) -> String {
-    serde_json::to_value(c.mode()).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+    serde_json::to_value(c.mode())
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
 }
 
 fn run() -> Result<(), String> {
-    let (mut node, own) = RosNode::from_command_line("torque_controller", "/", spec()?).map_err(|e| e.to_string())?;
+    let (mut node, own) =
+        RosNode::from_command_line("torque_controller", "/", spec()?).map_err(|e| e.to_string())?;
     if let Some(a) = own.first() {
-        return Err(format!("unknown argument '{a}' (torque_controller takes only ROS arguments after --ros-args)"));
+        return Err(format!(
+            "unknown argument '{a}' (torque_controller takes only ROS arguments after --ros-args)"
+        ));
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
-    let mut controller = TorqueController::new(values_as(&params.values(), &TorqueControllerParams::default())?).map_err(|e| e.to_string())?;
+    let mut controller = TorqueController::new(values_as(
+        &params.values(),
+        &TorqueControllerParams::default(),
+    )?)
+    .map_err(|e| e.to_string())?;
 
     let input_qos = match time_mode {
         TimeMode::Lockstep => TopicQos::RecorderSubscription,
         TimeMode::Realtime => TopicQos::ControlSubscription,
     };
     let e = |e: limbact_ros::NodeError| e.to_string();
-    let joints = node.subscription::<JointState>(topics::JOINT_STATES, input_qos).map_err(e)?;
-    let pressure_a = node.subscription::<FluidPressure>(topics::CHAMBER_A_PRESSURE, input_qos).map_err(e)?;
-    let pressure_b = node.subscription::<FluidPressure>(topics::CHAMBER_B_PRESSURE, input_qos).map_err(e)?;
-    let references = node.subscription::<TorqueReference>(topics::TORQUE_REFERENCE, input_qos).map_err(e)?;
-    let command = node.publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher).map_err(e)?;
-    let state = node.publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher).map_err(e)?;
+    let joints = node
+        .subscription::<JointState>(topics::JOINT_STATES, input_qos)
+        .map_err(e)?;
+    let pressure_a = node
+        .subscription::<FluidPressure>(topics::CHAMBER_A_PRESSURE, input_qos)
+        .map_err(e)?;
+    let pressure_b = node
+        .subscription::<FluidPressure>(topics::CHAMBER_B_PRESSURE, input_qos)
+        .map_err(e)?;
+    let references = node
+        .subscription::<TorqueReference>(topics::TORQUE_REFERENCE, input_qos)
+        .map_err(e)?;
+    let command = node
+        .publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
+        .map_err(e)?;
+    let state = node
+        .publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher)
+        .map_err(e)?;
     let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
     let diagnostics = node.diagnostics().map_err(e)?;
     let logger = node.logger().clone();
-    logger.info(&format!("{} running, {:?}, mode {}", node.fully_qualified_name(), time_mode, mode_name(&controller)));
+    logger.info(&format!(
+        "{} running, {:?}, mode {}",
+        node.fully_qualified_name(),
+        time_mode,
+        mode_name(&controller)
+    ));
 
-    let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().map_err(|e| format!("tokio runtime: {e}"))?;
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(|e| format!("tokio runtime: {e}"))?;
     runtime.block_on(async move {
         let mut inbox: Inbox<Input> = Inbox::new(4);
         let mut last_answer: Option<(Time, ValveCommand)> = None;
@@ -136,6 +177,19 @@ fn run() -> Result<(), String> {
                 _ = tokio::time::sleep(Duration::from_millis(200)) => {}
             }
 
+            // parameter changes and resets that arrived before this message act on it
+            while let Ok(change) = changes.try_recv() {
+                match values_as::<TorqueControllerParams>(&change.values, &TorqueControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
+                    Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
+                    Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
+                }
+            }
+            while let Ok(request) = resets.try_recv() {
+                controller.reset();
+                inbox.clear();
+                last_answer = None;
+                request.done(true, "integrators and filters cleared");
+            }
             // which period to act on
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
@@ -165,18 +219,6 @@ fn run() -> Result<(), String> {
                 }
             }
 
-            while let Ok(change) = changes.try_recv() {
-                match values_as::<TorqueControllerParams>(&change.values, &TorqueControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
-                    Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
-                    Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
-                }
-            }
-            while let Ok(request) = resets.try_recv() {
-                controller.reset();
-                inbox.clear();
-                last_answer = None;
-                request.done(true, "integrators and filters cleared");
-            }
             if last_diagnostics.elapsed() >= Duration::from_secs(1) {
                 last_diagnostics = Instant::now();
                 let level = if dropped > 0 { Level::Warn } else { Level::Ok };

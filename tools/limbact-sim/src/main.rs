@@ -7,6 +7,7 @@
 //!                    --input IN.csv --output OUT.csv [--compare MEASURED.csv]
 //! ```
 
+mod beyond_cli;
 mod replay;
 mod table;
 mod tune;
@@ -67,6 +68,30 @@ enum Command {
         #[arg(long, default_value = "seha_pi")]
         seha_position_mode: limbact_control::PositionMode,
     },
+    /// The controller beyond the paper (MBFF): comparison on the reference plant and robustness to
+    /// ±20 % plant parameters and sensor noise (issue 7 item 3).
+    Robustness {
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// output folder (created): comparison.csv, robustness.csv, robustness.md
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Design study of MBFF: 50 mrad rise and 5 Hz tracking against hose length and supply pressure
+    /// (issue 7 item 4).
+    Study {
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// output folder (created): study.csv, study.md, study.svg
+        #[arg(long)]
+        out: PathBuf,
+        /// hose lengths, m (default 1,2,3,4)
+        #[arg(long, value_delimiter = ',')]
+        hose_lengths: Option<Vec<f64>>,
+        /// supply pressures, MPa (default 5,7,10,14)
+        #[arg(long, value_delimiter = ',')]
+        supply_mpa: Option<Vec<f64>>,
+    },
     /// Run the plant open loop on a recorded valve input.
     Replay {
         /// parameter file with a plant_sim section
@@ -117,6 +142,15 @@ fn main() -> ExitCode {
             max_overshoot,
             matrix_config(chirp_duration, seha_position_mode),
         ),
+        Command::Robustness { params, out } => {
+            load_setup(&params).and_then(|s| beyond_cli::robustness(&s, &out))
+        }
+        Command::Study {
+            params,
+            out,
+            hose_lengths,
+            supply_mpa,
+        } => study_cmd(&params, &out, hose_lengths, supply_mpa),
         Command::Replay {
             params,
             mechanics,
@@ -171,11 +205,35 @@ fn tune_cmd(
     Ok(())
 }
 
+fn study_cmd(
+    params: &[PathBuf],
+    out: &Path,
+    hose_lengths: Option<Vec<f64>>,
+    supply_mpa: Option<Vec<f64>>,
+) -> Result<(), String> {
+    let setup = load_setup(params)?;
+    let hoses = hose_lengths.unwrap_or_else(|| beyond_cli::STUDY_HOSE_LENGTHS_M.to_vec());
+    let supplies: Vec<f64> = match supply_mpa {
+        Some(v) => v.iter().map(|p| p * 1e6).collect(),
+        None => beyond_cli::STUDY_SUPPLY_PRESSURES_PA.to_vec(),
+    };
+    if hoses.is_empty() || hoses.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
+        return Err("--hose-lengths must be positive numbers of metres".into());
+    }
+    if supplies.is_empty() || supplies.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
+        return Err("--supply-mpa must be positive numbers of MPa".into());
+    }
+    beyond_cli::study(&setup, out, &hoses, &supplies)
+}
+
 fn matrix_config(
     chirp_duration: Option<f64>,
     seha_position_mode: limbact_control::PositionMode,
 ) -> Result<MatrixConfig, String> {
-    if seha_position_mode == limbact_control::PositionMode::MbCascade {
+    if matches!(
+        seha_position_mode,
+        limbact_control::PositionMode::MbCascade | limbact_control::PositionMode::MbTrajectory
+    ) {
         return Err("--seha-position-mode must be seha_pi or seha_cascade".into());
     }
     let mut matrix = MatrixConfig {

@@ -1,0 +1,297 @@
+//! Evaluations for the controller beyond the paper (`docs/beyond-the-paper.md`), shared by the
+//! tests and `limbact-sim robustness | study`: the figures issue 7 judges for one controller
+//! family, the torque-resolution run, the plant variations of the robustness study and the
+//! re-derivation of the model parameters when the hardware (hose, supply) changes.
+
+use crate::closed_loop::{run_experiment, LoopError, ResultMetrics, Setup};
+use crate::matrix::{ControllerFamily, ExperimentSpec, LoopKind, MatrixConfig};
+use crate::metrics::{amplitude_spread_db, BodePoint, StepMetrics};
+use crate::reference::{Reference, Step};
+use serde::{Deserialize, Serialize};
+
+/// How long the resolution run holds its reference, s.
+pub const RESOLUTION_RUN_S: f64 = 1.0;
+/// The resolution error is judged from this long after the reference step, s.
+pub const RESOLUTION_SETTLE_S: f64 = 0.3;
+/// Limit cycles are looked for over the last this-long of a step record, s.
+pub const LIMIT_CYCLE_WINDOW_S: f64 = 0.5;
+
+/// One step of the matrix, with the peak-to-peak motion over the record's last 0.5 s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepFigure {
+    pub amplitude_rad: f64,
+    #[serde(flatten)]
+    pub metrics: StepMetrics,
+    /// peak-to-peak q_load over the last 0.5 s (a limit cycle shows here), rad
+    pub tail_peak_to_peak_rad: f64,
+}
+
+/// One chirp of the matrix at 5 Hz.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ChirpFigure {
+    pub amplitude_nm: f64,
+    pub at_5_hz: BodePoint,
+    pub rms_error_nm: f64,
+}
+
+/// Everything issue 7 judges, for one controller family on one plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FamilyFigures {
+    pub family: ControllerFamily,
+    pub steps: Vec<StepFigure>,
+    pub chirps: Vec<ChirpFigure>,
+    /// spread of the 5 Hz gain over the chirp amplitudes, dB
+    pub spread_5_hz_db: f64,
+    /// largest |T_act − T_r| while a 0.5 N·m reference is held (blocked load), N·m
+    pub resolution_max_error_nm: f64,
+    pub resolution_reference_nm: f64,
+}
+
+impl FamilyFigures {
+    pub fn step(&self, amplitude_rad: f64) -> Option<&StepFigure> {
+        self.steps
+            .iter()
+            .find(|s| (s.amplitude_rad - amplitude_rad).abs() < 1e-9)
+    }
+    pub fn chirp(&self, amplitude_nm: f64) -> Option<&ChirpFigure> {
+        self.chirps
+            .iter()
+            .find(|c| (c.amplitude_nm - amplitude_nm).abs() < 1e-9)
+    }
+    pub fn max_overshoot_ratio(&self) -> f64 {
+        self.steps
+            .iter()
+            .map(|s| s.metrics.overshoot_ratio)
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The spec of the resolution run: a torque "step" to `reference_nm`, load blocked.
+pub fn resolution_spec(family: ControllerFamily, reference_nm: f64) -> ExperimentSpec {
+    ExperimentSpec {
+        id: format!("R-{}-{}", family.tag(), reference_nm),
+        loop_kind: LoopKind::Torque,
+        controller: family,
+        amplitude: reference_nm,
+        reference: Reference::Step(Step {
+            amplitude: reference_nm,
+            start_s: 0.05,
+        }),
+        duration_s: RESOLUTION_RUN_S,
+        bode_frequencies_hz: vec![],
+        position_mode: MatrixConfig::default().position_mode_for(family),
+    }
+}
+
+/// Largest |T_out − T_r| from `RESOLUTION_SETTLE_S` after the reference step to the end.
+pub fn resolution_error_nm(
+    setup: &Setup,
+    family: ControllerFamily,
+    reference_nm: f64,
+) -> Result<f64, LoopError> {
+    let spec = resolution_spec(family, reference_nm);
+    let run = run_experiment(&spec, setup, |_, _| {})?;
+    let from = 0.05 + RESOLUTION_SETTLE_S;
+    Ok(run
+        .samples
+        .iter()
+        .filter(|s| s.time_s >= from)
+        .map(|s| (crate::closed_loop::judged_output(&spec, s) - reference_nm).abs())
+        .fold(0.0, f64::max))
+}
+
+/// Runs the matrix column of `family` (every chirp and step of `matrix`) and the resolution run.
+pub fn family_figures(
+    setup: &Setup,
+    family: ControllerFamily,
+    matrix: &MatrixConfig,
+) -> Result<FamilyFigures, LoopError> {
+    let m = MatrixConfig {
+        controllers: vec![family],
+        ..matrix.clone()
+    };
+    let mut steps = Vec::new();
+    let mut chirps = Vec::new();
+    for spec in m.experiments() {
+        let run = run_experiment(&spec, setup, |_, _| {})?;
+        match &run.result.metrics {
+            ResultMetrics::Position(sm) => {
+                let end = run.samples.last().map_or(0.0, |s| s.time_s);
+                let tail: Vec<f64> = run
+                    .samples
+                    .iter()
+                    .filter(|s| s.time_s >= end - LIMIT_CYCLE_WINDOW_S)
+                    .map(|s| s.truth.q_load_rad)
+                    .collect();
+                let hi = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let lo = tail.iter().cloned().fold(f64::INFINITY, f64::min);
+                steps.push(StepFigure {
+                    amplitude_rad: spec.amplitude,
+                    metrics: *sm,
+                    tail_peak_to_peak_rad: if tail.is_empty() { 0.0 } else { hi - lo },
+                });
+            }
+            ResultMetrics::Torque { rms_error, bode } => {
+                let at_5_hz = bode
+                    .iter()
+                    .find(|p| (p.freq_hz - 5.0).abs() < 1e-9)
+                    .copied()
+                    .ok_or_else(|| LoopError::Setup(format!("{}: no 5 Hz point", spec.id)))?;
+                chirps.push(ChirpFigure {
+                    amplitude_nm: spec.amplitude,
+                    at_5_hz,
+                    rms_error_nm: *rms_error,
+                });
+            }
+        }
+    }
+    let gains: Vec<f64> = chirps.iter().map(|c| c.at_5_hz.gain_db).collect();
+    let resolution_reference_nm = 0.5;
+    Ok(FamilyFigures {
+        family,
+        spread_5_hz_db: amplitude_spread_db(&gains),
+        resolution_max_error_nm: resolution_error_nm(setup, family, resolution_reference_nm)?,
+        resolution_reference_nm,
+        steps,
+        chirps,
+    })
+}
+
+/// A plant variation of the robustness study: the controllers keep their gains and their own model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantVariation {
+    pub name: String,
+    pub setup: Setup,
+}
+
+/// Reference plant, β_eff / friction / J_load / P_S at ×0.8 and ×1.2, and sensor noise on. Only
+/// the plant changes: the controllers' own model parameters stay at the reference values, so this
+/// is model mismatch, as a real machine would give it. One extra case gives the controllers' model
+/// the lowered supply pressure (a machine can measure it).
+pub fn robustness_variations(base: &Setup) -> Vec<PlantVariation> {
+    let mut out = vec![PlantVariation {
+        name: "reference".into(),
+        setup: base.clone(),
+    }];
+    for factor in [0.8, 1.2] {
+        let tag = if factor < 1.0 { "-20%" } else { "+20%" };
+        let mut s = base.clone();
+        s.plant.fluid.bulk_modulus_pa *= factor;
+        out.push(PlantVariation {
+            name: format!("beta_eff {tag}"),
+            setup: s,
+        });
+        let mut s = base.clone();
+        for f in [
+            &mut s.plant.actuator.friction,
+            &mut s.plant.load_body.friction,
+        ] {
+            f.static_torque_nm *= factor;
+            f.coulomb_torque_nm *= factor;
+            f.viscous_nm_s_per_rad *= factor;
+        }
+        out.push(PlantVariation {
+            name: format!("friction {tag}"),
+            setup: s,
+        });
+        let mut s = base.clone();
+        s.plant.load_body.inertia_kg_m2 *= factor;
+        out.push(PlantVariation {
+            name: format!("J_load {tag}"),
+            setup: s,
+        });
+        let mut s = base.clone();
+        s.plant.supply_pressure_pa *= factor;
+        out.push(PlantVariation {
+            name: format!("P_S {tag}"),
+            setup: s,
+        });
+    }
+    // the one plant value a machine can measure and hand to the controller: the supply pressure
+    let mut s = base.clone();
+    s.plant.supply_pressure_pa *= 0.8;
+    for m in [&mut s.torque.mb.model, &mut s.torque.mb_feedforward.model] {
+        m.supply_pressure_pa = s.plant.supply_pressure_pa;
+    }
+    out.push(PlantVariation {
+        name: "P_S -20% (model told)".into(),
+        setup: s,
+    });
+    let mut s = base.clone();
+    s.plant.sensors.noise_enabled = true;
+    out.push(PlantVariation {
+        name: "sensor noise on".into(),
+        setup: s,
+    });
+    out
+}
+
+/// For a hardware change (hose length or bore, supply pressure): sets the controllers' *model*
+/// parameters from the new plant — hose volume and supply pressure of both MB models and the
+/// beyond-the-paper loop's K_h = 2·V_r²/C_h — and keeps every gain. τ_d stays at 7 ms: measured, it
+/// is the actuator's whole torque-to-motion lag and scaling it with L/c makes short hoses worse
+/// (docs/beyond-the-paper.md). A smaller RK4 step is chosen if the shorter hose segments need one.
+pub fn adapt_to_hardware(base: &Setup) -> Setup {
+    let mut s = base.clone();
+    let p = &s.plant;
+    let hose_volume = p.hose_volume_m3();
+    let supply = p.supply_pressure_pa;
+    let lam = p.stiffest_eigenvalue_estimate_per_s();
+    let period = s.torque.period_s;
+    let h_max = 0.9 * limbact_hydraulics::params::RK4_STABILITY_LIMIT / lam;
+    let substeps = (period / h_max.min(s.plant.integration.step_s))
+        .ceil()
+        .max(1.0);
+    s.plant.integration.step_s = period / substeps;
+    for m in [&mut s.torque.mb.model, &mut s.torque.mb_feedforward.model] {
+        m.hose_volume_m3 = hose_volume;
+        m.supply_pressure_pa = supply;
+    }
+    let t = &mut s.position.mb_trajectory;
+    let m = &s.torque.mb_feedforward.model;
+    let (va, vb) = m.side_volumes_m3(0.0);
+    let compliance = 2.0 * va * vb / (m.bulk_modulus_pa * (va + vb));
+    t.displacement_flow_gain_nm_per_rad =
+        2.0 * m.displacement_m3_per_rad * m.displacement_m3_per_rad / compliance;
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adapting_the_reference_hardware_changes_nothing_that_matters() {
+        let base = Setup::default();
+        let a = adapt_to_hardware(&base);
+        assert_eq!(a.plant, base.plant);
+        // the hose volume is recomputed (π·d²/4·L): equal to the last bits, then nothing else differs
+        let mut t = a.torque.clone();
+        for (m, r) in [
+            (&mut t.mb.model, &base.torque.mb.model),
+            (
+                &mut t.mb_feedforward.model,
+                &base.torque.mb_feedforward.model,
+            ),
+        ] {
+            assert!((m.hose_volume_m3 / r.hose_volume_m3 - 1.0).abs() < 1e-12);
+            m.hose_volume_m3 = r.hose_volume_m3;
+        }
+        assert_eq!(t, base.torque);
+        let (x, y) = (&a.position.mb_trajectory, &base.position.mb_trajectory);
+        assert!((x.feedback_delay_s - y.feedback_delay_s).abs() < 1e-12);
+        // K_h of the reference model is the 664 N·m/rad of the defaults (rounded)
+        assert!((x.displacement_flow_gain_nm_per_rad - 664.0).abs() < 1.0);
+    }
+
+    #[test]
+    fn the_variations_change_only_the_plant() {
+        let base = Setup::default();
+        let v = robustness_variations(&base);
+        assert_eq!(v.len(), 11);
+        for c in v.iter().filter(|c| !c.name.contains("model told")) {
+            assert_eq!(c.setup.torque, base.torque, "{}", c.name);
+            assert_eq!(c.setup.position, base.position, "{}", c.name);
+        }
+    }
+}

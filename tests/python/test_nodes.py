@@ -1,0 +1,102 @@
+"""The real node executables as an rclpy/ros2cli user sees them (Cyclone DDS style): nodes found,
+topics listed with their ROS types, joint states echoed, a controller gain changed and a bad value
+refused with its reason."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import subprocess
+import time
+
+import pytest
+
+from conftest import DOMAIN_ID, REPO
+from ros2_harness import DOUBLE, JointState, ParamClient, double, string, wait_until
+
+
+def node_binary(name: str) -> pathlib.Path:
+    candidates = []
+    if os.environ.get("LIMBACT_BIN_DIR"):
+        candidates.append(pathlib.Path(os.environ["LIMBACT_BIN_DIR"]) / name)
+    candidates.append(REPO / "target" / "release" / name)
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise pytest.UsageError(f"{name} not built; run: cargo build --release --workspace (looked in {', '.join(map(str, candidates))})")
+
+
+@pytest.fixture(scope="module")
+def elbow_graph():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
+    params = REPO / "params"
+    procs = [
+        subprocess.Popen([str(node_binary("plant_sim")), "--ros-args", "--params-file", str(params / "plant_sim.yaml"),
+                          "-r", "__ns:=/elbow", "-p", "time_mode:=realtime", "-p", "mechanics:=rigid"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env),
+        subprocess.Popen([str(node_binary("torque_controller")), "--ros-args", "--params-file",
+                          str(params / "torque_controller.yaml"), "-r", "__ns:=/elbow", "-p", "time_mode:=realtime"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env),
+    ]
+    time.sleep(0.5)
+    for p in procs:
+        assert p.poll() is None, f"node exited: {p.stderr.read() if p.stderr else ''}"
+    yield procs
+    for p in procs:
+        p.terminate()
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+
+
+def test_the_nodes_are_found_with_their_namespace(elbow_graph, graph):
+    found = wait_until(lambda: {("/elbow", "plant_sim"), ("/elbow", "torque_controller")} <= set(graph.nodes()) or None, 15.0)
+    assert found, f"nodes seen: {graph.nodes()}"
+
+
+def test_topics_have_the_right_ros_types(elbow_graph, graph):
+    expected = {
+        "/elbow/joint_states": "sensor_msgs/msg/JointState",
+        "/elbow/chamber_a/pressure": "sensor_msgs/msg/FluidPressure",
+        "/elbow/chamber_b/pressure": "sensor_msgs/msg/FluidPressure",
+        "/elbow/supply/pressure": "sensor_msgs/msg/FluidPressure",
+        "/elbow/hydraulic_state": "limbact_interfaces/msg/HydraulicState",
+        "/elbow/torque_controller/state": "limbact_interfaces/msg/ControllerState",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+        "/rosout": "rcl_interfaces/msg/Log",
+    }
+    def all_seen():
+        t = graph.topics()
+        return all(expected[n] in t.get(n, set()) for n in expected) or None
+    assert wait_until(all_seen, 15.0), f"topics seen: {graph.topics()}"
+
+
+def test_joint_states_are_echoed_with_both_joints(elbow_graph, graph):
+    msgs = graph.echo("/elbow/joint_states", JointState, timeout_s=10.0)
+    assert msgs, "no joint_states"
+    m = msgs[0]
+    assert list(m.name) == ["elbow_actuator", "elbow_load"]
+    assert len(m.position) == 2 and len(m.velocity) == 2 and len(m.effort) == 2
+
+
+def test_a_gain_is_changed_and_a_bad_value_refused(elbow_graph, graph):
+    p = ParamClient(graph, "/elbow/torque_controller", timeout_s=15.0)
+    names = set(p.list().names)
+    assert {"mode", "seha_pi.p", "mb.pressure_pi.p", "mb.model.bulk_modulus_pa", "time_mode", "use_sim_time"} <= names
+    before = p.get("mb.pressure_pi.p")[0]
+    assert before.type == DOUBLE and before.double_value == 40.0
+    r = p.set(double("mb.pressure_pi.p", 30.0))
+    assert r[0].successful, r[0].reason
+    assert p.get("mb.pressure_pi.p")[0].double_value == 30.0
+    r = p.set(double("mb.pressure_pi.p", -1.0))
+    assert not r[0].successful and "mb.pressure_pi.p" in r[0].reason
+    r = p.set(string("mode", "turbo"))
+    assert not r[0].successful and "mode" in r[0].reason
+    assert p.get("mb.pressure_pi.p")[0].double_value == 30.0, "a refused set changes nothing"
+    plant = ParamClient(graph, "/elbow/plant_sim", timeout_s=15.0)
+    r = plant.set(double("supply_pressure_pa", 1.0e7))
+    assert not r[0].successful and "read-only" in r[0].reason
+    d = plant.describe("supply_pressure_pa")[0]
+    assert d.read_only and "supply" in d.description
