@@ -3,6 +3,7 @@
 #   1. builds every crate, node and example in release mode (the process-level tests start them);
 #   2. cargo test: unit, integration and process-level DDS tests (each DDS test makes its own
 #      loopback-only network namespace and runs inside it);
+#   2b. scripts/check_colcon.sh: colcon build of the ROS 2 node packages (SKIP_COLCON=1 skips);
 #   3. the Python interop harness (rclpy/ros2cli conventions over Cyclone DDS) in a venv, inside a
 #      loopback-only namespace.
 # Needs root (ip netns) and python3. SKIP_PYTHON=1 skips step 3.
@@ -14,6 +15,9 @@ echo "== cargo build (release: nodes, tools, examples)"
 cargo build --release --workspace --locked --bins --examples
 echo "== cargo test"
 cargo test --release --workspace --locked
+if [ "${SKIP_COLCON:-0}" != 1 ]; then
+    scripts/check_colcon.sh   # colcon build of the node packages (package.xml, ament index)
+fi
 
 if [ "${SKIP_PYTHON:-0}" = 1 ]; then
     exit 0

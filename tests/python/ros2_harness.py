@@ -306,7 +306,7 @@ class RosGraph:
     def __init__(self, domain_id: int):
         self.dp = DomainParticipant(domain_id)
         self._discovery_topic = Topic(self.dp, "ros_discovery_info", ParticipantEntitiesInfo)
-        self._discovery = DataReader(self.dp, self._discovery_topic, qos=qos(True, True, 1))
+        self._discovery = DataReader(self.dp, self._discovery_topic, qos=qos(True, True, 100))
         self._participants: dict[bytes, ParticipantEntitiesInfo] = {}
         self._publications = BuiltinDataReader(self.dp, BuiltinTopicDcpsPublication)
         self._topics: dict[str, set[str]] = {}

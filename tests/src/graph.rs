@@ -85,6 +85,14 @@ impl Graph {
         Ok(())
     }
 
+    /// (tag, process id) of every process started, in start order (tag = `<index>-<exe>`).
+    pub fn pids(&self) -> Vec<(String, u32)> {
+        self.children
+            .iter()
+            .map(|(tag, child, _)| (tag.clone(), child.id()))
+            .collect()
+    }
+
     /// All logs, for failure messages.
     pub fn logs(&self) -> String {
         self.children

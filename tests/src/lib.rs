@@ -6,9 +6,10 @@
 //! `scripts/test.sh` does); a missing one fails the test with that instruction.
 
 pub mod graph;
+pub mod link;
 pub mod netns;
 pub mod probe;
 
 pub use graph::Graph;
-pub use netns::isolate;
+pub use netns::{isolate, isolate_process, Isolation};
 pub use probe::Probe;

@@ -57,11 +57,16 @@ fn ns_of(t: &Time) -> u64 {
 impl Probe {
     /// A probe in namespace `ns` (e.g. `/elbow`), loopback only.
     pub fn new(ns: &str) -> Self {
+        Self::with_range(ns, DiscoveryRange::Localhost)
+    }
+
+    /// A probe with another discovery range (only inside the test's own network namespaces).
+    pub fn with_range(ns: &str, discovery_range: DiscoveryRange) -> Self {
         let (args, _) =
             RosArgs::parse(["--ros-args", "-r", &format!("__ns:={ns}")]).expect("probe args");
         let env = DdsEnv {
             domain_id: 0,
-            discovery_range: DiscoveryRange::Localhost,
+            discovery_range,
         };
         let mut node =
             RosNode::new("probe", "/", ParamSpecSet::new(), args, env).expect("probe node");
@@ -308,5 +313,186 @@ impl Probe {
             Duration::from_secs(20),
         )
         .expect("reset answered")
+    }
+}
+
+/// One sample seen while following the plant in realtime.
+#[derive(Debug, Clone)]
+pub struct Seen {
+    pub stamp_ns: u64,
+    /// the valve command the plant applied over the previous period
+    pub applied_u_v: f64,
+    pub hydraulic: HydraulicState,
+}
+
+impl Probe {
+    /// A latched `estop` publisher (std_msgs/Bool, transient local).
+    pub fn estop_publisher(&mut self) -> Publisher<limbact_msgs::std_msgs::Bool> {
+        self.node
+            .publisher(topics::ESTOP, TopicQos::Latched)
+            .expect("estop publisher")
+    }
+
+    /// Realtime: for `duration`, answers every new `joint_states` with `reference(elapsed_s)` stamped
+    /// like the state (as a reference generator on the same clock would), and records what the plant
+    /// applied. Returns the samples and the stamps of the valve commands seen.
+    /// `reference` gets the time since the start and the state it answers.
+    pub fn follow(
+        &mut self,
+        duration: Duration,
+        mut reference: impl FnMut(f64, &JointState) -> Option<Reference>,
+    ) -> (Vec<Seen>, Vec<(u64, f64)>) {
+        let start = Instant::now();
+        let mut seen = Vec::new();
+        let mut commands = Vec::new();
+        while start.elapsed() < duration {
+            let mut idle = true;
+            while let Ok(Some((js, _))) = self.joints.take() {
+                idle = false;
+                if let Some(r) = reference(start.elapsed().as_secs_f64(), &js) {
+                    self.send(js.header.stamp, r);
+                }
+            }
+            while let Ok(Some((h, _))) = self.hydraulic.take() {
+                idle = false;
+                seen.push(Seen {
+                    stamp_ns: ns_of(&h.header.stamp),
+                    applied_u_v: h.valve_command_v,
+                    hydraulic: h,
+                });
+            }
+            while let Ok(Some((v, _))) = self.valve.take() {
+                idle = false;
+                commands.push((ns_of(&v.header.stamp), v.u_v));
+            }
+            if idle {
+                std::thread::sleep(Duration::from_micros(100));
+            }
+        }
+        (seen, commands)
+    }
+
+    /// Publishes raw valve commands (for fuzzing the plant's input stage).
+    pub fn valve_publisher(&mut self) -> Publisher<ValveCommand> {
+        self.node
+            .publisher(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
+            .expect("valve publisher")
+    }
+
+    /// The newest `joint_states` stamp, waiting up to `timeout`.
+    pub fn latest_stamp(&mut self, timeout: Duration) -> Time {
+        let start = Instant::now();
+        let mut latest = None;
+        while start.elapsed() < timeout {
+            while let Ok(Some((js, _))) = self.joints.take() {
+                latest = Some(js.header.stamp);
+            }
+            if let Some(t) = latest {
+                return t;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        panic!("no joint_states within {timeout:?}");
+    }
+
+    /// Drains recorded hydraulic states.
+    pub fn hydraulic_states(&mut self) -> Vec<HydraulicState> {
+        let mut out = Vec::new();
+        while let Ok(Some((h, _))) = self.hydraulic.take() {
+            out.push(h);
+        }
+        out
+    }
+
+    /// Several `set_parameters` requests through one client (as a script calling `ros2 param set`
+    /// in a loop would, without a new discovery per call).
+    pub fn set_many(
+        &mut self,
+        node: &str,
+        sets: Vec<Vec<Parameter>>,
+    ) -> Vec<limbact_msgs::rcl_interfaces::SetParametersResult> {
+        let (base, leaf) = node.rsplit_once('/').expect("namespaced node");
+        let qos = TopicQos::StatePublisher.profile();
+        let client = self
+            .node
+            .ros2_client_node()
+            .create_client::<SetParametersRequest, SetParametersResponse>(
+                ServiceMapping::Enhanced,
+                &Name::new(&format!("{base}/{leaf}"), "set_parameters").expect("name"),
+                &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+                qos.clone(),
+                qos,
+            )
+            .expect("client");
+        let mut out = Vec::new();
+        for params in sets {
+            let req = SetParametersRequest { parameters: params };
+            let start = Instant::now();
+            'call: loop {
+                assert!(
+                    start.elapsed() < Duration::from_secs(20),
+                    "set_parameters on {node} unanswered"
+                );
+                let id = client.send_request(req.clone()).expect("send");
+                let sent = Instant::now();
+                while sent.elapsed() < Duration::from_millis(500) {
+                    match client.receive_response() {
+                        Ok(Some((rid, resp))) if rid == id => {
+                            out.extend(resp.results);
+                            break 'call;
+                        }
+                        Ok(_) => std::thread::sleep(Duration::from_micros(200)),
+                        Err(e) => panic!("bad response: {e:?}"),
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Reads `/diagnostics` statuses by name.
+pub struct DiagnosticsReader {
+    sub: Subscription<limbact_msgs::diagnostic_msgs::DiagnosticArray>,
+}
+
+impl DiagnosticsReader {
+    pub fn new(probe: &mut Probe) -> Self {
+        Self {
+            sub: probe
+                .node
+                .subscription("/diagnostics", TopicQos::RecorderSubscription)
+                .expect("diagnostics"),
+        }
+    }
+
+    /// Waits for the next status named `name` whose key/values satisfy `accept`.
+    pub fn wait_for(
+        &self,
+        name: &str,
+        timeout: Duration,
+        accept: impl Fn(&BTreeMap<String, String>) -> bool,
+    ) -> BTreeMap<String, String> {
+        let start = Instant::now();
+        let mut last = BTreeMap::new();
+        while start.elapsed() < timeout {
+            while let Ok(Some((a, _))) = self.sub.take() {
+                for s in a.status.iter().filter(|s| s.name == name) {
+                    let mut kv: BTreeMap<String, String> = s
+                        .values
+                        .iter()
+                        .map(|v| (v.key.clone(), v.value.clone()))
+                        .collect();
+                    kv.insert("_level".into(), s.level.to_string());
+                    kv.insert("_message".into(), s.message.clone());
+                    if accept(&kv) {
+                        return kv;
+                    }
+                    last = kv;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        panic!("no '{name}' diagnostics accepted within {timeout:?}; last: {last:?}");
     }
 }

@@ -185,7 +185,10 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
         );
     let mut probe = Probe::new(ns);
     probe.wait_for_plant(Duration::from_secs(30));
-    let step = |_k: usize| Reference::Position { position_rad: 0.05 };
+    // a fresh reference near the current state first: the controllers arm on it (docs/decisions/0007)
+    let step = |k: usize| Reference::Position {
+        position_rad: if k >= 5 { 0.05 } else { 0.0 },
+    };
     let periods = 800;
     let rec = probe.drive(periods, step, DRIVE_TIMEOUT);
     graph.check_alive().unwrap();
@@ -403,4 +406,73 @@ fn two_joints_in_one_graph_run_side_by_side_without_crosstalk() {
     assert!(e_rec
         .iter()
         .all(|r| r.hydraulic.iter().all(|h| h.supply_pressure_pa == 7.0e6)));
+}
+
+#[test]
+fn the_mbff_controller_beyond_the_paper_runs_on_the_graph_and_meets_the_rise_target() {
+    if !isolate("the_mbff_controller_beyond_the_paper_runs_on_the_graph_and_meets_the_rise_target")
+    {
+        return;
+    }
+    let mut graph = Graph::new("mbff");
+    graph
+        .start(
+            "plant_sim",
+            &[
+                "--params-file",
+                &params_file("plant_sim.yaml"),
+                "-r",
+                "__ns:=/t",
+                "-p",
+                "mechanics:=rigid",
+                "-p",
+                "load:=free",
+            ],
+        )
+        .start(
+            "torque_controller",
+            &[
+                "--params-file",
+                &params_file("torque_controller.yaml"),
+                "-r",
+                "__ns:=/t",
+                "-p",
+                "mode:=mb_feedforward",
+            ],
+        )
+        .start(
+            "position_controller",
+            &[
+                "--params-file",
+                &params_file("position_controller.yaml"),
+                "-r",
+                "__ns:=/t",
+                "-p",
+                "mode:=mb_trajectory",
+            ],
+        );
+    let mut probe = Probe::new("/t");
+    probe.wait_for_plant(Duration::from_secs(30));
+    let step_at = 5;
+    let step = move |k: usize| Reference::Position {
+        position_rad: if k >= step_at { 0.05 } else { 0.0 },
+    };
+    let periods = 300;
+    let rec = probe.drive(periods, step, DRIVE_TIMEOUT);
+    graph.check_alive().unwrap();
+    let mut setup = reference_setup();
+    setup.plant.mechanics = Mechanics::Rigid;
+    setup.plant.load = LoadCondition::Free;
+    setup.torque.mode = limbact_control::TorqueMode::MbFeedforward;
+    setup.position.mode = limbact_control::PositionMode::MbTrajectory;
+    let expected = in_process(&setup, LoopKind::Position, periods, step);
+    assert_bit_identical(&rec, &expected, &graph);
+    let t: Vec<f64> = (0..periods).map(|k| k as f64 * 1e-3).collect();
+    let q: Vec<f64> = rec.joints.iter().map(|j| j.position[1]).collect();
+    let m = limbact_experiments::metrics::step_metrics(&t, &q, 0.05, step_at as f64 * 1e-3);
+    eprintln!("FIGURE MBFF on the lockstep graph, 50 mrad: {m:?}");
+    assert!(
+        m.rise_time_s.unwrap() <= 0.020 && m.overshoot_ratio <= 1.05,
+        "{m:?}"
+    );
 }

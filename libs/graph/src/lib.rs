@@ -18,6 +18,8 @@ pub mod topics {
     pub const VALVE_COMMAND: &str = "valve_command";
     pub const TORQUE_REFERENCE: &str = "torque_reference";
     pub const POSITION_REFERENCE: &str = "position_reference";
+    /// latched e-stop input (std_msgs/Bool, transient local)
+    pub const ESTOP: &str = "estop";
     /// private: `/elbow/torque_controller/state`
     pub const CONTROLLER_STATE: &str = "~/state";
     /// private reset service (`std_srvs/srv/Trigger`)
@@ -57,4 +59,5 @@ pub fn time_mode_spec() -> limbact_ros::spec::ParamSpec {
         .describe("lockstep: simulation stepped by the plant, deterministic; realtime: 1 kHz wall-clock timer")
 }
 
+pub mod lifecycle;
 pub mod reset;

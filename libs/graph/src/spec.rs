@@ -126,42 +126,8 @@ where
     let mut set = ParamSpecSet::new();
     let mut library_names = Vec::new();
     for (name, value) in parameter_defaults(defaults)? {
-        let (description, change) = describe(&name, docs);
-        let spec = match &value {
-            Value::Bool(b) => ParamSpec::bool(name.clone(), *b),
-            Value::Number(n) if n.is_i64() || n.is_u64() => ParamSpec::integer(
-                name.clone(),
-                n.as_i64()
-                    .ok_or_else(|| format!("{name}: default {n} out of range"))?,
-            ),
-            Value::Number(n) => ParamSpec::double(name.clone(), n.as_f64().unwrap_or(f64::NAN)),
-            Value::String(s) => {
-                let spec = ParamSpec::string(name.clone(), s.clone());
-                match choices.iter().find(|(n, _)| *n == name) {
-                    Some((_, c)) => spec.choices(c),
-                    None => spec,
-                }
-            }
-            Value::Array(items) => {
-                let numbers: Option<Vec<f64>> = items.iter().map(Value::as_f64).collect();
-                let numbers = numbers
-                    .ok_or_else(|| format!("{name}: only arrays of numbers are supported"))?;
-                ParamSpec::double_array(name.clone(), numbers.clone()).array_len(numbers.len())
-            }
-            Value::Null => {
-                return Err(format!(
-                    "{name}: a default of null (infinite or NaN?) cannot be a parameter"
-                ))
-            }
-            Value::Object(_) => unreachable!("leaves are not objects"),
-        };
-        let spec = spec.unit(unit_of(&name)).describe(description);
-        let spec = match change {
-            Change::Live => spec.live(),
-            Change::ReadOnly => spec.read_only(),
-        };
+        set = set.param(leaf_spec(&name, &value, docs, choices)?);
         library_names.push(name);
-        set = set.param(spec);
     }
     for s in extra {
         set = set.param(s);
@@ -174,6 +140,64 @@ where
             validate(&parsed)
         },
     ))
+}
+
+/// One parameter from a leaf of a struct's serde form.
+fn leaf_spec(
+    name: &str,
+    value: &Value,
+    docs: &[Doc],
+    choices: &[(&str, &[&str])],
+) -> Result<ParamSpec, String> {
+    let name = name.to_string();
+    let (description, change) = describe(&name, docs);
+    let spec = match value {
+        Value::Bool(b) => ParamSpec::bool(name.clone(), *b),
+        Value::Number(n) if n.is_i64() || n.is_u64() => ParamSpec::integer(
+            name.clone(),
+            n.as_i64()
+                .ok_or_else(|| format!("{name}: default {n} out of range"))?,
+        ),
+        Value::Number(n) => ParamSpec::double(name.clone(), n.as_f64().unwrap_or(f64::NAN)),
+        Value::String(s) => {
+            let spec = ParamSpec::string(name.clone(), s.clone());
+            match choices.iter().find(|(n, _)| *n == name) {
+                Some((_, c)) => spec.choices(c),
+                None => spec,
+            }
+        }
+        Value::Array(items) => {
+            let numbers: Option<Vec<f64>> = items.iter().map(Value::as_f64).collect();
+            let numbers =
+                numbers.ok_or_else(|| format!("{name}: only arrays of numbers are supported"))?;
+            ParamSpec::double_array(name.clone(), numbers.clone()).array_len(numbers.len())
+        }
+        Value::Null => {
+            return Err(format!(
+                "{name}: a default of null (infinite or NaN?) cannot be a parameter"
+            ))
+        }
+        Value::Object(_) => return Err(format!("{name}: not a leaf")),
+    };
+    let spec = spec.unit(unit_of(&name)).describe(description);
+    Ok(match change {
+        Change::Live => spec.live(),
+        Change::ReadOnly => spec.read_only(),
+    })
+}
+
+/// The parameters of a struct nested under `group` (e.g. `safety.command_timeout_s`), for a node
+/// that adds a second library struct to its spec; read them back with
+/// `values.deserialize_group(group)`.
+pub fn group_specs<T: Serialize>(
+    group: &str,
+    defaults: &T,
+    docs: &[Doc],
+) -> Result<Vec<ParamSpec>, String> {
+    parameter_defaults(defaults)?
+        .into_iter()
+        .map(|(name, value)| leaf_spec(&format!("{group}.{name}"), &value, docs, &[]))
+        .collect()
 }
 
 /// Deserializes the library struct from the node's values (only the names that belong to it).

@@ -29,10 +29,12 @@ pub enum TopicQos {
     Rosout,
     /// `/parameter_events` (`rmw_qos_profile_parameter_events`).
     ParameterEvents,
+    /// Latched safety inputs (`estop`), publisher and subscription: a late joiner gets the last value.
+    Latched,
 }
 
 impl TopicQos {
-    pub const ALL: [TopicQos; 8] = [
+    pub const ALL: [TopicQos; 9] = [
         TopicQos::StatePublisher,
         TopicQos::CommandPublisher,
         TopicQos::ControlSubscription,
@@ -41,6 +43,7 @@ impl TopicQos {
         TopicQos::Diagnostics,
         TopicQos::Rosout,
         TopicQos::ParameterEvents,
+        TopicQos::Latched,
     ];
 
     /// (reliable, transient_local, depth, lifespan seconds)
@@ -54,6 +57,7 @@ impl TopicQos {
             TopicQos::Diagnostics => (true, false, 10, None),
             TopicQos::Rosout => (true, true, 1000, Some(10.0)),
             TopicQos::ParameterEvents => (true, false, 1000, None),
+            TopicQos::Latched => (true, true, 1, None),
         }
     }
 
@@ -98,6 +102,7 @@ impl TopicQos {
             TopicQos::Diagnostics => "/diagnostics",
             TopicQos::Rosout => "/rosout",
             TopicQos::ParameterEvents => "/parameter_events",
+            TopicQos::Latched => "latched safety inputs: estop",
         }
     }
 }

@@ -11,20 +11,31 @@
 //! it waits, so a late subscriber or a lost sample cannot stall the graph); in realtime it ticks at
 //! 1/period on the wall clock, applies the latest command and reports the state-to-command latency and
 //! missed periods on `/diagnostics`.
+//!
+//! Safety (docs/decisions/0007-safe-state.md): every command goes through the actuator guard of
+//! `limbact_safety` (stamp age against the plant's clock, limits, latched faults, e-stop). The node is
+//! a managed (lifecycle) node: `active` = armed; any other state, a latched fault or the latched
+//! `estop` topic (std_msgs/Bool, transient local) applies the safe state u = 0 V. `~/reset` returns the
+//! plant to its initial state, clears a latched fault (once the e-stop is released) and, with
+//! `autostart`, re-arms; commands stamped before the re-arm are never applied.
 
 use limbact_graph::convert::{self, JointNames};
+use limbact_graph::lifecycle;
 use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
 use limbact_graph::stamps::{ns_from_time, period_ns, stamp_of_period};
 use limbact_graph::{time_mode_spec, topics, TimeMode};
 use limbact_hydraulics::{Mechanics, Plant, PlantParams};
 use limbact_msgs::builtin_interfaces::Time;
+use limbact_msgs::lifecycle_msgs::TransitionEvent;
 use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
 use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
+use limbact_msgs::std_msgs::Bool;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
 use limbact_ros::RosNode;
+use limbact_safety::{ActuatorGuard, GuardInputs, GuardParams};
 use ros2_client::Publisher;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -48,8 +59,22 @@ const DOCS: &[Doc] = &[
     doc("integration.", "fixed-step RK4 integration", Change::ReadOnly),
 ];
 
+const SAFETY_DOCS: &[Doc] = &[
+    doc("safety.command_timeout_s", "a command older than this (stamp against the plant clock) is not applied: timeout fault, safe state", Change::Live),
+    doc("safety.future_stamp_tolerance_s", "commands stamped further ahead than this are dropped", Change::Live),
+    doc("safety.valve_command_limit_v", "commands beyond ±this are dropped (out of range), not clamped", Change::Live),
+    doc("safety.torque_limit_nm", "|V_r·ΔP| limit: commands raising the torque further are replaced by the safe state", Change::Live),
+    doc("safety.position_min_rad", "soft limit of q_act and q_load (stroke and patient range of motion)", Change::Live),
+    doc("safety.position_max_rad", "soft limit of q_act and q_load (stroke and patient range of motion)", Change::Live),
+    doc("safety.velocity_limit_rad_s", "|q̇| beyond this latches a fault", Change::Live),
+    doc("safety.chamber_pressure_max_pa", "a chamber at this pressure is not filled further", Change::Live),
+];
+
 fn spec() -> Result<ParamSpecSet, String> {
-    spec_for(
+    let mut extra =
+        limbact_graph::spec::group_specs("safety", &GuardParams::default(), SAFETY_DOCS)?;
+    extra.push(ParamSpec::bool("autostart", true).read_only().describe("configure and activate (arm) at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … activate`"));
+    let set = spec_for(
         &PlantParams::default(),
         DOCS,
         &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked"])],
@@ -62,9 +87,15 @@ fn spec() -> Result<ParamSpecSet, String> {
                 .range(0.001, 10.0)
                 .live()
                 .describe("lockstep: while waiting for the current period's command, re-publish the state this often"),
-        ],
+        ]
+        .into_iter()
+        .chain(extra)
+        .collect(),
         |p: &PlantParams| p.validate().map_err(|e| e.to_string()),
-    )
+    )?;
+    Ok(set.rule("safety limits consistent", |v| {
+        v.deserialize_group::<GuardParams>("safety")?.validate()
+    }))
 }
 
 fn main() -> ExitCode {
@@ -141,8 +172,8 @@ fn publish<M: limbact_msgs::RosMessage>(p: &Publisher<M>, m: M, what: &str) -> R
 #[derive(Default)]
 struct Stats {
     periods: u64,
-    dropped_commands: u64,
-    stale_commands: u64,
+    /// messages that could not be read (bad encoding, invalid stamp)
+    undecodable: u64,
     missed_periods: u64,
     latencies_us: Vec<f64>,
     last_error: String,
@@ -153,6 +184,87 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
         return f64::NAN;
     }
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The guard's view of the measured state of a period.
+fn guard_inputs(s: &Sample) -> GuardInputs {
+    let j = &s.joints;
+    GuardInputs {
+        torque_nm: j.effort[0],
+        q_act_rad: j.position[0],
+        q_load_rad: j.position[1],
+        qd_act_rad_s: j.velocity[0],
+        qd_load_rad_s: j.velocity[1],
+        chamber_pressure_a_pa: s.chamber_a.fluid_pressure,
+        chamber_pressure_b_pa: s.chamber_b.fluid_pressure,
+    }
+}
+
+/// The lifecycle state plus the publisher of its transitions.
+struct Lifecycle {
+    shared: lifecycle::SharedState,
+    events: Publisher<TransitionEvent>,
+    logger: limbact_ros::rosout::Logger,
+}
+
+impl Lifecycle {
+    fn take(&self, now_ns: u64, transition_id: u8, label: &str, to: u8) {
+        let from = self.shared.get();
+        self.shared.set(to);
+        if let Err(e) =
+            self.events
+                .publish(lifecycle::event(now_ns, transition_id, label, from, to))
+        {
+            self.logger
+                .warn(&format!("cannot publish transition_event: {e:?}"));
+        }
+        self.logger.info(&format!(
+            "lifecycle: {label}: {} → {}",
+            lifecycle::state_label(from),
+            lifecycle::state_label(to)
+        ));
+    }
+
+    /// configure (if needed) and activate: arms the guard.
+    fn arm(&self, guard: &mut ActuatorGuard, now_ns: u64) -> Result<(), String> {
+        use limbact_msgs::lifecycle_msgs::Transition as T;
+        if self.shared.get() == lifecycle::FINALIZED {
+            return Err("finalized".into());
+        }
+        if self.shared.get() == lifecycle::UNCONFIGURED {
+            self.take(
+                now_ns,
+                T::TRANSITION_CONFIGURE,
+                "configure",
+                lifecycle::INACTIVE,
+            );
+        }
+        if self.shared.get() == lifecycle::INACTIVE {
+            guard.activate(now_ns)?;
+            self.take(
+                now_ns,
+                T::TRANSITION_ACTIVATE,
+                "activate",
+                lifecycle::ACTIVE,
+            );
+        }
+        Ok(())
+    }
+
+    /// The guard latched a fault: an active node drops to inactive.
+    fn follow_guard(&self, guard: &ActuatorGuard, now_ns: u64) {
+        if self.shared.get() == lifecycle::ACTIVE && !guard.is_active() {
+            if let Some(f) = guard.latched() {
+                self.logger.error(&format!("safe state: {f}"));
+            }
+            self.take(
+                now_ns,
+                limbact_msgs::lifecycle_msgs::Transition::TRANSITION_DEACTIVATE,
+                "deactivate",
+                lifecycle::INACTIVE,
+            );
+        }
+    }
 }
 
 fn run() -> Result<(), String> {
@@ -168,27 +280,30 @@ fn run() -> Result<(), String> {
     let period_s = params.f64("period_s")?;
     let period = period_ns(period_s)?;
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
+    let autostart = params.bool("autostart")?;
     let mut plant = Plant::new(values_as(&params.values(), &PlantParams::default())?)
         .map_err(|e| e.to_string())?;
+    let mut guard = ActuatorGuard::new(params.values().deserialize_group::<GuardParams>("safety")?);
 
+    let e = |e: limbact_ros::NodeError| e.to_string();
     let outputs = Outputs {
         joints: node
             .publisher(topics::JOINT_STATES, TopicQos::StatePublisher)
-            .map_err(|e| e.to_string())?,
+            .map_err(e)?,
         chamber_a: node
             .publisher(topics::CHAMBER_A_PRESSURE, TopicQos::StatePublisher)
-            .map_err(|e| e.to_string())?,
+            .map_err(e)?,
         chamber_b: node
             .publisher(topics::CHAMBER_B_PRESSURE, TopicQos::StatePublisher)
-            .map_err(|e| e.to_string())?,
+            .map_err(e)?,
         supply: node
             .publisher(topics::SUPPLY_PRESSURE, TopicQos::StatePublisher)
-            .map_err(|e| e.to_string())?,
+            .map_err(e)?,
         hydraulic: node
             .publisher(topics::HYDRAULIC_STATE, TopicQos::StatePublisher)
-            .map_err(|e| e.to_string())?,
+            .map_err(e)?,
         clock: match time_mode {
-            TimeMode::Lockstep => Some(node.clock_publisher().map_err(|e| e.to_string())?),
+            TimeMode::Lockstep => Some(node.clock_publisher().map_err(e)?),
             TimeMode::Realtime => None,
         },
     };
@@ -199,10 +314,21 @@ fn run() -> Result<(), String> {
     };
     let commands = node
         .subscription::<ValveCommand>(topics::VALVE_COMMAND, command_qos)
-        .map_err(|e| e.to_string())?;
+        .map_err(e)?;
+    let estop = node
+        .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
+        .map_err(e)?;
     let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
+    let (_lifecycle_server, shared_state, lifecycle_requests) = lifecycle::serve(&mut node)?;
+    let life = Lifecycle {
+        shared: shared_state,
+        events: node
+            .publisher("~/transition_event", TopicQos::StatePublisher)
+            .map_err(e)?,
+        logger: node.logger().clone(),
+    };
     let changes = params.subscribe();
-    let diagnostics = node.diagnostics().map_err(|e| e.to_string())?;
+    let diagnostics = node.diagnostics().map_err(e)?;
     let logger = node.logger().clone();
     logger.info(&format!(
         "{} running, {:?}, {:?} mechanics, load {:?}, period {period_s} s",
@@ -220,53 +346,62 @@ fn run() -> Result<(), String> {
         let mut stats = Stats::default();
         let mut period_index: u64 = 0;
         let mut last_diagnostics = Instant::now();
-        let mut latest_u = 0.0;
         let mut tick = tokio::time::interval(Duration::from_nanos(period));
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-        let stamp_now = |k: u64, node_clock: &limbact_ros::clock::NodeClock| match time_mode {
+        let node_clock = node.clock().clone();
+        // the plant's clock: the period's stamp in lockstep, the wall clock in realtime
+        let now_ns = |k: u64| match time_mode {
+            TimeMode::Lockstep => k * period,
+            TimeMode::Realtime => ns_from_time(&node_clock.now()).unwrap_or(0),
+        };
+        let stamp_of = |k: u64| match time_mode {
             TimeMode::Lockstep => stamp_of_period(k, period),
             TimeMode::Realtime => node_clock.now(),
         };
-        let node_clock = node.clock().clone();
-        let mut current = sample(&mut plant, &names, stamp_now(0, &node_clock));
+        if autostart {
+            life.arm(&mut guard, now_ns(0))?;
+        }
+        let mut current = sample(&mut plant, &names, stamp_of(0));
         let mut published_at = Instant::now();
         outputs.publish(&current)?;
         let mut answered = false;
+        let mut last_command_age_s = f64::NAN;
         loop {
             let republish = Duration::from_secs_f64(params.f64("lockstep_republish_s").unwrap_or(0.05));
+            let mut advance = false;
             tokio::select! {
                 taken = commands.async_take() => {
                     let (cmd, _info) = match taken {
                         Ok(c) => c,
-                        Err(e) => { stats.dropped_commands += 1; stats.last_error = format!("valve_command: {e:?}"); continue; }
+                        Err(err) => { stats.last_error = format!("valve_command: {err:?}"); stats.undecodable += 1; continue; }
                     };
-                    if !cmd.u_v.is_finite() {
-                        stats.dropped_commands += 1;
-                        stats.last_error = format!("valve_command u_v = {} dropped", cmd.u_v);
-                        continue;
+                    let stamp_ns = ns_from_time(&cmd.header.stamp);
+                    let now = match time_mode { TimeMode::Lockstep => ns_from_time(&current.stamp).unwrap_or(0), TimeMode::Realtime => now_ns(period_index) };
+                    match stamp_ns {
+                        Some(s) => if let Err(reason) = guard.offer(now, s, cmd.u_v) {
+                            stats.last_error = format!("valve_command {} V stamped {:?} dropped: {reason:?}", cmd.u_v, cmd.header.stamp);
+                        },
+                        None => { stats.undecodable += 1; stats.last_error = format!("valve_command with an invalid stamp {:?}", cmd.header.stamp); }
                     }
-                    if cmd.header.stamp != current.stamp {
-                        stats.stale_commands += 1;
-                        continue;
-                    }
-                    match time_mode {
-                        TimeMode::Lockstep => {
-                            plant.advance(cmd.u_v, period_s).map_err(|e| e.to_string())?;
-                            period_index += 1;
-                            stats.periods += 1;
-                            current = sample(&mut plant, &names, stamp_now(period_index, &node_clock));
-                            published_at = Instant::now();
-                            outputs.publish(&current)?;
-                        }
-                        TimeMode::Realtime => {
-                            if !answered {
+                    if cmd.header.stamp == current.stamp {
+                        match time_mode {
+                            // the command for this period arrived (valid or not): the guard decides what is applied
+                            TimeMode::Lockstep => advance = true,
+                            TimeMode::Realtime => if !answered {
                                 stats.latencies_us.push(published_at.elapsed().as_secs_f64() * 1e6);
                                 answered = true;
-                            }
-                            latest_u = cmd.u_v;
+                            },
                         }
                     }
                 }
+                msg = estop.async_take() => match msg {
+                    Ok((b, _)) => {
+                        guard.set_estop(b.data);
+                        if b.data { logger.error("e-stop pressed: safe state latched"); } else { logger.info("e-stop released: reset to clear the latch"); }
+                        life.follow_guard(&guard, now_ns(period_index));
+                    }
+                    Err(err) => { stats.undecodable += 1; stats.last_error = format!("estop: {err:?}"); }
+                },
                 _ = tokio::time::sleep(republish), if time_mode == TimeMode::Lockstep => {
                     outputs.publish(&current)?;
                 }
@@ -274,44 +409,94 @@ fn run() -> Result<(), String> {
                     if !answered && period_index > 0 {
                         stats.missed_periods += 1;
                     }
-                    plant.advance(latest_u, period_s).map_err(|e| e.to_string())?;
-                    period_index += 1;
-                    stats.periods += 1;
-                    current = sample(&mut plant, &names, stamp_now(period_index, &node_clock));
-                    published_at = Instant::now();
-                    answered = false;
-                    outputs.publish(&current)?;
+                    advance = true;
                 }
+            }
+            if advance {
+                let now = match time_mode { TimeMode::Lockstep => ns_from_time(&current.stamp).unwrap_or(0), TimeMode::Realtime => now_ns(period_index) };
+                let applied = guard.applied(now, &guard_inputs(&current));
+                last_command_age_s = applied.command_age_s.unwrap_or(f64::NAN);
+                life.follow_guard(&guard, now);
+                plant.advance(applied.u_v, period_s).map_err(|e| e.to_string())?;
+                period_index += 1;
+                stats.periods += 1;
+                current = sample(&mut plant, &names, stamp_of(period_index));
+                published_at = Instant::now();
+                answered = false;
+                outputs.publish(&current)?;
             }
 
             while let Ok(change) = changes.try_recv() {
-                logger.info(&format!("parameters changed: {} (plant parameters take effect at the next reset)", change.changed.join(", ")));
+                match change.values.deserialize_group::<GuardParams>("safety") {
+                    Ok(g) => guard.set_params(g),
+                    Err(err) => logger.error(&format!("accepted safety parameters could not be applied: {err}")),
+                }
+                logger.info(&format!("parameters changed: {} (safety limits at once; plant parameters at the next reset)", change.changed.join(", ")));
+            }
+            while let Ok(request) = lifecycle_requests.try_recv() {
+                let now = now_ns(period_index);
+                let ok = match request.goal {
+                    lifecycle::ACTIVE => match guard.activate(now) {
+                        Ok(()) => true,
+                        Err(reason) => { logger.warn(&format!("activate refused: {reason}")); false }
+                    },
+                    _ => { guard.deactivate(); true }
+                };
+                if ok {
+                    life.take(now, request.transition_id, request.label, request.goal);
+                }
+                request.done(ok);
             }
             while let Ok(request) = resets.try_recv() {
-                match values_as::<PlantParams>(&params.values(), &PlantParams::default()).map_err(|e| e.to_string()).and_then(|p| Plant::new(p).map_err(|e| e.to_string())) {
-                    Ok(fresh) => {
+                let fresh = values_as::<PlantParams>(&params.values(), &PlantParams::default()).map_err(|e| e.to_string()).and_then(|p| Plant::new(p).map_err(|e| e.to_string()));
+                match (fresh, guard.reset()) {
+                    (Ok(fresh), Ok(())) => {
                         plant = fresh;
-                        latest_u = 0.0;
+                        life.take(now_ns(period_index), limbact_msgs::lifecycle_msgs::Transition::TRANSITION_DEACTIVATE, "deactivate", if life.shared.get() == lifecycle::UNCONFIGURED { lifecycle::UNCONFIGURED } else { lifecycle::INACTIVE });
+                        let armed = if autostart { life.arm(&mut guard, now_ns(period_index)) } else { Ok(()) };
                         // the stamp of the current period stays: time never runs backwards
                         current = sample(&mut plant, &names, current.stamp);
                         outputs.publish(&current)?;
-                        logger.info(&format!("reset to the initial state ({:?}, load {:?})", plant.params().mechanics, plant.params().load));
-                        request.done(true, format!("reset: {:?} mechanics, load {:?}", plant.params().mechanics, plant.params().load));
+                        let what = format!("reset: {:?} mechanics, load {:?}, {}", plant.params().mechanics, plant.params().load, lifecycle::state_label(life.shared.get()));
+                        logger.info(&what);
+                        match armed {
+                            Ok(()) => request.done(true, what),
+                            Err(reason) => request.done(false, format!("{what}; not re-armed: {reason}")),
+                        }
                     }
-                    Err(e) => request.done(false, format!("reset refused: {e}")),
+                    (Err(err), _) => request.done(false, format!("reset refused: {err}")),
+                    (_, Err(reason)) => request.done(false, format!("reset refused: {reason}")),
                 }
             }
             if last_diagnostics.elapsed() >= Duration::from_secs(1) {
                 last_diagnostics = Instant::now();
                 let mut lat = std::mem::take(&mut stats.latencies_us);
                 lat.sort_by(f64::total_cmp);
-                let level = if stats.missed_periods > 0 { Level::Warn } else { Level::Ok };
-                let status = Status::new(level, "plant_sim: loop", format!("{:?}, {} periods", time_mode, stats.periods))
+                let c = guard.counters();
+                let (level, message) = match (guard.latched(), life.shared.get()) {
+                    (Some(f), _) => (Level::Error, format!("safe state latched: {f}")),
+                    (None, lifecycle::ACTIVE) if stats.missed_periods > 0 => (Level::Warn, format!("armed, {} missed periods", stats.missed_periods)),
+                    (None, lifecycle::ACTIVE) => (Level::Ok, "armed".to_string()),
+                    (None, s) => (Level::Warn, format!("{} (safe state)", lifecycle::state_label(s))),
+                };
+                let status = Status::new(level, "actuator", message)
+                    .value("lifecycle_state", lifecycle::state_label(life.shared.get()))
+                    .value("last_fault", guard.latched().map(|f| f.to_string()).unwrap_or_default())
+                    .value("command_age_s", last_command_age_s)
                     .value("periods", stats.periods)
                     .value("sim_time_s", ns_from_time(&current.stamp).map_or(f64::NAN, |ns| ns as f64 * 1e-9))
                     .value("missed_periods", stats.missed_periods)
-                    .value("dropped_commands", stats.dropped_commands)
-                    .value("stale_commands", stats.stale_commands)
+                    .value("dropped_commands", c.dropped() + stats.undecodable)
+                    .value("dropped_not_finite", c.dropped_not_finite)
+                    .value("dropped_out_of_range", c.dropped_out_of_range)
+                    .value("dropped_stale", c.dropped_stale)
+                    .value("dropped_future", c.dropped_future)
+                    .value("limit_hits", c.limit_hits())
+                    .value("torque_limit_hits", c.torque_limit_hits)
+                    .value("position_limit_hits", c.position_limit_hits)
+                    .value("pressure_limit_hits", c.pressure_limit_hits)
+                    .value("faults", c.faults)
+                    .value("loop_overruns", stats.missed_periods)
                     .value("latency_p50_us", format!("{:.1}", percentile(&lat, 0.5)))
                     .value("latency_p99_us", format!("{:.1}", percentile(&lat, 0.99)))
                     .value("latency_max_us", format!("{:.1}", lat.last().copied().unwrap_or(f64::NAN)))

@@ -14,17 +14,20 @@ use limbact_control::{
 use limbact_graph::convert::{self, JointNames};
 use limbact_graph::inbox::Inbox;
 use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_graph::stamps::ns_from_time;
 use limbact_graph::{time_mode_spec, topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     ControllerState, PositionReference, TorqueReference, ValveCommand,
 };
 use limbact_msgs::sensor_msgs::JointState;
+use limbact_msgs::std_msgs::Bool;
 use limbact_msgs::std_msgs::Header;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
 use limbact_ros::RosNode;
+use limbact_safety::{GateDecision, GateParams, ReferenceGate};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -36,9 +39,21 @@ const DOCS: &[Doc] = &[
     doc("mb_cascade.", "PI (+ D on the measurement) giving the MB torque reference (N·m per rad)", Change::Live),
 ];
 
+const SAFETY_DOCS: &[Doc] = &[
+    doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
+    doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (rad)", Change::Live),
+];
+
+fn gate_defaults() -> GateParams {
+    GateParams {
+        command_timeout_s: 0.02,
+        rearm_window: 0.02,
+    }
+}
+
 fn spec() -> Result<ParamSpecSet, String> {
     let aw: &[&str] = &["none", "conditional_integration", "back_calculation"];
-    spec_for(
+    let set = spec_for(
         &PositionControllerParams::default(),
         DOCS,
         &[
@@ -51,9 +66,19 @@ fn spec() -> Result<ParamSpecSet, String> {
             ParamSpec::string("joint_prefix", "elbow_")
                 .read_only()
                 .describe("expected joint names: <prefix>actuator, <prefix>load"),
-        ],
+        ]
+        .into_iter()
+        .chain(limbact_graph::spec::group_specs(
+            "safety",
+            &gate_defaults(),
+            SAFETY_DOCS,
+        )?)
+        .collect(),
         |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
-    )
+    )?;
+    Ok(set.rule("safety parameters consistent", |v| {
+        v.deserialize_group::<GateParams>("safety")?.validate()
+    }))
 }
 
 fn main() -> ExitCode {
@@ -118,6 +143,10 @@ fn run() -> Result<(), String> {
     let torque_out = node
         .publisher::<TorqueReference>(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
         .map_err(e)?;
+    let estop = node
+        .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
+        .map_err(e)?;
+    let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
     let valve_out = node
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
         .map_err(e)?;
@@ -144,6 +173,7 @@ fn run() -> Result<(), String> {
         let mut last_answer: Option<(Time, Sent)> = None;
         let (mut dropped, mut samples) = (0u64, 0u64);
         let mut last_error = String::new();
+        let mut hold_reason = String::from("not armed yet");
         let mut last_diagnostics = Instant::now();
         loop {
             let mut fresh_joints = false;
@@ -157,10 +187,21 @@ fn run() -> Result<(), String> {
                     Ok((m, _)) => { dropped += 1; last_error = format!("position_reference {} rad dropped", m.position_rad); }
                     Err(err) => { dropped += 1; last_error = format!("position_reference: {err:?}"); }
                 },
+                r = estop.async_take() => match r {
+                    Ok((b, _)) => {
+                        gate.set_estop(b.data);
+                        if b.data { controller.reset(); logger.error("e-stop pressed: safe output until released, reset and a fresh reference"); }
+                    }
+                    Err(err) => { dropped += 1; last_error = format!("estop: {err:?}"); }
+                },
                 _ = tokio::time::sleep(Duration::from_millis(200)) => {}
             }
             // parameter changes and resets that arrived before this message act on it
             while let Ok(change) = changes.try_recv() {
+                match change.values.deserialize_group::<GateParams>("safety") {
+                    Ok(g) => gate.set_params(g),
+                    Err(err) => logger.error(&format!("accepted safety parameters could not be applied: {err}")),
+                }
                 match values_as::<PositionControllerParams>(&change.values, &PositionControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
                     Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
                     Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
@@ -168,6 +209,7 @@ fn run() -> Result<(), String> {
             }
             while let Ok(request) = resets.try_recv() {
                 controller.reset();
+                gate.reset(inbox.get(JOINTS).and_then(|(t, _)| ns_from_time(t)).unwrap_or(0));
                 inbox.clear();
                 last_answer = None;
                 request.done(true, "integrator and filters cleared");
@@ -180,10 +222,27 @@ fn run() -> Result<(), String> {
                 let sent = match &last_answer {
                     Some((t, sent)) if *t == stamp => Some(sent.clone()),
                     _ => {
-                        let (Some((_, Input::Joints(fb))), Some((_, Input::Reference(position_rad)))) = (inbox.get(JOINTS).cloned(), inbox.get(REFERENCE).cloned()) else {
+                        let (Some((_, Input::Joints(fb))), Some((reference_stamp, Input::Reference(position_rad)))) = (inbox.get(JOINTS).cloned(), inbox.get(REFERENCE).cloned()) else {
                             continue;
                         };
-                        let (cmd, loop_state) = controller.update(position_rad, &fb);
+                        let decision = match (ns_from_time(&stamp), ns_from_time(&reference_stamp)) {
+                            (Some(state_ns), Some(reference_ns)) => gate.decide(state_ns, reference_ns, position_rad, fb.q_load_rad),
+                            _ => GateDecision::Hold(format!("invalid stamp {stamp:?} / {reference_stamp:?}")),
+                        };
+                        let (cmd, loop_state) = match decision {
+                            GateDecision::Follow => controller.update(position_rad, &fb),
+                            GateDecision::Hold(reason) => {
+                                // the safe output (0 V to the valve, or 0 N·m to the torque loop), integrator cleared
+                                controller.reset();
+                                hold_reason = reason;
+                                let held = limbact_control::LoopState { reference: position_rad, feedback: fb.q_load_rad, error: position_rad - fb.q_load_rad, ..Default::default() };
+                                let cmd = match controller.mode() {
+                                    limbact_control::PositionMode::SehaPi => PositionCommand::Valve { u_v: 0.0 },
+                                    _ => PositionCommand::Torque { torque_nm: 0.0, rate_nm_s: 0.0 },
+                                };
+                                (cmd, held)
+                            }
+                        };
                         if let Err(err) = state.publish(convert::controller_state(&mode_name(&controller), &loop_state, stamp)) {
                             last_error = format!("state: {err:?}");
                         }
@@ -208,8 +267,16 @@ fn run() -> Result<(), String> {
             }
             if last_diagnostics.elapsed() >= Duration::from_secs(1) {
                 last_diagnostics = Instant::now();
-                let level = if dropped > 0 { Level::Warn } else { Level::Ok };
-                let status = Status::new(level, "position_controller: loop", format!("mode {}, {samples} samples", mode_name(&controller)))
+                let (level, message) = if !gate.armed() {
+                    (Level::Warn, format!("safe output: {hold_reason}"))
+                } else if dropped > 0 {
+                    (Level::Warn, format!("mode {}, {dropped} dropped messages", mode_name(&controller)))
+                } else {
+                    (Level::Ok, format!("mode {}, following", mode_name(&controller)))
+                };
+                let status = Status::new(level, "loop", message)
+                    .value("armed", gate.armed())
+                    .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)
                     .value("last_error", &last_error);

@@ -15,15 +15,18 @@ use limbact_control::{JointFeedback, TorqueController, TorqueControllerParams};
 use limbact_graph::convert::{self, JointNames};
 use limbact_graph::inbox::Inbox;
 use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_graph::stamps::ns_from_time;
 use limbact_graph::{time_mode_spec, topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{ControllerState, TorqueReference, ValveCommand};
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
+use limbact_msgs::std_msgs::Bool;
 use limbact_msgs::std_msgs::Header;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
 use limbact_ros::RosNode;
+use limbact_safety::{GateDecision, GateParams, ReferenceGate};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -37,8 +40,20 @@ const DOCS: &[Doc] = &[
     doc("mb.model.", "MB: the controller's own plant model", Change::Live),
 ];
 
+const SAFETY_DOCS: &[Doc] = &[
+    doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
+    doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (N·m)", Change::Live),
+];
+
+fn gate_defaults() -> GateParams {
+    GateParams {
+        command_timeout_s: 0.02,
+        rearm_window: 5.0,
+    }
+}
+
 fn spec() -> Result<ParamSpecSet, String> {
-    spec_for(
+    let set = spec_for(
         &TorqueControllerParams::default(),
         DOCS,
         &[
@@ -56,9 +71,19 @@ fn spec() -> Result<ParamSpecSet, String> {
             ParamSpec::string("joint_prefix", "elbow_")
                 .read_only()
                 .describe("expected joint names: <prefix>actuator, <prefix>load"),
-        ],
+        ]
+        .into_iter()
+        .chain(limbact_graph::spec::group_specs(
+            "safety",
+            &gate_defaults(),
+            SAFETY_DOCS,
+        )?)
+        .collect(),
         |p: &TorqueControllerParams| p.validate().map_err(|e| e.to_string()),
-    )
+    )?;
+    Ok(set.rule("safety parameters consistent", |v| {
+        v.deserialize_group::<GateParams>("safety")?.validate()
+    }))
 }
 
 fn main() -> ExitCode {
@@ -126,6 +151,10 @@ fn run() -> Result<(), String> {
     let references = node
         .subscription::<TorqueReference>(topics::TORQUE_REFERENCE, input_qos)
         .map_err(e)?;
+    let estop = node
+        .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
+        .map_err(e)?;
+    let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
     let command = node
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
         .map_err(e)?;
@@ -153,6 +182,7 @@ fn run() -> Result<(), String> {
         let mut dropped: u64 = 0;
         let mut samples: u64 = 0;
         let mut last_error = String::new();
+        let mut hold_reason = String::from("not armed yet");
         let mut last_diagnostics = Instant::now();
         loop {
             let mut fresh_joints = false;
@@ -174,11 +204,22 @@ fn run() -> Result<(), String> {
                     Ok((m, _)) => { dropped += 1; last_error = format!("torque_reference {} N·m / {} N·m/s dropped", m.torque_nm, m.torque_rate_nm_s); }
                     Err(err) => { dropped += 1; last_error = format!("torque_reference: {err:?}"); }
                 },
+                r = estop.async_take() => match r {
+                    Ok((b, _)) => {
+                        gate.set_estop(b.data);
+                        if b.data { controller.reset(); logger.error("e-stop pressed: safe output until released, reset and a fresh reference"); }
+                    }
+                    Err(err) => { dropped += 1; last_error = format!("estop: {err:?}"); }
+                },
                 _ = tokio::time::sleep(Duration::from_millis(200)) => {}
             }
 
             // parameter changes and resets that arrived before this message act on it
             while let Ok(change) = changes.try_recv() {
+                match change.values.deserialize_group::<GateParams>("safety") {
+                    Ok(g) => gate.set_params(g),
+                    Err(err) => logger.error(&format!("accepted safety parameters could not be applied: {err}")),
+                }
                 match values_as::<TorqueControllerParams>(&change.values, &TorqueControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
                     Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
                     Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
@@ -186,9 +227,11 @@ fn run() -> Result<(), String> {
             }
             while let Ok(request) = resets.try_recv() {
                 controller.reset();
+                let now = inbox.get(JOINTS).and_then(|(t, _)| ns_from_time(t)).unwrap_or(0);
+                gate.reset(now);
                 inbox.clear();
                 last_answer = None;
-                request.done(true, "integrators and filters cleared");
+                request.done(true, "integrators and filters cleared; waiting for a fresh reference near the measured torque");
             }
             // which period to act on
             let ready = match time_mode {
@@ -202,14 +245,26 @@ fn run() -> Result<(), String> {
                         if let Err(err) = command.publish(cmd.clone()) { last_error = format!("valve_command: {err:?}"); }
                     }
                     _ => {
-                        let (Some((_, Input::Joints(mut fb))), Some((_, Input::Pressure(pa))), Some((_, Input::Pressure(pb))), Some((_, Input::Reference { torque_nm, rate_nm_s }))) =
+                        let (Some((_, Input::Joints(mut fb))), Some((_, Input::Pressure(pa))), Some((_, Input::Pressure(pb))), Some((reference_stamp, Input::Reference { torque_nm, rate_nm_s }))) =
                             (inbox.get(JOINTS).cloned(), inbox.get(PRESSURE_A).cloned(), inbox.get(PRESSURE_B).cloned(), inbox.get(REFERENCE).cloned())
                         else {
                             continue;
                         };
                         fb.chamber_pressure_a_pa = pa;
                         fb.chamber_pressure_b_pa = pb;
-                        let (u, loop_state) = controller.update(torque_nm, rate_nm_s, &fb);
+                        let decision = match (ns_from_time(&stamp), ns_from_time(&reference_stamp)) {
+                            (Some(state_ns), Some(reference_ns)) => gate.decide(state_ns, reference_ns, torque_nm, fb.torque_spring_nm),
+                            _ => GateDecision::Hold(format!("invalid stamp {stamp:?} / {reference_stamp:?}")),
+                        };
+                        let (u, loop_state) = match decision {
+                            GateDecision::Follow => controller.update(torque_nm, rate_nm_s, &fb),
+                            GateDecision::Hold(reason) => {
+                                // the safe output: 0 V, integrators cleared
+                                controller.reset();
+                                hold_reason = reason;
+                                (0.0, limbact_control::LoopState { reference: torque_nm, feedback: fb.torque_spring_nm, error: torque_nm - fb.torque_spring_nm, ..Default::default() })
+                            }
+                        };
                         let cmd = ValveCommand { header: Header::new(stamp, ""), u_v: u };
                         if let Err(err) = command.publish(cmd.clone()) { last_error = format!("valve_command: {err:?}"); }
                         if let Err(err) = state.publish(convert::controller_state(&mode_name(&controller), &loop_state, stamp)) { last_error = format!("state: {err:?}"); }
@@ -221,8 +276,16 @@ fn run() -> Result<(), String> {
 
             if last_diagnostics.elapsed() >= Duration::from_secs(1) {
                 last_diagnostics = Instant::now();
-                let level = if dropped > 0 { Level::Warn } else { Level::Ok };
-                let status = Status::new(level, "torque_controller: loop", format!("mode {}, {samples} samples", mode_name(&controller)))
+                let (level, message) = if !gate.armed() {
+                    (Level::Warn, format!("safe output: {hold_reason}"))
+                } else if dropped > 0 {
+                    (Level::Warn, format!("mode {}, {dropped} dropped messages", mode_name(&controller)))
+                } else {
+                    (Level::Ok, format!("mode {}, following", mode_name(&controller)))
+                };
+                let status = Status::new(level, "loop", message)
+                    .value("armed", gate.armed())
+                    .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)
                     .value("last_error", &last_error);

@@ -1,0 +1,606 @@
+//! The safety layer, as plain logic (no DDS), used by the plant/driver input stage and by the
+//! controllers. The decision behind it is `docs/decisions/0007-safe-state.md`.
+//!
+//! - [`ActuatorGuard`] sits next to the actuator: it alone decides what valve command is applied in a
+//!   period. It applies the **safe state** (u = 0 V: for the underlapped valve near-zero ΔP, a free
+//!   joint) unless it is active, no fault is latched, the e-stop is released and a fresh, valid
+//!   command is present. It enforces the limits (valve command, torque, soft position limits,
+//!   velocity, chamber pressure) and counts every hit and every dropped command.
+//! - [`ReferenceGate`] sits in each controller: it follows a reference only while the reference is
+//!   fresh, and after start, a reset, a timeout or an e-stop only once a fresh reference near the
+//!   current state has arrived.
+
+use serde::{Deserialize, Serialize};
+
+/// Actuator-side limits and timeouts (parameter group `safety` of `plant_sim`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuardParams {
+    /// a command older than this (by its stamp, against the plant's clock) is not applied; the
+    /// guard latches a timeout fault
+    pub command_timeout_s: f64,
+    /// a command stamped further than this in the future is dropped
+    pub future_stamp_tolerance_s: f64,
+    /// |u| above this is out of range: the command is dropped, not clamped
+    pub valve_command_limit_v: f64,
+    /// |V_r·ΔP| at or above this: commands that raise it further are replaced by the safe state
+    pub torque_limit_nm: f64,
+    /// soft limits of q_act and q_load (inside the vane stroke and the patient's range of motion):
+    /// beyond one, commands that move further out are replaced by the safe state
+    pub position_min_rad: f64,
+    pub position_max_rad: f64,
+    /// |q̇| above this latches a fault (a runaway)
+    pub velocity_limit_rad_s: f64,
+    /// a chamber at or above this: commands that fill it further are replaced by the safe state
+    pub chamber_pressure_max_pa: f64,
+}
+
+impl Default for GuardParams {
+    fn default() -> Self {
+        Self {
+            command_timeout_s: 0.02,
+            future_stamp_tolerance_s: 0.005,
+            valve_command_limit_v: 10.0,
+            torque_limit_nm: 65.0,
+            position_min_rad: -1.2,
+            position_max_rad: 1.2,
+            velocity_limit_rad_s: 10.0,
+            chamber_pressure_max_pa: 6.9e6,
+        }
+    }
+}
+
+impl GuardParams {
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |n: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("safety.{n} must be finite and > 0, got {v}"))
+            }
+        };
+        pos("command_timeout_s", self.command_timeout_s)?;
+        pos("future_stamp_tolerance_s", self.future_stamp_tolerance_s)?;
+        pos("valve_command_limit_v", self.valve_command_limit_v)?;
+        pos("torque_limit_nm", self.torque_limit_nm)?;
+        pos("velocity_limit_rad_s", self.velocity_limit_rad_s)?;
+        pos("chamber_pressure_max_pa", self.chamber_pressure_max_pa)?;
+        if !(self.position_min_rad.is_finite()
+            && self.position_max_rad.is_finite()
+            && self.position_min_rad < self.position_max_rad)
+        {
+            return Err(format!(
+                "safety.position_min_rad ({}) must be below safety.position_max_rad ({})",
+                self.position_min_rad, self.position_max_rad
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why the safe state is latched.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Fault {
+    CommandTimeout { age_s: f64 },
+    EStop,
+    Velocity { rad_s: f64 },
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Fault::CommandTimeout { age_s } => write!(
+                f,
+                "command timeout: newest command {:.1} ms old",
+                age_s * 1e3
+            ),
+            Fault::EStop => write!(f, "e-stop"),
+            Fault::Velocity { rad_s } => write!(f, "velocity limit: {rad_s:.3} rad/s"),
+        }
+    }
+}
+
+/// Why a command was dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dropped {
+    NotFinite,
+    OutOfRange,
+    /// stamped before the guard was armed, or older than the command timeout
+    Stale,
+    Future,
+}
+
+/// What the guard has counted since start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct GuardCounters {
+    pub dropped_not_finite: u64,
+    pub dropped_out_of_range: u64,
+    pub dropped_stale: u64,
+    pub dropped_future: u64,
+    pub torque_limit_hits: u64,
+    pub position_limit_hits: u64,
+    pub pressure_limit_hits: u64,
+    pub faults: u64,
+}
+
+impl GuardCounters {
+    pub fn dropped(&self) -> u64 {
+        self.dropped_not_finite
+            + self.dropped_out_of_range
+            + self.dropped_stale
+            + self.dropped_future
+    }
+    pub fn limit_hits(&self) -> u64 {
+        self.torque_limit_hits + self.position_limit_hits + self.pressure_limit_hits
+    }
+}
+
+/// Measured joint state the limits are checked on.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GuardInputs {
+    pub torque_nm: f64,
+    pub q_act_rad: f64,
+    pub q_load_rad: f64,
+    pub qd_act_rad_s: f64,
+    pub qd_load_rad_s: f64,
+    pub chamber_pressure_a_pa: f64,
+    pub chamber_pressure_b_pa: f64,
+}
+
+/// The guard's decision for one period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Applied {
+    pub u_v: f64,
+    /// true when the safe state is applied (inactive, fault, e-stop or a limit)
+    pub safe_state: bool,
+    /// age of the command applied (or of the newest one), s
+    pub command_age_s: Option<f64>,
+}
+
+/// Actuator-side guard.
+#[derive(Debug, Clone)]
+pub struct ActuatorGuard {
+    params: GuardParams,
+    active: bool,
+    latched: Option<Fault>,
+    estop_input: bool,
+    armed_at_ns: Option<u64>,
+    command: Option<(u64, f64)>,
+    counters: GuardCounters,
+}
+
+fn age_s(now_ns: u64, stamp_ns: u64) -> f64 {
+    (now_ns as f64 - stamp_ns as f64) * 1e-9
+}
+
+impl ActuatorGuard {
+    /// Starts inactive (safe state).
+    pub fn new(params: GuardParams) -> Self {
+        Self {
+            params,
+            active: false,
+            latched: None,
+            estop_input: false,
+            armed_at_ns: None,
+            command: None,
+            counters: GuardCounters::default(),
+        }
+    }
+
+    pub fn params(&self) -> &GuardParams {
+        &self.params
+    }
+
+    pub fn set_params(&mut self, params: GuardParams) {
+        self.params = params;
+    }
+
+    pub fn is_active(&self) -> bool {
+        self.active
+    }
+
+    pub fn latched(&self) -> Option<&Fault> {
+        self.latched.as_ref()
+    }
+
+    pub fn counters(&self) -> GuardCounters {
+        self.counters
+    }
+
+    /// Arms the guard at `now_ns`: refused while a fault is latched or the e-stop is pressed. Only
+    /// commands stamped at or after this instant are applied.
+    pub fn activate(&mut self, now_ns: u64) -> Result<(), String> {
+        if self.estop_input {
+            return Err("e-stop is pressed: release it, then reset".into());
+        }
+        if let Some(f) = &self.latched {
+            return Err(format!("fault latched ({f}): reset first"));
+        }
+        self.active = true;
+        self.armed_at_ns = Some(now_ns);
+        self.command = None;
+        Ok(())
+    }
+
+    /// Disarms: the safe state from the next period on.
+    pub fn deactivate(&mut self) {
+        self.active = false;
+        self.command = None;
+    }
+
+    /// Clears a latched fault (the e-stop latch only once the e-stop is released). The guard stays
+    /// inactive: arming is a separate, explicit step.
+    pub fn reset(&mut self) -> Result<(), String> {
+        if self.estop_input {
+            return Err("e-stop is still pressed".into());
+        }
+        self.latched = None;
+        self.active = false;
+        self.command = None;
+        Ok(())
+    }
+
+    /// The e-stop input (latched on `true`; `false` only allows a later reset).
+    pub fn set_estop(&mut self, pressed: bool) {
+        self.estop_input = pressed;
+        if pressed {
+            self.latch(Fault::EStop);
+        }
+    }
+
+    fn latch(&mut self, f: Fault) {
+        if self.latched.is_none() {
+            self.counters.faults += 1;
+            self.latched = Some(f);
+        }
+        self.active = false;
+        self.command = None;
+    }
+
+    /// Offers a command stamped `stamp_ns` at time `now_ns`. Bad ones are dropped and counted.
+    pub fn offer(&mut self, now_ns: u64, stamp_ns: u64, u_v: f64) -> Result<(), Dropped> {
+        let reason = if !u_v.is_finite() {
+            Some(Dropped::NotFinite)
+        } else if u_v.abs() > self.params.valve_command_limit_v {
+            Some(Dropped::OutOfRange)
+        } else if stamp_ns as f64 > now_ns as f64 + self.params.future_stamp_tolerance_s * 1e9 {
+            Some(Dropped::Future)
+        } else if self.armed_at_ns.is_some_and(|a| stamp_ns < a)
+            || age_s(now_ns, stamp_ns) > self.params.command_timeout_s
+        {
+            Some(Dropped::Stale)
+        } else {
+            None
+        };
+        match reason {
+            Some(r) => {
+                match r {
+                    Dropped::NotFinite => self.counters.dropped_not_finite += 1,
+                    Dropped::OutOfRange => self.counters.dropped_out_of_range += 1,
+                    Dropped::Stale => self.counters.dropped_stale += 1,
+                    Dropped::Future => self.counters.dropped_future += 1,
+                }
+                Err(r)
+            }
+            None => {
+                if self.command.is_none_or(|(s, _)| stamp_ns >= s) {
+                    self.command = Some((stamp_ns, u_v));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The command to apply over the period starting at `now_ns`, given the measured state.
+    pub fn applied(&mut self, now_ns: u64, x: &GuardInputs) -> Applied {
+        let safe = |age| Applied {
+            u_v: 0.0,
+            safe_state: true,
+            command_age_s: age,
+        };
+        let p = self.params.clone();
+        let speed = x.qd_act_rad_s.abs().max(x.qd_load_rad_s.abs());
+        if self.active && speed > p.velocity_limit_rad_s {
+            self.latch(Fault::Velocity { rad_s: speed });
+        }
+        if !self.active || self.latched.is_some() {
+            return safe(self.command.map(|(s, _)| age_s(now_ns, s)));
+        }
+        // armed but no command yet (e.g. the controller starts after the plant): safe state, no fault
+        let Some((stamp, u)) = self.command else {
+            return safe(None);
+        };
+        let age = age_s(now_ns, stamp);
+        if age > p.command_timeout_s {
+            self.latch(Fault::CommandTimeout { age_s: age });
+            return safe(Some(age));
+        }
+        // directional limits: positive u raises P_A, lowers P_B, raises the torque, moves towards +q
+        let outward =
+            |value: f64, min: f64, max: f64| (value >= max && u > 0.0) || (value <= min && u < 0.0);
+        let mut blocked = false;
+        if outward(x.torque_nm, -p.torque_limit_nm, p.torque_limit_nm) {
+            self.counters.torque_limit_hits += 1;
+            blocked = true;
+        }
+        if outward(x.q_act_rad, p.position_min_rad, p.position_max_rad)
+            || outward(x.q_load_rad, p.position_min_rad, p.position_max_rad)
+        {
+            self.counters.position_limit_hits += 1;
+            blocked = true;
+        }
+        if (x.chamber_pressure_a_pa >= p.chamber_pressure_max_pa && u > 0.0)
+            || (x.chamber_pressure_b_pa >= p.chamber_pressure_max_pa && u < 0.0)
+        {
+            self.counters.pressure_limit_hits += 1;
+            blocked = true;
+        }
+        if blocked {
+            return safe(Some(age));
+        }
+        Applied {
+            u_v: u,
+            safe_state: false,
+            command_age_s: Some(age),
+        }
+    }
+}
+
+/// Controller-side gate on a reference (parameter group `safety` of each controller).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GateParams {
+    /// a reference older than this (by its stamp, against the state's stamp) is not followed
+    pub command_timeout_s: f64,
+    /// arming: the first reference after start, reset, timeout or e-stop must be within this of the
+    /// measured value (N·m for torque controllers, rad for position controllers)
+    pub rearm_window: f64,
+}
+
+impl Default for GateParams {
+    fn default() -> Self {
+        Self {
+            command_timeout_s: 0.02,
+            rearm_window: 5.0,
+        }
+    }
+}
+
+impl GateParams {
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.command_timeout_s.is_finite() && self.command_timeout_s > 0.0) {
+            return Err(format!(
+                "safety.command_timeout_s must be finite and > 0, got {}",
+                self.command_timeout_s
+            ));
+        }
+        if !(self.rearm_window.is_finite() && self.rearm_window > 0.0) {
+            return Err(format!(
+                "safety.rearm_window must be finite and > 0, got {}",
+                self.rearm_window
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the controller does this sample.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GateDecision {
+    Follow,
+    /// output the safe value and clear the integrators; the reason is for diagnostics
+    Hold(String),
+}
+
+#[derive(Debug, Clone)]
+pub struct ReferenceGate {
+    params: GateParams,
+    armed: bool,
+    estop: bool,
+    /// references stamped before this are stale (set at reset)
+    not_before_ns: u64,
+}
+
+impl ReferenceGate {
+    pub fn new(params: GateParams) -> Self {
+        Self {
+            params,
+            armed: false,
+            estop: false,
+            not_before_ns: 0,
+        }
+    }
+    pub fn set_params(&mut self, params: GateParams) {
+        self.params = params;
+    }
+    pub fn armed(&self) -> bool {
+        self.armed
+    }
+    pub fn set_estop(&mut self, pressed: bool) {
+        self.estop = pressed;
+        if pressed {
+            self.armed = false;
+        }
+    }
+    /// Explicit reset at `now_ns`: disarmed; only references stamped from now on count.
+    pub fn reset(&mut self, now_ns: u64) {
+        self.armed = false;
+        self.not_before_ns = now_ns;
+    }
+
+    /// Decides for the sample stamped `state_ns` with a reference stamped `reference_ns`.
+    pub fn decide(
+        &mut self,
+        state_ns: u64,
+        reference_ns: u64,
+        reference: f64,
+        measured: f64,
+    ) -> GateDecision {
+        if self.estop {
+            self.armed = false;
+            return GateDecision::Hold("e-stop".into());
+        }
+        if reference_ns < self.not_before_ns {
+            self.armed = false;
+            return GateDecision::Hold("reference from before the reset".into());
+        }
+        let age = age_s(state_ns, reference_ns);
+        if age > self.params.command_timeout_s {
+            self.armed = false;
+            return GateDecision::Hold(format!("reference timeout: {:.1} ms old", age * 1e3));
+        }
+        if !self.armed {
+            if (reference - measured).abs() > self.params.rearm_window {
+                return GateDecision::Hold(format!("waiting for a reference within {} of the measured {measured:.4} (got {reference:.4})", self.params.rearm_window));
+            }
+            self.armed = true;
+        }
+        GateDecision::Follow
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    fn armed() -> ActuatorGuard {
+        let mut g = ActuatorGuard::new(GuardParams::default());
+        g.activate(0).unwrap();
+        g
+    }
+
+    #[test]
+    fn inactive_means_safe_state() {
+        let mut g = ActuatorGuard::new(GuardParams::default());
+        g.offer(0, 0, 3.0).unwrap();
+        assert_eq!(g.applied(0, &GuardInputs::default()).u_v, 0.0);
+    }
+
+    #[test]
+    fn a_fresh_command_is_applied_and_a_stale_one_latches_a_timeout() {
+        let mut g = armed();
+        g.offer(MS, MS, 2.0).unwrap();
+        assert_eq!(g.applied(MS, &GuardInputs::default()).u_v, 2.0);
+        let a = g.applied(30 * MS, &GuardInputs::default());
+        assert!(a.safe_state && a.u_v == 0.0);
+        assert!(matches!(g.latched(), Some(Fault::CommandTimeout { .. })));
+        // a new command does not re-arm: reset + activate are needed
+        assert_eq!(g.offer(31 * MS, 31 * MS, 1.0), Ok(()));
+        assert_eq!(g.applied(31 * MS, &GuardInputs::default()).u_v, 0.0);
+        assert!(g.activate(32 * MS).is_err());
+        g.reset().unwrap();
+        g.activate(32 * MS).unwrap();
+        // commands from before the re-arm are stale
+        assert_eq!(g.offer(32 * MS, 31 * MS, 1.0), Err(Dropped::Stale));
+        g.offer(33 * MS, 33 * MS, 1.0).unwrap();
+        assert_eq!(g.applied(33 * MS, &GuardInputs::default()).u_v, 1.0);
+    }
+
+    #[test]
+    fn bad_commands_are_dropped_and_counted() {
+        let mut g = armed();
+        assert_eq!(g.offer(MS, MS, f64::NAN), Err(Dropped::NotFinite));
+        assert_eq!(g.offer(MS, MS, f64::INFINITY), Err(Dropped::NotFinite));
+        assert_eq!(g.offer(MS, MS, 10.5), Err(Dropped::OutOfRange));
+        assert_eq!(g.offer(MS, 100 * MS, 1.0), Err(Dropped::Future));
+        assert_eq!(g.offer(100 * MS, MS, 1.0), Err(Dropped::Stale));
+        assert_eq!(g.counters().dropped(), 5);
+        assert_eq!(g.applied(MS, &GuardInputs::default()).u_v, 0.0);
+    }
+
+    #[test]
+    fn estop_latches_until_released_and_reset() {
+        let mut g = armed();
+        g.offer(MS, MS, 2.0).unwrap();
+        g.set_estop(true);
+        assert_eq!(g.applied(MS, &GuardInputs::default()).u_v, 0.0);
+        assert!(g.reset().is_err());
+        g.set_estop(false);
+        assert!(g.activate(2 * MS).is_err(), "still latched");
+        g.reset().unwrap();
+        g.activate(2 * MS).unwrap();
+        g.offer(2 * MS, 2 * MS, 2.0).unwrap();
+        assert_eq!(g.applied(2 * MS, &GuardInputs::default()).u_v, 2.0);
+    }
+
+    #[test]
+    fn limits_block_only_the_outward_direction_and_are_counted() {
+        let mut g = armed();
+        let beyond = GuardInputs {
+            torque_nm: 70.0,
+            ..Default::default()
+        };
+        g.offer(MS, MS, 1.0).unwrap();
+        assert_eq!(g.applied(MS, &beyond).u_v, 0.0);
+        g.offer(MS, MS, -1.0).unwrap();
+        assert_eq!(
+            g.applied(MS, &beyond).u_v,
+            -1.0,
+            "reducing the torque is allowed"
+        );
+        let far = GuardInputs {
+            q_load_rad: -1.3,
+            ..Default::default()
+        };
+        g.offer(MS, MS, -1.0).unwrap();
+        assert_eq!(g.applied(MS, &far).u_v, 0.0);
+        let full = GuardInputs {
+            chamber_pressure_a_pa: 6.95e6,
+            ..Default::default()
+        };
+        g.offer(MS, MS, 1.0).unwrap();
+        assert_eq!(g.applied(MS, &full).u_v, 0.0);
+        assert_eq!(g.counters().limit_hits(), 3);
+        let runaway = GuardInputs {
+            qd_load_rad_s: 20.0,
+            ..Default::default()
+        };
+        assert_eq!(g.applied(MS, &runaway).u_v, 0.0);
+        assert!(matches!(g.latched(), Some(Fault::Velocity { .. })));
+    }
+
+    #[test]
+    fn the_gate_arms_only_near_the_state_and_disarms_on_timeout() {
+        let mut gate = ReferenceGate::new(GateParams {
+            command_timeout_s: 0.02,
+            rearm_window: 5.0,
+        });
+        assert!(
+            matches!(gate.decide(MS, MS, 40.0, 0.0), GateDecision::Hold(_)),
+            "an old far setpoint does not arm"
+        );
+        assert_eq!(gate.decide(2 * MS, 2 * MS, 2.0, 0.0), GateDecision::Follow);
+        assert_eq!(
+            gate.decide(3 * MS, 3 * MS, 40.0, 0.0),
+            GateDecision::Follow,
+            "armed: follows steps"
+        );
+        assert!(
+            matches!(
+                gate.decide(40 * MS, 3 * MS, 40.0, 0.0),
+                GateDecision::Hold(_)
+            ),
+            "stale reference"
+        );
+        assert!(!gate.armed());
+        gate.reset(50 * MS);
+        assert!(
+            matches!(
+                gate.decide(50 * MS, 45 * MS, 0.0, 0.0),
+                GateDecision::Hold(_)
+            ),
+            "from before the reset"
+        );
+        assert_eq!(
+            gate.decide(51 * MS, 51 * MS, 0.0, 0.0),
+            GateDecision::Follow
+        );
+        gate.set_estop(true);
+        assert!(matches!(
+            gate.decide(52 * MS, 52 * MS, 0.0, 0.0),
+            GateDecision::Hold(_)
+        ));
+    }
+}

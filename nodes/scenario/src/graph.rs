@@ -1,0 +1,458 @@
+//! The scenario's view of the node graph: configures the other nodes through their parameter
+//! services (`rcl_interfaces/srv/SetParameters`), resets them (`std_srvs/srv/Trigger` on `~/reset`),
+//! publishes the reference of each controller period and records every topic of the run.
+
+use limbact_experiments::{ExperimentSpec, LoopKind};
+use limbact_graph::stamps::{ns_from_time, time_from_ns};
+use limbact_graph::{topics, TimeMode};
+use limbact_msgs::limbact_interfaces::{
+    ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
+};
+use limbact_msgs::rcl_interfaces::{
+    parameter_type, Parameter, ParameterValue, SetParametersRequest, SetParametersResponse,
+};
+use limbact_msgs::rosgraph_msgs::Clock;
+use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
+use limbact_msgs::std_msgs::Header;
+use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
+use limbact_msgs::RosMessage;
+use limbact_recording::run::{RunRecording, Topic};
+use limbact_ros::qos::TopicQos;
+use limbact_ros::RosNode;
+use ros2_client::{Client, Name, Publisher, ServiceMapping, ServiceTypeName, Subscription};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+/// How long one service call may take (resent every `SERVICE_RESEND`).
+pub const SERVICE_TIMEOUT: Duration = Duration::from_secs(30);
+const SERVICE_RESEND: Duration = Duration::from_millis(500);
+/// After the plant's reset reply: let every in-flight message of the old state arrive and be dropped.
+const SETTLE_AFTER_RESET: Duration = Duration::from_millis(150);
+
+struct Subs {
+    joints: Subscription<JointState>,
+    chamber_a: Subscription<FluidPressure>,
+    chamber_b: Subscription<FluidPressure>,
+    supply: Subscription<FluidPressure>,
+    hydraulic: Subscription<HydraulicState>,
+    valve: Subscription<ValveCommand>,
+    torque_reference: Subscription<TorqueReference>,
+    torque_state: Subscription<ControllerState>,
+    position_state: Subscription<ControllerState>,
+    clock: Subscription<Clock>,
+}
+
+/// What the other nodes must be set to for one experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeSettings {
+    pub mechanics: String,
+    pub load: String,
+    pub torque_mode: String,
+    pub position_mode: String,
+}
+
+pub struct Graph {
+    node: RosNode,
+    ns: String,
+    time_mode: TimeMode,
+    period_ns: u64,
+    subs: Subs,
+    torque_out: Publisher<TorqueReference>,
+    position_out: Publisher<PositionReference>,
+    set_clients: BTreeMap<String, Client<SetParametersRequest, SetParametersResponse>>,
+    reset_clients: BTreeMap<String, Client<TriggerRequest, TriggerResponse>>,
+    /// give up when the graph makes no progress for this long
+    stall_timeout: Duration,
+}
+
+fn stamp_ns(t: &limbact_msgs::builtin_interfaces::Time) -> u64 {
+    ns_from_time(t).unwrap_or(0)
+}
+
+fn drain<M: RosMessage>(s: &Subscription<M>) -> usize {
+    let mut n = 0;
+    while let Ok(Some(_)) = s.take() {
+        n += 1;
+    }
+    n
+}
+
+/// Takes everything waiting on `s` into `topic` (first copy of each stamp); returns how many arrived.
+fn collect<M: RosMessage + Serialize>(
+    s: &Subscription<M>,
+    topic: &mut Topic<M>,
+    stamp: impl Fn(&M) -> u64,
+) -> usize {
+    let mut n = 0;
+    while let Ok(Some((m, _))) = s.take() {
+        n += 1;
+        topic.insert(stamp(&m), m);
+    }
+    n
+}
+
+impl Graph {
+    pub fn new(
+        mut node: RosNode,
+        time_mode: TimeMode,
+        period_ns: u64,
+        stall_timeout: Duration,
+    ) -> Result<Self, String> {
+        let rec = TopicQos::RecorderSubscription;
+        let e = |e: limbact_ros::NodeError| e.to_string();
+        let subs = Subs {
+            joints: node.subscription(topics::JOINT_STATES, rec).map_err(e)?,
+            chamber_a: node
+                .subscription(topics::CHAMBER_A_PRESSURE, rec)
+                .map_err(e)?,
+            chamber_b: node
+                .subscription(topics::CHAMBER_B_PRESSURE, rec)
+                .map_err(e)?,
+            supply: node.subscription(topics::SUPPLY_PRESSURE, rec).map_err(e)?,
+            hydraulic: node.subscription(topics::HYDRAULIC_STATE, rec).map_err(e)?,
+            valve: node.subscription(topics::VALVE_COMMAND, rec).map_err(e)?,
+            torque_reference: node
+                .subscription(topics::TORQUE_REFERENCE, rec)
+                .map_err(e)?,
+            torque_state: node
+                .subscription("torque_controller/state", rec)
+                .map_err(e)?,
+            position_state: node
+                .subscription("position_controller/state", rec)
+                .map_err(e)?,
+            clock: node.subscription("/clock", TopicQos::Clock).map_err(e)?,
+        };
+        let torque_out = node
+            .publisher(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+            .map_err(e)?;
+        let position_out = node
+            .publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher)
+            .map_err(e)?;
+        let ns = node.namespace().trim_end_matches('/').to_string();
+        Ok(Self {
+            node,
+            ns,
+            time_mode,
+            period_ns,
+            subs,
+            torque_out,
+            position_out,
+            set_clients: BTreeMap::new(),
+            reset_clients: BTreeMap::new(),
+            stall_timeout,
+        })
+    }
+
+    pub fn namespace(&self) -> &str {
+        if self.ns.is_empty() {
+            "/"
+        } else {
+            &self.ns
+        }
+    }
+
+    fn node_path(&self, node: &str) -> String {
+        format!("{}/{node}", self.ns)
+    }
+
+    /// Waits for the plant's first `joint_states`.
+    pub fn wait_for_plant(&mut self, timeout: Duration) -> Result<(), String> {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            if let Ok(Some(_)) = self.subs.joints.take() {
+                return Ok(());
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        Err(format!("no joint_states from {}/plant_sim within {timeout:?}: is plant_sim running in this namespace and network?", self.ns))
+    }
+
+    fn client<Req: RosMessage, Resp: RosMessage>(
+        node: &mut RosNode,
+        service: &str,
+        pkg: &str,
+        ty: &str,
+    ) -> Result<Client<Req, Resp>, String> {
+        let (base, leaf) = service
+            .rsplit_once('/')
+            .ok_or_else(|| format!("service name {service} needs a namespace"))?;
+        let base = if base.is_empty() { "/" } else { base };
+        let qos = TopicQos::StatePublisher.profile();
+        node.ros2_client_node()
+            .create_client::<Req, Resp>(
+                ServiceMapping::Enhanced,
+                &Name::new(base, leaf).map_err(|e| format!("{e:?}"))?,
+                &ServiceTypeName::new(pkg, ty),
+                qos.clone(),
+                qos,
+            )
+            .map_err(|e| format!("cannot create a client for {service}: {e:?}"))
+    }
+
+    fn call<Req: RosMessage, Resp: RosMessage>(
+        client: &Client<Req, Resp>,
+        service: &str,
+        req: Req,
+    ) -> Result<Resp, String> {
+        let start = Instant::now();
+        while start.elapsed() < SERVICE_TIMEOUT {
+            let id = client
+                .send_request(req.clone())
+                .map_err(|e| format!("{service}: {e:?}"))?;
+            let sent = Instant::now();
+            while sent.elapsed() < SERVICE_RESEND {
+                match client.receive_response() {
+                    Ok(Some((rid, resp))) if rid == id => return Ok(resp),
+                    Ok(_) => std::thread::sleep(Duration::from_millis(1)),
+                    Err(e) => return Err(format!("{service}: bad response: {e:?}")),
+                }
+            }
+        }
+        Err(format!(
+            "no answer from {service} within {SERVICE_TIMEOUT:?}: is the node running?"
+        ))
+    }
+
+    /// `ros2 param set` of string parameters on one node, all in one request; refuses on the first
+    /// parameter the node refused, with its reason.
+    pub fn set_strings(&mut self, node: &str, values: &[(&str, &str)]) -> Result<(), String> {
+        let service = format!("{}/set_parameters", self.node_path(node));
+        if !self.set_clients.contains_key(&service) {
+            let c = Self::client(&mut self.node, &service, "rcl_interfaces", "SetParameters")?;
+            self.set_clients.insert(service.clone(), c);
+        }
+        let client = self.set_clients.get(&service).ok_or("client vanished")?;
+        let req = SetParametersRequest {
+            parameters: values
+                .iter()
+                .map(|(name, value)| Parameter {
+                    name: name.to_string(),
+                    value: ParameterValue {
+                        type_: parameter_type::STRING,
+                        string_value: value.to_string(),
+                        ..Default::default()
+                    },
+                })
+                .collect(),
+        };
+        let resp = Self::call(client, &service, req)?;
+        for ((name, value), r) in values.iter().zip(&resp.results) {
+            if !r.successful {
+                return Err(format!(
+                    "{}: setting {name} to '{value}' was refused: {}",
+                    self.node_path(node),
+                    r.reason
+                ));
+            }
+        }
+        if resp.results.len() != values.len() {
+            return Err(format!(
+                "{service}: {} results for {} parameters",
+                resp.results.len(),
+                values.len()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Calls `node/reset`; fails when the node says it did not reset.
+    pub fn reset(&mut self, node: &str) -> Result<String, String> {
+        let service = format!("{}/reset", self.node_path(node));
+        if !self.reset_clients.contains_key(&service) {
+            let c = Self::client(&mut self.node, &service, "std_srvs", "Trigger")?;
+            self.reset_clients.insert(service.clone(), c);
+        }
+        let client = self.reset_clients.get(&service).ok_or("client vanished")?;
+        let r = Self::call(client, &service, TriggerRequest::default())?;
+        if r.success {
+            Ok(r.message)
+        } else {
+            Err(format!("{service} refused: {}", r.message))
+        }
+    }
+
+    /// Sets the plant and the controllers for an experiment and resets them (controllers first, so
+    /// that none answers the fresh state with an old integrator); returns when the fresh state is the
+    /// only one in flight.
+    pub fn prepare(&mut self, settings: &NodeSettings) -> Result<(), String> {
+        self.set_strings(
+            "plant_sim",
+            &[("mechanics", &settings.mechanics), ("load", &settings.load)],
+        )?;
+        self.set_strings("torque_controller", &[("mode", &settings.torque_mode)])?;
+        self.set_strings("position_controller", &[("mode", &settings.position_mode)])?;
+        self.reset("torque_controller")?;
+        self.reset("position_controller")?;
+        self.reset("plant_sim")?;
+        std::thread::sleep(SETTLE_AFTER_RESET);
+        self.drain_all();
+        Ok(())
+    }
+
+    fn drain_all(&self) {
+        let s = &self.subs;
+        drain(&s.joints);
+        drain(&s.chamber_a);
+        drain(&s.chamber_b);
+        drain(&s.supply);
+        drain(&s.hydraulic);
+        drain(&s.valve);
+        drain(&s.torque_reference);
+        drain(&s.torque_state);
+        drain(&s.position_state);
+        drain(&s.clock);
+    }
+
+    fn send_reference(
+        &self,
+        spec: &ExperimentSpec,
+        k: usize,
+        stamp: u64,
+        rec: &mut RunRecording,
+    ) -> Result<(), String> {
+        let t = k as f64 * self.period_ns as f64 * 1e-9;
+        let header = Header::new(time_from_ns(stamp), "");
+        match spec.loop_kind {
+            LoopKind::Torque => {
+                let m = TorqueReference {
+                    header,
+                    torque_nm: spec.reference.value(t),
+                    torque_rate_nm_s: spec.reference.rate(t),
+                };
+                rec.torque_reference.insert(stamp, m.clone());
+                self.torque_out
+                    .publish(m)
+                    .map_err(|e| format!("publishing torque_reference: {e:?}"))
+            }
+            LoopKind::Position => {
+                let m = PositionReference {
+                    header,
+                    position_rad: spec.reference.value(t),
+                    velocity_rad_s: spec.reference.rate(t),
+                    acceleration_rad_s2: 0.0,
+                };
+                rec.position_reference.insert(stamp, m.clone());
+                self.position_out
+                    .publish(m)
+                    .map_err(|e| format!("publishing position_reference: {e:?}"))
+            }
+        }
+    }
+
+    fn collect_side_topics(&self, rec: &mut RunRecording) -> usize {
+        let s = &self.subs;
+        collect(&s.chamber_a, &mut rec.chamber_a, |m| {
+            stamp_ns(&m.header.stamp)
+        }) + collect(&s.chamber_b, &mut rec.chamber_b, |m| {
+            stamp_ns(&m.header.stamp)
+        }) + collect(&s.supply, &mut rec.supply, |m| stamp_ns(&m.header.stamp))
+            + collect(&s.hydraulic, &mut rec.hydraulic, |m| {
+                stamp_ns(&m.header.stamp)
+            })
+            + collect(&s.valve, &mut rec.valve, |m| stamp_ns(&m.header.stamp))
+            + collect(&s.torque_reference, &mut rec.torque_reference, |m| {
+                stamp_ns(&m.header.stamp)
+            })
+            + collect(&s.torque_state, &mut rec.torque_state, |m| {
+                stamp_ns(&m.header.stamp)
+            })
+            + collect(&s.position_state, &mut rec.position_state, |m| {
+                stamp_ns(&m.header.stamp)
+            })
+            + collect(&s.clock, &mut rec.clock, |m| stamp_ns(&m.clock))
+    }
+
+    /// Runs one experiment of `periods` controller periods (after [`Self::prepare`]) and returns
+    /// everything recorded. `progress(done)` is called as periods complete.
+    pub fn run(
+        &mut self,
+        spec: &ExperimentSpec,
+        periods: usize,
+        mut progress: impl FnMut(usize),
+    ) -> Result<RunRecording, String> {
+        let mut rec = RunRecording::new(spec.clone(), self.namespace(), Vec::new());
+        // lockstep: the stamp of period k is first + k·T; realtime: whatever the plant stamps
+        let mut first: Option<u64> = None;
+        let mut answered: Vec<u64> = Vec::with_capacity(periods);
+        let mut last_progress = Instant::now();
+        let mut finished_at: Option<Instant> = None;
+        loop {
+            let mut busy = false;
+            while let Ok(Some((js, _))) = self.subs.joints.take() {
+                busy = true;
+                let stamp = stamp_ns(&js.header.stamp);
+                let first_stamp = *first.get_or_insert(stamp);
+                if stamp < first_stamp {
+                    continue;
+                }
+                let k = match self.time_mode {
+                    TimeMode::Lockstep => {
+                        let d = stamp - first_stamp;
+                        if d % self.period_ns != 0 {
+                            return Err(format!("joint_states stamp {stamp} ns is not on the period grid of the run (T = {} ns)", self.period_ns));
+                        }
+                        (d / self.period_ns) as usize
+                    }
+                    TimeMode::Realtime => match answered.last() {
+                        Some(last) if *last == stamp => answered.len() - 1,
+                        Some(last) if *last > stamp => continue,
+                        _ => answered.len(),
+                    },
+                };
+                if k >= periods {
+                    if finished_at.is_none() {
+                        finished_at = Some(Instant::now());
+                    }
+                    continue;
+                }
+                rec.joint_states.insert(stamp, js);
+                if k == answered.len() {
+                    self.send_reference(spec, k, stamp, &mut rec)?;
+                    answered.push(stamp);
+                    last_progress = Instant::now();
+                    if k % 100 == 99 || k + 1 == periods {
+                        progress(k + 1);
+                    }
+                    if self.time_mode == TimeMode::Realtime && k + 1 == periods {
+                        finished_at = Some(Instant::now());
+                    }
+                } else if k < answered.len() {
+                    // the plant re-published a period: its reference may have been lost
+                    self.send_reference(spec, k, stamp, &mut rec)?;
+                } else {
+                    return Err(format!("{}: the plant skipped from period {} to {k}: is another reference source running?", spec.id, answered.len()));
+                }
+            }
+            if self.collect_side_topics(&mut rec) > 0 {
+                busy = true;
+            }
+            if let Some(at) = finished_at {
+                rec.stamps = answered.clone();
+                let complete = rec
+                    .counts()
+                    .iter()
+                    .all(|c| c.count == 0 || c.count == periods)
+                    && rec.has_core_samples();
+                // stragglers of the last period: a short grace time
+                if complete || at.elapsed() > Duration::from_millis(500) {
+                    break;
+                }
+            }
+            if last_progress.elapsed() > self.stall_timeout {
+                return Err(format!(
+                    "{}: the graph stalled at period {} of {periods} (no new plant period for {:?}); are plant_sim, torque_controller and position_controller running with time_mode {:?}?",
+                    spec.id,
+                    answered.len(),
+                    self.stall_timeout,
+                    self.time_mode
+                ));
+            }
+            if !busy {
+                std::thread::sleep(Duration::from_micros(20));
+            }
+        }
+        rec.stamps = answered;
+        Ok(rec)
+    }
+}

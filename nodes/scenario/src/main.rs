@@ -1,0 +1,322 @@
+//! `scenario`: runs the paper's experiment matrix on the node graph.
+//!
+//! ```text
+//! scenario --out DIR [--quick] [--only T-MB-50,P-MB-50] [--params FILE]... --ros-args -r __ns:=/elbow [-p time_mode:=realtime]
+//! ```
+//!
+//! For each experiment of the matrix (`limbact_experiments::MatrixConfig`, reduced by the options)
+//! it derives the plant and controller settings from `Setup::for_experiment`, sets them through the
+//! nodes' parameter services, resets the controllers and the plant, publishes the reference of each
+//! controller period stamped with that period (lockstep: when it sees the plant's `joint_states` of
+//! the period, again when the plant re-publishes it), records every topic and checks that no
+//! sample was lost. It writes per run a rosbag2 folder (MCAP) and a CSV, then `summary.json`,
+//! figures, `report.md` and `index.html` (see the README's "Results folder").
+
+mod graph;
+
+use clap::Parser;
+use graph::{Graph, NodeSettings};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use limbact_experiments::closed_loop::period_count;
+use limbact_experiments::{evaluate, ControllerFamily, ExperimentResult, MatrixConfig, Setup};
+use limbact_graph::stamps::period_ns;
+use limbact_graph::{time_mode_spec, TimeMode};
+use limbact_recording::bag::write_bag;
+use limbact_recording::checks::check_experiment;
+use limbact_report::RunTrace;
+use limbact_ros::args::RosArgs;
+use limbact_ros::spec::ParamSpecSet;
+use limbact_ros::RosNode;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "scenario",
+    about = "Runs the experiment matrix on the limbact node graph and writes the results folder"
+)]
+struct Cli {
+    /// results folder (created)
+    #[arg(long)]
+    out: PathBuf,
+    /// parameter files with plant_sim, torque_controller and position_controller sections (the ones
+    /// the nodes were started with; later files win)
+    #[arg(long = "params", default_values = ["params/plant_sim.yaml", "params/torque_controller.yaml", "params/position_controller.yaml"])]
+    params: Vec<PathBuf>,
+    /// reduced matrix for CI: 1 s chirps at 5 and 50 N·m, steps of 10 and 50 mrad of 0.3 s
+    #[arg(long)]
+    quick: bool,
+    /// run only these experiment ids (comma separated)
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    /// controller families (comma separated: seha, mb, mbff, …); default: every family of the matrix
+    #[arg(long, value_delimiter = ',')]
+    controllers: Vec<String>,
+    /// chirp amplitudes, N·m (comma separated)
+    #[arg(long, value_delimiter = ',')]
+    chirp_amplitudes_nm: Vec<f64>,
+    /// chirp duration, s
+    #[arg(long)]
+    chirp_duration_s: Option<f64>,
+    /// chirp end frequency, Hz
+    #[arg(long)]
+    chirp_end_frequency_hz: Option<f64>,
+    /// step amplitudes, mrad (comma separated)
+    #[arg(long, value_delimiter = ',')]
+    step_amplitudes_mrad: Vec<f64>,
+    /// time after the step instant, s
+    #[arg(long)]
+    step_duration_s: Option<f64>,
+    /// git commit of the code, for summary.json
+    #[arg(long, default_value = "unknown")]
+    git_commit: String,
+    /// whether the work tree had changes, for summary.json
+    #[arg(long, default_value = "unknown")]
+    git_dirty: String,
+    /// give up when the graph makes no progress for this long, s
+    #[arg(long, default_value_t = 30.0)]
+    stall_timeout_s: f64,
+    /// no figures, report.md or index.html
+    #[arg(long)]
+    no_report: bool,
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("scenario: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn matrix_config(cli: &Cli) -> Result<MatrixConfig, String> {
+    let mut m = MatrixConfig::default();
+    if cli.quick {
+        m.chirp_amplitudes_nm = vec![5.0, 50.0];
+        m.chirp_duration_s = 1.0;
+        m.step_amplitudes_rad = vec![0.010, 0.050];
+        m.step_duration_s = 0.3;
+    }
+    if !cli.controllers.is_empty() {
+        m.controllers = cli
+            .controllers
+            .iter()
+            .map(|c| {
+                serde_json::from_value::<ControllerFamily>(json!(c.to_lowercase()))
+                    .map_err(|_| format!("unknown controller family '{c}'"))
+            })
+            .collect::<Result<_, _>>()?;
+    }
+    if !cli.chirp_amplitudes_nm.is_empty() {
+        m.chirp_amplitudes_nm = cli.chirp_amplitudes_nm.clone();
+    }
+    if let Some(d) = cli.chirp_duration_s {
+        m.chirp_duration_s = d;
+    }
+    if let Some(f) = cli.chirp_end_frequency_hz {
+        m.chirp_end_frequency_hz = f;
+    }
+    if !cli.step_amplitudes_mrad.is_empty() {
+        m.step_amplitudes_rad = cli.step_amplitudes_mrad.iter().map(|a| a * 1e-3).collect();
+    }
+    if let Some(d) = cli.step_duration_s {
+        m.step_duration_s = d;
+    }
+    Ok(m)
+}
+
+/// The serde spelling of an enum value (the parameter value the nodes take).
+fn spelling<T: serde::Serialize>(v: &T) -> Result<String, String> {
+    serde_json::to_value(v)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .ok_or_else(|| "a setting has no string spelling".to_string())
+}
+
+fn settings_for(setup: &Setup) -> Result<NodeSettings, String> {
+    Ok(NodeSettings {
+        mechanics: spelling(&setup.plant.mechanics)?,
+        load: spelling(&setup.plant.load)?,
+        torque_mode: spelling(&setup.torque.mode)?,
+        position_mode: spelling(&setup.position.mode)?,
+    })
+}
+
+fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), String> {
+    std::fs::write(path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn run() -> Result<(), String> {
+    let (_, own) = RosArgs::from_env().map_err(|e| e.to_string())?;
+    let cli = match Cli::try_parse_from(std::iter::once("scenario".to_string()).chain(own)) {
+        Ok(c) => c,
+        Err(e)
+            if matches!(
+                e.kind(),
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion
+            ) =>
+        {
+            print!("{e}");
+            return Ok(());
+        }
+        Err(e) => return Err(e.to_string()),
+    };
+    let files: Vec<limbact_params::ParamsFile> = cli
+        .params
+        .iter()
+        .map(|p| limbact_params::ParamsFile::load(p).map_err(|e| format!("{}: {e}", p.display())))
+        .collect::<Result<_, _>>()?;
+    let setup = Setup::load(&files).map_err(|e| e.to_string())?;
+    let matrix = matrix_config(&cli)?;
+    let mut experiments = matrix.experiments();
+    if !cli.only.is_empty() {
+        for id in &cli.only {
+            if !experiments.iter().any(|e| &e.id == id) {
+                let known: Vec<String> = experiments.iter().map(|e| e.id.clone()).collect();
+                return Err(format!(
+                    "unknown experiment id '{id}' (this matrix has {})",
+                    known.join(", ")
+                ));
+            }
+        }
+        experiments.retain(|e| cli.only.contains(&e.id));
+    }
+    if experiments.is_empty() {
+        return Err("the matrix is empty".into());
+    }
+    for e in &experiments {
+        check_experiment(e, &setup).map_err(|why| format!("refused: {why}"))?;
+    }
+
+    let (node, _) =
+        RosNode::from_command_line("scenario", "/", ParamSpecSet::new().param(time_mode_spec()))
+            .map_err(|e| e.to_string())?;
+    let time_mode: TimeMode = node.params().str("time_mode")?.parse()?;
+    let period_s = setup.torque.period_s;
+    let period = period_ns(period_s)?;
+    let mut graph = Graph::new(
+        node,
+        time_mode,
+        period,
+        Duration::from_secs_f64(cli.stall_timeout_s),
+    )?;
+    eprintln!(
+        "scenario: {} experiments, {:?}, namespace {}; waiting for the graph",
+        experiments.len(),
+        time_mode,
+        graph.namespace()
+    );
+    graph.wait_for_plant(Duration::from_secs(60))?;
+
+    let runs_dir = cli.out.join("runs");
+    std::fs::create_dir_all(&runs_dir)
+        .map_err(|e| format!("cannot create {}: {e}", runs_dir.display()))?;
+    let counts: Vec<usize> = experiments
+        .iter()
+        .map(|e| period_count(e, period_s))
+        .collect();
+    let total: u64 = counts.iter().map(|c| *c as u64).sum();
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{bar:40}] {percent:>3}% {pos}/{len} periods {msg} ({elapsed})",
+        )
+        .map_err(|e| e.to_string())?
+        .progress_chars("=> "),
+    );
+    let started = Instant::now();
+    let mut done: u64 = 0;
+    let mut results: Vec<ExperimentResult> = Vec::new();
+    let mut traces: Vec<RunTrace> = Vec::new();
+    let mut lost: Vec<String> = Vec::new();
+    for (i, spec) in experiments.iter().enumerate() {
+        let n = counts[i];
+        bar.set_message(format!("[{}/{}] {}", i + 1, experiments.len(), spec.id));
+        let run_setup = setup.for_experiment(spec);
+        graph
+            .prepare(&settings_for(&run_setup)?)
+            .map_err(|e| format!("{}: {e}", spec.id))?;
+        let run_start = Instant::now();
+        let rec = graph.run(spec, n, |k| bar.set_position(done + k as u64))?;
+        done += n as u64;
+        bar.set_position(done);
+        if let Err(e) = rec.check_complete() {
+            match time_mode {
+                TimeMode::Lockstep => return Err(e),
+                // the wall clock does not wait: missed periods are reported, not fatal
+                TimeMode::Realtime => lost.push(e),
+            }
+        }
+        let (t, r, y) = rec.signals();
+        let result = evaluate(spec, &t, &r, &y);
+        let dir = runs_dir.join(&spec.id);
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let mut csv = Vec::new();
+        rec.write_csv(&mut csv).map_err(|e| e.to_string())?;
+        write_file(&dir.join("signals.csv"), csv)?;
+        let bag = write_bag(&dir.join("bag"), &spec.id, &rec.topic_messages()?)?;
+        let counts_json = json!({"id": spec.id, "periods": rec.periods(), "topics": rec.counts()});
+        write_file(
+            &dir.join("messages.json"),
+            serde_json::to_string_pretty(&counts_json).map_err(|e| e.to_string())? + "\n",
+        )?;
+        let line = format!(
+            "[{:>2}/{}] {:<12} {:>6} periods, {:>7} messages recorded, {:.1} s",
+            i + 1,
+            experiments.len(),
+            spec.id,
+            rec.periods(),
+            bag.message_count,
+            run_start.elapsed().as_secs_f64()
+        );
+        if bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
+        traces.push(RunTrace {
+            spec: spec.clone(),
+            time_s: t,
+            reference: r,
+            output: y,
+        });
+        results.push(result);
+    }
+    bar.finish_and_clear();
+
+    let params = json!({
+        "setup": setup,
+        "matrix": matrix,
+        "experiment_ids": experiments.iter().map(|e| e.id.clone()).collect::<Vec<_>>(),
+        "time_mode": spelling(&match time_mode { TimeMode::Lockstep => "lockstep", TimeMode::Realtime => "realtime" })?,
+        "period_s": period_s,
+        "namespace": graph.namespace(),
+        "params_files": cli.params.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default()).collect::<Vec<_>>(),
+    });
+    let git = json!({"commit": cli.git_commit, "dirty": cli.git_dirty});
+    let summary = limbact_recording::summary::summary(git, params, &results)?;
+    let summary_path = cli.out.join("summary.json");
+    write_file(
+        &summary_path,
+        serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n",
+    )?;
+    if !cli.no_report {
+        limbact_report::write_report(&cli.out, &summary, &results, &traces)?;
+    }
+    println!("{}", limbact_report::metrics_table(&results));
+    for l in &lost {
+        eprintln!("scenario: warning (realtime): {l}");
+    }
+    eprintln!(
+        "scenario: {} runs, {total} controller periods in {:.1} s wall time; results in {}",
+        results.len(),
+        started.elapsed().as_secs_f64(),
+        cli.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,104 @@
+"""Starts the limbact node graph of one joint: plant_sim, torque_controller, position_controller
+(and, on request, the scenario node that runs the experiment matrix on it).
+
+For users with ROS 2 installed and the packages built by colcon (README "Running the node graph"):
+
+    ros2 launch scripts/limbact.launch.py
+    ros2 launch scripts/limbact.launch.py namespace:=/shoulder params_dir:=/path/to/shoulder/params
+    ros2 launch scripts/limbact.launch.py time_mode:=realtime torque_mode:=seha_pi position_mode:=seha_cascade
+    ros2 launch scripts/limbact.launch.py scenario:=true scenario_out:=/tmp/limbact-results scenario_args:=--quick
+
+Each node reads its file params/<node>.yaml (keys `/**/<node>`, so any namespace matches); the
+launch arguments time_mode, torque_mode and position_mode override the files' values. Topics are
+relative, so everything lives under the namespace (/elbow/joint_states, …) except /clock,
+/diagnostics, /rosout and /parameter_events. Two joints: launch twice with different namespaces.
+
+With scenario:=true the scenario node runs the experiment matrix (it sets modes and gains through
+the parameter services itself), writes its results folder and then ends the launch.
+"""
+
+import os
+import shlex
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+
+# scripts/ and params/ are siblings in the repository
+DEFAULT_PARAMS_DIR = os.path.normpath(
+    os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'params'))
+
+TIME_MODES = ['lockstep', 'realtime']
+TORQUE_MODES = ['seha_pi', 'mb', 'mb_feedforward']
+POSITION_MODES = ['seha_pi', 'seha_cascade', 'mb_cascade', 'mb_trajectory']
+
+
+def params_file(node_name):
+    """The parameter file of one node, in the params_dir launch argument."""
+    return PathJoinSubstitution([LaunchConfiguration('params_dir'), node_name + '.yaml'])
+
+
+def scenario_node(context):
+    """The scenario node; scenario_args is split like a shell command line."""
+    extra = shlex.split(LaunchConfiguration('scenario_args').perform(context))
+    return [Node(
+        package='scenario', executable='scenario', name='scenario',
+        namespace=LaunchConfiguration('namespace'), output='screen',
+        arguments=['--out', LaunchConfiguration('scenario_out'),
+                   '--params', params_file('plant_sim'),
+                   '--params', params_file('torque_controller'),
+                   '--params', params_file('position_controller')] + extra,
+        parameters=[{'time_mode': LaunchConfiguration('time_mode')}],
+        on_exit=Shutdown(reason='scenario finished'))]
+
+
+def generate_launch_description():
+    namespace = LaunchConfiguration('namespace')
+    time_mode = LaunchConfiguration('time_mode')
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            'namespace', default_value='/elbow',
+            description='namespace of the joint (e.g. /elbow, /shoulder)'),
+        DeclareLaunchArgument(
+            'params_dir', default_value=DEFAULT_PARAMS_DIR,
+            description='folder with plant_sim.yaml, torque_controller.yaml, position_controller.yaml'),
+        DeclareLaunchArgument(
+            'time_mode', default_value='lockstep', choices=TIME_MODES,
+            description='lockstep: the plant steps the graph, publishes /clock, deterministic; '
+                        'realtime: the plant ticks on the wall clock at 1/period_s'),
+        DeclareLaunchArgument(
+            'torque_mode', default_value='mb', choices=TORQUE_MODES,
+            description='torque_controller mode (the value in params/torque_controller.yaml)'),
+        DeclareLaunchArgument(
+            'position_mode', default_value='mb_cascade', choices=POSITION_MODES,
+            description='position_controller mode (the value in params/position_controller.yaml)'),
+        DeclareLaunchArgument(
+            'scenario', default_value='false', choices=['true', 'false'],
+            description='also start the scenario node (runs the experiment matrix, then ends the launch)'),
+        DeclareLaunchArgument(
+            'scenario_out', default_value='results/scenario',
+            description='results folder of the scenario node'),
+        DeclareLaunchArgument(
+            'scenario_args', default_value='',
+            description='further scenario options, e.g. "--quick" or "--only T-MB-50,P-MB-50" '
+                        '(empty: the whole matrix)'),
+
+        Node(
+            package='plant_sim', executable='plant_sim', name='plant_sim',
+            namespace=namespace, output='screen',
+            parameters=[params_file('plant_sim'), {'time_mode': time_mode}]),
+        Node(
+            package='torque_controller', executable='torque_controller', name='torque_controller',
+            namespace=namespace, output='screen',
+            parameters=[params_file('torque_controller'),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode')}]),
+        Node(
+            package='position_controller', executable='position_controller',
+            name='position_controller', namespace=namespace, output='screen',
+            parameters=[params_file('position_controller'),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode')}]),
+        OpaqueFunction(function=scenario_node,
+                       condition=IfCondition(LaunchConfiguration('scenario'))),
+    ])

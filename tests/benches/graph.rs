@@ -1,0 +1,1336 @@
+//! Benchmarks of the node graph (issue 4, item 5). Not timed tests: every figure is printed next to
+//! a baseline measured in the same run, and nothing fails on a number.
+//!
+//! ```text
+//! cargo build --release --workspace            # the node executables, started from target/release
+//! cargo bench -p limbact_system_tests --bench graph [-- --quick] [-- --realtime-secs 60 --memory-secs 600 --parts 1,2,3,4]
+//! ```
+//!
+//! 0. baseline: a bare ros2-client ping-pong (this program re-executed as the pong peer), 2-joint
+//!    `JointState` both ways, reliable, flat out (round trips/s, p50/p99) and paced at 1 kHz; and
+//!    with a best-effort reader, as the realtime control loops subscribe;
+//! 1. lockstep simulated-time rate of plant_sim + torque_controller (mb) + position_controller
+//!    (mb_cascade) + the driving probe at T = 1 ms, × real time;
+//! 2. realtime (plant_sim at 1 kHz + torque_controller, constant torque reference): state-to-command
+//!    latency p50/p99 and missed periods, read from the plant's `/diagnostics` (its own measurement:
+//!    state published → command taken, 1-s windows) and cross-checked in the probe (state stamp → the
+//!    probe's receipt of the command, every sample);
+//! 3. lockstep rate with 1, 2 and 4 joints (/j0../j3) running at the same time;
+//! 4. VmHWM / VmRSS (/proc/<pid>/status) of each node over a realtime run of the full cascade.
+//!
+//! Every DDS participant runs inside a loopback-only network namespace that this program creates
+//! (`limbact_system_tests::isolate_process`), with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
+//! Options (command line wins over the environment): `--quick` / `LIMBACT_BENCH_QUICK=1` (a few
+//! seconds per part), `--realtime-secs` / `LIMBACT_BENCH_REALTIME_S` (default 60),
+//! `--memory-secs` / `LIMBACT_BENCH_MEMORY_S` (60), `--lockstep-secs` / `LIMBACT_BENCH_LOCKSTEP_S`
+//! (20), `--scaling-secs` / `LIMBACT_BENCH_SCALING_S` (10), `--pingpong-secs` /
+//! `LIMBACT_BENCH_PINGPONG_S` (10), `--parts` / `LIMBACT_BENCH_PARTS` (`1,2,3,4`).
+
+use limbact_graph::stamps::{ns_from_time, time_from_ns};
+use limbact_graph::topics;
+use limbact_msgs::builtin_interfaces::Time;
+use limbact_msgs::diagnostic_msgs::DiagnosticArray;
+use limbact_msgs::limbact_interfaces::{PositionReference, TorqueReference, ValveCommand};
+use limbact_msgs::sensor_msgs::JointState;
+use limbact_msgs::std_msgs::Header;
+use limbact_msgs::RosMessage;
+use limbact_ros::args::RosArgs;
+use limbact_ros::env::{DdsEnv, DiscoveryRange};
+use limbact_ros::qos::TopicQos;
+use limbact_ros::spec::ParamSpecSet;
+use limbact_ros::RosNode;
+use limbact_system_tests::graph::params_file;
+use limbact_system_tests::{isolate_process, Graph, Isolation};
+use ros2_client::{Context, MessageTypeName, NodeName, NodeOptions, Publisher, Subscription};
+use std::net::{IpAddr, Ipv4Addr};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::{Arc, Barrier};
+use std::time::{Duration, Instant};
+
+const ROLE: &str = "LIMBACT_BENCH_ROLE";
+const PERIOD_S: f64 = 1.0e-3;
+
+pub fn main() -> ExitCode {
+    if std::env::var(ROLE).as_deref() == Ok("pong") {
+        return match pong_main() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("pong peer: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
+    let config = match Config::read() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("graph bench: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match isolate_process("bench") {
+        Ok(Isolation::Inside) => {}
+        Ok(Isolation::RanInChild(status)) => {
+            return if status.success() {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("graph bench failed inside its namespace ({status})");
+                ExitCode::FAILURE
+            };
+        }
+        Err(e) => {
+            eprintln!("graph bench: cannot make a loopback-only network namespace: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    run(&config)
+}
+
+// ---------------------------------------------------------------------------------------------
+// configuration
+
+#[derive(Debug, Clone)]
+struct Config {
+    quick: bool,
+    pingpong: Duration,
+    lockstep: Duration,
+    realtime: Duration,
+    scaling: Duration,
+    memory: Duration,
+    warmup: Duration,
+    parts: Vec<u32>,
+}
+
+impl Config {
+    fn read() -> Result<Self, String> {
+        let mut args: Vec<String> = std::env::args().skip(1).collect();
+        // cargo bench passes --bench; the libtest-style filter words are not ours either
+        args.retain(|a| a != "--bench");
+        let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+        let mut quick = env("LIMBACT_BENCH_QUICK").is_some_and(|v| v != "0");
+        let mut named: Vec<(String, String)> = Vec::new();
+        let mut it = args.into_iter();
+        while let Some(a) = it.next() {
+            match a.as_str() {
+                "--quick" => quick = true,
+                "--realtime-secs" | "--memory-secs" | "--lockstep-secs" | "--scaling-secs"
+                | "--pingpong-secs" | "--parts" => {
+                    let v = it.next().ok_or_else(|| format!("{a} needs a value"))?;
+                    named.push((a, v));
+                }
+                "--help" | "-h" => {
+                    return Err("options: --quick --realtime-secs S --memory-secs S --lockstep-secs S \
+                         --scaling-secs S --pingpong-secs S --parts 1,2,3,4 (or LIMBACT_BENCH_QUICK, \
+                         LIMBACT_BENCH_REALTIME_S, _MEMORY_S, _LOCKSTEP_S, _SCALING_S, _PINGPONG_S, _PARTS)"
+                        .into())
+                }
+                other => return Err(format!("unknown argument '{other}' (try --help)")),
+            }
+        }
+        let get = |flag: &str, var: &str| -> Option<String> {
+            named
+                .iter()
+                .rev()
+                .find(|(f, _)| f == flag)
+                .map(|(_, v)| v.clone())
+                .or_else(|| env(var))
+        };
+        let secs = |flag: &str, var: &str, full: f64, short: f64| -> Result<Duration, String> {
+            match get(flag, var) {
+                Some(v) => v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|s| s.is_finite() && *s > 0.0)
+                    .map(Duration::from_secs_f64)
+                    .ok_or_else(|| {
+                        format!("{flag} / {var}: '{v}' is not a positive number of seconds")
+                    }),
+                None => Ok(Duration::from_secs_f64(if quick { short } else { full })),
+            }
+        };
+        let parts = match get("--parts", "LIMBACT_BENCH_PARTS") {
+            Some(v) => v
+                .split(',')
+                .map(|p| {
+                    p.trim()
+                        .parse::<u32>()
+                        .ok()
+                        .filter(|n| (1..=4).contains(n))
+                        .ok_or_else(|| format!("--parts: '{p}' is not one of 1, 2, 3, 4"))
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+            None => vec![1, 2, 3, 4],
+        };
+        Ok(Self {
+            quick,
+            pingpong: secs("--pingpong-secs", "LIMBACT_BENCH_PINGPONG_S", 10.0, 1.5)?,
+            lockstep: secs("--lockstep-secs", "LIMBACT_BENCH_LOCKSTEP_S", 20.0, 3.0)?,
+            realtime: secs("--realtime-secs", "LIMBACT_BENCH_REALTIME_S", 60.0, 3.0)?,
+            scaling: secs("--scaling-secs", "LIMBACT_BENCH_SCALING_S", 10.0, 2.0)?,
+            memory: secs("--memory-secs", "LIMBACT_BENCH_MEMORY_S", 60.0, 3.0)?,
+            warmup: Duration::from_secs_f64(if quick { 1.0 } else { 3.0 }),
+            parts,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// statistics and printing
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Stats {
+    n: usize,
+    p50: f64,
+    p99: f64,
+    max: f64,
+}
+
+fn stats(samples: &[f64]) -> Stats {
+    if samples.is_empty() {
+        return Stats {
+            n: 0,
+            p50: f64::NAN,
+            p99: f64::NAN,
+            max: f64::NAN,
+        };
+    }
+    let mut s = samples.to_vec();
+    s.sort_by(f64::total_cmp);
+    let q = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
+    Stats {
+        n: s.len(),
+        p50: q(0.5),
+        p99: q(0.99),
+        max: *s.last().unwrap(),
+    }
+}
+
+fn median(v: &[f64]) -> f64 {
+    stats(v).p50
+}
+
+fn us(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.0} µs")
+    } else {
+        "–".into()
+    }
+}
+
+fn mb(kb: u64) -> String {
+    format!("{:.1} MB", kb as f64 / 1024.0)
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok {
+        "met"
+    } else {
+        "NOT met"
+    }
+}
+
+/// One row of the final table.
+struct Row {
+    part: &'static str,
+    figure: String,
+    measured: String,
+    baseline: String,
+    target: String,
+    verdict: String,
+}
+
+fn row(
+    part: &'static str,
+    figure: impl Into<String>,
+    measured: impl Into<String>,
+    baseline: impl Into<String>,
+    target: impl Into<String>,
+    verdict: impl Into<String>,
+) -> Row {
+    Row {
+        part,
+        figure: figure.into(),
+        measured: measured.into(),
+        baseline: baseline.into(),
+        target: target.into(),
+        verdict: verdict.into(),
+    }
+}
+
+fn print_table(rows: &[Row]) {
+    println!("| part | figure | measured | baseline (same run) | target | |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for r in rows {
+        println!(
+            "| {} | {} | {} | {} | {} | {} |",
+            r.part, r.figure, r.measured, r.baseline, r.target, r.verdict
+        );
+    }
+}
+
+fn progress(msg: &str) {
+    eprintln!("[graph bench {:>8}] {msg}", chrono_now());
+}
+
+fn chrono_now() -> String {
+    let t = Time::now_system();
+    let s = t.sec.rem_euclid(86_400);
+    format!("{:02}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+fn loadavg() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "?".into())
+}
+
+// ---------------------------------------------------------------------------------------------
+// the bare ros2-client ping-pong
+
+/// A participant restricted to loopback, built directly with rustdds (no limbact glue).
+fn bare_participant() -> Result<rustdds::DomainParticipant, String> {
+    rustdds::DomainParticipantBuilder::new(0)
+        .with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)])
+        .build()
+        .map_err(|e| format!("participant: {e}"))
+}
+
+/// The two QoS variants: (label, writer QoS, reader QoS).
+const PING_MODES: [(&str, TopicQos, TopicQos); 2] = [
+    (
+        "reliable",
+        TopicQos::StatePublisher,
+        TopicQos::RecorderSubscription,
+    ),
+    (
+        "best_effort",
+        TopicQos::StatePublisher,
+        TopicQos::ControlSubscription,
+    ),
+];
+
+struct BareEnds {
+    _node: ros2_client::Node,
+    publishers: Vec<Publisher<JointState>>,
+    subscriptions: Vec<Subscription<JointState>>,
+}
+
+/// A bare ros2-client node writing `rt/bench/<out>_<mode>` and reading `rt/bench/<inp>_<mode>`.
+fn bare_ends(name: &str, out: &str, inp: &str) -> Result<BareEnds, String> {
+    let ctx =
+        Context::from_domain_participant(bare_participant()?).map_err(|e| format!("{e:?}"))?;
+    let mut node = ctx
+        .new_node(
+            NodeName::new("/bench", name).map_err(|e| format!("{e}"))?,
+            NodeOptions::new().enable_rosout(false),
+        )
+        .map_err(|e| format!("{e}"))?;
+    let (pkg, _, ty) = JointState::ros_type_parts();
+    let mut publishers = Vec::new();
+    let mut subscriptions = Vec::new();
+    for (mode, wq, rq) in PING_MODES {
+        let t_out = ctx
+            .create_topic(
+                format!("rt/bench/{out}_{mode}"),
+                MessageTypeName::new(pkg, ty),
+                &wq.profile(),
+            )
+            .map_err(|e| format!("{e}"))?;
+        let t_in = ctx
+            .create_topic(
+                format!("rt/bench/{inp}_{mode}"),
+                MessageTypeName::new(pkg, ty),
+                &rq.profile(),
+            )
+            .map_err(|e| format!("{e}"))?;
+        publishers.push(
+            node.create_publisher::<JointState>(&t_out, Some(wq.profile()))
+                .map_err(|e| format!("{e}"))?,
+        );
+        subscriptions.push(
+            node.create_subscription::<JointState>(&t_in, Some(rq.profile()))
+                .map_err(|e| format!("{e}"))?,
+        );
+    }
+    Ok(BareEnds {
+        _node: node,
+        publishers,
+        subscriptions,
+    })
+}
+
+/// The pong peer: echoes every ping on the same QoS variant.
+fn pong_main() -> Result<(), String> {
+    let ends = bare_ends("pong", "pong", "ping")?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(|e| e.to_string())?;
+    rt.block_on(async {
+        loop {
+            tokio::select! {
+                r = ends.subscriptions[0].async_take() => if let Ok((m, _)) = r { let _ = ends.publishers[0].publish(m); },
+                r = ends.subscriptions[1].async_take() => if let Ok((m, _)) = r { let _ = ends.publishers[1].publish(m); },
+            }
+        }
+    })
+}
+
+fn ping_message(seq: u64) -> JointState {
+    JointState {
+        header: Header::new(time_from_ns(seq), ""),
+        name: vec!["elbow_actuator".into(), "elbow_load".into()],
+        position: vec![0.1, 0.2],
+        velocity: vec![0.3, 0.4],
+        effort: vec![0.5, 0.6],
+    }
+}
+
+/// A child process killed when dropped.
+struct ChildGuard(Child);
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[derive(Debug, Default)]
+struct PingPong {
+    flat_rate: f64,
+    flat: Stats,
+    /// per QoS variant: (label, 1 kHz paced RTTs, lost)
+    paced: Vec<(&'static str, Stats, u64)>,
+}
+
+async fn round_trip(
+    p: &Publisher<JointState>,
+    s: &Subscription<JointState>,
+    seq: u64,
+    timeout: Duration,
+) -> Option<Duration> {
+    let t0 = Instant::now();
+    p.publish(ping_message(seq)).ok()?;
+    loop {
+        let left = timeout.checked_sub(t0.elapsed())?;
+        match tokio::time::timeout(left, s.async_take()).await {
+            Ok(Ok((m, _))) if ns_from_time(&m.header.stamp) == Some(seq) => {
+                return Some(t0.elapsed())
+            }
+            Ok(_) => continue,
+            Err(_) => return None,
+        }
+    }
+}
+
+fn run_pingpong(cfg: &Config) -> Result<PingPong, String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let _pong = ChildGuard(
+        Command::new(exe)
+            .env(ROLE, "pong")
+            .stdout(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("cannot start the pong peer: {e}"))?,
+    );
+    let ends = bare_ends("ping", "ping", "pong")?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(|e| e.to_string())?;
+    rt.block_on(async {
+        let mut seq = 1u64;
+        let mut out = PingPong::default();
+        for (i, (label, _, _)) in PING_MODES.iter().enumerate() {
+            let (p, s) = (&ends.publishers[i], &ends.subscriptions[i]);
+            // discovery and warm-up: 50 answered round trips in a row
+            let start = Instant::now();
+            let mut ok = 0;
+            while ok < 50 {
+                if start.elapsed() > Duration::from_secs(60) {
+                    return Err(format!("ping-pong {label}: no steady answers within 60 s"));
+                }
+                seq += 1;
+                if round_trip(p, s, seq, Duration::from_millis(100))
+                    .await
+                    .is_some()
+                {
+                    ok += 1;
+                } else {
+                    ok = 0;
+                }
+            }
+            if i == 0 {
+                // flat out, reliable
+                let mut rtts = Vec::new();
+                let t0 = Instant::now();
+                while t0.elapsed() < cfg.pingpong / 2 {
+                    seq += 1;
+                    if let Some(d) = round_trip(p, s, seq, Duration::from_millis(200)).await {
+                        rtts.push(d.as_secs_f64() * 1e6);
+                    }
+                }
+                out.flat_rate = rtts.len() as f64 / t0.elapsed().as_secs_f64();
+                out.flat = stats(&rtts);
+            }
+            // paced at 1 kHz
+            let mut tick = tokio::time::interval(Duration::from_millis(1));
+            tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+            let mut rtts = Vec::new();
+            let mut lost = 0;
+            let t0 = Instant::now();
+            while t0.elapsed() < cfg.pingpong {
+                tick.tick().await;
+                seq += 1;
+                match round_trip(p, s, seq, Duration::from_millis(20)).await {
+                    Some(d) => rtts.push(d.as_secs_f64() * 1e6),
+                    None => lost += 1,
+                }
+            }
+            out.paced.push((label, stats(&rtts), lost));
+        }
+        Ok(out)
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// the node graph
+
+fn probe_node(ns: &str, name: &str) -> Result<RosNode, String> {
+    let (args, _) =
+        RosArgs::parse(["--ros-args", "-r", &format!("__ns:={ns}")]).map_err(|e| e.to_string())?;
+    let env = DdsEnv {
+        domain_id: 0,
+        discovery_range: DiscoveryRange::Localhost,
+    };
+    RosNode::new(name, "/", ParamSpecSet::new(), args, env).map_err(|e| e.to_string())
+}
+
+fn start_graph(graph: &mut Graph, ns: &str, time_mode: &str, cascade: bool) {
+    let ns_arg = format!("__ns:={ns}");
+    let tm = format!("time_mode:={time_mode}");
+    let period = format!("period_s:={PERIOD_S}");
+    let load = if cascade {
+        "load:=free"
+    } else {
+        "load:=blocked"
+    };
+    graph.start(
+        "plant_sim",
+        &[
+            "--params-file",
+            &params_file("plant_sim.yaml"),
+            "-r",
+            &ns_arg,
+            "-p",
+            &tm,
+            "-p",
+            &period,
+            "-p",
+            "mechanics:=rigid",
+            "-p",
+            load,
+        ],
+    );
+    graph.start(
+        "torque_controller",
+        &[
+            "--params-file",
+            &params_file("torque_controller.yaml"),
+            "-r",
+            &ns_arg,
+            "-p",
+            &tm,
+            "-p",
+            &period,
+            "-p",
+            "mode:=mb",
+        ],
+    );
+    if cascade {
+        graph.start(
+            "position_controller",
+            &[
+                "--params-file",
+                &params_file("position_controller.yaml"),
+                "-r",
+                &ns_arg,
+                "-p",
+                &tm,
+                "-p",
+                &period,
+                "-p",
+                "mode:=mb_cascade",
+            ],
+        );
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+struct LockstepRun {
+    periods: u64,
+    sim_s: f64,
+    wall_s: f64,
+    period_us: Stats,
+    republished: u64,
+}
+
+impl LockstepRun {
+    fn rate(&self) -> f64 {
+        self.sim_s / self.wall_s
+    }
+}
+
+/// Drives one joint's lockstep cascade: answers each new period's `joint_states` with a position
+/// reference of that stamp (re-sends it when the plant re-publishes the period).
+fn drive_lockstep(
+    ns: &str,
+    warm_periods: u64,
+    duration: Duration,
+    barrier: Option<Arc<Barrier>>,
+) -> Result<LockstepRun, String> {
+    let mut node = probe_node(ns, "bench_probe")?;
+    let joints: Subscription<JointState> = node
+        .subscription(topics::JOINT_STATES, TopicQos::RecorderSubscription)
+        .map_err(|e| e.to_string())?;
+    let reference: Publisher<PositionReference> = node
+        .publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher)
+        .map_err(|e| e.to_string())?;
+    let send = |stamp: Time| {
+        let _ = reference.publish(PositionReference {
+            header: Header::new(stamp, ""),
+            position_rad: 0.05,
+            velocity_rad_s: 0.0,
+            acceleration_rad_s2: 0.0,
+        });
+    };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(|e| e.to_string())?;
+    rt.block_on(async {
+        let mut last: Option<u64> = None;
+        let mut warm = 0u64;
+        let mut measuring: Option<(Instant, u64)> = None; // (start, first stamp)
+        let mut prev = Instant::now();
+        let mut periods_us = Vec::new();
+        let mut run = LockstepRun::default();
+        let first_wait = Duration::from_secs(60);
+        loop {
+            let wait = if last.is_none() {
+                first_wait
+            } else {
+                Duration::from_secs(10)
+            };
+            let js = match tokio::time::timeout(wait, joints.async_take()).await {
+                Ok(Ok((m, _))) => m,
+                Ok(Err(_)) => continue,
+                Err(_) => {
+                    return Err(format!(
+                        "{ns}: lockstep stalled ({} periods driven)",
+                        warm + run.periods
+                    ))
+                }
+            };
+            let Some(s) = ns_from_time(&js.header.stamp) else {
+                continue;
+            };
+            match last {
+                Some(l) if s < l => continue,
+                Some(l) if s == l => {
+                    send(js.header.stamp);
+                    if measuring.is_some() {
+                        run.republished += 1;
+                    }
+                    continue;
+                }
+                _ => {}
+            }
+            send(js.header.stamp);
+            last = Some(s);
+            let now = Instant::now();
+            match measuring {
+                None => {
+                    warm += 1;
+                    if warm >= warm_periods {
+                        if let Some(b) = &barrier {
+                            b.wait();
+                        }
+                        measuring = Some((Instant::now(), s));
+                        prev = Instant::now();
+                    }
+                }
+                Some((start, first)) => {
+                    periods_us.push((now - prev).as_secs_f64() * 1e6);
+                    prev = now;
+                    run.periods += 1;
+                    if now - start >= duration {
+                        run.wall_s = (now - start).as_secs_f64();
+                        run.sim_s = (s - first) as f64 * 1e-9;
+                        run.period_us = stats(&periods_us);
+                        return Ok(run);
+                    }
+                }
+            }
+        }
+    })
+}
+
+/// `n` joints (/j0…) at once; returns each joint's run and the graph's node memory.
+fn lockstep_joints(
+    n: usize,
+    duration: Duration,
+    warm: u64,
+) -> Result<(Vec<LockstepRun>, Vec<Memory>), String> {
+    let mut graph = Graph::new(&format!("lockstep{n}"));
+    let names: Vec<String> = (0..n).map(|i| format!("/j{i}")).collect();
+    for ns in &names {
+        start_graph(&mut graph, ns, "lockstep", true);
+    }
+    let barrier = Arc::new(Barrier::new(n));
+    let handles: Vec<_> = names
+        .iter()
+        .map(|ns| {
+            let ns = ns.clone();
+            let b = (n > 1).then(|| barrier.clone());
+            std::thread::spawn(move || drive_lockstep(&ns, warm, duration, b))
+        })
+        .collect();
+    let mut runs = Vec::new();
+    let mut err = None;
+    for h in handles {
+        match h
+            .join()
+            .map_err(|_| "driver thread panicked".to_string())
+            .and_then(|r| r)
+        {
+            Ok(r) => runs.push(r),
+            Err(e) => err = Some(e),
+        }
+    }
+    if let Err(e) = graph.check_alive() {
+        return Err(e);
+    }
+    if let Some(e) = err {
+        return Err(format!("{e}\n{}", graph.logs()));
+    }
+    let mem = graph
+        .pids()
+        .iter()
+        .map(|(tag, pid)| Memory::read(tag, *pid))
+        .collect();
+    Ok((runs, mem))
+}
+
+// ---------------------------------------------------------------------------------------------
+// memory
+
+#[derive(Debug, Clone, Default)]
+struct Memory {
+    tag: String,
+    hwm_kb: u64,
+    rss_kb: u64,
+}
+
+impl Memory {
+    fn read(tag: &str, pid: u32) -> Memory {
+        let text = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+        let field = |name: &str| {
+            text.lines()
+                .find(|l| l.starts_with(name))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse::<u64>().ok())
+                .unwrap_or(0)
+        };
+        Memory {
+            tag: tag.to_string(),
+            hwm_kb: field("VmHWM:"),
+            rss_kb: field("VmRSS:"),
+        }
+    }
+
+    /// `plant_sim` from `0-plant_sim`.
+    fn exe(&self) -> &str {
+        self.tag.split_once('-').map_or(&self.tag, |(_, e)| e)
+    }
+}
+
+/// A node's memory over a run: samples (seconds since the start of the measured window, Memory).
+#[derive(Debug, Clone, Default)]
+struct MemoryTrace {
+    samples: Vec<(f64, Memory)>,
+}
+
+impl MemoryTrace {
+    fn first(&self) -> Memory {
+        self.samples
+            .first()
+            .map(|s| s.1.clone())
+            .unwrap_or_default()
+    }
+    fn last(&self) -> Memory {
+        self.samples.last().map(|s| s.1.clone()).unwrap_or_default()
+    }
+    /// VmRSS at 0, ¼, ½, ¾ and the end of the run, MB.
+    fn quarters(&self) -> String {
+        let end = self.samples.last().map_or(0.0, |s| s.0);
+        (0..=4)
+            .map(|q| {
+                let t = end * q as f64 / 4.0;
+                let m = self
+                    .samples
+                    .iter()
+                    .find(|s| s.0 >= t - 1e-9)
+                    .map_or(0, |s| s.1.rss_kb);
+                format!("{:.2}", m as f64 / 1024.0)
+            })
+            .collect::<Vec<_>>()
+            .join(" → ")
+    }
+    /// Least-squares slope of VmRSS over the second half of the run, kB per minute.
+    fn slope_kb_per_min(&self) -> f64 {
+        let half: Vec<(f64, f64)> = self
+            .samples
+            .iter()
+            .skip(self.samples.len() / 2)
+            .map(|(t, m)| (*t, m.rss_kb as f64))
+            .collect();
+        if half.len() < 3 {
+            return f64::NAN;
+        }
+        let n = half.len() as f64;
+        let (mt, mr) = (
+            half.iter().map(|p| p.0).sum::<f64>() / n,
+            half.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let cov: f64 = half.iter().map(|p| (p.0 - mt) * (p.1 - mr)).sum();
+        let var: f64 = half.iter().map(|p| (p.0 - mt).powi(2)).sum();
+        if var == 0.0 {
+            0.0
+        } else {
+            cov / var * 60.0
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// realtime
+
+/// One `/diagnostics` status of the plant.
+#[derive(Debug, Clone, Default)]
+struct PlantDiag {
+    periods: u64,
+    missed: u64,
+    stale: u64,
+    dropped: u64,
+    faults: u64,
+    lifecycle: String,
+    p50: f64,
+    p99: f64,
+    max: f64,
+}
+
+fn plant_diag(msg: &DiagnosticArray) -> Option<PlantDiag> {
+    let s = msg.status.iter().find(|s| s.name.contains("plant_sim"))?;
+    let get = |k: &str| {
+        s.values
+            .iter()
+            .find(|v| v.key == k)
+            .map(|v| v.value.clone())
+            .unwrap_or_default()
+    };
+    let f = |k: &str| get(k).parse::<f64>().unwrap_or(f64::NAN);
+    let u = |k: &str| get(k).parse::<u64>().unwrap_or(0);
+    Some(PlantDiag {
+        periods: u("periods"),
+        missed: u("missed_periods"),
+        // `dropped_stale` since the safety layer, `stale_commands` before it
+        stale: u("dropped_stale") + u("stale_commands"),
+        dropped: u("dropped_commands"),
+        faults: u("faults"),
+        lifecycle: get("lifecycle_state"),
+        p50: f("latency_p50_us"),
+        p99: f("latency_p99_us"),
+        max: f("latency_max_us"),
+    })
+}
+
+#[derive(Debug, Default)]
+struct RealtimeRun {
+    wall_s: f64,
+    /// the plant's 1-s windows inside the measured interval
+    windows: Vec<PlantDiag>,
+    start: PlantDiag,
+    end: PlantDiag,
+    /// the probe's own figure: state stamp → command received by the probe, µs
+    probe: Stats,
+    /// share of the probe's commands later than one period
+    probe_late: f64,
+    commands_seen: u64,
+    memory: Vec<MemoryTrace>,
+}
+
+impl RealtimeRun {
+    fn periods(&self) -> u64 {
+        self.end.periods.saturating_sub(self.start.periods)
+    }
+    fn missed(&self) -> u64 {
+        self.end.missed.saturating_sub(self.start.missed)
+    }
+    /// periods the plant's timer did not run at all (ticks skipped because the loop was late)
+    fn skipped(&self) -> i64 {
+        (self.wall_s / PERIOD_S).round() as i64 - self.periods() as i64
+    }
+}
+
+/// A realtime run: plant_sim at 1 kHz + torque_controller (+ position_controller when `cascade`),
+/// with a constant reference published every 100 ms.
+fn run_realtime(
+    label: &str,
+    cascade: bool,
+    duration: Duration,
+    warmup: Duration,
+) -> Result<RealtimeRun, String> {
+    let ns = if cascade { "/rtc" } else { "/rt" };
+    let mut graph = Graph::new(label);
+    start_graph(&mut graph, ns, "realtime", cascade);
+    let pids = graph.pids();
+    let mut node = probe_node(ns, "bench_probe")?;
+    let e = |e: limbact_ros::NodeError| e.to_string();
+    let torque_ref: Publisher<TorqueReference> = node
+        .publisher(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+        .map_err(e)?;
+    let position_ref: Publisher<PositionReference> = node
+        .publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher)
+        .map_err(e)?;
+    let commands: Subscription<ValveCommand> = node
+        .subscription(topics::VALVE_COMMAND, TopicQos::ControlSubscription)
+        .map_err(e)?;
+    let diagnostics: Subscription<DiagnosticArray> = node
+        .subscription("/diagnostics", TopicQos::RecorderSubscription)
+        .map_err(e)?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(|e| e.to_string())?;
+    let result = rt.block_on(async {
+        let mut refs = tokio::time::interval(Duration::from_millis(100));
+        let mut mem_tick = tokio::time::interval(Duration::from_secs(1));
+        let begin = Instant::now();
+        let mut ready_at: Option<Instant> = None; // first plant diagnostics with latencies
+        let mut window: Option<(Instant, PlantDiag)> = None; // measured interval start
+        let mut run = RealtimeRun {
+            memory: pids.iter().map(|_| MemoryTrace::default()).collect(),
+            ..Default::default()
+        };
+        let mut latencies = Vec::new();
+        loop {
+            if begin.elapsed() > duration + warmup + Duration::from_secs(90) {
+                return Err(format!("{label}: no plant /diagnostics (timed out)"));
+            }
+            tokio::select! {
+                _ = refs.tick() => {
+                    let header = Header::new(Time::now_system(), "");
+                    if cascade {
+                        let _ = position_ref.publish(PositionReference { header, position_rad: 0.05, velocity_rad_s: 0.0, acceleration_rad_s2: 0.0 });
+                    } else {
+                        let _ = torque_ref.publish(TorqueReference { header, torque_nm: 10.0, torque_rate_nm_s: 0.0 });
+                    }
+                }
+                _ = mem_tick.tick() => {
+                    if let Some((start, _)) = &window {
+                        let t = start.elapsed().as_secs_f64();
+                        for (trace, (tag, pid)) in run.memory.iter_mut().zip(&pids) {
+                            trace.samples.push((t, Memory::read(tag, *pid)));
+                        }
+                    }
+                }
+                r = commands.async_take() => if let Ok((cmd, _)) = r {
+                    if window.is_some() {
+                        let lat = (Time::now_system().to_nanos() - cmd.header.stamp.to_nanos()) as f64 * 1e-3;
+                        latencies.push(lat);
+                        run.commands_seen += 1;
+                    }
+                },
+                r = diagnostics.async_take() => if let Ok((msg, _)) = r {
+                    let Some(d) = plant_diag(&msg) else { continue };
+                    let now = Instant::now();
+                    match (&window, ready_at) {
+                        (None, None) => if d.periods > 0 && d.p50.is_finite() { ready_at = Some(now) },
+                        (None, Some(t)) => if now - t >= warmup {
+                            window = Some((now, d.clone()));
+                            for (trace, (tag, pid)) in run.memory.iter_mut().zip(&pids) {
+                                trace.samples.push((0.0, Memory::read(tag, *pid)));
+                            }
+                        },
+                        (Some((start, first)), _) => {
+                            run.windows.push(d.clone());
+                            if now - *start >= duration {
+                                run.wall_s = (now - *start).as_secs_f64();
+                                run.start = first.clone();
+                                run.end = d.clone();
+                                for (trace, (tag, pid)) in run.memory.iter_mut().zip(&pids) {
+                                    trace.samples.push((run.wall_s, Memory::read(tag, *pid)));
+                                }
+                                run.probe = stats(&latencies);
+                                run.probe_late = latencies.iter().filter(|l| **l > PERIOD_S * 1e6).count() as f64
+                                    / latencies.len().max(1) as f64;
+                                return Ok(run);
+                            }
+                        }
+                    }
+                },
+            }
+        }
+    });
+    graph.check_alive()?;
+    result.map_err(|e| format!("{e}\n{}", graph.logs()))
+}
+
+// ---------------------------------------------------------------------------------------------
+// the run
+
+fn run(cfg: &Config) -> ExitCode {
+    let cpus = std::thread::available_parallelism().map_or(0, |n| n.get());
+    println!("# limbact node-graph benchmarks");
+    println!();
+    println!(
+        "{} CPUs, load average at start {}, loopback-only network namespace, {} mode; T = 1 ms",
+        cpus,
+        loadavg(),
+        if cfg.quick {
+            "QUICK (smoke test: a few seconds per part, numbers not meaningful)"
+        } else {
+            "full"
+        }
+    );
+    println!(
+        "durations: ping-pong {:.0} s per variant, lockstep {:.0} s, realtime {:.0} s, scaling {:.0} s per step, memory {:.0} s; parts {:?}",
+        cfg.pingpong.as_secs_f64(),
+        cfg.lockstep.as_secs_f64(),
+        cfg.realtime.as_secs_f64(),
+        cfg.scaling.as_secs_f64(),
+        cfg.memory.as_secs_f64(),
+        cfg.parts
+    );
+    println!();
+    let mut rows: Vec<Row> = Vec::new();
+    let mut failed = false;
+    let mut memory_rows: Vec<Row> = Vec::new();
+
+    progress("ping-pong baseline (bare ros2-client)");
+    let pp = match run_pingpong(cfg) {
+        Ok(pp) => pp,
+        Err(e) => {
+            eprintln!("ping-pong failed: {e}");
+            println!("ping-pong baseline FAILED: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    rows.push(row(
+        "0",
+        "ping-pong reliable, flat out (bare ros2-client, 2-joint JointState)",
+        format!(
+            "{:.0} round trips/s, p50 {}, p99 {}",
+            pp.flat_rate,
+            us(pp.flat.p50),
+            us(pp.flat.p99)
+        ),
+        "(baseline)",
+        "–",
+        "",
+    ));
+    for (label, s, lost) in &pp.paced {
+        let name = if *label == "reliable" {
+            "ping-pong reliable, 1 kHz".to_string()
+        } else {
+            "ping-pong best-effort reader, 1 kHz (the realtime loops' QoS)".to_string()
+        };
+        rows.push(row(
+            "0",
+            name,
+            format!(
+                "p50 {}, p99 {}, max {}, {} of {} lost",
+                us(s.p50),
+                us(s.p99),
+                us(s.max),
+                lost,
+                s.n as u64 + lost
+            ),
+            "(baseline)",
+            "–",
+            "",
+        ));
+    }
+    let pp_p99 = pp.paced[0].1.p99;
+    // a lockstep period is 4 hops in a row (plant → probe → position → torque → plant): 2 round trips
+    let bound = pp.flat_rate / 2.0 * PERIOD_S;
+
+    if cfg.parts.contains(&1) {
+        progress("part 1: lockstep 3-node graph");
+        match lockstep_joints(1, cfg.lockstep, 200) {
+            Ok((runs, mem)) => {
+                let r = &runs[0];
+                rows.push(row(
+                    "1",
+                    "lockstep 3-node graph (plant_sim + torque_controller mb + position_controller mb_cascade + probe), T = 1 ms",
+                    format!(
+                        "{:.2}× real time ({} periods in {:.1} s; wall time per period p50 {}, p99 {}; {} re-published)",
+                        r.rate(), r.periods, r.wall_s, us(r.period_us.p50), us(r.period_us.p99), r.republished
+                    ),
+                    format!(
+                        "ping-pong {:.0} round trips/s → {:.2}× if a period cost 2 round trips (4 hops in series); 2 × RTT p50 = {}",
+                        pp.flat_rate, bound, us(2.0 * pp.flat.p50)
+                    ),
+                    "≥ 5× real time",
+                    verdict(r.rate() >= 5.0),
+                ));
+                for m in mem {
+                    memory_rows.push(row(
+                        "4",
+                        format!("memory {} (lockstep, after part 1)", m.exe()),
+                        format!("VmHWM {}, VmRSS {}", mb(m.hwm_kb), mb(m.rss_kb)),
+                        "–",
+                        "≤ 50 MB",
+                        verdict(m.hwm_kb <= 50 * 1024),
+                    ));
+                }
+            }
+            Err(e) => {
+                failed = true;
+                rows.push(row(
+                    "1",
+                    "lockstep 3-node graph",
+                    format!("FAILED: {}", first_line(&e)),
+                    "",
+                    "",
+                    "",
+                ));
+                eprintln!("{e}");
+            }
+        }
+    }
+
+    if cfg.parts.contains(&2) {
+        progress(&format!(
+            "part 2: realtime 1 kHz, plant + torque controller, {:.0} s",
+            cfg.realtime.as_secs_f64()
+        ));
+        match run_realtime("realtime", false, cfg.realtime, cfg.warmup) {
+            Ok(r) => {
+                let p50s: Vec<f64> = r
+                    .windows
+                    .iter()
+                    .map(|w| w.p50)
+                    .filter(|x| x.is_finite())
+                    .collect();
+                let p99s: Vec<f64> = r
+                    .windows
+                    .iter()
+                    .map(|w| w.p99)
+                    .filter(|x| x.is_finite())
+                    .collect();
+                let worst_p99 = p99s.iter().copied().fold(f64::NAN, f64::max);
+                let max = r
+                    .windows
+                    .iter()
+                    .map(|w| w.max)
+                    .filter(|x| x.is_finite())
+                    .fold(f64::NAN, f64::max);
+                let p99 = median(&p99s);
+                rows.push(row(
+                    "2",
+                    "realtime state-to-command latency (probe: state stamp → command received by the probe, every command, late ones included)",
+                    format!(
+                        "p50 {}, p99 {}, max {} ({} commands, {:.1} % later than 1 ms)",
+                        us(r.probe.p50), us(r.probe.p99), us(r.probe.max), r.commands_seen, r.probe_late * 100.0
+                    ),
+                    format!("ping-pong reliable 1 kHz p99 {} → 2× = {} (best-effort reader: p99 {})", us(pp_p99), us(2.0 * pp_p99), us(pp.paced[1].1.p99)),
+                    "p99 ≤ 2× ping-pong p99",
+                    verdict(r.probe.p99 <= 2.0 * pp_p99),
+                ));
+                let missed_share = r.missed() as f64 / r.periods().max(1) as f64;
+                rows.push(row(
+                    "2",
+                    "realtime state-to-command latency (plant /diagnostics: state published → command taken; on-time answers only, 1-s windows)",
+                    format!(
+                        "p50 {}, p99 {} (median of {} windows; worst window p99 {}), max {}; {:.1} % of periods had no answer in time, so the uncensored p99 is ≥ 1000 µs when that share is over 1 %",
+                        us(median(&p50s)), us(p99), p99s.len(), us(worst_p99), us(max), missed_share * 100.0
+                    ),
+                    format!("ping-pong reliable 1 kHz p99 {} → 2× = {}", us(pp_p99), us(2.0 * pp_p99)),
+                    "p99 ≤ 2× ping-pong p99",
+                    verdict(p99 <= 2.0 * pp_p99 && missed_share <= 0.01),
+                ));
+                rows.push(row(
+                    "2",
+                    "realtime missed periods (no command before the next tick)",
+                    format!(
+                        "{} missed of {} periods in {:.1} s; timer ticks skipped ≈ {}; commands dropped {} (stale {}); safety faults {}{}",
+                        r.missed(), r.periods(), r.wall_s, r.skipped(), r.end.dropped.saturating_sub(r.start.dropped), r.end.stale.saturating_sub(r.start.stale),
+                        r.end.faults.saturating_sub(r.start.faults),
+                        if r.end.lifecycle.is_empty() { String::new() } else { format!(", lifecycle {}", r.end.lifecycle) }
+                    ),
+                    "–",
+                    "0 missed",
+                    verdict(r.missed() == 0),
+                ));
+                for t in &r.memory {
+                    let (a, b) = (t.first(), t.last());
+                    memory_rows.push(row(
+                        "4",
+                        format!("memory {} (realtime torque loop, part 2)", b.exe()),
+                        format!(
+                            "VmHWM {}, VmRSS {} → {} over {:.0} s",
+                            mb(b.hwm_kb),
+                            mb(a.rss_kb),
+                            mb(b.rss_kb),
+                            r.wall_s
+                        ),
+                        "–",
+                        "≤ 50 MB",
+                        verdict(b.hwm_kb <= 50 * 1024),
+                    ));
+                }
+            }
+            Err(e) => {
+                failed = true;
+                rows.push(row(
+                    "2",
+                    "realtime state-to-command latency",
+                    format!("FAILED: {}", first_line(&e)),
+                    "",
+                    "",
+                    "",
+                ));
+                eprintln!("{e}");
+            }
+        }
+    }
+
+    if cfg.parts.contains(&3) {
+        let mut single = None;
+        for n in [1usize, 2, 4] {
+            progress(&format!("part 3: lockstep scaling, {n} joint(s) at once"));
+            match lockstep_joints(n, cfg.scaling, 100) {
+                Ok((runs, _)) => {
+                    let rates: Vec<f64> = runs.iter().map(LockstepRun::rate).collect();
+                    let mean = rates.iter().sum::<f64>() / n as f64;
+                    let min = rates.iter().copied().fold(f64::INFINITY, f64::min);
+                    let total: f64 = rates.iter().sum();
+                    if n == 1 {
+                        single = Some(total);
+                    }
+                    let per = format!(
+                        "{:.2}× real time per joint (slowest {:.2}×), {:.2} joint-seconds per second in all",
+                        mean, min, total
+                    );
+                    let base = match single {
+                        Some(s) if n > 1 => format!(
+                            "1 joint alone {:.2}× → {:.0} % of it per joint, total ×{:.2}",
+                            s,
+                            mean / s * 100.0,
+                            total / s
+                        ),
+                        _ => format!("ping-pong bound {:.2}×", bound),
+                    };
+                    rows.push(row(
+                        "3",
+                        format!(
+                            "lockstep scaling, {n} joint{} (/j0…) at once",
+                            if n == 1 { "" } else { "s" }
+                        ),
+                        per,
+                        base,
+                        "–",
+                        "",
+                    ));
+                }
+                Err(e) => {
+                    failed = true;
+                    rows.push(row(
+                        "3",
+                        format!("lockstep scaling, {n} joints"),
+                        format!("FAILED: {}", first_line(&e)),
+                        "",
+                        "",
+                        "",
+                    ));
+                    eprintln!("{e}");
+                }
+            }
+        }
+    }
+
+    if cfg.parts.contains(&4) {
+        progress(&format!(
+            "part 4: memory over a realtime run of the cascade, {:.0} s",
+            cfg.memory.as_secs_f64()
+        ));
+        match run_realtime("memory", true, cfg.memory, cfg.warmup) {
+            Ok(r) => {
+                for t in &r.memory {
+                    let (a, b) = (t.first(), t.last());
+                    let growth = b.rss_kb as i64 - a.rss_kb as i64;
+                    let slope = t.slope_kb_per_min();
+                    // "no growth": less than 1 MB over the run and no steady climb in its second half
+                    let no_growth = growth < 1024 && !(slope > 64.0);
+                    memory_rows.push(row(
+                        "4",
+                        format!("memory {} (realtime cascade, 1 kHz)", b.exe()),
+                        format!(
+                            "VmHWM {}; VmRSS {} MB at 0, ¼, ½, ¾, end of {:.0} s ({:+} kB; second half {:+.0} kB/min)",
+                            mb(b.hwm_kb), t.quarters(), r.wall_s, growth, slope
+                        ),
+                        "–",
+                        "≤ 50 MB, no growth",
+                        verdict(b.hwm_kb <= 50 * 1024 && no_growth),
+                    ));
+                }
+                let p99s: Vec<f64> = r
+                    .windows
+                    .iter()
+                    .map(|w| w.p99)
+                    .filter(|x| x.is_finite())
+                    .collect();
+                memory_rows.push(row(
+                    "4",
+                    "realtime cascade during the memory run (plant /diagnostics)",
+                    format!(
+                        "latency p99 {} (median of windows), {} missed of {} periods",
+                        us(median(&p99s)),
+                        r.missed(),
+                        r.periods()
+                    ),
+                    format!("ping-pong reliable 1 kHz p99 {}", us(pp_p99)),
+                    "–",
+                    "",
+                ));
+            }
+            Err(e) => {
+                failed = true;
+                memory_rows.push(row(
+                    "4",
+                    "memory over a realtime run",
+                    format!("FAILED: {}", first_line(&e)),
+                    "",
+                    "",
+                    "",
+                ));
+                eprintln!("{e}");
+            }
+        }
+    }
+    rows.extend(memory_rows);
+
+    println!();
+    print_table(&rows);
+    println!();
+    println!("load average at the end {}", loadavg());
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn first_line(s: &str) -> &str {
+    s.lines().next().unwrap_or("")
+}

@@ -1,0 +1,216 @@
+"""The main job (scripts/run_experiments.sh) end to end on the reduced matrix (--quick): a valid
+summary.json, rosbag2/MCAP files that rosbags reads back (counts and values against the CSV),
+figures, index.html in headless Chromium with every figure loaded, a rerun with an identical
+summary.json (apart from git), and no process left behind by a killed run.
+
+Runs inside a loopback-only network namespace (conftest refuses otherwise); the script sees that
+and starts the graph in it. Binaries come from $LIMBACT_BIN_DIR (scripts/test.sh sets it)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import pathlib
+import re
+import shutil
+import signal
+import subprocess
+import time
+import uuid
+
+import pytest
+
+from conftest import REPO
+
+SCRIPT = REPO / "scripts" / "run_experiments.sh"
+JOB_TIMEOUT_S = 900
+SUMMARY_KEYS = {"git", "params", "experiments", "paper", "aggregates"}
+
+
+def run_job(out: pathlib.Path, *extra: str) -> subprocess.CompletedProcess:
+    r = subprocess.run([str(SCRIPT), "--quick", "--out", str(out), *extra], capture_output=True, text=True,
+                       timeout=JOB_TIMEOUT_S)
+    assert r.returncode == 0, f"main job failed ({r.returncode}):\n{r.stderr[-6000:]}"
+    return r
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory) -> pathlib.Path:
+    out = tmp_path_factory.mktemp("quick")
+    run_job(out)
+    return out
+
+
+def load_summary(out: pathlib.Path) -> dict:
+    return json.loads((out / "summary.json").read_text())
+
+
+def read_csv(path: pathlib.Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_summary_json_has_the_issue_keys_and_every_experiment(quick_run):
+    s = load_summary(quick_run)
+    assert set(s) == SUMMARY_KEYS
+    ids = [e["id"] for e in s["experiments"]]
+    assert ids == s["params"]["experiment_ids"]
+    assert {"T-SEHA-5", "T-MB-50", "P-SEHA-10", "P-MB-50"} <= set(ids)
+    for e in s["experiments"]:
+        assert e["loop"] in ("torque", "position")
+        assert isinstance(e["amplitude"], float)
+        if e["loop"] == "torque":
+            assert e["rms_error"] >= 0.0
+            assert e["bode"], e["id"]
+            for p in e["bode"]:
+                assert set(p) == {"freq_hz", "gain_db", "phase_deg"}
+        else:
+            assert {"rise_time_s", "overshoot_ratio", "settling_time_s", "steady_state_error"} <= set(e)
+    p_mb_50 = next(e for e in s["experiments"] if e["id"] == "P-MB-50")
+    assert p_mb_50["controller"] == "mb" and p_mb_50["amplitude"] == 0.05
+    assert 0.005 < p_mb_50["rise_time_s"] < 0.3
+    for tag in ("SEHA", "MB"):
+        steps = s["aggregates"][tag]["position_steps"]
+        assert steps["overshoot_ratio"]["n"] == 2
+        assert set(s["paper"]["position_steps"][tag]) == {"rise_time_s", "overshoot_ratio"}
+    assert s["params"]["time_mode"] == "lockstep"
+
+
+def test_bags_read_back_with_rosbags_match_the_csv(quick_run):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    runs = sorted((quick_run / "runs").iterdir())
+    assert len(runs) == len(load_summary(quick_run)["experiments"])
+    for run in runs:
+        counts = json.loads((run / "messages.json").read_text())
+        periods = counts["periods"]
+        rows = read_csv(run / "signals.csv")
+        assert len(rows) == periods, run.name
+        with AnyReader([run / "bag"], default_typestore=typestore) as reader:
+            by_topic = {c.topic: c for c in reader.connections}
+            assert by_topic["/elbow/joint_states"].msgtype == "sensor_msgs/msg/JointState"
+            assert by_topic["/elbow/valve_command"].msgtype == "limbact_interfaces/msg/ValveCommand"
+            for c in counts["topics"]:
+                assert c["count"] in (0, periods), (run.name, c)
+                if c["count"]:
+                    assert by_topic[c["topic"]].msgcount == periods, (run.name, c["topic"])
+            # no sample lost: one message per controller period on every per-period topic
+            for topic in ("/elbow/joint_states", "/elbow/hydraulic_state", "/elbow/valve_command",
+                          "/elbow/chamber_a/pressure", "/clock"):
+                assert by_topic[topic].msgcount == periods, (run.name, topic)
+            wanted = [by_topic[t] for t in ("/elbow/joint_states", "/elbow/valve_command", "/elbow/hydraulic_state")]
+            seen: dict[str, list] = {"/elbow/joint_states": [], "/elbow/valve_command": [], "/elbow/hydraulic_state": []}
+            for conn, timestamp, raw in reader.messages(connections=wanted):
+                msg = reader.deserialize(raw, conn.msgtype)
+                stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                assert stamp == timestamp
+                seen[conn.topic].append((stamp, msg))
+        for topic, msgs in seen.items():
+            assert len(msgs) == periods, (run.name, topic)
+        for k in sorted({0, periods // 2, periods - 1}):
+            row = rows[k]
+            stamp_js, js = seen["/elbow/joint_states"][k]
+            assert int(row["stamp_ns"]) == stamp_js
+            assert float(row["meas_q_load_rad"]) == js.position[1]
+            assert float(row["meas_effort_actuator_nm"]) == js.effort[0]
+            _, valve = seen["/elbow/valve_command"][k]
+            assert float(row["u_v"]) == valve.u_v
+            _, h = seen["/elbow/hydraulic_state"][k]
+            assert float(row["chamber_pressure_a_pa"]) == h.chamber_pressure_a_pa
+            assert float(row["torque_act_nm"]) == h.actuator_torque_nm
+
+
+def test_figures_report_and_index_are_written(quick_run):
+    figs = sorted((quick_run / "figures").glob("*.svg"))
+    stems = {f.stem for f in figs}
+    for expected in ("fig8_torque_SEHA", "fig8_torque_MB", "fig9_steps_SEHA", "fig9_steps_MB", "bode_5Nm", "bode_50Nm"):
+        assert expected in stems
+    for f in figs:
+        assert "<svg" in f.read_text()[:500]
+        png = f.with_suffix(".png")
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
+    report = (quick_run / "report.md").read_text()
+    assert "rise time, paper" in report and "P-MB-50" in report
+    assert report.count("**Reproduced.**") + report.count("Not reproduced") + report.count("Not (fully) reproduced") >= 4
+    index = (quick_run / "index.html").read_text()
+    for f in figs:
+        assert f"figures/{f.name}" in index and f"figures/{f.stem}.png" in index
+
+
+def chromium() -> str | None:
+    for name in ("chromium", "chromium-browser"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def test_index_html_shows_every_figure_in_headless_chromium(quick_run, tmp_path):
+    exe = chromium()
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed (.ci/run installs Debian's chromium)")
+        pytest.skip("chromium not installed (apt-get install chromium)")
+    figures = len(list((quick_run / "figures").glob("*.svg"))) * 2
+    r = subprocess.run(
+        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}",
+         "--virtual-time-budget=15000", "--dump-dom", (quick_run / "index.html").as_uri()],
+        capture_output=True, text=True, timeout=120)
+    m = re.search(r"figures loaded: (\d+) of (\d+)([^<]*)", r.stdout)
+    assert m, f"no figure check in the page:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
+    assert (int(m.group(1)), int(m.group(2))) == (figures, figures), m.group(0)
+
+
+def test_a_rerun_gives_an_identical_summary(quick_run, tmp_path):
+    run_job(tmp_path / "again")
+    first = load_summary(quick_run)
+    second = load_summary(tmp_path / "again")
+    first.pop("git")
+    second.pop("git")
+    assert first == second
+
+
+def marked_processes(marker: str) -> list[str]:
+    found = []
+    for proc in pathlib.Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            if marker.encode() in (proc / "environ").read_bytes():
+                cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+                found.append(f"{proc.name}: {cmdline}")
+        except OSError:
+            continue
+    return found
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_a_killed_run_leaves_no_process_behind(tmp_path, sig):
+    marker = f"LIMBACT_TEST_MARKER={uuid.uuid4().hex}"
+    key, value = marker.split("=")
+    out = tmp_path / "killed"
+    job = subprocess.Popen([str(SCRIPT), "--quick", "--out", str(out)], env=dict(os.environ, **{key: value}),
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        # wait until the graph is running a few experiments
+        while time.monotonic() < deadline and job.poll() is None:
+            runs = out / "runs"
+            if runs.is_dir() and len(list(runs.iterdir())) >= 2:
+                break
+            time.sleep(0.1)
+        assert job.poll() is None, "the job ended before it could be killed"
+        assert len(marked_processes(marker)) >= 4, marked_processes(marker)
+        job.send_signal(sig)
+        job.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and marked_processes(marker):
+            time.sleep(0.1)
+        assert marked_processes(marker) == []
+    finally:
+        if job.poll() is None:
+            job.kill()
+            job.wait()
