@@ -16,7 +16,9 @@
 //!    state published → command taken, 1-s windows) and cross-checked in the probe (state stamp → the
 //!    probe's receipt of the command, every sample);
 //! 3. lockstep rate with 1, 2 and 4 joints (/j0../j3) running at the same time;
-//! 4. VmHWM / VmRSS (/proc/<pid>/status) of each node over a realtime run of the full cascade.
+//! 4. VmHWM / VmRSS (/proc/<pid>/status) of each node over a realtime run of the full cascade;
+//! 5. (issue 6) the realtime latency again, without and with 10 extra subscribers on every topic
+//!    (in a participant of their own), side by side.
 //!
 //! Every DDS participant runs inside a loopback-only network namespace that this program creates
 //! (`limbact_system_tests::isolate_process`), with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
@@ -154,11 +156,11 @@ impl Config {
                     p.trim()
                         .parse::<u32>()
                         .ok()
-                        .filter(|n| (1..=4).contains(n))
-                        .ok_or_else(|| format!("--parts: '{p}' is not one of 1, 2, 3, 4"))
+                        .filter(|n| (1..=5).contains(n))
+                        .ok_or_else(|| format!("--parts: '{p}' is not one of 1, 2, 3, 4, 5"))
                 })
                 .collect::<Result<Vec<_>, _>>()?,
-            None => vec![1, 2, 3, 4],
+            None => vec![1, 2, 3, 4, 5],
         };
         Ok(Self {
             quick,
@@ -864,6 +866,11 @@ struct RealtimeRun {
     probe: Stats,
     /// share of the probe's commands later than one period
     probe_late: f64,
+    /// time between the stamps of consecutive states (the plant's tick to tick), µs, seen in the
+    /// commands' stamps; the share shorter than half a period; the 1st percentile
+    tick_gaps: Stats,
+    tick_gaps_short: f64,
+    tick_gaps_p01: f64,
     commands_seen: u64,
     memory: Vec<MemoryTrace>,
 }
@@ -881,17 +888,126 @@ impl RealtimeRun {
     }
 }
 
+/// `n` extra subscribers on every topic of a realtime graph (issue 6: the loop's latency must not
+/// care), in a participant of their own, drained by a thread until dropped.
+struct ExtraSubscribers {
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<u64>>,
+}
+
+impl ExtraSubscribers {
+    fn start(ns: &str, n: usize) -> Result<Self, String> {
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        if n == 0 {
+            return Ok(Self { stop, thread: None });
+        }
+        let ns = ns.to_string();
+        let flag = stop.clone();
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
+        let thread = std::thread::spawn(move || {
+            let setup = || -> Result<(RosNode, Vec<Box<dyn FnMut() -> u64>>), String> {
+                let mut node = probe_node(&ns, "bench_extra_subscribers")?;
+                let mut drains: Vec<Box<dyn FnMut() -> u64>> = Vec::new();
+                fn drain<M: RosMessage>(
+                    node: &mut RosNode,
+                    topic: &str,
+                ) -> Result<Box<dyn FnMut() -> u64>, String> {
+                    let sub: Subscription<M> = node
+                        .subscription(topic, TopicQos::RecorderSubscription)
+                        .map_err(|e| e.to_string())?;
+                    Ok(Box::new(move || {
+                        let mut k = 0;
+                        while let Ok(Some(_)) = sub.take() {
+                            k += 1;
+                        }
+                        k
+                    }))
+                }
+                for _ in 0..n {
+                    drains.push(drain::<JointState>(&mut node, topics::JOINT_STATES)?);
+                    drains.push(drain::<limbact_msgs::sensor_msgs::FluidPressure>(
+                        &mut node,
+                        topics::CHAMBER_A_PRESSURE,
+                    )?);
+                    drains.push(drain::<limbact_msgs::sensor_msgs::FluidPressure>(
+                        &mut node,
+                        topics::CHAMBER_B_PRESSURE,
+                    )?);
+                    drains.push(drain::<limbact_msgs::sensor_msgs::FluidPressure>(
+                        &mut node,
+                        topics::SUPPLY_PRESSURE,
+                    )?);
+                    drains.push(drain::<limbact_msgs::limbact_interfaces::HydraulicState>(
+                        &mut node,
+                        topics::HYDRAULIC_STATE,
+                    )?);
+                    drains.push(drain::<ValveCommand>(&mut node, topics::VALVE_COMMAND)?);
+                    drains.push(drain::<TorqueReference>(
+                        &mut node,
+                        topics::TORQUE_REFERENCE,
+                    )?);
+                    drains.push(drain::<PositionReference>(
+                        &mut node,
+                        topics::POSITION_REFERENCE,
+                    )?);
+                    drains.push(drain::<limbact_msgs::limbact_interfaces::ControllerState>(
+                        &mut node,
+                        "torque_controller/state",
+                    )?);
+                    drains.push(drain::<DiagnosticArray>(&mut node, "/diagnostics")?);
+                }
+                Ok((node, drains))
+            };
+            let (_node, mut drains) = match setup() {
+                Ok(x) => {
+                    let _ = ready_tx.send(Ok(()));
+                    x
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    return 0;
+                }
+            };
+            let mut taken = 0;
+            while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+                for d in drains.iter_mut() {
+                    taken += d();
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            taken
+        });
+        ready_rx.recv().map_err(|e| e.to_string())??;
+        Ok(Self {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for ExtraSubscribers {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// A realtime run: plant_sim at 1 kHz + torque_controller (+ position_controller when `cascade`),
-/// with a constant reference published every 100 ms.
+/// with a constant reference published every 5 ms, and `extra_subscribers` extra subscribers on
+/// every topic.
 fn run_realtime(
     label: &str,
     cascade: bool,
     duration: Duration,
     warmup: Duration,
+    extra_subscribers: usize,
 ) -> Result<RealtimeRun, String> {
     let ns = if cascade { "/rtc" } else { "/rt" };
     let mut graph = Graph::new(label);
     start_graph(&mut graph, ns, "realtime", cascade);
+    let _extra = ExtraSubscribers::start(ns, extra_subscribers)?;
     let pids = graph.pids();
     let mut node = probe_node(ns, "bench_probe")?;
     let e = |e: limbact_ros::NodeError| e.to_string();
@@ -912,7 +1028,8 @@ fn run_realtime(
         .build()
         .map_err(|e| e.to_string())?;
     let result = rt.block_on(async {
-        let mut refs = tokio::time::interval(Duration::from_millis(100));
+        // references every 5 ms: fresh for the controllers' 20 ms reference timeout
+        let mut refs = tokio::time::interval(Duration::from_millis(5));
         let mut mem_tick = tokio::time::interval(Duration::from_secs(1));
         let begin = Instant::now();
         let mut ready_at: Option<Instant> = None; // first plant diagnostics with latencies
@@ -922,6 +1039,8 @@ fn run_realtime(
             ..Default::default()
         };
         let mut latencies = Vec::new();
+        let mut last_stamp: Option<i64> = None;
+        let mut tick_gaps = Vec::new();
         loop {
             if begin.elapsed() > duration + warmup + Duration::from_secs(90) {
                 return Err(format!("{label}: no plant /diagnostics (timed out)"));
@@ -944,6 +1063,13 @@ fn run_realtime(
                     }
                 }
                 r = commands.async_take() => if let Ok((cmd, _)) = r {
+                    let stamp = cmd.header.stamp.to_nanos();
+                    if window.is_some() && last_stamp.is_some_and(|l| stamp > l) {
+                        tick_gaps.push((stamp - last_stamp.unwrap_or(stamp)) as f64 * 1e-3);
+                    }
+                    if last_stamp.is_none_or(|l| stamp > l) {
+                        last_stamp = Some(stamp);
+                    }
                     if window.is_some() {
                         let lat = (Time::now_system().to_nanos() - cmd.header.stamp.to_nanos()) as f64 * 1e-3;
                         latencies.push(lat);
@@ -971,6 +1097,12 @@ fn run_realtime(
                                     trace.samples.push((run.wall_s, Memory::read(tag, *pid)));
                                 }
                                 run.probe = stats(&latencies);
+                                run.tick_gaps = stats(&tick_gaps);
+                                run.tick_gaps_short = tick_gaps.iter().filter(|g| **g < 0.5 * PERIOD_S * 1e6).count() as f64
+                                    / tick_gaps.len().max(1) as f64;
+                                let mut g = tick_gaps.clone();
+                                g.sort_by(f64::total_cmp);
+                                run.tick_gaps_p01 = g.get(g.len() / 100).copied().unwrap_or(f64::NAN);
                                 run.probe_late = latencies.iter().filter(|l| **l > PERIOD_S * 1e6).count() as f64
                                     / latencies.len().max(1) as f64;
                                 return Ok(run);
@@ -1114,7 +1246,7 @@ fn run(cfg: &Config) -> ExitCode {
             "part 2: realtime 1 kHz, plant + torque controller, {:.0} s",
             cfg.realtime.as_secs_f64()
         ));
-        match run_realtime("realtime", false, cfg.realtime, cfg.warmup) {
+        match run_realtime("realtime", false, cfg.realtime, cfg.warmup, 0) {
             Ok(r) => {
                 let p50s: Vec<f64> = r
                     .windows
@@ -1158,6 +1290,17 @@ fn run(cfg: &Config) -> ExitCode {
                     format!("ping-pong reliable 1 kHz p99 {} → 2× = {}", us(pp_p99), us(2.0 * pp_p99)),
                     "p99 ≤ 2× ping-pong p99",
                     verdict(p99 <= 2.0 * pp_p99 && missed_share <= 0.01),
+                ));
+                rows.push(row(
+                    "2",
+                    "realtime plant tick-to-tick interval (stamps of consecutive states, seen in the commands)",
+                    format!(
+                        "p1 {}, p50 {}, p99 {}, max {}; {:.1} % shorter than 500 µs",
+                        us(r.tick_gaps_p01), us(r.tick_gaps.p50), us(r.tick_gaps.p99), us(r.tick_gaps.max), r.tick_gaps_short * 100.0
+                    ),
+                    format!("latency p50 {} (probe)", us(r.probe.p50)),
+                    "1000 µs steady",
+                    "",
                 ));
                 rows.push(row(
                     "2",
@@ -1259,12 +1402,44 @@ fn run(cfg: &Config) -> ExitCode {
         }
     }
 
+    if cfg.parts.contains(&5) {
+        let each = cfg.realtime.min(Duration::from_secs(30));
+        progress(&format!("part 5: realtime latency without and with 10 extra subscribers on every topic, {:.0} s each", each.as_secs_f64()));
+        match (
+            run_realtime("extra-0", false, each, cfg.warmup, 0),
+            run_realtime("extra-10", false, each, cfg.warmup, 10),
+        ) {
+            (Ok(base), Ok(loaded)) => {
+                let change = (loaded.probe.p99 - base.probe.p99) / base.probe.p99 * 100.0;
+                rows.push(row(
+                    "5",
+                    "realtime latency with 10 extra subscribers on every topic (probe p99, issue 6)",
+                    format!("p50 {}, p99 {} ({:+.1} % p99), missed {} of {}", us(loaded.probe.p50), us(loaded.probe.p99), change, loaded.missed(), loaded.periods()),
+                    format!("no extra subscribers, same run: p50 {}, p99 {}, missed {} of {}", us(base.probe.p50), us(base.probe.p99), base.missed(), base.periods()),
+                    "p99 change < 10 %",
+                    verdict(change.abs() < 10.0),
+                ));
+            }
+            (Err(e), _) | (_, Err(e)) => {
+                rows.push(row(
+                    "5",
+                    "realtime latency with 10 extra subscribers",
+                    format!("failed: {}", first_line(&e)),
+                    "",
+                    "",
+                    "",
+                ));
+                eprintln!("{e}");
+            }
+        }
+    }
+
     if cfg.parts.contains(&4) {
         progress(&format!(
             "part 4: memory over a realtime run of the cascade, {:.0} s",
             cfg.memory.as_secs_f64()
         ));
-        match run_realtime("memory", true, cfg.memory, cfg.warmup) {
+        match run_realtime("memory", true, cfg.memory, cfg.warmup, 0) {
             Ok(r) => {
                 for t in &r.memory {
                     let (a, b) = (t.first(), t.last());

@@ -40,6 +40,7 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
         "× real time",
         "realtime state-to-command latency (plant /diagnostics",
         "realtime state-to-command latency (probe",
+        "realtime plant tick-to-tick interval",
         "realtime missed periods",
         "lockstep scaling, 1 joint",
         "lockstep scaling, 2 joints",

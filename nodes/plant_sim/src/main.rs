@@ -175,8 +175,21 @@ struct Stats {
     /// messages that could not be read (bad encoding, invalid stamp)
     undecodable: u64,
     missed_periods: u64,
+    /// state samples a (slow or stuck) subscriber made us fail to publish: counted, never fatal
+    publish_errors: u64,
     latencies_us: Vec<f64>,
     last_error: String,
+}
+
+impl Stats {
+    /// A failed publish must not stop the plant (a stuck `ros2 topic echo` would otherwise kill the
+    /// simulation): count it and keep the last error for `/diagnostics`.
+    fn published(&mut self, result: Result<(), String>) {
+        if let Err(e) = result {
+            self.publish_errors += 1;
+            self.last_error = e;
+        }
+    }
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -184,6 +197,35 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
         return f64::NAN;
     }
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// A steady 1/period tick: a thread sleeping to absolute deadlines (skipping, not bunching, the
+/// ticks it could not make in time) feeds a channel the node loop awaits.
+fn spawn_ticker(period: Duration) -> Result<tokio::sync::mpsc::UnboundedReceiver<()>, String> {
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+    std::thread::Builder::new()
+        .name("plant_sim-tick".into())
+        .spawn(move || {
+            let mut next = Instant::now() + period;
+            loop {
+                let now = Instant::now();
+                if next > now {
+                    std::thread::sleep(next - now);
+                }
+                if tx.send(()).is_err() {
+                    return; // the node loop is gone
+                }
+                next += period;
+                let now = Instant::now();
+                if now > next {
+                    // overrun: skip the ticks that are already late instead of firing them back to back
+                    let behind = (now - next).as_nanos() / period.as_nanos().max(1) + 1;
+                    next += period * behind as u32;
+                }
+            }
+        })
+        .map_err(|e| format!("cannot start the tick thread: {e}"))?;
+    Ok(rx)
 }
 
 /// The guard's view of the measured state of a period.
@@ -346,8 +388,12 @@ fn run() -> Result<(), String> {
         let mut stats = Stats::default();
         let mut period_index: u64 = 0;
         let mut last_diagnostics = Instant::now();
-        let mut tick = tokio::time::interval(Duration::from_nanos(period));
-        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        // realtime ticks come from a thread sleeping to absolute deadlines: tokio's timer has a 1 ms
+        // granularity, far too coarse for a 1 kHz loop (it bunched ticks: a third of them < 0.5 ms apart)
+        let mut ticks = match time_mode {
+            TimeMode::Realtime => Some(spawn_ticker(Duration::from_nanos(period))?),
+            TimeMode::Lockstep => None,
+        };
         let node_clock = node.clock().clone();
         // the plant's clock: the period's stamp in lockstep, the wall clock in realtime
         let now_ns = |k: u64| match time_mode {
@@ -363,7 +409,7 @@ fn run() -> Result<(), String> {
         }
         let mut current = sample(&mut plant, &names, stamp_of(0));
         let mut published_at = Instant::now();
-        outputs.publish(&current)?;
+        stats.published(outputs.publish(&current));
         let mut answered = false;
         let mut last_command_age_s = f64::NAN;
         loop {
@@ -403,9 +449,9 @@ fn run() -> Result<(), String> {
                     Err(err) => { stats.undecodable += 1; stats.last_error = format!("estop: {err:?}"); }
                 },
                 _ = tokio::time::sleep(republish), if time_mode == TimeMode::Lockstep => {
-                    outputs.publish(&current)?;
+                    stats.published(outputs.publish(&current));
                 }
-                _ = tick.tick(), if time_mode == TimeMode::Realtime => {
+                Some(()) = async { match ticks.as_mut() { Some(t) => t.recv().await, None => std::future::pending().await } } => {
                     if !answered && period_index > 0 {
                         stats.missed_periods += 1;
                     }
@@ -423,7 +469,7 @@ fn run() -> Result<(), String> {
                 current = sample(&mut plant, &names, stamp_of(period_index));
                 published_at = Instant::now();
                 answered = false;
-                outputs.publish(&current)?;
+                stats.published(outputs.publish(&current));
             }
 
             while let Ok(change) = changes.try_recv() {
@@ -452,11 +498,14 @@ fn run() -> Result<(), String> {
                 match (fresh, guard.reset()) {
                     (Ok(fresh), Ok(())) => {
                         plant = fresh;
-                        life.take(now_ns(period_index), limbact_msgs::lifecycle_msgs::Transition::TRANSITION_DEACTIVATE, "deactivate", if life.shared.get() == lifecycle::UNCONFIGURED { lifecycle::UNCONFIGURED } else { lifecycle::INACTIVE });
+                        // the guard is disarmed by the reset: an active node says so
+                        if life.shared.get() == lifecycle::ACTIVE {
+                            life.take(now_ns(period_index), limbact_msgs::lifecycle_msgs::Transition::TRANSITION_DEACTIVATE, "deactivate", lifecycle::INACTIVE);
+                        }
                         let armed = if autostart { life.arm(&mut guard, now_ns(period_index)) } else { Ok(()) };
                         // the stamp of the current period stays: time never runs backwards
                         current = sample(&mut plant, &names, current.stamp);
-                        outputs.publish(&current)?;
+                        stats.published(outputs.publish(&current));
                         let what = format!("reset: {:?} mechanics, load {:?}, {}", plant.params().mechanics, plant.params().load, lifecycle::state_label(life.shared.get()));
                         logger.info(&what);
                         match armed {
@@ -497,6 +546,7 @@ fn run() -> Result<(), String> {
                     .value("pressure_limit_hits", c.pressure_limit_hits)
                     .value("faults", c.faults)
                     .value("loop_overruns", stats.missed_periods)
+                    .value("publish_errors", stats.publish_errors)
                     .value("latency_p50_us", format!("{:.1}", percentile(&lat, 0.5)))
                     .value("latency_p99_us", format!("{:.1}", percentile(&lat, 0.99)))
                     .value("latency_max_us", format!("{:.1}", lat.last().copied().unwrap_or(f64::NAN)))
