@@ -48,6 +48,8 @@ pub struct Probe {
     torque_reference: Publisher<TorqueReference>,
     position_reference: Publisher<PositionReference>,
     last_stamp: Option<Time>,
+    valve_seen: BTreeMap<u64, f64>,
+    hydraulic_seen: BTreeMap<u64, HydraulicState>,
 }
 
 fn ns_of(t: &Time) -> u64 {
@@ -89,6 +91,8 @@ impl Probe {
             ns: ns.to_string(),
             node,
             last_stamp: None,
+            valve_seen: BTreeMap::new(),
+            hydraulic_seen: BTreeMap::new(),
         }
     }
 
@@ -129,15 +133,30 @@ impl Probe {
     ) -> Recording {
         let start = Instant::now();
         let mut rec = Recording::default();
-        let mut valve: BTreeMap<u64, f64> = BTreeMap::new();
-        let mut hydraulic: BTreeMap<u64, HydraulicState> = BTreeMap::new();
+        // kept across calls: a sample taken at the end of the previous call belongs to the next
+        let mut valve = std::mem::take(&mut self.valve_seen);
+        let mut hydraulic = std::mem::take(&mut self.hydraulic_seen);
         let mut current: Option<(Time, Reference)> = None;
         loop {
-            assert!(
-                start.elapsed() < timeout,
-                "lockstep drive stalled after {} of {periods} periods",
-                rec.stamps.len()
-            );
+            if start.elapsed() >= timeout {
+                let missing: Vec<String> = rec
+                    .stamps
+                    .iter()
+                    .filter(|s| {
+                        !valve.contains_key(&ns_of(s)) || !hydraulic.contains_key(&ns_of(s))
+                    })
+                    .map(|s| {
+                        format!(
+                            "{}.{:09} (valve {}, hydraulic {})",
+                            s.sec,
+                            s.nanosec,
+                            valve.contains_key(&ns_of(s)),
+                            hydraulic.contains_key(&ns_of(s))
+                        )
+                    })
+                    .collect();
+                panic!("lockstep drive stalled after {} of {periods} periods; periods without a recorded command or state: {missing:?}", rec.stamps.len());
+            }
             let mut idle = true;
             while let Ok(Some((js, _))) = self.joints.take() {
                 idle = false;
@@ -186,6 +205,10 @@ impl Probe {
             .iter()
             .map(|s| hydraulic[&ns_of(s)].clone())
             .collect();
+        // what already arrived for later periods waits for the next call
+        let after = rec.stamps.last().map_or(0, |s| ns_of(s) + 1);
+        self.valve_seen = valve.split_off(&after);
+        self.hydraulic_seen = hydraulic.split_off(&after);
         rec
     }
 

@@ -11,6 +11,13 @@ use std::time::Duration;
 
 const DRIVE_TIMEOUT: Duration = Duration::from_secs(120);
 
+/// One graph at a time: on a 2-core machine several graphs at once starve each other.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn reference_setup() -> Setup {
     let files: Vec<_> = [
         "plant_sim.yaml",
@@ -128,6 +135,7 @@ fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
 
 #[test]
 fn lockstep_mb_torque_step_equals_the_in_process_loop_bit_for_bit() {
+    let _serial = serial();
     if isolate("lockstep_mb_torque_step_equals_the_in_process_loop_bit_for_bit") {
         torque_step_matches_in_process("rigid", "mb");
     }
@@ -135,6 +143,7 @@ fn lockstep_mb_torque_step_equals_the_in_process_loop_bit_for_bit() {
 
 #[test]
 fn lockstep_seha_torque_step_equals_the_in_process_loop_bit_for_bit() {
+    let _serial = serial();
     if isolate("lockstep_seha_torque_step_equals_the_in_process_loop_bit_for_bit") {
         torque_step_matches_in_process("seha", "seha_pi");
     }
@@ -142,6 +151,7 @@ fn lockstep_seha_torque_step_equals_the_in_process_loop_bit_for_bit() {
 
 #[test]
 fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
+    let _serial = serial();
     if !isolate("lockstep_mb_position_step_settles_and_equals_the_in_process_loop") {
         return;
     }
@@ -244,6 +254,7 @@ fn gain_in_use(probe: &Probe) -> f64 {
 
 #[test]
 fn a_live_gain_change_acts_at_the_next_sample_and_a_bad_one_changes_nothing() {
+    let _serial = serial();
     if !isolate("a_live_gain_change_acts_at_the_next_sample_and_a_bad_one_changes_nothing") {
         return;
     }
@@ -289,6 +300,7 @@ fn a_live_gain_change_acts_at_the_next_sample_and_a_bad_one_changes_nothing() {
 
 #[test]
 fn after_a_reset_the_same_lockstep_run_gives_the_same_numbers() {
+    let _serial = serial();
     if !isolate("after_a_reset_the_same_lockstep_run_gives_the_same_numbers") {
         return;
     }
@@ -322,6 +334,7 @@ fn after_a_reset_the_same_lockstep_run_gives_the_same_numbers() {
 
 #[test]
 fn two_joints_in_one_graph_run_side_by_side_without_crosstalk() {
+    let _serial = serial();
     if !isolate("two_joints_in_one_graph_run_side_by_side_without_crosstalk") {
         return;
     }
@@ -410,6 +423,7 @@ fn two_joints_in_one_graph_run_side_by_side_without_crosstalk() {
 
 #[test]
 fn the_mbff_controller_beyond_the_paper_runs_on_the_graph_and_meets_the_rise_target() {
+    let _serial = serial();
     if !isolate("the_mbff_controller_beyond_the_paper_runs_on_the_graph_and_meets_the_rise_target")
     {
         return;
