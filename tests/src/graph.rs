@@ -65,6 +65,23 @@ impl Graph {
         self
     }
 
+    /// Starts a node with its parameter file from `params/` (`<exe>.yaml`), in namespace `ns`, with
+    /// `-p name:=value` overrides: the usual way the tests bring up a node.
+    pub fn start_node(&mut self, exe: &str, ns: &str, overrides: &[(&str, &str)]) -> &mut Self {
+        let mut args = vec![
+            "--params-file".to_string(),
+            params_file(&format!("{exe}.yaml")),
+            "-r".into(),
+            format!("__ns:={ns}"),
+        ];
+        for (k, v) in overrides {
+            args.push("-p".into());
+            args.push(format!("{k}:={v}"));
+        }
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        self.start(exe, &refs)
+    }
+
     /// Kills one process (by start order), e.g. to test a controller crash.
     pub fn kill(&mut self, index: usize) {
         let (_, child, _) = &mut self.children[index];

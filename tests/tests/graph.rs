@@ -87,30 +87,12 @@ fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
     let ns = "/t";
     let mut graph = Graph::new(mode);
     graph
-        .start(
+        .start_node(
             "plant_sim",
-            &[
-                "--params-file",
-                &params_file("plant_sim.yaml"),
-                "-r",
-                &format!("__ns:={ns}"),
-                "-p",
-                &format!("mechanics:={mechanics}"),
-                "-p",
-                "load:=blocked",
-            ],
+            ns,
+            &[("mechanics", mechanics), ("load", "blocked")],
         )
-        .start(
-            "torque_controller",
-            &[
-                "--params-file",
-                &params_file("torque_controller.yaml"),
-                "-r",
-                &format!("__ns:={ns}"),
-                "-p",
-                &format!("mode:={mode}"),
-            ],
-        );
+        .start_node("torque_controller", ns, &[("mode", mode)]);
     let mut probe = Probe::new(ns);
     probe.wait_for_plant(Duration::from_secs(30));
     let periods = 300;
@@ -158,41 +140,13 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
     let ns = "/t";
     let mut graph = Graph::new("pos");
     graph
-        .start(
+        .start_node(
             "plant_sim",
-            &[
-                "--params-file",
-                &params_file("plant_sim.yaml"),
-                "-r",
-                "__ns:=/t",
-                "-p",
-                "mechanics:=rigid",
-                "-p",
-                "load:=free",
-            ],
+            "/t",
+            &[("mechanics", "rigid"), ("load", "free")],
         )
-        .start(
-            "torque_controller",
-            &[
-                "--params-file",
-                &params_file("torque_controller.yaml"),
-                "-r",
-                "__ns:=/t",
-                "-p",
-                "mode:=mb",
-            ],
-        )
-        .start(
-            "position_controller",
-            &[
-                "--params-file",
-                &params_file("position_controller.yaml"),
-                "-r",
-                "__ns:=/t",
-                "-p",
-                "mode:=mb_cascade",
-            ],
-        );
+        .start_node("torque_controller", "/t", &[("mode", "mb")])
+        .start_node("position_controller", "/t", &[("mode", "mb_cascade")]);
     let mut probe = Probe::new(ns);
     probe.wait_for_plant(Duration::from_secs(30));
     // a fresh reference near the current state first: the controllers arm on it (docs/decisions/0007)
@@ -216,31 +170,13 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
     );
 }
 
-fn seha_graph(graph: &mut Graph, ns: &str, extra_plant: &[&str]) {
-    let ns_arg = format!("__ns:={ns}");
-    let pf = params_file("plant_sim.yaml");
-    let mut plant = vec![
-        "--params-file",
-        &pf,
-        "-r",
-        &ns_arg,
-        "-p",
-        "mechanics:=seha",
-        "-p",
-        "load:=blocked",
-    ];
+fn seha_graph(graph: &mut Graph, ns: &str, extra_plant: &[(&str, &str)]) {
+    let mut plant = vec![("mechanics", "seha"), ("load", "blocked")];
     plant.extend_from_slice(extra_plant);
-    graph.start("plant_sim", &plant);
-    graph.start(
+    graph.start_node("plant_sim", ns, &plant).start_node(
         "torque_controller",
-        &[
-            "--params-file",
-            &params_file("torque_controller.yaml"),
-            "-r",
-            &ns_arg,
-            "-p",
-            "mode:=seha_pi",
-        ],
+        ns,
+        &[("mode", "seha_pi")],
     );
 }
 
@@ -341,35 +277,13 @@ fn two_joints_in_one_graph_run_side_by_side_without_crosstalk() {
     let mut graph = Graph::new("two");
     // the elbow: MB on the rigid actuator; the shoulder: SEHA with a higher supply pressure
     graph
-        .start(
+        .start_node(
             "plant_sim",
-            &[
-                "--params-file",
-                &params_file("plant_sim.yaml"),
-                "-r",
-                "__ns:=/elbow",
-                "-p",
-                "mechanics:=rigid",
-                "-p",
-                "load:=blocked",
-            ],
+            "/elbow",
+            &[("mechanics", "rigid"), ("load", "blocked")],
         )
-        .start(
-            "torque_controller",
-            &[
-                "--params-file",
-                &params_file("torque_controller.yaml"),
-                "-r",
-                "__ns:=/elbow",
-                "-p",
-                "mode:=mb",
-            ],
-        );
-    seha_graph(
-        &mut graph,
-        "/shoulder",
-        &["-p", "supply_pressure_pa:=1.0e7"],
-    );
+        .start_node("torque_controller", "/elbow", &[("mode", "mb")]);
+    seha_graph(&mut graph, "/shoulder", &[("supply_pressure_pa", "1.0e7")]);
     let mut elbow = Probe::new("/elbow");
     let mut shoulder = Probe::new("/shoulder");
     elbow.wait_for_plant(Duration::from_secs(30));
@@ -430,41 +344,13 @@ fn the_mbff_controller_beyond_the_paper_runs_on_the_graph_and_meets_the_rise_tar
     }
     let mut graph = Graph::new("mbff");
     graph
-        .start(
+        .start_node(
             "plant_sim",
-            &[
-                "--params-file",
-                &params_file("plant_sim.yaml"),
-                "-r",
-                "__ns:=/t",
-                "-p",
-                "mechanics:=rigid",
-                "-p",
-                "load:=free",
-            ],
+            "/t",
+            &[("mechanics", "rigid"), ("load", "free")],
         )
-        .start(
-            "torque_controller",
-            &[
-                "--params-file",
-                &params_file("torque_controller.yaml"),
-                "-r",
-                "__ns:=/t",
-                "-p",
-                "mode:=mb_feedforward",
-            ],
-        )
-        .start(
-            "position_controller",
-            &[
-                "--params-file",
-                &params_file("position_controller.yaml"),
-                "-r",
-                "__ns:=/t",
-                "-p",
-                "mode:=mb_trajectory",
-            ],
-        );
+        .start_node("torque_controller", "/t", &[("mode", "mb_feedforward")])
+        .start_node("position_controller", "/t", &[("mode", "mb_trajectory")]);
     let mut probe = Probe::new("/t");
     probe.wait_for_plant(Duration::from_secs(30));
     let step_at = 5;
