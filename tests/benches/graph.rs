@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo build --release --workspace            # the node executables, started from target/release
-//! cargo bench -p limbact_system_tests --bench graph [-- --quick] [-- --realtime-secs 60 --memory-secs 600 --parts 1,2,3,4]
+//! cargo bench -p limbact_system_tests --bench graph [-- --quick] [-- --realtime-secs 60 --memory-secs 600 --parts 1,2,3,4,5]
 //! ```
 //!
 //! 0. baseline: a bare ros2-client ping-pong (this program re-executed as the pong peer), 2-joint
@@ -17,8 +17,12 @@
 //!    probe's receipt of the command, every sample);
 //! 3. lockstep rate with 1, 2 and 4 joints (/j0../j3) running at the same time;
 //! 4. VmHWM / VmRSS (/proc/<pid>/status) of each node over a realtime run of the full cascade;
-//! 5. (issue 6) the realtime latency again, without and with 10 extra subscribers on every topic
-//!    (in a participant of their own), side by side.
+//! 5. (issue 6) the realtime latency again, without and with 10 extra subscribers on every topic,
+//!    side by side: 10 subscriptions per topic in one observer participant, and 10 observer
+//!    participants with one subscription per topic each (like 10 `ros2 topic echo` processes), in
+//!    a process of their own on the normal scheduler, QoS adapted to the publishers as
+//!    `ros2 topic echo` does; with the nodes and the probe at `thread_priority` 50 (the default)
+//!    and, for comparison, 0.
 //!
 //! Every DDS participant runs inside a loopback-only network namespace that this program creates
 //! (`limbact_system_tests::isolate_process`), with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
@@ -26,7 +30,8 @@
 //! seconds per part), `--realtime-secs` / `LIMBACT_BENCH_REALTIME_S` (default 60),
 //! `--memory-secs` / `LIMBACT_BENCH_MEMORY_S` (60), `--lockstep-secs` / `LIMBACT_BENCH_LOCKSTEP_S`
 //! (20), `--scaling-secs` / `LIMBACT_BENCH_SCALING_S` (10), `--pingpong-secs` /
-//! `LIMBACT_BENCH_PINGPONG_S` (10), `--parts` / `LIMBACT_BENCH_PARTS` (`1,2,3,4`).
+//! `LIMBACT_BENCH_PINGPONG_S` (10), `--parts` / `LIMBACT_BENCH_PARTS` (`1,2,3,4,5`), `--repeats` /
+//! `LIMBACT_BENCH_REPEATS` (part 5: independent graph starts per figure, 5; 1 in quick mode).
 
 use limbact_graph::stamps::{ns_from_time, time_from_ns};
 use limbact_graph::topics;
@@ -50,9 +55,21 @@ use std::sync::{Arc, Barrier};
 use std::time::{Duration, Instant};
 
 const ROLE: &str = "LIMBACT_BENCH_ROLE";
+/// Part 5: how many extra subscribers on every topic (issue 6).
+const EXTRA_SUBSCRIBERS: usize = 10;
+use limbact_graph::realtime::DEFAULT_PRIORITY;
 const PERIOD_S: f64 = 1.0e-3;
 
 pub fn main() -> ExitCode {
+    if std::env::var(ROLE).as_deref() == Ok("observers") {
+        return match observers_main() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("observers: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     if std::env::var(ROLE).as_deref() == Ok("pong") {
         return match pong_main() {
             Ok(()) => ExitCode::SUCCESS,
@@ -100,6 +117,9 @@ struct Config {
     memory: Duration,
     warmup: Duration,
     parts: Vec<u32>,
+    /// part 5: independent graph starts per figure (the send order of a writer's subscribers is
+    /// random per start, so one start is one sample)
+    repeats: usize,
 }
 
 impl Config {
@@ -115,14 +135,14 @@ impl Config {
             match a.as_str() {
                 "--quick" => quick = true,
                 "--realtime-secs" | "--memory-secs" | "--lockstep-secs" | "--scaling-secs"
-                | "--pingpong-secs" | "--parts" => {
+                | "--pingpong-secs" | "--parts" | "--repeats" => {
                     let v = it.next().ok_or_else(|| format!("{a} needs a value"))?;
                     named.push((a, v));
                 }
                 "--help" | "-h" => {
                     return Err("options: --quick --realtime-secs S --memory-secs S --lockstep-secs S \
-                         --scaling-secs S --pingpong-secs S --parts 1,2,3,4 (or LIMBACT_BENCH_QUICK, \
-                         LIMBACT_BENCH_REALTIME_S, _MEMORY_S, _LOCKSTEP_S, _SCALING_S, _PINGPONG_S, _PARTS)"
+                         --scaling-secs S --pingpong-secs S --parts 1,2,3,4,5 --repeats N (or LIMBACT_BENCH_QUICK, \
+                         LIMBACT_BENCH_REALTIME_S, _MEMORY_S, _LOCKSTEP_S, _SCALING_S, _PINGPONG_S, _PARTS, _REPEATS)"
                         .into())
                 }
                 other => return Err(format!("unknown argument '{other}' (try --help)")),
@@ -171,6 +191,14 @@ impl Config {
             memory: secs("--memory-secs", "LIMBACT_BENCH_MEMORY_S", 60.0, 3.0)?,
             warmup: Duration::from_secs_f64(if quick { 1.0 } else { 3.0 }),
             parts,
+            repeats: match get("--repeats", "LIMBACT_BENCH_REPEATS") {
+                Some(v) => v
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|n| (1..=50).contains(n))
+                    .ok_or_else(|| format!("--repeats / LIMBACT_BENCH_REPEATS: '{v}' is not 1 to 50"))?,
+                None => if quick { 1 } else { 5 },
+            },
         })
     }
 }
@@ -204,6 +232,12 @@ fn stats(samples: &[f64]) -> Stats {
         p99: q(0.99),
         max: *s.last().unwrap(),
     }
+}
+
+/// The plant's own loop latency over a run: the median of its 1-s windows' p99.
+fn plant_p99(run: &RealtimeRun) -> f64 {
+    let p99s: Vec<f64> = run.windows.iter().map(|w| w.p99).filter(|x| x.is_finite()).collect();
+    median(&p99s)
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -506,9 +540,10 @@ fn probe_node(ns: &str, name: &str) -> Result<RosNode, String> {
     RosNode::new(name, "/", ParamSpecSet::new(), args, env).map_err(|e| e.to_string())
 }
 
-fn start_graph(graph: &mut Graph, ns: &str, time_mode: &str, cascade: bool) {
+fn start_graph(graph: &mut Graph, ns: &str, time_mode: &str, cascade: bool, priority: i64) {
     let ns_arg = format!("__ns:={ns}");
     let tm = format!("time_mode:={time_mode}");
+    let prio = format!("thread_priority:={priority}");
     let period = format!("period_s:={PERIOD_S}");
     let load = if cascade {
         "load:=free"
@@ -527,6 +562,8 @@ fn start_graph(graph: &mut Graph, ns: &str, time_mode: &str, cascade: bool) {
             "-p",
             &period,
             "-p",
+            &prio,
+            "-p",
             "mechanics:=rigid",
             "-p",
             load,
@@ -544,6 +581,8 @@ fn start_graph(graph: &mut Graph, ns: &str, time_mode: &str, cascade: bool) {
             "-p",
             &period,
             "-p",
+            &prio,
+            "-p",
             "mode:=mb",
         ],
     );
@@ -559,6 +598,8 @@ fn start_graph(graph: &mut Graph, ns: &str, time_mode: &str, cascade: bool) {
                 &tm,
                 "-p",
                 &period,
+                "-p",
+                &prio,
                 "-p",
                 "mode:=mb_cascade",
             ],
@@ -685,7 +726,7 @@ fn lockstep_joints(
     let mut graph = Graph::new(&format!("lockstep{n}"));
     let names: Vec<String> = (0..n).map(|i| format!("/j{i}")).collect();
     for ns in &names {
-        start_graph(&mut graph, ns, "lockstep", true);
+        start_graph(&mut graph, ns, "lockstep", true, 0);
     }
     let barrier = Arc::new(Barrier::new(n));
     let handles: Vec<_> = names
@@ -825,6 +866,7 @@ struct PlantDiag {
     dropped: u64,
     faults: u64,
     lifecycle: String,
+    scheduling: String,
     p50: f64,
     p99: f64,
     max: f64,
@@ -849,6 +891,7 @@ fn plant_diag(msg: &DiagnosticArray) -> Option<PlantDiag> {
         dropped: u("dropped_commands"),
         faults: u("faults"),
         lifecycle: get("lifecycle_state"),
+        scheduling: get("scheduling"),
         p50: f("latency_p50_us"),
         p99: f("latency_p99_us"),
         max: f("latency_max_us"),
@@ -873,6 +916,9 @@ struct RealtimeRun {
     tick_gaps_p01: f64,
     commands_seen: u64,
     memory: Vec<MemoryTrace>,
+    /// samples per second per observer of each topic (empty without observers)
+    observer_rates: Vec<(String, f64)>,
+    probe_scheduling: String,
 }
 
 impl RealtimeRun {
@@ -888,134 +934,265 @@ impl RealtimeRun {
     }
 }
 
-/// `n` extra subscribers on every topic of a realtime graph (issue 6: the loop's latency must not
-/// care), in a participant of their own, drained by a thread until dropped.
-struct ExtraSubscribers {
-    stop: Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<u64>>,
+/// How the extra subscribers of part 5 are spread: `participants` observer participants with
+/// `readers` subscriptions per topic each.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    participants: usize,
+    readers: usize,
 }
 
-impl ExtraSubscribers {
-    fn start(ns: &str, n: usize) -> Result<Self, String> {
-        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-        if n == 0 {
-            return Ok(Self { stop, thread: None });
+impl Layout {
+    const NONE: Layout = Layout { participants: 0, readers: 0 };
+    fn subscribers(self) -> usize {
+        self.participants * self.readers
+    }
+}
+
+/// The topics every observer subscribes to, with the QoS `ros2 topic echo` would pick for each
+/// (it adapts to the publishers: best effort on the realtime streams, reliable where they offer
+/// it, transient local for `/rosout`).
+const OBSERVED: &[(&str, TopicQos)] = &[
+    (topics::JOINT_STATES, TopicQos::MonitorSubscription),
+    (topics::CHAMBER_A_PRESSURE, TopicQos::MonitorSubscription),
+    (topics::CHAMBER_B_PRESSURE, TopicQos::MonitorSubscription),
+    (topics::SUPPLY_PRESSURE, TopicQos::MonitorSubscription),
+    (topics::HYDRAULIC_STATE, TopicQos::MonitorSubscription),
+    (topics::VALVE_COMMAND, TopicQos::MonitorSubscription),
+    (topics::TORQUE_REFERENCE, TopicQos::MonitorSubscription),
+    (topics::POSITION_REFERENCE, TopicQos::MonitorSubscription),
+    ("torque_controller/state", TopicQos::MonitorSubscription),
+    ("plant_sim/transition_event", TopicQos::Events),
+    ("/diagnostics", TopicQos::RecorderSubscription),
+    ("/rosout", TopicQos::Rosout),
+    ("/parameter_events", TopicQos::ParameterEvents),
+];
+
+/// One observer: a node (participant) of its own with `readers` subscriptions on every
+/// [`OBSERVED`] topic; its drains take what arrived, one per (topic, reader).
+struct Observer {
+    _node: RosNode,
+    drains: Vec<Box<dyn FnMut() -> u64>>,
+}
+
+impl Observer {
+    /// `insist_reliable`: ask for reliable on the streams too, as a recorder that will not adapt
+    /// (such a reader does not match a realtime stream, decision 0008).
+    fn new(ns: &str, name: &str, readers: usize, insist_reliable: bool) -> Result<Self, String> {
+        use limbact_msgs::diagnostic_msgs::DiagnosticArray as Diag;
+        use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState};
+        use limbact_msgs::lifecycle_msgs::TransitionEvent;
+        use limbact_msgs::rcl_interfaces::{Log, ParameterEvent};
+        use limbact_msgs::sensor_msgs::FluidPressure;
+        fn drain<M: RosMessage + 'static>(
+            node: &mut RosNode,
+            topic: &str,
+            qos: TopicQos,
+        ) -> Result<Box<dyn FnMut() -> u64>, String> {
+            let sub: Subscription<M> = node
+                .subscription(topic, qos)
+                .map_err(|e| format!("{topic}: {e}"))?;
+            Ok(Box::new(move || {
+                let mut k = 0;
+                while let Ok(Some(_)) = sub.take() {
+                    k += 1;
+                }
+                k
+            }))
         }
-        let ns = ns.to_string();
-        let flag = stop.clone();
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
-        let thread = std::thread::spawn(move || {
-            let setup = || -> Result<(RosNode, Vec<Box<dyn FnMut() -> u64>>), String> {
-                let mut node = probe_node(&ns, "bench_extra_subscribers")?;
-                let mut drains: Vec<Box<dyn FnMut() -> u64>> = Vec::new();
-                fn drain<M: RosMessage>(
-                    node: &mut RosNode,
-                    topic: &str,
-                ) -> Result<Box<dyn FnMut() -> u64>, String> {
-                    let sub: Subscription<M> = node
-                        .subscription(topic, TopicQos::RecorderSubscription)
-                        .map_err(|e| e.to_string())?;
-                    Ok(Box::new(move || {
-                        let mut k = 0;
-                        while let Ok(Some(_)) = sub.take() {
-                            k += 1;
-                        }
-                        k
-                    }))
-                }
-                for _ in 0..n {
-                    drains.push(drain::<JointState>(&mut node, topics::JOINT_STATES)?);
-                    drains.push(drain::<limbact_msgs::sensor_msgs::FluidPressure>(
-                        &mut node,
-                        topics::CHAMBER_A_PRESSURE,
-                    )?);
-                    drains.push(drain::<limbact_msgs::sensor_msgs::FluidPressure>(
-                        &mut node,
-                        topics::CHAMBER_B_PRESSURE,
-                    )?);
-                    drains.push(drain::<limbact_msgs::sensor_msgs::FluidPressure>(
-                        &mut node,
-                        topics::SUPPLY_PRESSURE,
-                    )?);
-                    drains.push(drain::<limbact_msgs::limbact_interfaces::HydraulicState>(
-                        &mut node,
-                        topics::HYDRAULIC_STATE,
-                    )?);
-                    drains.push(drain::<ValveCommand>(&mut node, topics::VALVE_COMMAND)?);
-                    drains.push(drain::<TorqueReference>(
-                        &mut node,
-                        topics::TORQUE_REFERENCE,
-                    )?);
-                    drains.push(drain::<PositionReference>(
-                        &mut node,
-                        topics::POSITION_REFERENCE,
-                    )?);
-                    drains.push(drain::<limbact_msgs::limbact_interfaces::ControllerState>(
-                        &mut node,
-                        "torque_controller/state",
-                    )?);
-                    drains.push(drain::<DiagnosticArray>(&mut node, "/diagnostics")?);
-                }
-                Ok((node, drains))
+        let mut node = probe_node(ns, name)?;
+        let mut drains = Vec::new();
+        for (topic, qos) in OBSERVED.iter().flat_map(|t| std::iter::repeat_n(t, readers)) {
+            let n = &mut node;
+            let qos = &match qos {
+                TopicQos::MonitorSubscription if insist_reliable => TopicQos::RecorderSubscription,
+                q => *q,
             };
-            let (_node, mut drains) = match setup() {
-                Ok(x) => {
-                    let _ = ready_tx.send(Ok(()));
-                    x
+            drains.push(match *topic {
+                topics::JOINT_STATES => drain::<JointState>(n, topic, *qos)?,
+                topics::CHAMBER_A_PRESSURE | topics::CHAMBER_B_PRESSURE | topics::SUPPLY_PRESSURE => {
+                    drain::<FluidPressure>(n, topic, *qos)?
                 }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e));
-                    return 0;
-                }
-            };
-            let mut taken = 0;
-            while !flag.load(std::sync::atomic::Ordering::Relaxed) {
-                for d in drains.iter_mut() {
-                    taken += d();
-                }
-                std::thread::sleep(Duration::from_millis(1));
-            }
-            taken
-        });
-        ready_rx.recv().map_err(|e| e.to_string())??;
+                topics::HYDRAULIC_STATE => drain::<HydraulicState>(n, topic, *qos)?,
+                topics::VALVE_COMMAND => drain::<ValveCommand>(n, topic, *qos)?,
+                topics::TORQUE_REFERENCE => drain::<TorqueReference>(n, topic, *qos)?,
+                topics::POSITION_REFERENCE => drain::<PositionReference>(n, topic, *qos)?,
+                "torque_controller/state" => drain::<ControllerState>(n, topic, *qos)?,
+                "plant_sim/transition_event" => drain::<TransitionEvent>(n, topic, *qos)?,
+                "/diagnostics" => drain::<Diag>(n, topic, *qos)?,
+                "/rosout" => drain::<Log>(n, topic, *qos)?,
+                "/parameter_events" => drain::<ParameterEvent>(n, topic, *qos)?,
+                other => return Err(format!("no message type for {other}")),
+            });
+        }
         Ok(Self {
-            stop,
-            thread: Some(thread),
+            _node: node,
+            drains,
         })
     }
 }
 
-impl Drop for ExtraSubscribers {
-    fn drop(&mut self) {
-        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
+/// The observers' process (this program re-executed with `LIMBACT_BENCH_ROLE=observers`): `n`
+/// observers (`LIMBACT_BENCH_OBSERVERS`), each in a thread and a participant of its own, like `n`
+/// separate `ros2 topic echo` processes, with `LIMBACT_BENCH_READERS` subscriptions per topic
+/// each, on the normal scheduler; `LIMBACT_BENCH_OBSERVER_QOS=reliable` makes them insist on
+/// reliable (the safety tests suspend such observers to show they cannot stall the loop). Prints `ready` once every subscription exists, then every
+/// second `taken` and the samples taken so far per topic, summed over the observers.
+fn observers_main() -> Result<(), String> {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let n: usize = std::env::var("LIMBACT_BENCH_OBSERVERS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .ok_or("LIMBACT_BENCH_OBSERVERS: a count is needed")?;
+    let readers: usize = std::env::var("LIMBACT_BENCH_READERS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    let ns = std::env::var("LIMBACT_BENCH_NS").map_err(|_| "LIMBACT_BENCH_NS is needed")?;
+    let insist_reliable = match std::env::var("LIMBACT_BENCH_OBSERVER_QOS").as_deref() {
+        Ok("reliable") => true,
+        Ok("adapted") | Err(_) => false,
+        Ok(other) => return Err(format!("LIMBACT_BENCH_OBSERVER_QOS='{other}': adapted or reliable")),
+    };
+    let counts: Arc<Vec<AtomicU64>> = Arc::new(OBSERVED.iter().map(|_| AtomicU64::new(0)).collect());
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
+    for i in 0..n {
+        let (ns, counts, ready) = (ns.clone(), counts.clone(), ready_tx.clone());
+        std::thread::spawn(move || {
+            let mut observer = match Observer::new(&ns, &format!("bench_observer_{i}"), readers, insist_reliable) {
+                Ok(o) => {
+                    let _ = ready.send(Ok(()));
+                    o
+                }
+                Err(e) => {
+                    let _ = ready.send(Err(e));
+                    return;
+                }
+            };
+            loop {
+                for (k, d) in observer.drains.iter_mut().enumerate() {
+                    counts[k / readers].fetch_add(d(), Ordering::Relaxed);
+                }
+                // like an echo that prints: it wakes, takes what arrived, sleeps
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
+    }
+    for _ in 0..n {
+        ready_rx.recv().map_err(|e| e.to_string())??;
+    }
+    let mut out = std::io::stdout();
+    writeln!(out, "ready").map_err(|e| e.to_string())?;
+    loop {
+        std::thread::sleep(Duration::from_secs(1));
+        let line: Vec<String> = OBSERVED
+            .iter()
+            .zip(counts.iter())
+            .map(|((t, _), c)| format!("{t}={}", c.load(Ordering::Relaxed)))
+            .collect();
+        // the parent went away: end
+        if writeln!(out, "taken {}", line.join(" ")).is_err() {
+            return Ok(());
         }
+    }
+}
+
+/// Extra subscribers on every topic of a realtime graph (issue 6: the loop's latency must not
+/// care): the observers' process with `layout` (participants, subscriptions per topic in each),
+/// started before the probe raises its own priority so that it keeps the normal scheduler.
+/// Keeps the newest `taken` line.
+struct ExtraSubscribers {
+    _child: Option<ChildGuard>,
+    started: Instant,
+    last: Arc<std::sync::Mutex<String>>,
+}
+
+impl ExtraSubscribers {
+    fn start(ns: &str, layout: Layout) -> Result<Self, String> {
+        let n = layout.participants;
+        use std::io::BufRead;
+        let last = Arc::new(std::sync::Mutex::new(String::new()));
+        if layout.subscribers() == 0 {
+            return Ok(Self { _child: None, started: Instant::now(), last });
+        }
+        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+        let mut child = Command::new(exe)
+            .env(ROLE, "observers")
+            .env("LIMBACT_BENCH_OBSERVERS", n.to_string())
+            .env("LIMBACT_BENCH_READERS", layout.readers.to_string())
+            .env("LIMBACT_BENCH_NS", ns)
+            .stdout(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("cannot start the observers: {e}"))?;
+        let stdout = child.stdout.take().ok_or("observers: no stdout")?;
+        let child = ChildGuard(child);
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let keep = last.clone();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
+                if line == "ready" {
+                    let _ = ready_tx.send(());
+                } else if let Some(rest) = line.strip_prefix("taken ") {
+                    if let Ok(mut l) = keep.lock() {
+                        *l = rest.to_string();
+                    }
+                }
+            }
+        });
+        ready_rx
+            .recv_timeout(Duration::from_secs(60))
+            .map_err(|_| format!("{n} observers: not ready within 60 s"))?;
+        Ok(Self { _child: Some(child), started: Instant::now(), last })
+    }
+
+    /// Samples per second per subscription of each topic since the start, from the newest
+    /// report.
+    fn rates(&self, layout: Layout) -> Vec<(String, f64)> {
+        let n = layout.participants * layout.readers;
+        let secs = self.started.elapsed().as_secs_f64().max(1e-9);
+        let line = self.last.lock().map(|l| l.clone()).unwrap_or_default();
+        line.split_whitespace()
+            .filter_map(|kv| kv.split_once('='))
+            .filter_map(|(k, v)| v.parse::<f64>().ok().map(|v| (k.to_string(), v / secs / n.max(1) as f64)))
+            .collect()
     }
 }
 
 /// A realtime run: plant_sim at 1 kHz + torque_controller (+ position_controller when `cascade`),
 /// with a constant reference published every 5 ms, and `extra_subscribers` extra subscribers on
-/// every topic.
+/// every topic. The nodes run at `thread_priority` `priority`, and so does this probe (it
+/// measures the loop and must not be the slowest part of it); the observers keep the normal
+/// scheduler.
 fn run_realtime(
     label: &str,
     cascade: bool,
     duration: Duration,
     warmup: Duration,
-    extra_subscribers: usize,
+    extra_subscribers: Layout,
+    priority: i64,
 ) -> Result<RealtimeRun, String> {
     let ns = if cascade { "/rtc" } else { "/rt" };
     let mut graph = Graph::new(label);
-    start_graph(&mut graph, ns, "realtime", cascade);
-    let _extra = ExtraSubscribers::start(ns, extra_subscribers)?;
+    start_graph(&mut graph, ns, "realtime", cascade, priority);
+    let extra = ExtraSubscribers::start(ns, extra_subscribers)?;
     let pids = graph.pids();
     let mut node = probe_node(ns, "bench_probe")?;
+    let probe_scheduling = limbact_graph::realtime::set_process_priority(priority);
+    // back to the normal scheduler when the run ends, however it ends
+    struct NormalAgain;
+    impl Drop for NormalAgain {
+        fn drop(&mut self) {
+            let _ = limbact_graph::realtime::set_process_priority(0);
+        }
+    }
+    let _normal_again = NormalAgain;
     let e = |e: limbact_ros::NodeError| e.to_string();
     let torque_ref: Publisher<TorqueReference> = node
-        .publisher(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+        .publisher(topics::TORQUE_REFERENCE, TopicQos::RealtimePublisher)
         .map_err(e)?;
     let position_ref: Publisher<PositionReference> = node
-        .publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher)
+        .publisher(topics::POSITION_REFERENCE, TopicQos::RealtimePublisher)
         .map_err(e)?;
     let commands: Subscription<ValveCommand> = node
         .subscription(topics::VALVE_COMMAND, TopicQos::ControlSubscription)
@@ -1105,6 +1282,8 @@ fn run_realtime(
                                 run.tick_gaps_p01 = g.get(g.len() / 100).copied().unwrap_or(f64::NAN);
                                 run.probe_late = latencies.iter().filter(|l| **l > PERIOD_S * 1e6).count() as f64
                                     / latencies.len().max(1) as f64;
+                                run.observer_rates = extra.rates(extra_subscribers);
+                                run.probe_scheduling = probe_scheduling.describe();
                                 return Ok(run);
                             }
                         }
@@ -1246,7 +1425,7 @@ fn run(cfg: &Config) -> ExitCode {
             "part 2: realtime 1 kHz, plant + torque controller, {:.0} s",
             cfg.realtime.as_secs_f64()
         ));
-        match run_realtime("realtime", false, cfg.realtime, cfg.warmup, 0) {
+        match run_realtime("realtime", false, cfg.realtime, cfg.warmup, Layout::NONE, DEFAULT_PRIORITY) {
             Ok(r) => {
                 let p50s: Vec<f64> = r
                     .windows
@@ -1403,33 +1582,106 @@ fn run(cfg: &Config) -> ExitCode {
     }
 
     if cfg.parts.contains(&5) {
-        let each = cfg.realtime.min(Duration::from_secs(30));
-        progress(&format!("part 5: realtime latency without and with 10 extra subscribers on every topic, {:.0} s each", each.as_secs_f64()));
-        match (
-            run_realtime("extra-0", false, each, cfg.warmup, 0),
-            run_realtime("extra-10", false, each, cfg.warmup, 10),
-        ) {
-            (Ok(base), Ok(loaded)) => {
-                let change = (loaded.probe.p99 - base.probe.p99) / base.probe.p99 * 100.0;
-                rows.push(row(
-                    "5",
-                    "realtime latency with 10 extra subscribers on every topic (probe p99, issue 6)",
-                    format!("p50 {}, p99 {} ({:+.1} % p99), missed {} of {}", us(loaded.probe.p50), us(loaded.probe.p99), change, loaded.missed(), loaded.periods()),
-                    format!("no extra subscribers, same run: p50 {}, p99 {}, missed {} of {}", us(base.probe.p50), us(base.probe.p99), base.missed(), base.periods()),
-                    "p99 change < 10 %",
-                    verdict(change.abs() < 10.0),
-                ));
+        // the time per run: up to 30 s, and 15 s when repeated
+        let each = cfg.realtime.min(Duration::from_secs(if cfg.repeats > 1 { 15 } else { 30 }));
+        progress(&format!(
+            "part 5: realtime latency without and with {EXTRA_SUBSCRIBERS} extra subscribers on every topic, {:.0} s per run, {} independent starts per figure",
+            each.as_secs_f64(),
+            cfg.repeats
+        ));
+        let in_one = Layout { participants: 1, readers: EXTRA_SUBSCRIBERS };
+        let in_ten = Layout { participants: EXTRA_SUBSCRIBERS, readers: 1 };
+        for (priority, scheduling, layouts) in [
+            (DEFAULT_PRIORITY, format!("SCHED_FIFO {DEFAULT_PRIORITY}, the default"), vec![in_one, in_ten]),
+            (0, "normal scheduler, thread_priority 0".to_string(), vec![in_ten]),
+        ] {
+            let tag = format!("p{priority}");
+            // per repetition: a run without extra subscribers, then one per layout
+            let mut bases: Vec<RealtimeRun> = Vec::new();
+            let mut loaded: Vec<Vec<(f64, RealtimeRun)>> = layouts.iter().map(|_| Vec::new()).collect();
+            let mut failures: Vec<String> = Vec::new();
+            for rep in 0..cfg.repeats {
+                progress(&format!("part 5 ({scheduling}): start {} of {}", rep + 1, cfg.repeats));
+                let base = match run_realtime(&format!("extra-0-{tag}-{rep}"), false, each, cfg.warmup, Layout::NONE, priority) {
+                    Ok(b) => b,
+                    Err(e) => {
+                        eprintln!("{e}");
+                        failures.push(first_line(&e).to_string());
+                        continue;
+                    }
+                };
+                for (i, layout) in layouts.iter().enumerate() {
+                    let label = format!("extra-{}x{}-{tag}-{rep}", layout.participants, layout.readers);
+                    match run_realtime(&label, false, each, cfg.warmup, *layout, priority) {
+                        Ok(l) => {
+                            let change = (l.probe.p99 - base.probe.p99) / base.probe.p99 * 100.0;
+                            loaded[i].push((change, l));
+                        }
+                        Err(e) => {
+                            eprintln!("{e}");
+                            failures.push(first_line(&e).to_string());
+                        }
+                    }
+                }
+                bases.push(base);
             }
-            (Err(e), _) | (_, Err(e)) => {
+            if !failures.is_empty() {
+                rows.push(row("5", format!("realtime latency with extra subscribers ({scheduling})"), format!("failed: {}", failures.join("; ")), "", "", ""));
+            }
+            let med = |v: Vec<f64>| median(&v);
+            let base_p99 = med(bases.iter().map(|b| b.probe.p99).collect());
+            let base_p50 = med(bases.iter().map(|b| b.probe.p50).collect());
+            let base_plant = med(bases.iter().map(plant_p99).collect());
+            let base_missed: u64 = bases.iter().map(|b| b.missed()).sum();
+            let base_periods: u64 = bases.iter().map(|b| b.periods()).sum();
+            let probe_scheduling = bases.first().map(|b| b.probe_scheduling.clone()).unwrap_or_default();
+            for (layout, runs) in layouts.iter().zip(&loaded) {
+                if runs.is_empty() {
+                    continue;
+                }
+                let spread = if layout.participants == 1 {
+                    format!("{} subscriptions per topic in one observer participant", layout.readers)
+                } else {
+                    format!("{} observer participants (like {} `ros2 topic echo` processes), one subscription per topic each", layout.participants, layout.participants)
+                };
+                let changes: Vec<f64> = runs.iter().map(|(c, _)| *c).collect();
+                let change = med(changes.clone());
+                let (lo, hi) = changes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(*c), b.max(*c)));
+                let p99 = med(runs.iter().map(|(_, r)| r.probe.p99).collect());
+                let p50 = med(runs.iter().map(|(_, r)| r.probe.p50).collect());
+                let plant = med(runs.iter().map(|(_, r)| plant_p99(r)).collect());
+                let plant_change = (plant - base_plant) / base_plant * 100.0;
+                let missed: u64 = runs.iter().map(|(_, r)| r.missed()).sum();
+                let periods: u64 = runs.iter().map(|(_, r)| r.periods()).sum();
+                let rate = |topic: &str| {
+                    med(runs.iter().map(|(_, r)| r.observer_rates.iter().find(|(t, _)| t == topic).map_or(0.0, |(_, x)| *x)).collect())
+                };
+                let plant_scheduling = runs.last().map(|(_, r)| r.end.scheduling.clone()).unwrap_or_default();
+                let per_start: Vec<String> = changes.iter().map(|c| format!("{c:+.0}")).collect();
                 rows.push(row(
                     "5",
-                    "realtime latency with 10 extra subscribers",
-                    format!("failed: {}", first_line(&e)),
-                    "",
-                    "",
-                    "",
+                    format!("realtime loop latency with {} extra subscribers on every topic: {spread}; nodes and probe on {scheduling} (issue 6)", layout.subscribers()),
+                    format!(
+                        "probe p50 {}, p99 {}: p99 change {change:+.1} % (median of {} starts; per start {} %); plant's own p99 {} ({plant_change:+.1} %); missed {missed} of {periods}; each subscription took {:.0} joint_states/s, {:.0} valve_command/s, {:.1} /diagnostics/s; plant {plant_scheduling}",
+                        us(p50),
+                        us(p99),
+                        runs.len(),
+                        per_start.join(", "),
+                        us(plant),
+                        rate(topics::JOINT_STATES),
+                        rate(topics::VALVE_COMMAND),
+                        rate("/diagnostics"),
+                    ),
+                    format!(
+                        "no extra subscribers, same starts: probe p50 {}, p99 {} (median of {}); plant's own p99 {}; missed {base_missed} of {base_periods}; probe {probe_scheduling}",
+                        us(base_p50),
+                        us(base_p99),
+                        bases.len(),
+                        us(base_plant),
+                    ),
+                    "p99 change < 10 %",
+                    format!("{} (range {lo:+.0} … {hi:+.0} %)", verdict(change.abs() < 10.0)),
                 ));
-                eprintln!("{e}");
             }
         }
     }
@@ -1439,7 +1691,7 @@ fn run(cfg: &Config) -> ExitCode {
             "part 4: memory over a realtime run of the cascade, {:.0} s",
             cfg.memory.as_secs_f64()
         ));
-        match run_realtime("memory", true, cfg.memory, cfg.warmup, 0) {
+        match run_realtime("memory", true, cfg.memory, cfg.warmup, Layout::NONE, DEFAULT_PRIORITY) {
             Ok(r) => {
                 for t in &r.memory {
                     let (a, b) = (t.first(), t.last());

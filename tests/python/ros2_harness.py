@@ -310,6 +310,7 @@ class RosGraph:
         self._participants: dict[bytes, ParticipantEntitiesInfo] = {}
         self._publications = BuiltinDataReader(self.dp, BuiltinTopicDcpsPublication)
         self._topics: dict[str, set[str]] = {}
+        self._offered: dict[str, dict[bytes, Qos]] = {}
 
     # graph
     def nodes(self):
@@ -324,13 +325,31 @@ class RosGraph:
             name = ep.topic_name
             if name.startswith("rt/"):
                 self._topics.setdefault(name[2:], set()).add(ros_type_of(ep.type_name))
+                self._offered.setdefault(name[2:], {})[bytes(ep.key.bytes)] = ep.qos
         return self._topics
 
+    def offered_qos(self, topic: str) -> list:
+        """The QoS of every publisher of a ROS topic seen so far."""
+        self.topics()
+        return list(self._offered.get(topic, {}).values())
+
+    def adapted_qos(self, topic: str, timeout_s: float = 10.0) -> Qos:
+        """The QoS `ros2 topic echo` picks when none is given: waits for the topic's publishers,
+        then reliable only if every publisher offers it, transient local likewise (ros2cli's
+        choose_qos); best effort / volatile when no publisher is found in time."""
+        offered = wait_until(lambda: self.offered_qos(topic), timeout_s) or []
+        reliable = bool(offered) and all(not isinstance(q[Policy.Reliability], type(Policy.Reliability.BestEffort)) for q in offered)
+        transient = bool(offered) and all(q[Policy.Durability] == Policy.Durability.TransientLocal for q in offered)
+        return qos(reliable, transient, 10)
+
     # topics
-    def echo(self, topic: str, msg_type: type, timeout_s: float = 10.0, reliable: bool = True, count: int = 1) -> list:
-        """Subscribes to a ROS topic and returns the first `count` messages (or fewer on timeout)."""
+    def echo(self, topic: str, msg_type: type, timeout_s: float = 10.0, reliable: Optional[bool] = None, count: int = 1) -> list:
+        """Subscribes to a ROS topic and returns the first `count` messages (or fewer on timeout).
+        `reliable=None` adapts to the publishers as `ros2 topic echo` does; True / False ask for
+        reliable / best effort (`--qos-reliability`)."""
         tp = Topic(self.dp, "rt" + topic, msg_type)
-        reader = DataReader(self.dp, tp, qos=qos(reliable, False, 10))
+        chosen = self.adapted_qos(topic, timeout_s) if reliable is None else qos(reliable, False, 10)
+        reader = DataReader(self.dp, tp, qos=chosen)
         got: list = []
 
         def more():

@@ -12,7 +12,9 @@ import time
 import pytest
 
 from conftest import DOMAIN_ID, REPO
-from ros2_harness import DOUBLE, JointState, ParamClient, double, string, wait_until
+from cyclonedds.core import Policy
+
+from ros2_harness import DOUBLE, DiagnosticArray, JointState, ParamClient, double, string, wait_until
 
 
 def node_binary(name: str) -> pathlib.Path:
@@ -79,6 +81,52 @@ def test_joint_states_are_echoed_with_both_joints(elbow_graph, graph):
     m = msgs[0]
     assert list(m.name) == ["elbow_actuator", "elbow_load"]
     assert len(m.position) == 2 and len(m.velocity) == 2 and len(m.effort) == 2
+
+
+def test_realtime_streams_are_best_effort_and_echo_adapts(elbow_graph, graph):
+    """Decision 0008: in realtime no publisher may wait for a subscriber, so the streams are
+    offered best effort. `ros2 topic echo` (no QoS given) adapts and receives; a reader that
+    insists on reliable does not match, and the plant is not slowed by it."""
+    for topic in ["/elbow/joint_states", "/elbow/chamber_a/pressure", "/elbow/valve_command"]:
+        offered = wait_until(lambda: graph.offered_qos(topic), 15.0)
+        assert offered, f"no publisher of {topic}"
+        assert all(isinstance(q[Policy.Reliability], type(Policy.Reliability.BestEffort)) for q in offered), (topic, offered)
+    assert graph.echo("/elbow/joint_states", JointState, timeout_s=10.0), "the adapted echo receives"
+    assert graph.echo("/elbow/joint_states", JointState, timeout_s=10.0, reliable=False), "sensor-data QoS receives"
+    assert not graph.echo("/elbow/joint_states", JointState, timeout_s=2.0, reliable=True), \
+        "a reliable-only reader cannot match a best-effort stream"
+    # /diagnostics stays reliable: a default echo asks for reliable there
+    offered = wait_until(lambda: graph.offered_qos("/diagnostics"), 15.0)
+    assert offered and all(not isinstance(q[Policy.Reliability], type(Policy.Reliability.BestEffort)) for q in offered)
+
+
+def read_policy(pid: int, tid: int) -> int:
+    """The kernel's scheduling policy of a thread (/proc/PID/task/TID/stat field 41): 0 other, 1 FIFO."""
+    stat = pathlib.Path(f"/proc/{pid}/task/{tid}/stat").read_text()
+    return int(stat.rsplit(")", 1)[1].split()[38])
+
+
+def test_realtime_nodes_report_their_scheduling_and_the_kernel_agrees(elbow_graph, graph):
+    """thread_priority (default 50): every thread of a realtime node at SCHED_FIFO 50, or, where the
+    system refuses, the normal scheduler and the refusal in /diagnostics."""
+    def scheduling():
+        for arr in graph.echo("/diagnostics", DiagnosticArray, timeout_s=3.0, count=4):
+            for st in arr.status:
+                if st.name == "plant_sim: actuator":
+                    values = {kv.key: kv.value for kv in st.values}
+                    if "scheduling" in values:
+                        return values["scheduling"]
+        return None
+    said = wait_until(scheduling, 20.0, period_s=0.1)
+    assert said, "the plant's /diagnostics carry its scheduling"
+    plant = elbow_graph[0]
+    policies = {read_policy(plant.pid, int(t.name)) for t in pathlib.Path(f"/proc/{plant.pid}/task").iterdir()}
+    if said == "SCHED_FIFO 50":
+        assert policies == {1}, f"every plant thread at SCHED_FIFO: {policies}"
+    else:
+        assert said.startswith("SCHED_OTHER (SCHED_FIFO 50 refused: "), said
+        assert policies == {0}, policies
+        print(f"FIGURE realtime scheduling refused here: {said}")
 
 
 def test_a_gain_is_changed_and_a_bad_value_refused(elbow_graph, graph):

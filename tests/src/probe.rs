@@ -1,7 +1,7 @@
 //! The test's own ROS node: drives references period by period, records what the graph publishes,
 //! and calls services the way `ros2 param set` / `ros2 service call` do (Fast-DDS-style requests).
 
-use limbact_graph::topics;
+use limbact_graph::{topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
@@ -41,6 +41,7 @@ pub struct Recording {
 pub struct Probe {
     pub node: RosNode,
     ns: String,
+    time_mode: TimeMode,
     joints: Subscription<JointState>,
     hydraulic: Subscription<HydraulicState>,
     valve: Subscription<ValveCommand>,
@@ -57,13 +58,14 @@ fn ns_of(t: &Time) -> u64 {
 }
 
 impl Probe {
-    /// A probe in namespace `ns` (e.g. `/elbow`), loopback only.
-    pub fn new(ns: &str) -> Self {
-        Self::with_range(ns, DiscoveryRange::Localhost)
+    /// A probe in namespace `ns` (e.g. `/elbow`) of a graph running in `time_mode`, loopback
+    /// only. Its subscriptions and publishers have the QoS of that mode (decision 0008).
+    pub fn new(ns: &str, time_mode: TimeMode) -> Self {
+        Self::with_range(ns, time_mode, DiscoveryRange::Localhost)
     }
 
     /// A probe with another discovery range (only inside the test's own network namespaces).
-    pub fn with_range(ns: &str, discovery_range: DiscoveryRange) -> Self {
+    pub fn with_range(ns: &str, time_mode: TimeMode, discovery_range: DiscoveryRange) -> Self {
         let (args, _) =
             RosArgs::parse(["--ros-args", "-r", &format!("__ns:={ns}")]).expect("probe args");
         let env = DdsEnv {
@@ -72,7 +74,8 @@ impl Probe {
         };
         let mut node =
             RosNode::new("probe", "/", ParamSpecSet::new(), args, env).expect("probe node");
-        let rec = TopicQos::RecorderSubscription;
+        let rec = time_mode.recorder_qos();
+        let out = time_mode.stream_publisher_qos();
         Self {
             joints: node.subscription(topics::JOINT_STATES, rec).expect("sub"),
             hydraulic: node
@@ -83,12 +86,13 @@ impl Probe {
                 .subscription("torque_controller/state", rec)
                 .expect("sub"),
             torque_reference: node
-                .publisher(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+                .publisher(topics::TORQUE_REFERENCE, out)
                 .expect("pub"),
             position_reference: node
-                .publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher)
+                .publisher(topics::POSITION_REFERENCE, out)
                 .expect("pub"),
             ns: ns.to_string(),
+            time_mode,
             node,
             last_stamp: None,
             valve_seen: BTreeMap::new(),
@@ -398,7 +402,7 @@ impl Probe {
     /// Publishes raw valve commands (for fuzzing the plant's input stage).
     pub fn valve_publisher(&mut self) -> Publisher<ValveCommand> {
         self.node
-            .publisher(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
+            .publisher(topics::VALVE_COMMAND, self.time_mode.stream_publisher_qos())
             .expect("valve publisher")
     }
 

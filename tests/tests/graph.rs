@@ -6,6 +6,7 @@ use limbact_experiments::{ClosedLoop, LoopKind, Setup};
 use limbact_hydraulics::{LoadCondition, Mechanics};
 use limbact_system_tests::graph::params_file;
 use limbact_system_tests::probe::{Recording, Reference};
+use limbact_graph::TimeMode;
 use limbact_system_tests::{isolate, Graph, Probe};
 use std::time::Duration;
 
@@ -93,7 +94,7 @@ fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
             &[("mechanics", mechanics), ("load", "blocked")],
         )
         .start_node("torque_controller", ns, &[("mode", mode)]);
-    let mut probe = Probe::new(ns);
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
     probe.wait_for_plant(Duration::from_secs(30));
     let periods = 300;
     let rec = probe.drive(periods, torque_step, DRIVE_TIMEOUT);
@@ -147,7 +148,7 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
         )
         .start_node("torque_controller", "/t", &[("mode", "mb")])
         .start_node("position_controller", "/t", &[("mode", "mb_cascade")]);
-    let mut probe = Probe::new(ns);
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
     probe.wait_for_plant(Duration::from_secs(30));
     // a fresh reference near the current state first: the controllers arm on it (docs/decisions/0007)
     let step = |k: usize| Reference::Position {
@@ -196,7 +197,7 @@ fn a_live_gain_change_acts_at_the_next_sample_and_a_bad_one_changes_nothing() {
     }
     let mut graph = Graph::new("params");
     seha_graph(&mut graph, "/t", &[]);
-    let mut probe = Probe::new("/t");
+    let mut probe = Probe::new("/t", TimeMode::Lockstep);
     probe.wait_for_plant(Duration::from_secs(30));
     probe.drive(50, torque_step, DRIVE_TIMEOUT);
     std::thread::sleep(Duration::from_millis(100));
@@ -242,7 +243,7 @@ fn after_a_reset_the_same_lockstep_run_gives_the_same_numbers() {
     }
     let mut graph = Graph::new("repeat");
     seha_graph(&mut graph, "/t", &[]);
-    let mut probe = Probe::new("/t");
+    let mut probe = Probe::new("/t", TimeMode::Lockstep);
     probe.wait_for_plant(Duration::from_secs(30));
     let first = probe.drive(200, torque_step, DRIVE_TIMEOUT);
     for node in ["/t/plant_sim", "/t/torque_controller"] {
@@ -284,8 +285,8 @@ fn two_joints_in_one_graph_run_side_by_side_without_crosstalk() {
         )
         .start_node("torque_controller", "/elbow", &[("mode", "mb")]);
     seha_graph(&mut graph, "/shoulder", &[("supply_pressure_pa", "1.0e7")]);
-    let mut elbow = Probe::new("/elbow");
-    let mut shoulder = Probe::new("/shoulder");
+    let mut elbow = Probe::new("/elbow", TimeMode::Lockstep);
+    let mut shoulder = Probe::new("/shoulder", TimeMode::Lockstep);
     elbow.wait_for_plant(Duration::from_secs(30));
     shoulder.wait_for_plant(Duration::from_secs(30));
     // interleave the two so that both graphs run at once
@@ -351,7 +352,7 @@ fn the_mbff_controller_beyond_the_paper_runs_on_the_graph_and_meets_the_rise_tar
         )
         .start_node("torque_controller", "/t", &[("mode", "mb_feedforward")])
         .start_node("position_controller", "/t", &[("mode", "mb_trajectory")]);
-    let mut probe = Probe::new("/t");
+    let mut probe = Probe::new("/t", TimeMode::Lockstep);
     probe.wait_for_plant(Duration::from_secs(30));
     let step_at = 5;
     let step = move |k: usize| Reference::Position {

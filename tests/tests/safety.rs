@@ -8,6 +8,7 @@ use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
 use limbact_system_tests::graph::params_file;
 use limbact_system_tests::probe::{DiagnosticsReader, Reference};
+use limbact_graph::TimeMode;
 use limbact_system_tests::{isolate, Graph, Probe};
 use std::time::Duration;
 
@@ -106,7 +107,7 @@ fn a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset() {
         "torque_controller",
         &controller_args("torque_controller.yaml", ns, "realtime", "seha_pi"),
     );
-    let mut probe = Probe::new(ns);
+    let mut probe = Probe::new(ns, TimeMode::Realtime);
     let diag = DiagnosticsReader::new(&mut probe);
     probe.wait_for_plant(Duration::from_secs(30));
     warm_up(&mut probe, |_, js| torque(js.effort[1]));
@@ -206,7 +207,7 @@ fn stopping_the_position_controller_stops_the_torque_loop() {
         "position_controller",
         &controller_args("position_controller.yaml", ns, "realtime", "mb_cascade"),
     );
-    let mut probe = Probe::new(ns);
+    let mut probe = Probe::new(ns, TimeMode::Realtime);
     probe.wait_for_plant(Duration::from_secs(30));
     warm_up(&mut probe, |_, _| {
         Some(Reference::Position { position_rad: 0.0 })
@@ -262,7 +263,7 @@ fn an_e_stop_during_a_50_nm_chirp_is_applied_within_a_period_and_stays_latched()
         "torque_controller",
         &controller_args("torque_controller.yaml", ns, "lockstep", "mb"),
     );
-    let mut probe = Probe::new(ns);
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
     probe.wait_for_plant(Duration::from_secs(30));
     let chirp = limbact_experiments::reference::LinearChirp {
         amplitude: 50.0,
@@ -357,7 +358,7 @@ fn a_thousand_bad_messages_and_a_thousand_bad_parameter_sets_change_nothing() {
         "torque_controller",
         &controller_args("torque_controller.yaml", ns, "lockstep", "seha_pi"),
     );
-    let mut probe = Probe::new(ns);
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
     let diag = DiagnosticsReader::new(&mut probe);
     probe.wait_for_plant(Duration::from_secs(30));
     let valve = probe.valve_publisher();
@@ -483,7 +484,7 @@ fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() 
         "torque_controller",
         &controller_args("torque_controller.yaml", "/t", "realtime", "seha_pi"),
     );
-    let mut probe = Probe::with_range("/t", limbact_ros::env::DiscoveryRange::Subnet);
+    let mut probe = Probe::with_range("/t", TimeMode::Realtime, limbact_ros::env::DiscoveryRange::Subnet);
     let diag = DiagnosticsReader::new(&mut probe);
     probe.wait_for_plant(Duration::from_secs(30));
     warm_up(&mut probe, |_, js| torque(js.effort[1]));
@@ -526,5 +527,128 @@ fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() 
     assert!(
         seen.iter().any(|s| s.applied_u_v != 0.0),
         "did not re-arm after reset and a fresh reference"
+    );
+}
+
+/// Observers started from the benchmark program (`LIMBACT_BENCH_ROLE=observers`): `n`
+/// participants with one subscription per topic; `qos` "adapted" (as `ros2 topic echo`) or
+/// "reliable" (a recorder that insists). Returns once they have taken `/diagnostics` (so discovery
+/// with the graph is done) and, when `streaming`, `joint_states` too.
+fn observers(ns: &str, n: usize, qos: &str, streaming: bool) -> std::process::Child {
+    use std::io::BufRead;
+    let exe = limbact_system_tests::graph::bin_dir()
+        .join("examples")
+        .join("graph_bench");
+    assert!(exe.exists(), "{} not built (scripts/test.sh builds the examples)", exe.display());
+    let mut child = std::process::Command::new(&exe)
+        .env("LIMBACT_BENCH_ROLE", "observers")
+        .env("LIMBACT_BENCH_OBSERVERS", n.to_string())
+        .env("LIMBACT_BENCH_READERS", "1")
+        .env("LIMBACT_BENCH_OBSERVER_QOS", qos)
+        .env("LIMBACT_BENCH_NS", ns)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("start the observers");
+    let stdout = child.stdout.take().expect("observers' stdout");
+    let mut lines = std::io::BufReader::new(stdout).lines();
+    let taken = |line: &str, topic: &str| -> u64 {
+        line.split_whitespace()
+            .find_map(|kv| kv.strip_prefix(&format!("{topic}=")))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0)
+    };
+    let start = std::time::Instant::now();
+    loop {
+        let line = lines
+            .next()
+            .and_then(Result::ok)
+            .unwrap_or_else(|| panic!("observers ({qos}) ended"));
+        if taken(&line, "/diagnostics") >= n as u64
+            && (!streaming || taken(&line, "joint_states") > 0)
+        {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "observers ({qos}) took nothing in 30 s: {line}"
+        );
+    }
+    // keep draining their reports so that they never block on a full pipe
+    std::thread::spawn(move || for _ in lines.map_while(Result::ok) {});
+    child
+}
+
+fn signal(child: &std::process::Child, sig: &str) {
+    let ok = std::process::Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .expect("kill")
+        .success();
+    assert!(ok, "kill {sig} {}", child.id());
+}
+
+/// Decision 0008: a `ros2 topic echo` suspended with Ctrl-Z (or a recorder that insists on reliable
+/// and then hangs) must not stall the 1 kHz loop. Observers of both kinds suspended for 11.5 s: the
+/// plant keeps running its periods, no publish fails, no fault is latched, the loop keeps answering.
+#[test]
+fn suspended_observers_do_not_stall_the_realtime_loop() {
+    let _serial = serial();
+    if !isolate("suspended_observers_do_not_stall_the_realtime_loop") {
+        return;
+    }
+    let ns = "/t";
+    let mut graph = Graph::new("observers");
+    start(&mut graph, "plant_sim", &plant_args(ns, "realtime", "seha", "blocked"));
+    start(
+        &mut graph,
+        "torque_controller",
+        &controller_args("torque_controller.yaml", ns, "realtime", "seha_pi"),
+    );
+    let mut probe = Probe::new(ns, TimeMode::Realtime);
+    let diag = DiagnosticsReader::new(&mut probe);
+    probe.wait_for_plant(Duration::from_secs(30));
+    warm_up(&mut probe, |_, js| torque(js.effort[1]));
+    // the adapted ones receive the streams; the insisting ones only what is offered reliable
+    let mut adapted = observers(ns, 3, "adapted", true);
+    let mut insisting = observers(ns, 3, "reliable", false);
+    // let them match and take samples, then suspend them all
+    let (seen, _) = probe.follow(Duration::from_millis(500), ramp_in(10.0));
+    assert!(seen.iter().any(|s| s.applied_u_v != 0.0), "the loop never ran\n{}", graph.logs());
+    signal(&adapted, "-STOP");
+    signal(&insisting, "-STOP");
+    // longer than a reliable writer's send window in rustdds 0.15 (8192 unacknowledged samples,
+    // 8.2 s at 1 kHz): a reliable stream would block from here on
+    let _ = probe.follow(Duration::from_secs(9), |_, _| torque(10.0));
+    let before = diag.wait_for("plant_sim: actuator", Duration::from_secs(5), |_| true);
+    let t0 = std::time::Instant::now();
+    let (seen, commands) = probe.follow(Duration::from_millis(2500), |_, _| torque(10.0));
+    let after = diag.wait_for("plant_sim: actuator", Duration::from_secs(5), |kv| {
+        kv["periods"].parse::<u64>().unwrap_or(0)
+            > before["periods"].parse::<u64>().unwrap_or(u64::MAX) + 1000
+    });
+    let wall_s = t0.elapsed().as_secs_f64();
+    let periods = after["periods"].parse::<u64>().unwrap_or(0)
+        - before["periods"].parse::<u64>().unwrap_or(0);
+    signal(&adapted, "-CONT");
+    signal(&insisting, "-CONT");
+    let _ = adapted.kill();
+    let _ = insisting.kill();
+    let _ = adapted.wait();
+    let _ = insisting.wait();
+    eprintln!(
+        "FIGURE suspended observers (3 adapted + 3 insisting on reliable), 9 s after suspending them: the plant ran {periods} periods in {wall_s:.2} s; publish errors {}; last fault '{}'",
+        after["publish_errors"], after["last_fault"]
+    );
+    // a stalled loop would run a few periods per 100 ms write timeout: half the wall-clock periods
+    // is far from both (this is not a latency figure; that is benchmark part 5)
+    assert!(periods as f64 >= 0.5 * wall_s * 1e3, "the plant stalled: {periods} periods in {wall_s} s");
+    assert_eq!(after["publish_errors"], "0", "a publish failed: {after:?}");
+    assert_eq!(after["last_fault"], "", "a fault latched: {after:?}");
+    assert_eq!(after["lifecycle_state"], "active");
+    assert!(
+        commands.len() as f64 >= 0.5 * seen.len() as f64 && commands.iter().any(|c| c.1 != 0.0),
+        "the controller stopped answering: {} commands for {} states",
+        commands.len(),
+        seen.len()
     );
 }

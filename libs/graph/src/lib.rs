@@ -8,6 +8,8 @@ pub mod inbox;
 pub mod spec;
 pub mod stamps;
 
+use limbact_ros::qos::TopicQos;
+
 /// Relative topic and service names (resolved under the node's namespace, so `/elbow/joint_states`).
 pub mod topics {
     pub const JOINT_STATES: &str = "joint_states";
@@ -52,6 +54,36 @@ impl std::str::FromStr for TimeMode {
     }
 }
 
+impl TimeMode {
+    /// QoS of the state, command and reference publishers (decision 0008): reliable in
+    /// lockstep, where a slow recorder may slow the simulation but must lose nothing; best effort
+    /// in realtime, where no subscriber may make the 1 kHz loop wait.
+    pub fn stream_publisher_qos(self) -> TopicQos {
+        match self {
+            Self::Lockstep => TopicQos::StatePublisher,
+            Self::Realtime => TopicQos::RealtimePublisher,
+        }
+    }
+
+    /// QoS of a control loop's inputs: every sample in lockstep (the plant waits for them), the
+    /// newest in realtime.
+    pub fn control_input_qos(self) -> TopicQos {
+        match self {
+            Self::Lockstep => TopicQos::RecorderSubscription,
+            Self::Realtime => TopicQos::ControlSubscription,
+        }
+    }
+
+    /// QoS of a recorder or monitor of the streams: reliable in lockstep, best effort (the only
+    /// kind that matches a realtime stream) in realtime.
+    pub fn recorder_qos(self) -> TopicQos {
+        match self {
+            Self::Lockstep => TopicQos::RecorderSubscription,
+            Self::Realtime => TopicQos::MonitorSubscription,
+        }
+    }
+}
+
 /// The node-level `time_mode` parameter, shared by every node.
 pub fn time_mode_spec() -> limbact_ros::spec::ParamSpec {
     limbact_ros::spec::ParamSpec::string("time_mode", "lockstep")
@@ -60,4 +92,5 @@ pub fn time_mode_spec() -> limbact_ros::spec::ParamSpec {
 }
 
 pub mod lifecycle;
+pub mod realtime;
 pub mod reset;

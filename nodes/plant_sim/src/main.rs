@@ -80,6 +80,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked"])],
         vec![
             time_mode_spec(),
+            limbact_graph::realtime::thread_priority_spec(),
             ParamSpec::double("period_s", 1.0e-3).unit("s").range(1.0e-4, 0.1).read_only().describe("controller period T: one state sample per period"),
             ParamSpec::string("joint_prefix", "elbow_").read_only().describe("joint names in joint_states are <prefix>actuator and <prefix>load"),
             ParamSpec::double("lockstep_republish_s", 0.05)
@@ -155,11 +156,14 @@ impl Outputs {
         if let Some(c) = &self.clock {
             publish(c, Clock { clock: s.stamp }, "/clock")?;
         }
-        publish(&self.hydraulic, s.hydraulic.clone(), "hydraulic_state")?;
-        publish(&self.supply, s.supply.clone(), "supply/pressure")?;
+        // the controllers' inputs first (each sample goes out to every subscriber in turn, so what
+        // the loop waits for must not queue behind what only observers read), and joint_states
+        // last of them: in realtime it tells the controllers that the period's pressures are in
         publish(&self.chamber_a, s.chamber_a.clone(), "chamber_a/pressure")?;
         publish(&self.chamber_b, s.chamber_b.clone(), "chamber_b/pressure")?;
-        publish(&self.joints, s.joints.clone(), "joint_states")
+        publish(&self.joints, s.joints.clone(), "joint_states")?;
+        publish(&self.hydraulic, s.hydraulic.clone(), "hydraulic_state")?;
+        publish(&self.supply, s.supply.clone(), "supply/pressure")
     }
 }
 
@@ -319,6 +323,7 @@ fn run() -> Result<(), String> {
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
+    let scheduling = limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| node.logger().warn(m));
     let period_s = params.f64("period_s")?;
     let period = period_ns(period_s)?;
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
@@ -328,21 +333,22 @@ fn run() -> Result<(), String> {
     let mut guard = ActuatorGuard::new(params.values().deserialize_group::<GuardParams>("safety")?);
 
     let e = |e: limbact_ros::NodeError| e.to_string();
+    let stream_qos = time_mode.stream_publisher_qos();
     let outputs = Outputs {
         joints: node
-            .publisher(topics::JOINT_STATES, TopicQos::StatePublisher)
+            .publisher(topics::JOINT_STATES, stream_qos)
             .map_err(e)?,
         chamber_a: node
-            .publisher(topics::CHAMBER_A_PRESSURE, TopicQos::StatePublisher)
+            .publisher(topics::CHAMBER_A_PRESSURE, stream_qos)
             .map_err(e)?,
         chamber_b: node
-            .publisher(topics::CHAMBER_B_PRESSURE, TopicQos::StatePublisher)
+            .publisher(topics::CHAMBER_B_PRESSURE, stream_qos)
             .map_err(e)?,
         supply: node
-            .publisher(topics::SUPPLY_PRESSURE, TopicQos::StatePublisher)
+            .publisher(topics::SUPPLY_PRESSURE, stream_qos)
             .map_err(e)?,
         hydraulic: node
-            .publisher(topics::HYDRAULIC_STATE, TopicQos::StatePublisher)
+            .publisher(topics::HYDRAULIC_STATE, stream_qos)
             .map_err(e)?,
         clock: match time_mode {
             TimeMode::Lockstep => Some(node.clock_publisher().map_err(e)?),
@@ -350,10 +356,7 @@ fn run() -> Result<(), String> {
         },
     };
     // lockstep must not lose a command: reliable with history; realtime wants the newest only
-    let command_qos = match time_mode {
-        TimeMode::Lockstep => TopicQos::RecorderSubscription,
-        TimeMode::Realtime => TopicQos::ControlSubscription,
-    };
+    let command_qos = time_mode.control_input_qos();
     let commands = node
         .subscription::<ValveCommand>(topics::VALVE_COMMAND, command_qos)
         .map_err(e)?;
@@ -365,7 +368,7 @@ fn run() -> Result<(), String> {
     let life = Lifecycle {
         shared: shared_state,
         events: node
-            .publisher("~/transition_event", TopicQos::StatePublisher)
+            .publisher("~/transition_event", TopicQos::Events)
             .map_err(e)?,
         logger: node.logger().clone(),
     };
@@ -550,7 +553,8 @@ fn run() -> Result<(), String> {
                     .value("latency_p50_us", format!("{:.1}", percentile(&lat, 0.5)))
                     .value("latency_p99_us", format!("{:.1}", percentile(&lat, 0.99)))
                     .value("latency_max_us", format!("{:.1}", lat.last().copied().unwrap_or(f64::NAN)))
-                    .value("last_error", &stats.last_error);
+                    .value("last_error", &stats.last_error)
+                    .value("scheduling", scheduling.describe());
                 if let Err(e) = diagnostics.publish([status]) {
                     logger.warn(&format!("cannot publish /diagnostics: {e}"));
                 }

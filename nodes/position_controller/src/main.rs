@@ -63,6 +63,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         ],
         vec![
             time_mode_spec(),
+            limbact_graph::realtime::thread_priority_spec(),
             ParamSpec::string("joint_prefix", "elbow_")
                 .read_only()
                 .describe("expected joint names: <prefix>actuator, <prefix>load"),
@@ -122,6 +123,7 @@ fn run() -> Result<(), String> {
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
+    let scheduling = limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| node.logger().warn(m));
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
     let mut controller = PositionController::new(values_as(
         &params.values(),
@@ -129,10 +131,8 @@ fn run() -> Result<(), String> {
     )?)
     .map_err(|e| e.to_string())?;
 
-    let input_qos = match time_mode {
-        TimeMode::Lockstep => TopicQos::RecorderSubscription,
-        TimeMode::Realtime => TopicQos::ControlSubscription,
-    };
+    let input_qos = time_mode.control_input_qos();
+    let stream_qos = time_mode.stream_publisher_qos();
     let e = |e: limbact_ros::NodeError| e.to_string();
     let joints = node
         .subscription::<JointState>(topics::JOINT_STATES, input_qos)
@@ -141,17 +141,17 @@ fn run() -> Result<(), String> {
         .subscription::<PositionReference>(topics::POSITION_REFERENCE, input_qos)
         .map_err(e)?;
     let torque_out = node
-        .publisher::<TorqueReference>(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+        .publisher::<TorqueReference>(topics::TORQUE_REFERENCE, stream_qos)
         .map_err(e)?;
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
         .map_err(e)?;
     let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
     let valve_out = node
-        .publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
+        .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
     let state = node
-        .publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher)
+        .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
         .map_err(e)?;
     let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
@@ -219,6 +219,7 @@ fn run() -> Result<(), String> {
                 TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
             };
             if let Some(stamp) = ready {
+                let mut pending_state = None;
                 let sent = match &last_answer {
                     Some((t, sent)) if *t == stamp => Some(sent.clone()),
                     _ => {
@@ -243,9 +244,8 @@ fn run() -> Result<(), String> {
                                 (cmd, held)
                             }
                         };
-                        if let Err(err) = state.publish(convert::controller_state(&mode_name(&controller), &loop_state, stamp)) {
-                            last_error = format!("state: {err:?}");
-                        }
+                        // published after the command: the loop waits for the command, only observers for the state
+                        pending_state = Some(convert::controller_state(&mode_name(&controller), &loop_state, stamp));
                         samples += 1;
                         let header = Header::new(stamp, "");
                         let sent = match cmd {
@@ -264,6 +264,11 @@ fn run() -> Result<(), String> {
                 if let Err(err) = result {
                     last_error = err;
                 }
+                if let Some(msg) = pending_state.take() {
+                    if let Err(err) = state.publish(msg) {
+                        last_error = format!("state: {err:?}");
+                    }
+                }
             }
             if last_diagnostics.elapsed() >= Duration::from_secs(1) {
                 last_diagnostics = Instant::now();
@@ -279,7 +284,8 @@ fn run() -> Result<(), String> {
                     .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)
-                    .value("last_error", &last_error);
+                    .value("last_error", &last_error)
+                    .value("scheduling", scheduling.describe());
                 if let Err(err) = diagnostics.publish([status]) {
                     logger.warn(&format!("cannot publish /diagnostics: {err}"));
                 }

@@ -99,7 +99,7 @@ impl Graph {
         period_ns: u64,
         stall_timeout: Duration,
     ) -> Result<Self, String> {
-        let rec = TopicQos::RecorderSubscription;
+        let rec = time_mode.recorder_qos();
         let e = |e: limbact_ros::NodeError| e.to_string();
         let subs = Subs {
             joints: node.subscription(topics::JOINT_STATES, rec).map_err(e)?,
@@ -124,10 +124,10 @@ impl Graph {
             clock: node.subscription("/clock", TopicQos::Clock).map_err(e)?,
         };
         let torque_out = node
-            .publisher(topics::TORQUE_REFERENCE, TopicQos::CommandPublisher)
+            .publisher(topics::TORQUE_REFERENCE, time_mode.stream_publisher_qos())
             .map_err(e)?;
         let position_out = node
-            .publisher(topics::POSITION_REFERENCE, TopicQos::CommandPublisher)
+            .publisher(topics::POSITION_REFERENCE, time_mode.stream_publisher_qos())
             .map_err(e)?;
         let ns = node.namespace().trim_end_matches('/').to_string();
         Ok(Self {

@@ -68,6 +68,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         ],
         vec![
             time_mode_spec(),
+            limbact_graph::realtime::thread_priority_spec(),
             ParamSpec::string("joint_prefix", "elbow_")
                 .read_only()
                 .describe("expected joint names: <prefix>actuator, <prefix>load"),
@@ -127,6 +128,7 @@ fn run() -> Result<(), String> {
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
+    let scheduling = limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| node.logger().warn(m));
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
     let mut controller = TorqueController::new(values_as(
         &params.values(),
@@ -134,10 +136,8 @@ fn run() -> Result<(), String> {
     )?)
     .map_err(|e| e.to_string())?;
 
-    let input_qos = match time_mode {
-        TimeMode::Lockstep => TopicQos::RecorderSubscription,
-        TimeMode::Realtime => TopicQos::ControlSubscription,
-    };
+    let input_qos = time_mode.control_input_qos();
+    let stream_qos = time_mode.stream_publisher_qos();
     let e = |e: limbact_ros::NodeError| e.to_string();
     let joints = node
         .subscription::<JointState>(topics::JOINT_STATES, input_qos)
@@ -156,10 +156,10 @@ fn run() -> Result<(), String> {
         .map_err(e)?;
     let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
     let command = node
-        .publisher::<ValveCommand>(topics::VALVE_COMMAND, TopicQos::CommandPublisher)
+        .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
     let state = node
-        .publisher::<ControllerState>(topics::CONTROLLER_STATE, TopicQos::StatePublisher)
+        .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
         .map_err(e)?;
     let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
@@ -288,7 +288,8 @@ fn run() -> Result<(), String> {
                     .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)
-                    .value("last_error", &last_error);
+                    .value("last_error", &last_error)
+                    .value("scheduling", scheduling.describe());
                 if let Err(err) = diagnostics.publish([status]) {
                     logger.warn(&format!("cannot publish /diagnostics: {err}"));
                 }
