@@ -89,14 +89,10 @@ fn warm_up(probe: &mut Probe, mut reference: impl FnMut(f64, &JointState) -> Opt
     panic!("the controllers never answered");
 }
 
-#[test]
-fn a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset() {
-    let _serial = serial();
-    if !isolate("a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset") {
-        return;
-    }
-    let ns = "/t";
-    let mut graph = Graph::new("kill");
+/// The realtime SEHA torque loop on a blocked load in `ns` (plant_sim + torque_controller
+/// `seha_pi`), a probe and a diagnostics reader, warmed up until the controller answers.
+fn realtime_seha_loop(label: &str, ns: &str) -> (Graph, Probe, DiagnosticsReader) {
+    let mut graph = Graph::new(label);
     start(
         &mut graph,
         "plant_sim",
@@ -111,6 +107,17 @@ fn a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset() {
     let diag = DiagnosticsReader::new(&mut probe);
     probe.wait_for_plant(Duration::from_secs(30));
     warm_up(&mut probe, |_, js| torque(js.effort[1]));
+    (graph, probe, diag)
+}
+
+#[test]
+fn a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset() {
+    let _serial = serial();
+    if !isolate("a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset") {
+        return;
+    }
+    let ns = "/t";
+    let (mut graph, mut probe, diag) = realtime_seha_loop("kill", ns);
     let (seen, before) = probe.follow(Duration::from_millis(800), ramp_in(10.0));
     assert!(
         seen.iter().rev().take(100).any(|s| s.applied_u_v != 0.0),
@@ -597,17 +604,7 @@ fn suspended_observers_do_not_stall_the_realtime_loop() {
         return;
     }
     let ns = "/t";
-    let mut graph = Graph::new("observers");
-    start(&mut graph, "plant_sim", &plant_args(ns, "realtime", "seha", "blocked"));
-    start(
-        &mut graph,
-        "torque_controller",
-        &controller_args("torque_controller.yaml", ns, "realtime", "seha_pi"),
-    );
-    let mut probe = Probe::new(ns, TimeMode::Realtime);
-    let diag = DiagnosticsReader::new(&mut probe);
-    probe.wait_for_plant(Duration::from_secs(30));
-    warm_up(&mut probe, |_, js| torque(js.effort[1]));
+    let (graph, mut probe, diag) = realtime_seha_loop("observers", ns);
     // the adapted ones receive the streams; the insisting ones only what is offered reliable
     let mut adapted = observers(ns, 3, "adapted", true);
     let mut insisting = observers(ns, 3, "reliable", false);
