@@ -172,7 +172,9 @@ fn a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset() {
         seen.iter().all(|s| s.applied_u_v == 0.0),
         "moved before a reset"
     );
-    for node in ["/t/plant_sim", "/t/torque_controller"] {
+    // the controller first, then the actuator (decision 0007): an armed controller's answer to
+    // the first state after the plant re-arms would otherwise be applied
+    for node in ["/t/torque_controller", "/t/plant_sim"] {
         let r = probe.reset(node);
         assert!(r.success, "{node}: {}", r.message);
     }
@@ -525,7 +527,9 @@ fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() 
         "FIGURE cut link: plant latched '{}' and stayed safe after the link came back",
         d["last_fault"]
     );
-    for node in ["/t/plant_sim", "/t/torque_controller"] {
+    // the controller first, then the actuator (decision 0007): an armed controller's answer to
+    // the first state after the plant re-arms would otherwise be applied
+    for node in ["/t/torque_controller", "/t/plant_sim"] {
         let r = probe.reset(node);
         assert!(r.success, "{node}: {}", r.message);
     }
