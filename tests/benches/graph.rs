@@ -47,6 +47,7 @@ use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::ParamSpecSet;
 use limbact_ros::RosNode;
 use limbact_system_tests::graph::params_file;
+use limbact_system_tests::observers::{ObserverSpec, Observers};
 use limbact_system_tests::{isolate_process, Graph, Isolation};
 use ros2_client::{Context, MessageTypeName, NodeName, NodeOptions, Publisher, Subscription};
 use std::net::{IpAddr, Ipv4Addr};
@@ -196,8 +197,16 @@ impl Config {
                     .parse::<usize>()
                     .ok()
                     .filter(|n| (1..=50).contains(n))
-                    .ok_or_else(|| format!("--repeats / LIMBACT_BENCH_REPEATS: '{v}' is not 1 to 50"))?,
-                None => if quick { 1 } else { 5 },
+                    .ok_or_else(|| {
+                        format!("--repeats / LIMBACT_BENCH_REPEATS: '{v}' is not 1 to 50")
+                    })?,
+                None => {
+                    if quick {
+                        1
+                    } else {
+                        5
+                    }
+                }
             },
         })
     }
@@ -236,7 +245,12 @@ fn stats(samples: &[f64]) -> Stats {
 
 /// The plant's own loop latency over a run: the median of its 1-s windows' p99.
 fn plant_p99(run: &RealtimeRun) -> f64 {
-    let p99s: Vec<f64> = run.windows.iter().map(|w| w.p99).filter(|x| x.is_finite()).collect();
+    let p99s: Vec<f64> = run
+        .windows
+        .iter()
+        .map(|w| w.p99)
+        .filter(|x| x.is_finite())
+        .collect();
     median(&p99s)
 }
 
@@ -943,7 +957,10 @@ struct Layout {
 }
 
 impl Layout {
-    const NONE: Layout = Layout { participants: 0, readers: 0 };
+    const NONE: Layout = Layout {
+        participants: 0,
+        readers: 0,
+    };
     fn subscribers(self) -> usize {
         self.participants * self.readers
     }
@@ -980,8 +997,8 @@ impl Observer {
     /// (such a reader does not match a realtime stream, decision 0008).
     fn new(ns: &str, name: &str, readers: usize, insist_reliable: bool) -> Result<Self, String> {
         use limbact_msgs::diagnostic_msgs::DiagnosticArray as Diag;
-        use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState};
         use limbact_msgs::lifecycle_msgs::TransitionEvent;
+        use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState};
         use limbact_msgs::rcl_interfaces::{Log, ParameterEvent};
         use limbact_msgs::sensor_msgs::FluidPressure;
         fn drain<M: RosMessage + 'static>(
@@ -1002,7 +1019,10 @@ impl Observer {
         }
         let mut node = probe_node(ns, name)?;
         let mut drains = Vec::new();
-        for (topic, qos) in OBSERVED.iter().flat_map(|t| std::iter::repeat_n(t, readers)) {
+        for (topic, qos) in OBSERVED
+            .iter()
+            .flat_map(|t| std::iter::repeat_n(t, readers))
+        {
             let n = &mut node;
             let qos = &match qos {
                 TopicQos::MonitorSubscription if insist_reliable => TopicQos::RecorderSubscription,
@@ -1010,9 +1030,9 @@ impl Observer {
             };
             drains.push(match *topic {
                 topics::JOINT_STATES => drain::<JointState>(n, topic, *qos)?,
-                topics::CHAMBER_A_PRESSURE | topics::CHAMBER_B_PRESSURE | topics::SUPPLY_PRESSURE => {
-                    drain::<FluidPressure>(n, topic, *qos)?
-                }
+                topics::CHAMBER_A_PRESSURE
+                | topics::CHAMBER_B_PRESSURE
+                | topics::SUPPLY_PRESSURE => drain::<FluidPressure>(n, topic, *qos)?,
                 topics::HYDRAULIC_STATE => drain::<HydraulicState>(n, topic, *qos)?,
                 topics::VALVE_COMMAND => drain::<ValveCommand>(n, topic, *qos)?,
                 topics::TORQUE_REFERENCE => drain::<TorqueReference>(n, topic, *qos)?,
@@ -1053,14 +1073,24 @@ fn observers_main() -> Result<(), String> {
     let insist_reliable = match std::env::var("LIMBACT_BENCH_OBSERVER_QOS").as_deref() {
         Ok("reliable") => true,
         Ok("adapted") | Err(_) => false,
-        Ok(other) => return Err(format!("LIMBACT_BENCH_OBSERVER_QOS='{other}': adapted or reliable")),
+        Ok(other) => {
+            return Err(format!(
+                "LIMBACT_BENCH_OBSERVER_QOS='{other}': adapted or reliable"
+            ))
+        }
     };
-    let counts: Arc<Vec<AtomicU64>> = Arc::new(OBSERVED.iter().map(|_| AtomicU64::new(0)).collect());
+    let counts: Arc<Vec<AtomicU64>> =
+        Arc::new(OBSERVED.iter().map(|_| AtomicU64::new(0)).collect());
     let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
     for i in 0..n {
         let (ns, counts, ready) = (ns.clone(), counts.clone(), ready_tx.clone());
         std::thread::spawn(move || {
-            let mut observer = match Observer::new(&ns, &format!("bench_observer_{i}"), readers, insist_reliable) {
+            let mut observer = match Observer::new(
+                &ns,
+                &format!("bench_observer_{i}"),
+                readers,
+                insist_reliable,
+            ) {
                 Ok(o) => {
                     let _ = ready.send(Ok(()));
                     o
@@ -1099,63 +1129,47 @@ fn observers_main() -> Result<(), String> {
 }
 
 /// Extra subscribers on every topic of a realtime graph (issue 6: the loop's latency must not
-/// care): the observers' process with `layout` (participants, subscriptions per topic in each),
-/// started before the probe raises its own priority so that it keeps the normal scheduler.
-/// Keeps the newest `taken` line.
+/// care): the observers' process with `layout`, started before the probe raises its own priority
+/// so that it keeps the normal scheduler. None for an empty layout.
 struct ExtraSubscribers {
-    _child: Option<ChildGuard>,
-    started: Instant,
-    last: Arc<std::sync::Mutex<String>>,
+    observers: Option<Observers>,
+    layout: Layout,
 }
 
 impl ExtraSubscribers {
     fn start(ns: &str, layout: Layout) -> Result<Self, String> {
-        let n = layout.participants;
-        use std::io::BufRead;
-        let last = Arc::new(std::sync::Mutex::new(String::new()));
         if layout.subscribers() == 0 {
-            return Ok(Self { _child: None, started: Instant::now(), last });
+            return Ok(Self {
+                observers: None,
+                layout,
+            });
         }
         let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-        let mut child = Command::new(exe)
-            .env(ROLE, "observers")
-            .env("LIMBACT_BENCH_OBSERVERS", n.to_string())
-            .env("LIMBACT_BENCH_READERS", layout.readers.to_string())
-            .env("LIMBACT_BENCH_NS", ns)
-            .stdout(Stdio::piped())
-            .spawn()
-            .map_err(|e| format!("cannot start the observers: {e}"))?;
-        let stdout = child.stdout.take().ok_or("observers: no stdout")?;
-        let child = ChildGuard(child);
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let keep = last.clone();
-        std::thread::spawn(move || {
-            for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
-                if line == "ready" {
-                    let _ = ready_tx.send(());
-                } else if let Some(rest) = line.strip_prefix("taken ") {
-                    if let Ok(mut l) = keep.lock() {
-                        *l = rest.to_string();
-                    }
-                }
-            }
-        });
-        ready_rx
-            .recv_timeout(Duration::from_secs(60))
-            .map_err(|_| format!("{n} observers: not ready within 60 s"))?;
-        Ok(Self { _child: Some(child), started: Instant::now(), last })
+        let spec = ObserverSpec {
+            participants: layout.participants,
+            readers: layout.readers,
+            insist_reliable: false,
+        };
+        Ok(Self {
+            observers: Some(Observers::start(&exe, ns, spec)?),
+            layout,
+        })
     }
 
     /// Samples per second per subscription of each topic since the start, from the newest
     /// report.
-    fn rates(&self, layout: Layout) -> Vec<(String, f64)> {
-        let n = layout.participants * layout.readers;
-        let secs = self.started.elapsed().as_secs_f64().max(1e-9);
-        let line = self.last.lock().map(|l| l.clone()).unwrap_or_default();
-        line.split_whitespace()
-            .filter_map(|kv| kv.split_once('='))
-            .filter_map(|(k, v)| v.parse::<f64>().ok().map(|v| (k.to_string(), v / secs / n.max(1) as f64)))
-            .collect()
+    fn rates(&mut self) -> Vec<(String, f64)> {
+        let n = self.layout.subscribers().max(1) as f64;
+        match &mut self.observers {
+            Some(o) => {
+                let secs = o.elapsed_s().max(1e-9);
+                o.taken()
+                    .into_iter()
+                    .map(|(t, k)| (t, k as f64 / secs / n))
+                    .collect()
+            }
+            None => Vec::new(),
+        }
     }
 }
 
@@ -1175,7 +1189,7 @@ fn run_realtime(
     let ns = if cascade { "/rtc" } else { "/rt" };
     let mut graph = Graph::new(label);
     start_graph(&mut graph, ns, "realtime", cascade, priority);
-    let extra = ExtraSubscribers::start(ns, extra_subscribers)?;
+    let mut extra = ExtraSubscribers::start(ns, extra_subscribers)?;
     let pids = graph.pids();
     let mut node = probe_node(ns, "bench_probe")?;
     let probe_scheduling = limbact_graph::realtime::set_process_priority(priority);
@@ -1282,7 +1296,7 @@ fn run_realtime(
                                 run.tick_gaps_p01 = g.get(g.len() / 100).copied().unwrap_or(f64::NAN);
                                 run.probe_late = latencies.iter().filter(|l| **l > PERIOD_S * 1e6).count() as f64
                                     / latencies.len().max(1) as f64;
-                                run.observer_rates = extra.rates(extra_subscribers);
+                                run.observer_rates = extra.rates();
                                 run.probe_scheduling = probe_scheduling.describe();
                                 return Ok(run);
                             }
@@ -1425,7 +1439,14 @@ fn run(cfg: &Config) -> ExitCode {
             "part 2: realtime 1 kHz, plant + torque controller, {:.0} s",
             cfg.realtime.as_secs_f64()
         ));
-        match run_realtime("realtime", false, cfg.realtime, cfg.warmup, Layout::NONE, DEFAULT_PRIORITY) {
+        match run_realtime(
+            "realtime",
+            false,
+            cfg.realtime,
+            cfg.warmup,
+            Layout::NONE,
+            DEFAULT_PRIORITY,
+        ) {
             Ok(r) => {
                 let p50s: Vec<f64> = r
                     .windows
@@ -1583,26 +1604,54 @@ fn run(cfg: &Config) -> ExitCode {
 
     if cfg.parts.contains(&5) {
         // the time per run: up to 30 s, and 15 s when repeated
-        let each = cfg.realtime.min(Duration::from_secs(if cfg.repeats > 1 { 15 } else { 30 }));
+        let each = cfg
+            .realtime
+            .min(Duration::from_secs(if cfg.repeats > 1 { 15 } else { 30 }));
         progress(&format!(
             "part 5: realtime latency without and with {EXTRA_SUBSCRIBERS} extra subscribers on every topic, {:.0} s per run, {} independent starts per figure",
             each.as_secs_f64(),
             cfg.repeats
         ));
-        let in_one = Layout { participants: 1, readers: EXTRA_SUBSCRIBERS };
-        let in_ten = Layout { participants: EXTRA_SUBSCRIBERS, readers: 1 };
+        let in_one = Layout {
+            participants: 1,
+            readers: EXTRA_SUBSCRIBERS,
+        };
+        let in_ten = Layout {
+            participants: EXTRA_SUBSCRIBERS,
+            readers: 1,
+        };
         for (priority, scheduling, layouts) in [
-            (DEFAULT_PRIORITY, format!("SCHED_FIFO {DEFAULT_PRIORITY}, the default"), vec![in_one, in_ten]),
-            (0, "normal scheduler, thread_priority 0".to_string(), vec![in_ten]),
+            (
+                DEFAULT_PRIORITY,
+                format!("SCHED_FIFO {DEFAULT_PRIORITY}, the default"),
+                vec![in_one, in_ten],
+            ),
+            (
+                0,
+                "normal scheduler, thread_priority 0".to_string(),
+                vec![in_ten],
+            ),
         ] {
             let tag = format!("p{priority}");
             // per repetition: a run without extra subscribers, then one per layout
             let mut bases: Vec<RealtimeRun> = Vec::new();
-            let mut loaded: Vec<Vec<(f64, RealtimeRun)>> = layouts.iter().map(|_| Vec::new()).collect();
+            let mut loaded: Vec<Vec<(f64, RealtimeRun)>> =
+                layouts.iter().map(|_| Vec::new()).collect();
             let mut failures: Vec<String> = Vec::new();
             for rep in 0..cfg.repeats {
-                progress(&format!("part 5 ({scheduling}): start {} of {}", rep + 1, cfg.repeats));
-                let base = match run_realtime(&format!("extra-0-{tag}-{rep}"), false, each, cfg.warmup, Layout::NONE, priority) {
+                progress(&format!(
+                    "part 5 ({scheduling}): start {} of {}",
+                    rep + 1,
+                    cfg.repeats
+                ));
+                let base = match run_realtime(
+                    &format!("extra-0-{tag}-{rep}"),
+                    false,
+                    each,
+                    cfg.warmup,
+                    Layout::NONE,
+                    priority,
+                ) {
                     Ok(b) => b,
                     Err(e) => {
                         eprintln!("{e}");
@@ -1611,7 +1660,10 @@ fn run(cfg: &Config) -> ExitCode {
                     }
                 };
                 for (i, layout) in layouts.iter().enumerate() {
-                    let label = format!("extra-{}x{}-{tag}-{rep}", layout.participants, layout.readers);
+                    let label = format!(
+                        "extra-{}x{}-{tag}-{rep}",
+                        layout.participants, layout.readers
+                    );
                     match run_realtime(&label, false, each, cfg.warmup, *layout, priority) {
                         Ok(l) => {
                             let change = (l.probe.p99 - base.probe.p99) / base.probe.p99 * 100.0;
@@ -1626,7 +1678,15 @@ fn run(cfg: &Config) -> ExitCode {
                 bases.push(base);
             }
             if !failures.is_empty() {
-                rows.push(row("5", format!("realtime latency with extra subscribers ({scheduling})"), format!("failed: {}", failures.join("; ")), "", "", ""));
+                failed = true;
+                rows.push(row(
+                    "5",
+                    format!("realtime latency with extra subscribers ({scheduling})"),
+                    format!("FAILED: {}", failures.join("; ")),
+                    "",
+                    "",
+                    "",
+                ));
             }
             let med = |v: Vec<f64>| median(&v);
             let base_p99 = med(bases.iter().map(|b| b.probe.p99).collect());
@@ -1634,19 +1694,29 @@ fn run(cfg: &Config) -> ExitCode {
             let base_plant = med(bases.iter().map(plant_p99).collect());
             let base_missed: u64 = bases.iter().map(|b| b.missed()).sum();
             let base_periods: u64 = bases.iter().map(|b| b.periods()).sum();
-            let probe_scheduling = bases.first().map(|b| b.probe_scheduling.clone()).unwrap_or_default();
+            let probe_scheduling = bases
+                .first()
+                .map(|b| b.probe_scheduling.clone())
+                .unwrap_or_default();
             for (layout, runs) in layouts.iter().zip(&loaded) {
                 if runs.is_empty() {
                     continue;
                 }
                 let spread = if layout.participants == 1 {
-                    format!("{} subscriptions per topic in one observer participant", layout.readers)
+                    format!(
+                        "{} subscriptions per topic in one observer participant",
+                        layout.readers
+                    )
                 } else {
                     format!("{} observer participants (like {} `ros2 topic echo` processes), one subscription per topic each", layout.participants, layout.participants)
                 };
                 let changes: Vec<f64> = runs.iter().map(|(c, _)| *c).collect();
                 let change = med(changes.clone());
-                let (lo, hi) = changes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(*c), b.max(*c)));
+                let (lo, hi) = changes
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                        (a.min(*c), b.max(*c))
+                    });
                 let p99 = med(runs.iter().map(|(_, r)| r.probe.p99).collect());
                 let p50 = med(runs.iter().map(|(_, r)| r.probe.p50).collect());
                 let plant = med(runs.iter().map(|(_, r)| plant_p99(r)).collect());
@@ -1654,9 +1724,20 @@ fn run(cfg: &Config) -> ExitCode {
                 let missed: u64 = runs.iter().map(|(_, r)| r.missed()).sum();
                 let periods: u64 = runs.iter().map(|(_, r)| r.periods()).sum();
                 let rate = |topic: &str| {
-                    med(runs.iter().map(|(_, r)| r.observer_rates.iter().find(|(t, _)| t == topic).map_or(0.0, |(_, x)| *x)).collect())
+                    med(runs
+                        .iter()
+                        .map(|(_, r)| {
+                            r.observer_rates
+                                .iter()
+                                .find(|(t, _)| t == topic)
+                                .map_or(0.0, |(_, x)| *x)
+                        })
+                        .collect())
                 };
-                let plant_scheduling = runs.last().map(|(_, r)| r.end.scheduling.clone()).unwrap_or_default();
+                let plant_scheduling = runs
+                    .last()
+                    .map(|(_, r)| r.end.scheduling.clone())
+                    .unwrap_or_default();
                 let per_start: Vec<String> = changes.iter().map(|c| format!("{c:+.0}")).collect();
                 rows.push(row(
                     "5",
@@ -1691,7 +1772,14 @@ fn run(cfg: &Config) -> ExitCode {
             "part 4: memory over a realtime run of the cascade, {:.0} s",
             cfg.memory.as_secs_f64()
         ));
-        match run_realtime("memory", true, cfg.memory, cfg.warmup, Layout::NONE, DEFAULT_PRIORITY) {
+        match run_realtime(
+            "memory",
+            true,
+            cfg.memory,
+            cfg.warmup,
+            Layout::NONE,
+            DEFAULT_PRIORITY,
+        ) {
             Ok(r) => {
                 for t in &r.memory {
                     let (a, b) = (t.first(), t.last());

@@ -8,6 +8,7 @@
 pub mod graph;
 pub mod link;
 pub mod netns;
+pub mod observers;
 pub mod probe;
 
 pub use graph::Graph;

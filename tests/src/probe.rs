@@ -85,9 +85,7 @@ impl Probe {
             torque_state: node
                 .subscription("torque_controller/state", rec)
                 .expect("sub"),
-            torque_reference: node
-                .publisher(topics::TORQUE_REFERENCE, out)
-                .expect("pub"),
+            torque_reference: node.publisher(topics::TORQUE_REFERENCE, out).expect("pub"),
             position_reference: node
                 .publisher(topics::POSITION_REFERENCE, out)
                 .expect("pub"),

@@ -3,10 +3,10 @@
 //! side.
 
 use limbact_experiments::{ClosedLoop, LoopKind, Setup};
+use limbact_graph::TimeMode;
 use limbact_hydraulics::{LoadCondition, Mechanics};
 use limbact_system_tests::graph::params_file;
 use limbact_system_tests::probe::{Recording, Reference};
-use limbact_graph::TimeMode;
 use limbact_system_tests::{isolate, Graph, Probe};
 use std::time::Duration;
 

@@ -3,12 +3,13 @@
 //! state is u = 0 V applied by the plant's input stage (docs/decisions/0007-safe-state.md). Each
 //! test prints its measured figure.
 
+use limbact_graph::TimeMode;
 use limbact_msgs::rcl_interfaces::{parameter_type, Parameter, ParameterValue};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
 use limbact_system_tests::graph::params_file;
+use limbact_system_tests::observers::{ObserverSpec, Observers};
 use limbact_system_tests::probe::{DiagnosticsReader, Reference};
-use limbact_graph::TimeMode;
 use limbact_system_tests::{isolate, Graph, Probe};
 use std::time::Duration;
 
@@ -493,7 +494,11 @@ fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() 
         "torque_controller",
         &controller_args("torque_controller.yaml", "/t", "realtime", "seha_pi"),
     );
-    let mut probe = Probe::with_range("/t", TimeMode::Realtime, limbact_ros::env::DiscoveryRange::Subnet);
+    let mut probe = Probe::with_range(
+        "/t",
+        TimeMode::Realtime,
+        limbact_ros::env::DiscoveryRange::Subnet,
+    );
     let diag = DiagnosticsReader::new(&mut probe);
     probe.wait_for_plant(Duration::from_secs(30));
     warm_up(&mut probe, |_, js| torque(js.effort[1]));
@@ -541,61 +546,29 @@ fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() 
     );
 }
 
-/// Observers started from the benchmark program (`LIMBACT_BENCH_ROLE=observers`): `n`
-/// participants with one subscription per topic; `qos` "adapted" (as `ros2 topic echo`) or
-/// "reliable" (a recorder that insists). Returns once they have taken `/diagnostics` (so discovery
-/// with the graph is done) and, when `streaming`, `joint_states` too.
-fn observers(ns: &str, n: usize, qos: &str, streaming: bool) -> std::process::Child {
-    use std::io::BufRead;
+/// `n` observer processes' worth of subscribers (the benchmark's observers role), started once
+/// they have taken `/diagnostics` (so discovery with the graph is done) and, when `streaming`,
+/// `joint_states` too.
+fn observers(ns: &str, n: usize, insist_reliable: bool, streaming: bool) -> Observers {
     let exe = limbact_system_tests::graph::bin_dir()
         .join("examples")
         .join("graph_bench");
-    assert!(exe.exists(), "{} not built (scripts/test.sh builds the examples)", exe.display());
-    let mut child = std::process::Command::new(&exe)
-        .env("LIMBACT_BENCH_ROLE", "observers")
-        .env("LIMBACT_BENCH_OBSERVERS", n.to_string())
-        .env("LIMBACT_BENCH_READERS", "1")
-        .env("LIMBACT_BENCH_OBSERVER_QOS", qos)
-        .env("LIMBACT_BENCH_NS", ns)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .expect("start the observers");
-    let stdout = child.stdout.take().expect("observers' stdout");
-    let mut lines = std::io::BufReader::new(stdout).lines();
-    let taken = |line: &str, topic: &str| -> u64 {
-        line.split_whitespace()
-            .find_map(|kv| kv.strip_prefix(&format!("{topic}=")))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0)
+    assert!(
+        exe.exists(),
+        "{} not built (scripts/test.sh builds the examples)",
+        exe.display()
+    );
+    let spec = ObserverSpec {
+        participants: n,
+        readers: 1,
+        insist_reliable,
     };
-    let start = std::time::Instant::now();
-    loop {
-        let line = lines
-            .next()
-            .and_then(Result::ok)
-            .unwrap_or_else(|| panic!("observers ({qos}) ended"));
-        if taken(&line, "/diagnostics") >= n as u64
-            && (!streaming || taken(&line, "joint_states") > 0)
-        {
-            break;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "observers ({qos}) took nothing in 30 s: {line}"
-        );
-    }
-    // keep draining their reports so that they never block on a full pipe
-    std::thread::spawn(move || for _ in lines.map_while(Result::ok) {});
-    child
-}
-
-fn signal(child: &std::process::Child, sig: &str) {
-    let ok = std::process::Command::new("kill")
-        .args([sig, &child.id().to_string()])
-        .status()
-        .expect("kill")
-        .success();
-    assert!(ok, "kill {sig} {}", child.id());
+    let mut o = Observers::start(&exe, ns, spec).expect("observers");
+    o.wait_until(Duration::from_secs(30), |o| {
+        o.taken_of("/diagnostics") >= n as u64 && (!streaming || o.taken_of("joint_states") > 0)
+    })
+    .expect("observers took nothing");
+    o
 }
 
 /// Decision 0008: a `ros2 topic echo` suspended with Ctrl-Z (or a recorder that insists on reliable
@@ -610,13 +583,18 @@ fn suspended_observers_do_not_stall_the_realtime_loop() {
     let ns = "/t";
     let (graph, mut probe, diag) = realtime_seha_loop("observers", ns);
     // the adapted ones receive the streams; the insisting ones only what is offered reliable
-    let mut adapted = observers(ns, 3, "adapted", true);
-    let mut insisting = observers(ns, 3, "reliable", false);
+    let adapted = observers(ns, 3, false, true);
+    let insisting = observers(ns, 3, true, false);
     // let them match and take samples, then suspend them all
     let (seen, _) = probe.follow(Duration::from_millis(500), ramp_in(10.0));
-    assert!(seen.iter().any(|s| s.applied_u_v != 0.0), "the loop never ran\n{}", graph.logs());
-    signal(&adapted, "-STOP");
-    signal(&insisting, "-STOP");
+    assert!(
+        seen.iter().any(|s| s.applied_u_v != 0.0),
+        "the loop never ran\n{}",
+        graph.logs()
+    );
+    for o in [&adapted, &insisting] {
+        o.signal("-STOP").expect("suspend the observers");
+    }
     // longer than a reliable writer's send window in rustdds 0.15 (8192 unacknowledged samples,
     // 8.2 s at 1 kHz): a reliable stream would block from here on
     let _ = probe.follow(Duration::from_secs(9), |_, _| torque(10.0));
@@ -630,19 +608,17 @@ fn suspended_observers_do_not_stall_the_realtime_loop() {
     let wall_s = t0.elapsed().as_secs_f64();
     let periods = after["periods"].parse::<u64>().unwrap_or(0)
         - before["periods"].parse::<u64>().unwrap_or(0);
-    signal(&adapted, "-CONT");
-    signal(&insisting, "-CONT");
-    let _ = adapted.kill();
-    let _ = insisting.kill();
-    let _ = adapted.wait();
-    let _ = insisting.wait();
+    drop((adapted, insisting)); // killed, suspended or not
     eprintln!(
         "FIGURE suspended observers (3 adapted + 3 insisting on reliable), 9 s after suspending them: the plant ran {periods} periods in {wall_s:.2} s; publish errors {}; last fault '{}'",
         after["publish_errors"], after["last_fault"]
     );
     // a stalled loop would run a few periods per 100 ms write timeout: half the wall-clock periods
     // is far from both (this is not a latency figure; that is benchmark part 5)
-    assert!(periods as f64 >= 0.5 * wall_s * 1e3, "the plant stalled: {periods} periods in {wall_s} s");
+    assert!(
+        periods as f64 >= 0.5 * wall_s * 1e3,
+        "the plant stalled: {periods} periods in {wall_s} s"
+    );
     assert_eq!(after["publish_errors"], "0", "a publish failed: {after:?}");
     assert_eq!(after["last_fault"], "", "a fault latched: {after:?}");
     assert_eq!(after["lifecycle_state"], "active");

@@ -54,7 +54,11 @@ pub fn thread_ids() -> Result<Vec<i32>, String> {
     let mut ids = Vec::new();
     for entry in dir {
         let entry = entry.map_err(|e| format!("cannot list /proc/self/task: {e}"))?;
-        if let Some(id) = entry.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) {
+        if let Some(id) = entry
+            .file_name()
+            .to_str()
+            .and_then(|s| s.parse::<i32>().ok())
+        {
             ids.push(id);
         }
     }
@@ -133,7 +137,11 @@ pub fn set_process_priority(priority: i64) -> Scheduling {
 /// The scheduling of a node in `time_mode`: `SCHED_FIFO` at `priority` in realtime (0: the
 /// normal scheduler), the normal scheduler in lockstep (a simulation that runs flat out must not
 /// hold the CPUs against everything else). A refusal is passed to `warn` (the node's `/rosout`).
-pub fn schedule_node(time_mode: crate::TimeMode, priority: i64, warn: impl FnOnce(&str)) -> Scheduling {
+pub fn schedule_node(
+    time_mode: crate::TimeMode,
+    priority: i64,
+    warn: impl FnOnce(&str),
+) -> Scheduling {
     let scheduling = match time_mode {
         crate::TimeMode::Realtime => set_process_priority(priority),
         crate::TimeMode::Lockstep => Scheduling::Normal,
@@ -178,13 +186,21 @@ mod tests {
     fn fifo_is_set_inherited_and_undone_or_refused_with_nothing_changed() {
         let pid = std::process::id();
         let (tid, go, ids) = parked_thread();
-        assert_eq!(policy_of(pid, tid).unwrap(), 0, "starts on the normal scheduler");
+        assert_eq!(
+            policy_of(pid, tid).unwrap(),
+            0,
+            "starts on the normal scheduler"
+        );
         match set_thread_priority(&[tid], 1) {
             Scheduling::Fifo(1) => {
                 assert_eq!(policy_of(pid, tid).unwrap(), 1, "SCHED_FIFO");
                 go.send(()).unwrap();
                 let child = ids.recv().unwrap();
-                assert_eq!(policy_of(pid, child).unwrap(), 1, "a thread it starts inherits FIFO");
+                assert_eq!(
+                    policy_of(pid, child).unwrap(),
+                    1,
+                    "a thread it starts inherits FIFO"
+                );
                 assert_eq!(set_thread_priority(&[tid, child], 0), Scheduling::Normal);
                 assert_eq!(policy_of(pid, tid).unwrap(), 0);
             }

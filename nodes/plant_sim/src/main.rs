@@ -323,7 +323,10 @@ fn run() -> Result<(), String> {
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
-    let scheduling = limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| node.logger().warn(m));
+    let scheduling =
+        limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| {
+            node.logger().warn(m)
+        });
     let period_s = params.f64("period_s")?;
     let period = period_ns(period_s)?;
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);

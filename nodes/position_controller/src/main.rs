@@ -123,7 +123,10 @@ fn run() -> Result<(), String> {
     }
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
-    let scheduling = limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| node.logger().warn(m));
+    let scheduling =
+        limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| {
+            node.logger().warn(m)
+        });
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
     let mut controller = PositionController::new(values_as(
         &params.values(),
