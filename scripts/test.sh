@@ -14,7 +14,14 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 echo "== cargo build (release: nodes, tools, examples)"
 cargo build --release --workspace --locked --bins --examples
 echo "== cargo test"
-cargo test --release --workspace --locked
+# a stalled test must fail the run, not hold CI until its own limit: the whole cargo test step
+# normally takes about 5 minutes
+test_timeout_s=${LIMBACT_TEST_TIMEOUT_S:-2700}
+timeout --kill-after=60 "$test_timeout_s" cargo test --release --workspace --locked || {
+    rc=$?
+    [ "$rc" = 124 ] && echo "cargo test did not finish within $test_timeout_s s (LIMBACT_TEST_TIMEOUT_S): stopped" >&2
+    exit "$rc"
+}
 if [ "${SKIP_COLCON:-0}" != 1 ]; then
     scripts/check_colcon.sh   # colcon build of the node packages (package.xml, ament index)
 fi
@@ -29,4 +36,5 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 LIMBACT_EXAMPLES_DIR="$target_dir/release/examples" LIMBACT_BIN_DIR="$target_dir/release" \
+    timeout --kill-after=60 "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
     scripts/netns_run.sh "limbact-py-$$" -- .venv/bin/python -m pytest tests/python -q

@@ -52,7 +52,7 @@ use limbact_system_tests::{isolate_process, Graph, Isolation};
 use ros2_client::{Context, MessageTypeName, NodeName, NodeOptions, Publisher, Subscription};
 use std::net::{IpAddr, Ipv4Addr};
 use std::process::{Child, Command, ExitCode, Stdio};
-use std::sync::{Arc, Barrier};
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 const ROLE: &str = "LIMBACT_BENCH_ROLE";
@@ -642,7 +642,7 @@ fn drive_lockstep(
     ns: &str,
     warm_periods: u64,
     duration: Duration,
-    barrier: Option<Arc<Barrier>>,
+    barrier: Option<Arc<StartLine>>,
 ) -> Result<LockstepRun, String> {
     let mut node = probe_node(ns, "bench_probe")?;
     let joints: Subscription<JointState> = node
@@ -709,7 +709,7 @@ fn drive_lockstep(
                     warm += 1;
                     if warm >= warm_periods {
                         if let Some(b) = &barrier {
-                            b.wait();
+                            b.arrive(Duration::from_secs(120))?;
                         }
                         measuring = Some((Instant::now(), s));
                         prev = Instant::now();
@@ -731,6 +731,63 @@ fn drive_lockstep(
     })
 }
 
+/// Where the joints' drivers wait for each other before they start measuring together: a barrier
+/// with a timeout, which a driver that failed releases, so that one stalled joint fails the part
+/// instead of leaving the others waiting for ever.
+struct StartLine {
+    /// (arrived, someone gave up)
+    state: Mutex<(usize, bool)>,
+    all_in: Condvar,
+    joints: usize,
+}
+
+impl StartLine {
+    fn new(joints: usize) -> Self {
+        Self {
+            state: Mutex::new((0, false)),
+            all_in: Condvar::new(),
+            joints,
+        }
+    }
+
+    fn arrive(&self, timeout: Duration) -> Result<(), String> {
+        let deadline = Instant::now() + timeout;
+        let mut state = self.state.lock().map_err(|_| "start line poisoned")?;
+        state.0 += 1;
+        self.all_in.notify_all();
+        loop {
+            if state.1 {
+                return Err("another joint's driver failed before the start".into());
+            }
+            if state.0 >= self.joints {
+                return Ok(());
+            }
+            let left = deadline
+                .checked_duration_since(Instant::now())
+                .ok_or_else(|| {
+                    format!(
+                        "only {} of {} joints ready within {:.0} s",
+                        state.0,
+                        self.joints,
+                        timeout.as_secs_f64()
+                    )
+                })?;
+            state = self
+                .all_in
+                .wait_timeout(state, left)
+                .map_err(|_| "start line poisoned")?
+                .0;
+        }
+    }
+
+    fn give_up(&self) {
+        if let Ok(mut state) = self.state.lock() {
+            state.1 = true;
+        }
+        self.all_in.notify_all();
+    }
+}
+
 /// `n` joints (/j0…) at once; returns each joint's run and the graph's node memory.
 fn lockstep_joints(
     n: usize,
@@ -742,13 +799,20 @@ fn lockstep_joints(
     for ns in &names {
         start_graph(&mut graph, ns, "lockstep", true, 0);
     }
-    let barrier = Arc::new(Barrier::new(n));
+    let barrier = Arc::new(StartLine::new(n));
     let handles: Vec<_> = names
         .iter()
         .map(|ns| {
             let ns = ns.clone();
             let b = (n > 1).then(|| barrier.clone());
-            std::thread::spawn(move || drive_lockstep(&ns, warm, duration, b))
+            std::thread::spawn(move || {
+                let run = drive_lockstep(&ns, warm, duration, b.clone());
+                if let (Err(_), Some(b)) = (&run, b) {
+                    // the others must not wait for this joint
+                    b.give_up();
+                }
+                run
+            })
         })
         .collect();
     let mut runs = Vec::new();

@@ -5,6 +5,7 @@
 //! The node executables must be built first (`cargo build --release --workspace`, which
 //! `scripts/test.sh` does); a missing one fails the test with that instruction.
 
+pub mod deadline;
 pub mod graph;
 pub mod link;
 pub mod netns;

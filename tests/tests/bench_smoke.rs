@@ -2,9 +2,30 @@
 //! quick mode and prints every figure with its baseline. No timing assertions: the numbers belong to
 //! the benchmark, not to the tests.
 
+use limbact_system_tests::deadline::run_with_deadline;
 use limbact_system_tests::graph::bin_dir;
 use limbact_system_tests::isolate;
 use std::process::Command;
+use std::time::Duration;
+
+/// The quick benchmark takes about a minute here; five times that means it stalled.
+const DEADLINE: Duration = Duration::from_secs(300);
+
+/// Runs the quick benchmark under [`DEADLINE`]. A stall is reported in full (every thread's state
+/// and stack, and what the benchmark had printed) and the benchmark is run once more: one CI run
+/// stalled in this test once and the stall has not been reproduced since (docs/benchmarks.md,
+/// "Stalls"); a second stall fails the test. A benchmark that ends with an error is not retried.
+fn run_quick_benchmark(exe: &std::path::Path) -> limbact_system_tests::deadline::Finished {
+    let attempt = || run_with_deadline(Command::new(exe).env("LIMBACT_BENCH_QUICK", "1"), DEADLINE);
+    match attempt() {
+        Ok(done) => done,
+        Err(stalled) => {
+            // the test runs with --nocapture inside its namespace: this reaches the CI log
+            eprintln!("STALL of graph_bench (first attempt), running it once more:\n{stalled}");
+            attempt().unwrap_or_else(|again| panic!("graph_bench stalled twice: {again}"))
+        }
+    }
+}
 
 #[test]
 fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
@@ -19,12 +40,8 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
     );
     // inside this test's namespace the benchmark runs in place (it makes its own namespace only
     // when started outside one)
-    let out = Command::new(&exe)
-        .env("LIMBACT_BENCH_QUICK", "1")
-        .output()
-        .expect("run graph_bench");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let out = run_quick_benchmark(&exe);
+    let (stdout, stderr) = (&out.stdout, &out.stderr);
     assert!(
         out.status.success(),
         "graph_bench failed ({}):\n{stdout}\n{stderr}",
