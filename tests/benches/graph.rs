@@ -827,9 +827,7 @@ fn lockstep_joints(
             Err(e) => err = Some(e),
         }
     }
-    if let Err(e) = graph.check_alive() {
-        return Err(e);
-    }
+    graph.check_alive()?;
     if let Some(e) = err {
         return Err(format!("{e}\n{}", graph.logs()));
     }
@@ -1850,7 +1848,7 @@ fn run(cfg: &Config) -> ExitCode {
                     let growth = b.rss_kb as i64 - a.rss_kb as i64;
                     let slope = t.slope_kb_per_min();
                     // "no growth": less than 1 MB over the run and no steady climb in its second half
-                    let no_growth = growth < 1024 && !(slope > 64.0);
+                    let no_growth = growth < 1024 && (slope.is_nan() || slope <= 64.0);
                     memory_rows.push(row(
                         "4",
                         format!("memory {} (realtime cascade, 1 kHz)", b.exe()),

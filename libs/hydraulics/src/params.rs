@@ -570,8 +570,10 @@ mod tests {
             p.validate().unwrap_err().field,
             "load_body.friction.static_torque_nm"
         );
-        let mut p = PlantParams::default();
-        p.supply_pressure_pa = -1.0;
+        let p = PlantParams {
+            supply_pressure_pa: -1.0,
+            ..PlantParams::default()
+        };
         assert_eq!(p.validate().unwrap_err().field, "supply_pressure_pa");
         let mut p = PlantParams::default();
         p.hose.segments = 0;

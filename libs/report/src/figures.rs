@@ -99,6 +99,9 @@ fn tags(traces: &[RunTrace], kind: LoopKind) -> Vec<&'static str> {
     out
 }
 
+/// One controller's Bode points: (tag, [(frequency Hz, gain dB, phase deg)]).
+type BodeSeries = (&'static str, Vec<(f64, f64, f64)>);
+
 /// Writes every figure into `dir`; returns what was written.
 pub fn write_all(
     dir: &Path,
@@ -292,7 +295,7 @@ pub fn write_all(
     amplitudes.sort_by(f64::total_cmp);
     amplitudes.dedup();
     for a in amplitudes {
-        let series: Vec<(&'static str, Vec<(f64, f64, f64)>)> = results
+        let series: Vec<BodeSeries> = results
             .iter()
             .filter(|r| r.loop_kind == LoopKind::Torque && r.amplitude == a)
             .filter_map(|r| match &r.metrics {

@@ -389,7 +389,7 @@ impl Graph {
                 let k = match self.time_mode {
                     TimeMode::Lockstep => {
                         let d = stamp - first_stamp;
-                        if d % self.period_ns != 0 {
+                        if !d.is_multiple_of(self.period_ns) {
                             return Err(format!("joint_states stamp {stamp} ns is not on the period grid of the run (T = {} ns)", self.period_ns));
                         }
                         (d / self.period_ns) as usize

@@ -277,6 +277,15 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> Resu
 }
 
 /// Two panels: 50 mrad rise time and 5 Hz phase lag against hose length, one line per supply.
+/// One panel of the study figure: (title, y from, y to, target line, the value of a point).
+type Panel = (
+    &'static str,
+    f64,
+    f64,
+    f64,
+    Box<dyn Fn(&StudyPoint) -> Option<f64>>,
+);
+
 fn svg(points: &[StudyPoint], hoses: &[f64], supplies: &[f64]) -> String {
     let colours = [
         "#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02",
@@ -293,7 +302,7 @@ fn svg(points: &[StudyPoint], hoses: &[f64], supplies: &[f64]) -> String {
         h + 30.0
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let panels: [(&str, f64, f64, f64, Box<dyn Fn(&StudyPoint) -> Option<f64>>); 2] = [
+    let panels: [Panel; 2] = [
         (
             "50 mrad step: 10-90 % rise (ms); target ≤ 20",
             0.0,
