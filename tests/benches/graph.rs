@@ -31,7 +31,9 @@
 //! `--memory-secs` / `LIMBACT_BENCH_MEMORY_S` (60), `--lockstep-secs` / `LIMBACT_BENCH_LOCKSTEP_S`
 //! (20), `--scaling-secs` / `LIMBACT_BENCH_SCALING_S` (10), `--pingpong-secs` /
 //! `LIMBACT_BENCH_PINGPONG_S` (10), `--parts` / `LIMBACT_BENCH_PARTS` (`1,2,3,4,5`), `--repeats` /
-//! `LIMBACT_BENCH_REPEATS` (part 5: independent graph starts per figure, 5; 1 in quick mode).
+//! `LIMBACT_BENCH_REPEATS` (part 5: independent graph starts per figure, 5; 1 in quick mode),
+//! `--priority` / `LIMBACT_BENCH_PRIORITY` (the `thread_priority` of the realtime runs, 50; 0 runs
+//! everything on the normal scheduler, and part 5 then has one block instead of two).
 
 use limbact_graph::stamps::{ns_from_time, time_from_ns};
 use limbact_graph::topics;
@@ -121,6 +123,9 @@ struct Config {
     /// part 5: independent graph starts per figure (the send order of a writer's subscribers is
     /// random per start, so one start is one sample)
     repeats: usize,
+    /// `thread_priority` of the realtime nodes and the probe in parts 2, 4 and 5 (0 = the normal
+    /// scheduler only)
+    priority: i64,
 }
 
 impl Config {
@@ -136,14 +141,14 @@ impl Config {
             match a.as_str() {
                 "--quick" => quick = true,
                 "--realtime-secs" | "--memory-secs" | "--lockstep-secs" | "--scaling-secs"
-                | "--pingpong-secs" | "--parts" | "--repeats" => {
+                | "--pingpong-secs" | "--parts" | "--repeats" | "--priority" => {
                     let v = it.next().ok_or_else(|| format!("{a} needs a value"))?;
                     named.push((a, v));
                 }
                 "--help" | "-h" => {
                     return Err("options: --quick --realtime-secs S --memory-secs S --lockstep-secs S \
-                         --scaling-secs S --pingpong-secs S --parts 1,2,3,4,5 --repeats N (or LIMBACT_BENCH_QUICK, \
-                         LIMBACT_BENCH_REALTIME_S, _MEMORY_S, _LOCKSTEP_S, _SCALING_S, _PINGPONG_S, _PARTS, _REPEATS)"
+                         --scaling-secs S --pingpong-secs S --parts 1,2,3,4,5 --repeats N --priority P (or LIMBACT_BENCH_QUICK, \
+                         LIMBACT_BENCH_REALTIME_S, _MEMORY_S, _LOCKSTEP_S, _SCALING_S, _PINGPONG_S, _PARTS, _REPEATS, _PRIORITY)"
                         .into())
                 }
                 other => return Err(format!("unknown argument '{other}' (try --help)")),
@@ -207,6 +212,16 @@ impl Config {
                         5
                     }
                 }
+            },
+            priority: match get("--priority", "LIMBACT_BENCH_PRIORITY") {
+                Some(v) => v
+                    .parse::<i64>()
+                    .ok()
+                    .filter(|p| (0..=limbact_graph::realtime::MAX_PRIORITY).contains(p))
+                    .ok_or_else(|| {
+                        format!("--priority / LIMBACT_BENCH_PRIORITY: '{v}' is not 0 to 99")
+                    })?,
+                None => DEFAULT_PRIORITY,
             },
         })
     }
@@ -1507,7 +1522,7 @@ fn run(cfg: &Config) -> ExitCode {
             cfg.realtime,
             cfg.warmup,
             Layout::NONE,
-            DEFAULT_PRIORITY,
+            cfg.priority,
         ) {
             Ok(r) => {
                 let p50s: Vec<f64> = r
@@ -1682,18 +1697,31 @@ fn run(cfg: &Config) -> ExitCode {
             participants: EXTRA_SUBSCRIBERS,
             readers: 1,
         };
-        for (priority, scheduling, layouts) in [
-            (
-                DEFAULT_PRIORITY,
-                format!("SCHED_FIFO {DEFAULT_PRIORITY}, the default"),
-                vec![in_one, in_ten],
-            ),
-            (
+        let blocks = if cfg.priority > 0 {
+            vec![
+                (
+                    cfg.priority,
+                    if cfg.priority == DEFAULT_PRIORITY {
+                        format!("SCHED_FIFO {DEFAULT_PRIORITY}, the default")
+                    } else {
+                        format!("SCHED_FIFO {}", cfg.priority)
+                    },
+                    vec![in_one, in_ten],
+                ),
+                (
+                    0,
+                    "normal scheduler, thread_priority 0".to_string(),
+                    vec![in_ten],
+                ),
+            ]
+        } else {
+            vec![(
                 0,
-                "normal scheduler, thread_priority 0".to_string(),
-                vec![in_ten],
-            ),
-        ] {
+                "normal scheduler, thread_priority 0 (--priority 0)".to_string(),
+                vec![in_one, in_ten],
+            )]
+        };
+        for (priority, scheduling, layouts) in blocks {
             let tag = format!("p{priority}");
             // per repetition: a run without extra subscribers, then one per layout
             let mut bases: Vec<RealtimeRun> = Vec::new();
@@ -1840,7 +1868,7 @@ fn run(cfg: &Config) -> ExitCode {
             cfg.memory,
             cfg.warmup,
             Layout::NONE,
-            DEFAULT_PRIORITY,
+            cfg.priority,
         ) {
             Ok(r) => {
                 for t in &r.memory {

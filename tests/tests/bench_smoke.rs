@@ -2,27 +2,48 @@
 //! quick mode and prints every figure with its baseline. No timing assertions: the numbers belong to
 //! the benchmark, not to the tests.
 
-use limbact_system_tests::deadline::run_with_deadline;
+use limbact_system_tests::deadline::{run_with_deadline, Finished};
 use limbact_system_tests::graph::bin_dir;
 use limbact_system_tests::isolate;
 use std::process::Command;
 use std::time::Duration;
 
-/// The quick benchmark takes about a minute here; five times that means it stalled.
-const DEADLINE: Duration = Duration::from_secs(300);
+/// The quick benchmark takes about a minute here; five times that means it stalled
+/// (`LIMBACT_BENCH_SMOKE_DEADLINE_S` sets another, for a slower machine).
+fn deadline() -> Duration {
+    std::env::var("LIMBACT_BENCH_SMOKE_DEADLINE_S")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .map_or(Duration::from_secs(300), Duration::from_secs_f64)
+}
 
-/// Runs the quick benchmark under [`DEADLINE`]. A stall is reported in full (every thread's state
-/// and stack, and what the benchmark had printed) and the benchmark is run once more: one CI run
-/// stalled in this test once and the stall has not been reproduced since (docs/benchmarks.md,
-/// "Stalls"); a second stall fails the test. A benchmark that ends with an error is not retried.
-fn run_quick_benchmark(exe: &std::path::Path) -> limbact_system_tests::deadline::Finished {
-    let attempt = || run_with_deadline(Command::new(exe).env("LIMBACT_BENCH_QUICK", "1"), DEADLINE);
-    match attempt() {
-        Ok(done) => done,
+/// Runs the quick benchmark under [`deadline`]; returns what it printed and whether it ran on the
+/// normal scheduler only. A stall is reported in full (every thread's state, scheduling policy
+/// and stack, and what the benchmark had printed) and the benchmark is run once more, with
+/// `--priority 0` so that the second run also tells whether real-time scheduling was the cause. One
+/// CI run stalled in this test and the stall has not been reproduced since (docs/benchmarks.md,
+/// "Stalls"). A second stall fails the test; a benchmark that ends with an error is not retried.
+fn run_quick_benchmark(exe: &std::path::Path) -> (Finished, bool) {
+    let attempt = |extra: &[&str]| {
+        run_with_deadline(
+            Command::new(exe)
+                .env("LIMBACT_BENCH_QUICK", "1")
+                .args(extra),
+            deadline(),
+        )
+    };
+    match attempt(&[]) {
+        Ok(done) => (done, false),
         Err(stalled) => {
             // the test runs with --nocapture inside its namespace: this reaches the CI log
-            eprintln!("STALL of graph_bench (first attempt), running it once more:\n{stalled}");
-            attempt().unwrap_or_else(|again| panic!("graph_bench stalled twice: {again}"))
+            eprintln!(
+                "STALL of graph_bench (first run); running it once more with --priority 0:\n{stalled}"
+            );
+            let done = attempt(&["--priority", "0"])
+                .unwrap_or_else(|again| panic!("graph_bench stalled twice: {again}"));
+            eprintln!("graph_bench with --priority 0 ended: {}", done.status);
+            (done, true)
         }
     }
 }
@@ -40,7 +61,7 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
     );
     // inside this test's namespace the benchmark runs in place (it makes its own namespace only
     // when started outside one)
-    let out = run_quick_benchmark(&exe);
+    let (out, normal_scheduler_only) = run_quick_benchmark(&exe);
     let (stdout, stderr) = (&out.stdout, &out.stderr);
     assert!(
         out.status.success(),
@@ -100,9 +121,10 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
             "an extra subscriber took {valve} valve_command/s:\n{stdout}"
         );
     }
+    // two layouts on SCHED_FIFO and one on the normal scheduler; two in all with --priority 0
     assert_eq!(
         stdout.matches("each subscription took ").count(),
-        3,
+        if normal_scheduler_only { 2 } else { 3 },
         "{stdout}"
     );
     assert!(stdout.contains("| part | figure | measured | baseline (same run) | target |"));
