@@ -11,17 +11,29 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
+# Runs "$@" with a time limit of $1 s when nobody is at a terminal (CI): a stalled test must fail
+# the run, not hold it until CI's own limit. At a terminal it runs as it is, so Ctrl-C reaches it
+# (timeout(1) would move it out of the terminal's process group).
+bounded() {
+    local limit_s=$1
+    shift
+    if [ -t 0 ]; then
+        "$@"
+        return
+    fi
+    local rc=0
+    timeout --kill-after=60 "$limit_s" "$@" || rc=$?
+    if [ "$rc" = 124 ]; then
+        echo "'$*' did not finish within $limit_s s: stopped" >&2
+    fi
+    return "$rc"
+}
+
 echo "== cargo build (release: nodes, tools, examples)"
 cargo build --release --workspace --locked --bins --examples
 echo "== cargo test"
-# a stalled test must fail the run, not hold CI until its own limit: the whole cargo test step
-# normally takes about 5 minutes
-test_timeout_s=${LIMBACT_TEST_TIMEOUT_S:-2700}
-timeout --kill-after=60 "$test_timeout_s" cargo test --release --workspace --locked || {
-    rc=$?
-    [ "$rc" = 124 ] && echo "cargo test did not finish within $test_timeout_s s (LIMBACT_TEST_TIMEOUT_S): stopped" >&2
-    exit "$rc"
-}
+# normally about 5 minutes
+bounded "${LIMBACT_TEST_TIMEOUT_S:-2700}" cargo test --release --workspace --locked
 if [ "${SKIP_COLCON:-0}" != 1 ]; then
     scripts/check_colcon.sh   # colcon build of the node packages (package.xml, ament index)
 fi
@@ -36,5 +48,5 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 LIMBACT_EXAMPLES_DIR="$target_dir/release/examples" LIMBACT_BIN_DIR="$target_dir/release" \
-    timeout --kill-after=60 "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
+    bounded "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
     scripts/netns_run.sh "limbact-py-$$" -- .venv/bin/python -m pytest tests/python -q

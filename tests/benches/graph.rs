@@ -771,11 +771,11 @@ impl StartLine {
         state.0 += 1;
         self.all_in.notify_all();
         loop {
-            if state.1 {
-                return Err("another joint's driver failed before the start".into());
-            }
             if state.0 >= self.joints {
                 return Ok(());
+            }
+            if state.1 {
+                return Err("another joint's driver failed before the start".into());
             }
             let left = deadline
                 .checked_duration_since(Instant::now())
