@@ -84,8 +84,10 @@ pub fn policy_of(pid: u32, tid: i32) -> Result<u32, String> {
 }
 
 /// Sets `threads` to `SCHED_FIFO` at `priority` (1–99), or back to the normal scheduler for 0.
-/// All or nothing: when one thread is refused, those already changed go back to the normal
-/// scheduler and the reason is returned.
+/// A thread that has ended since it was listed (`ESRCH`) is skipped: a node's threads come and go
+/// while they are being changed. Otherwise all or nothing: when one thread is refused, those
+/// already changed go back to the normal scheduler and the reason is returned. Going back to the
+/// normal scheduler (0) goes through every thread even after a refusal, and reports the first one.
 pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
     if !(0..=MAX_PRIORITY).contains(&priority) {
         return Scheduling::Refused {
@@ -93,7 +95,8 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
             reason: format!("priority must be 0 to {MAX_PRIORITY}"),
         };
     }
-    let set = |tid: i32, policy: libc::c_int, prio: i64| -> Result<(), String> {
+    // Ok(false): the thread has ended
+    let set = |tid: i32, policy: libc::c_int, prio: i64| -> Result<bool, String> {
         let param = libc::sched_param {
             sched_priority: prio as libc::c_int,
         };
@@ -101,18 +104,26 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
         // reads it. A tid that has exited gives ESRCH, which is reported, not undefined.
         let rc = unsafe { libc::sched_setscheduler(tid, policy, &param) };
         if rc == 0 {
-            Ok(())
+            return Ok(true);
+        }
+        let err = std::io::Error::last_os_error();
+        if err.raw_os_error() == Some(libc::ESRCH) {
+            Ok(false)
         } else {
-            Err(std::io::Error::last_os_error().to_string())
+            Err(format!("thread {tid}: {err}"))
         }
     };
     if priority == 0 {
+        let mut first_refusal = None;
         for &tid in threads {
             if let Err(reason) = set(tid, libc::SCHED_OTHER, 0) {
-                return Scheduling::Refused { priority, reason };
+                first_refusal.get_or_insert(reason);
             }
         }
-        return Scheduling::Normal;
+        return match first_refusal {
+            None => Scheduling::Normal,
+            Some(reason) => Scheduling::Refused { priority, reason },
+        };
     }
     for (i, &tid) in threads.iter().enumerate() {
         if let Err(reason) = set(tid, libc::SCHED_FIFO, priority) {
@@ -126,12 +137,37 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
 }
 
 /// Moves every thread of this process to `SCHED_FIFO` at `priority` (0: the normal scheduler).
-/// Threads started afterwards by any of them inherit the policy.
+/// Threads started afterwards by any of them inherit the policy. A thread started while the
+/// threads are being changed, by one not yet changed, is caught by listing the threads again
+/// (up to 5 passes, until a pass finds none new).
 pub fn set_process_priority(priority: i64) -> Scheduling {
-    match thread_ids() {
-        Ok(ids) => set_thread_priority(&ids, priority),
-        Err(reason) => Scheduling::Refused { priority, reason },
+    let mut done: Vec<i32> = Vec::new();
+    let mut result = Scheduling::Normal;
+    for _pass in 0..5 {
+        let ids = match thread_ids() {
+            Ok(ids) => ids,
+            Err(reason) => {
+                if priority > 0 {
+                    let _ = set_thread_priority(&done, 0);
+                }
+                return Scheduling::Refused { priority, reason };
+            }
+        };
+        let new: Vec<i32> = ids.into_iter().filter(|t| !done.contains(t)).collect();
+        if new.is_empty() {
+            break;
+        }
+        result = set_thread_priority(&new, priority);
+        if let Scheduling::Refused { .. } = result {
+            if priority > 0 {
+                // all or nothing across the passes too
+                let _ = set_thread_priority(&done, 0);
+            }
+            return result;
+        }
+        done.extend(new);
     }
+    result
 }
 
 /// The scheduling of a node in `time_mode`: `SCHED_FIFO` at `priority` in realtime (0: the
@@ -209,6 +245,45 @@ mod tests {
                 assert!(!reason.is_empty());
                 assert_eq!(policy_of(pid, tid).unwrap(), 0);
                 eprintln!("SCHED_FIFO refused on this machine: {reason}");
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    /// The id of a thread that has ended.
+    fn ended_thread() -> i32 {
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            // SAFETY: gettid has no preconditions.
+            let _ = tx.send(unsafe { libc::gettid() });
+        })
+        .join()
+        .expect("thread");
+        let tid = rx.recv().expect("thread id");
+        // the kernel has forgotten it once it is joined
+        assert!(policy_of(std::process::id(), tid).is_err());
+        tid
+    }
+
+    #[test]
+    fn a_thread_that_ended_meanwhile_is_skipped_not_a_refusal() {
+        let pid = std::process::id();
+        let (tid, _go, _ids) = parked_thread();
+        let gone = ended_thread();
+        match set_thread_priority(&[gone, tid], 1) {
+            Scheduling::Fifo(1) => {
+                assert_eq!(
+                    policy_of(pid, tid).unwrap(),
+                    1,
+                    "the live thread is on FIFO"
+                );
+                // and back: the ended thread does not stop the others from being reset
+                assert_eq!(set_thread_priority(&[gone, tid], 0), Scheduling::Normal);
+                assert_eq!(policy_of(pid, tid).unwrap(), 0);
+            }
+            Scheduling::Refused { reason, .. } => {
+                assert!(!reason.contains("No such process"), "{reason}");
+                assert_eq!(policy_of(pid, tid).unwrap(), 0);
             }
             other => panic!("unexpected {other:?}"),
         }
