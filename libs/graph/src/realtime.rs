@@ -95,8 +95,8 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
             reason: format!("priority must be 0 to {MAX_PRIORITY}"),
         };
     }
-    // Ok(false): the thread has ended
-    let set = |tid: i32, policy: libc::c_int, prio: i64| -> Result<bool, String> {
+    // a thread that has ended is not a refusal
+    let set = |tid: i32, policy: libc::c_int, prio: i64| -> Result<(), String> {
         let param = libc::sched_param {
             sched_priority: prio as libc::c_int,
         };
@@ -104,11 +104,11 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
         // reads it. A tid that has exited gives ESRCH, which is reported, not undefined.
         let rc = unsafe { libc::sched_setscheduler(tid, policy, &param) };
         if rc == 0 {
-            return Ok(true);
+            return Ok(());
         }
         let err = std::io::Error::last_os_error();
         if err.raw_os_error() == Some(libc::ESRCH) {
-            Ok(false)
+            Ok(())
         } else {
             Err(format!("thread {tid}: {err}"))
         }
