@@ -258,15 +258,18 @@ fn stats(samples: &[f64]) -> Stats {
     }
 }
 
+/// One figure of each of the plant's 1-s `/diagnostics` windows in a run, where it is finite.
+fn window_values(run: &RealtimeRun, figure: impl Fn(&PlantDiag) -> f64) -> Vec<f64> {
+    run.windows
+        .iter()
+        .map(figure)
+        .filter(|x| x.is_finite())
+        .collect()
+}
+
 /// The plant's own loop latency over a run: the median of its 1-s windows' p99.
 fn plant_p99(run: &RealtimeRun) -> f64 {
-    let p99s: Vec<f64> = run
-        .windows
-        .iter()
-        .map(|w| w.p99)
-        .filter(|x| x.is_finite())
-        .collect();
-    median(&p99s)
+    median(&window_values(run, |w| w.p99))
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -1525,26 +1528,13 @@ fn run(cfg: &Config) -> ExitCode {
             cfg.priority,
         ) {
             Ok(r) => {
-                let p50s: Vec<f64> = r
-                    .windows
-                    .iter()
-                    .map(|w| w.p50)
-                    .filter(|x| x.is_finite())
-                    .collect();
-                let p99s: Vec<f64> = r
-                    .windows
-                    .iter()
-                    .map(|w| w.p99)
-                    .filter(|x| x.is_finite())
-                    .collect();
+                let p50s = window_values(&r, |w| w.p50);
+                let p99s = window_values(&r, |w| w.p99);
                 let worst_p99 = p99s.iter().copied().fold(f64::NAN, f64::max);
-                let max = r
-                    .windows
-                    .iter()
-                    .map(|w| w.max)
-                    .filter(|x| x.is_finite())
+                let max = window_values(&r, |w| w.max)
+                    .into_iter()
                     .fold(f64::NAN, f64::max);
-                let p99 = median(&p99s);
+                let p99 = plant_p99(&r);
                 rows.push(row(
                     "2",
                     "realtime state-to-command latency (probe: state stamp → command received by the probe, every command, late ones included)",

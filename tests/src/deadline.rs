@@ -6,6 +6,7 @@
 //! thread of every process in the group is read from `/proc` (and, where `gdb` is installed, each
 //! process's stacks), so that the failure says where it stalled.
 
+use limbact_graph::realtime::proc_stat_field;
 use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, ExitStatus, Stdio};
@@ -99,7 +100,7 @@ pub fn describe_group(pgid: i32) -> String {
         else {
             continue;
         };
-        if stat_field(&format!("/proc/{pid}/stat"), 5) == Some(pgid.to_string()) {
+        if proc_stat_field(&format!("/proc/{pid}/stat"), 5).ok() == Some(pgid.to_string()) {
             pids.push(pid);
         }
     }
@@ -126,10 +127,10 @@ pub fn describe_group(pgid: i32) -> String {
             text.push_str(&format!(
                 "  thread {tid} {:<16} state {} utime {} stime {} policy {} wchan {}\n",
                 comm.trim(),
-                stat_field(&stat, 3).unwrap_or_default(),
-                stat_field(&stat, 14).unwrap_or_default(),
-                stat_field(&stat, 15).unwrap_or_default(),
-                stat_field(&stat, 41).unwrap_or_default(),
+                proc_stat_field(&stat, 3).unwrap_or_default(),
+                proc_stat_field(&stat, 14).unwrap_or_default(),
+                proc_stat_field(&stat, 15).unwrap_or_default(),
+                proc_stat_field(&stat, 41).unwrap_or_default(),
                 wchan.trim(),
             ));
         }
@@ -155,17 +156,6 @@ pub fn describe_group(pgid: i32) -> String {
         }
     }
     text
-}
-
-/// Field `n` (1-based, as in proc(5)) of a `/proc/…/stat` file; the command name (field 2) may
-/// hold spaces, so the fields after it are counted from its closing parenthesis.
-fn stat_field(path: &str, n: usize) -> Option<String> {
-    let text = std::fs::read_to_string(path).ok()?;
-    if n <= 2 {
-        return None;
-    }
-    let rest = &text[text.rfind(')')? + 1..];
-    rest.split_whitespace().nth(n - 3).map(str::to_string)
 }
 
 #[cfg(test)]

@@ -66,21 +66,29 @@ pub fn thread_ids() -> Result<Vec<i32>, String> {
     Ok(ids)
 }
 
-/// The scheduling policy of thread `tid` of process `pid` as the kernel reports it
-/// (`/proc/PID/task/TID/stat`, field 41): 0 = SCHED_OTHER, 1 = SCHED_FIFO, 2 = SCHED_RR, …
-pub fn policy_of(pid: u32, tid: i32) -> Result<u32, String> {
-    let path = format!("/proc/{pid}/task/{tid}/stat");
-    let stat = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {path}: {e}"))?;
-    // the command name (field 2) may hold spaces and parentheses: count from the last ')'
+/// Field `n` (1-based, as in proc(5)) of a `/proc/…/stat` file. The command name (field 2) may
+/// hold spaces and parentheses, so the fields after it are counted from its last ')'.
+pub fn proc_stat_field(path: &str, n: usize) -> Result<String, String> {
+    let stat = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
     let rest = stat
         .rsplit_once(')')
         .map(|(_, r)| r)
         .ok_or_else(|| format!("{path}: no command name"))?;
-    // after ')' come fields 3, 4, …: field 41 is the 39th of them
-    rest.split_whitespace()
-        .nth(38)
-        .and_then(|f| f.parse().ok())
-        .ok_or_else(|| format!("{path}: no scheduling policy field"))
+    // after ')' come fields 3, 4, …
+    n.checked_sub(3)
+        .and_then(|i| rest.split_whitespace().nth(i))
+        .map(str::to_string)
+        .ok_or_else(|| format!("{path}: no field {n}"))
+}
+
+/// The scheduling policy of thread `tid` of process `pid` as the kernel reports it
+/// (`/proc/PID/task/TID/stat`, field 41): 0 = SCHED_OTHER, 1 = SCHED_FIFO, 2 = SCHED_RR, …
+pub fn policy_of(pid: u32, tid: i32) -> Result<u32, String> {
+    let path = format!("/proc/{pid}/task/{tid}/stat");
+    let policy = proc_stat_field(&path, 41)?;
+    policy
+        .parse()
+        .map_err(|_| format!("{path}: scheduling policy '{policy}' is not a number"))
 }
 
 /// Sets `threads` to `SCHED_FIFO` at `priority` (1–99), or back to the normal scheduler for 0.
