@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo build --release --workspace            # the node executables, started from target/release
-//! cargo bench -p limbact_system_tests --bench graph [-- --quick] [-- --realtime-secs 60 --memory-secs 600 --parts 1,2,3,4,5]
+//! cargo bench -p limbact_tests --bench graph [-- --quick] [-- --realtime-secs 60 --memory-secs 600 --parts 1,2,3,4,5]
 //! ```
 //!
 //! 0. baseline: a bare ros2-client ping-pong (this program re-executed as the pong peer), 2-joint
@@ -25,7 +25,7 @@
 //!    and, for comparison, 0.
 //!
 //! Every DDS participant runs inside a loopback-only network namespace that this program creates
-//! (`limbact_system_tests::isolate_process`), with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
+//! (`limbact_tests::isolate_process`), with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
 //! Options (command line wins over the environment): `--quick` / `LIMBACT_BENCH_QUICK=1` (a few
 //! seconds per part), `--realtime-secs` / `LIMBACT_BENCH_REALTIME_S` (default 60),
 //! `--memory-secs` / `LIMBACT_BENCH_MEMORY_S` (60), `--lockstep-secs` / `LIMBACT_BENCH_LOCKSTEP_S`
@@ -35,8 +35,8 @@
 //! `--priority` / `LIMBACT_BENCH_PRIORITY` (the `thread_priority` of the realtime runs, 50; 0 runs
 //! everything on the normal scheduler, and part 5 then has one block instead of two).
 
-use limbact_graph::stamps::{ns_from_time, time_from_ns};
-use limbact_graph::topics;
+use limbact_node::stamps::{ns_from_time, time_from_ns};
+use limbact_node::topics;
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::diagnostic_msgs::DiagnosticArray;
 use limbact_msgs::limbact_interfaces::{PositionReference, TorqueReference, ValveCommand};
@@ -48,9 +48,9 @@ use limbact_ros::env::{DdsEnv, DiscoveryRange};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::ParamSpecSet;
 use limbact_ros::RosNode;
-use limbact_system_tests::graph::params_file;
-use limbact_system_tests::observers::{ObserverSpec, Observers};
-use limbact_system_tests::{isolate_process, Graph, Isolation};
+use limbact_tests::graph::params_file;
+use limbact_tests::observers::{ObserverSpec, Observers};
+use limbact_tests::{isolate_process, Graph, Isolation};
 use ros2_client::{Context, MessageTypeName, NodeName, NodeOptions, Publisher, Subscription};
 use std::net::{IpAddr, Ipv4Addr};
 use std::process::{Child, Command, ExitCode, Stdio};
@@ -60,7 +60,7 @@ use std::time::{Duration, Instant};
 const ROLE: &str = "LIMBACT_BENCH_ROLE";
 /// Part 5: how many extra subscribers on every topic (issue 6).
 const EXTRA_SUBSCRIBERS: usize = 10;
-use limbact_graph::realtime::DEFAULT_PRIORITY;
+use limbact_node::realtime::DEFAULT_PRIORITY;
 const PERIOD_S: f64 = 1.0e-3;
 
 pub fn main() -> ExitCode {
@@ -217,7 +217,7 @@ impl Config {
                 Some(v) => v
                     .parse::<i64>()
                     .ok()
-                    .filter(|p| (0..=limbact_graph::realtime::MAX_PRIORITY).contains(p))
+                    .filter(|p| (0..=limbact_node::realtime::MAX_PRIORITY).contains(p))
                     .ok_or_else(|| {
                         format!("--priority / LIMBACT_BENCH_PRIORITY: '{v}' is not 0 to 99")
                     })?,
@@ -1272,12 +1272,12 @@ fn run_realtime(
     let mut extra = ExtraSubscribers::start(ns, extra_subscribers)?;
     let pids = graph.pids();
     let mut node = probe_node(ns, "bench_probe")?;
-    let probe_scheduling = limbact_graph::realtime::set_process_priority(priority);
+    let probe_scheduling = limbact_node::realtime::set_process_priority(priority);
     // back to the normal scheduler when the run ends, however it ends
     struct NormalAgain;
     impl Drop for NormalAgain {
         fn drop(&mut self) {
-            let _ = limbact_graph::realtime::set_process_priority(0);
+            let _ = limbact_node::realtime::set_process_priority(0);
         }
     }
     let _normal_again = NormalAgain;

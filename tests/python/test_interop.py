@@ -226,7 +226,7 @@ def test_project_message_bytes_equal_rosbags_serialisation():
 
 
 def test_the_example_params_file_is_current_and_accepted(graph):
-    example = REPO / "libs" / "ros_glue" / "examples" / "demo_node.params.yaml"
+    example = REPO / "libs" / "ros" / "examples" / "demo_node.params.yaml"
     printed = subprocess.run([str(example_binary("demo_node")), "--print-readme"], capture_output=True, text=True, timeout=30).stdout
     assert example.read_text() in printed, "regenerate demo_node.params.yaml from `demo_node --print-readme`"
     node = DemoNode("--ros-args", "-r", "__node:=from_example", "--params-file", str(example))

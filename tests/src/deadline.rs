@@ -6,7 +6,7 @@
 //! thread of every process in the group is read from `/proc` (and, where `gdb` is installed, each
 //! process's stacks), so that the failure says where it stalled.
 
-use limbact_graph::realtime::proc_stat_field;
+use limbact_node::realtime::proc_stat_field;
 use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, ExitStatus, Stdio};

@@ -1,7 +1,7 @@
 //! The test's own ROS node: drives references period by period, records what the graph publishes,
 //! and calls services the way `ros2 param set` / `ros2 service call` do (Fast-DDS-style requests).
 
-use limbact_graph::{topics, TimeMode};
+use limbact_node::{topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,

@@ -2,9 +2,9 @@
 //! quick mode and prints every figure with its baseline. No timing assertions: the numbers belong to
 //! the benchmark, not to the tests.
 
-use limbact_system_tests::deadline::{run_with_deadline, Finished};
-use limbact_system_tests::graph::bin_dir;
-use limbact_system_tests::isolate;
+use limbact_tests::deadline::{run_with_deadline, Finished};
+use limbact_tests::graph::bin_dir;
+use limbact_tests::isolate;
 use std::process::Command;
 use std::time::Duration;
 

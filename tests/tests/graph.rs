@@ -3,11 +3,11 @@
 //! side.
 
 use limbact_experiments::{ClosedLoop, LoopKind, Setup};
-use limbact_graph::TimeMode;
+use limbact_node::TimeMode;
 use limbact_hydraulics::{LoadCondition, Mechanics};
-use limbact_system_tests::graph::params_file;
-use limbact_system_tests::probe::{Recording, Reference};
-use limbact_system_tests::{isolate, Graph, Probe};
+use limbact_tests::graph::params_file;
+use limbact_tests::probe::{Recording, Reference};
+use limbact_tests::{isolate, Graph, Probe};
 use std::time::Duration;
 
 const DRIVE_TIMEOUT: Duration = Duration::from_secs(120);

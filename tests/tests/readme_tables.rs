@@ -1,6 +1,6 @@
 //! The QoS table in README.md ("Running the node graph") is the one `limbact_ros::qos` prints, so
 //! it cannot drift from the code. Regenerate it with
-//! `LIMBACT_UPDATE_DOCS=1 cargo test -p limbact_system_tests --test readme_tables`.
+//! `LIMBACT_UPDATE_DOCS=1 cargo test -p limbact_tests --test readme_tables`.
 //! (The parameter tables, docs/parameters.md, are checked by tests/python/test_parameter_docs.py,
 //! which asks the running nodes.)
 
@@ -31,7 +31,7 @@ fn the_readme_qos_table_is_the_one_the_glue_prints() {
     }
     panic!(
         "README.md's QoS table is out of date; regenerate with \
-         LIMBACT_UPDATE_DOCS=1 cargo test -p limbact_system_tests --test readme_tables\n\
+         LIMBACT_UPDATE_DOCS=1 cargo test -p limbact_tests --test readme_tables\n\
          README:\n{}\nlimbact_ros::qos::markdown_table():\n{table}",
         &text[a..b]
     );

@@ -3,14 +3,14 @@
 //! state is u = 0 V applied by the plant's input stage (docs/decisions/0007-safe-state.md). Each
 //! test prints its measured figure.
 
-use limbact_graph::TimeMode;
+use limbact_node::TimeMode;
 use limbact_msgs::rcl_interfaces::{parameter_type, Parameter, ParameterValue};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
-use limbact_system_tests::graph::params_file;
-use limbact_system_tests::observers::{ObserverSpec, Observers};
-use limbact_system_tests::probe::{DiagnosticsReader, Reference};
-use limbact_system_tests::{isolate, Graph, Probe};
+use limbact_tests::graph::params_file;
+use limbact_tests::observers::{ObserverSpec, Observers};
+use limbact_tests::probe::{DiagnosticsReader, Reference};
+use limbact_tests::{isolate, Graph, Probe};
 use std::time::Duration;
 
 /// Realtime tests judge wall-clock behaviour: run them one at a time.
@@ -396,7 +396,7 @@ fn a_thousand_bad_messages_and_a_thousand_bad_parameter_sets_change_nothing() {
                 _ => (-11.0 - (next() % 100) as f64 * 0.5, now_ns),
             };
             let header = limbact_msgs::std_msgs::Header::new(
-                limbact_graph::stamps::time_from_ns(stamp_ns),
+                limbact_node::stamps::time_from_ns(stamp_ns),
                 "",
             );
             valve
@@ -481,7 +481,7 @@ fn a_thousand_bad_messages_and_a_thousand_bad_parameter_sets_change_nothing() {
 fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() {
     let _serial = serial();
     let plant = plant_args("/t", "realtime", "seha", "blocked");
-    if !limbact_system_tests::link::with_plant_across_a_link(
+    if !limbact_tests::link::with_plant_across_a_link(
         "a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset",
         &plant,
     ) {
@@ -509,9 +509,9 @@ fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() 
         graph.logs()
     );
 
-    limbact_system_tests::link::set_link(false);
+    limbact_tests::link::set_link(false);
     std::thread::sleep(Duration::from_millis(500));
-    limbact_system_tests::link::set_link(true);
+    limbact_tests::link::set_link(true);
     // back: the plant answers again, still in the safe state, with the timeout latched
     let d = diag.wait_for("plant_sim: actuator", Duration::from_secs(30), |kv| {
         kv["last_fault"].contains("command timeout")
@@ -550,7 +550,7 @@ fn a_cut_link_between_plant_and_controllers_leaves_the_plant_safe_until_reset() 
 /// they have taken `/diagnostics` (so discovery with the graph is done) and, when `streaming`,
 /// `joint_states` too.
 fn observers(ns: &str, n: usize, insist_reliable: bool, streaming: bool) -> Observers {
-    let exe = limbact_system_tests::graph::bin_dir()
+    let exe = limbact_tests::graph::bin_dir()
         .join("examples")
         .join("graph_bench");
     assert!(

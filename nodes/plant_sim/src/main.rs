@@ -19,11 +19,11 @@
 //! plant to its initial state, clears a latched fault (once the e-stop is released) and, with
 //! `autostart`, re-arms; commands stamped before the re-arm are never applied.
 
-use limbact_graph::convert::{self, JointNames};
-use limbact_graph::lifecycle;
-use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_graph::stamps::{ns_from_time, period_ns, stamp_of_period};
-use limbact_graph::{time_mode_spec, topics, TimeMode};
+use limbact_node::convert::{self, JointNames};
+use limbact_node::lifecycle;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_hydraulics::{Mechanics, Plant, PlantParams};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::lifecycle_msgs::TransitionEvent;
@@ -72,7 +72,7 @@ const SAFETY_DOCS: &[Doc] = &[
 
 fn spec() -> Result<ParamSpecSet, String> {
     let mut extra =
-        limbact_graph::spec::group_specs("safety", &GuardParams::default(), SAFETY_DOCS)?;
+        limbact_node::spec::group_specs("safety", &GuardParams::default(), SAFETY_DOCS)?;
     extra.push(ParamSpec::bool("autostart", true).read_only().describe("configure and activate (arm) at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … activate`"));
     let set = spec_for(
         &PlantParams::default(),
@@ -80,7 +80,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked"])],
         vec![
             time_mode_spec(),
-            limbact_graph::realtime::thread_priority_spec(),
+            limbact_node::realtime::thread_priority_spec(),
             ParamSpec::double("period_s", 1.0e-3).unit("s").range(1.0e-4, 0.1).read_only().describe("controller period T: one state sample per period"),
             ParamSpec::string("joint_prefix", "elbow_").read_only().describe("joint names in joint_states are <prefix>actuator and <prefix>load"),
             ParamSpec::double("lockstep_republish_s", 0.05)
@@ -324,7 +324,7 @@ fn run() -> Result<(), String> {
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
     let scheduling =
-        limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| {
+        limbact_node::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| {
             node.logger().warn(m)
         });
     let period_s = params.f64("period_s")?;
@@ -366,7 +366,7 @@ fn run() -> Result<(), String> {
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
         .map_err(e)?;
-    let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
+    let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
     let (_lifecycle_server, shared_state, lifecycle_requests) = lifecycle::serve(&mut node)?;
     let life = Lifecycle {
         shared: shared_state,

@@ -11,11 +11,11 @@
 use limbact_control::{
     JointFeedback, PositionCommand, PositionController, PositionControllerParams,
 };
-use limbact_graph::convert::{self, JointNames};
-use limbact_graph::inbox::Inbox;
-use limbact_graph::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_graph::stamps::ns_from_time;
-use limbact_graph::{time_mode_spec, topics, TimeMode};
+use limbact_node::convert::{self, JointNames};
+use limbact_node::inbox::Inbox;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::ns_from_time;
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     ControllerState, PositionReference, TorqueReference, ValveCommand,
@@ -63,13 +63,13 @@ fn spec() -> Result<ParamSpecSet, String> {
         ],
         vec![
             time_mode_spec(),
-            limbact_graph::realtime::thread_priority_spec(),
+            limbact_node::realtime::thread_priority_spec(),
             ParamSpec::string("joint_prefix", "elbow_")
                 .read_only()
                 .describe("expected joint names: <prefix>actuator, <prefix>load"),
         ]
         .into_iter()
-        .chain(limbact_graph::spec::group_specs(
+        .chain(limbact_node::spec::group_specs(
             "safety",
             &gate_defaults(),
             SAFETY_DOCS,
@@ -124,7 +124,7 @@ fn run() -> Result<(), String> {
     let params = node.params().clone();
     let time_mode: TimeMode = params.str("time_mode")?.parse()?;
     let scheduling =
-        limbact_graph::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| {
+        limbact_node::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| {
             node.logger().warn(m)
         });
     let names = JointNames::with_prefix(&params.str("joint_prefix")?);
@@ -156,7 +156,7 @@ fn run() -> Result<(), String> {
     let state = node
         .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
         .map_err(e)?;
-    let (_reset_server, resets) = limbact_graph::reset::serve_reset(&mut node)?;
+    let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
     let diagnostics = node.diagnostics().map_err(e)?;
     let logger = node.logger().clone();

@@ -3,8 +3,8 @@
 //! publishes the reference of each controller period and records every topic of the run.
 
 use limbact_experiments::{ExperimentSpec, LoopKind};
-use limbact_graph::stamps::{ns_from_time, time_from_ns};
-use limbact_graph::{topics, TimeMode};
+use limbact_node::stamps::{ns_from_time, time_from_ns};
+use limbact_node::{topics, TimeMode};
 use limbact_msgs::limbact_interfaces::{
     ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
 };

@@ -12,6 +12,6 @@ fn readme_qos_table_is_current() {
     assert_eq!(
         &readme[start..end],
         limbact_ros::qos::markdown_table(),
-        "update the QoS table in libs/ros_glue/README.md"
+        "update the QoS table in libs/ros/README.md"
     );
 }
