@@ -19,11 +19,6 @@
 //! plant to its initial state, clears a latched fault (once the e-stop is released) and, with
 //! `autostart`, re-arms; commands stamped before the re-arm are never applied.
 
-use limbact_node::convert::{self, JointNames};
-use limbact_node::lifecycle;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
-use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_hydraulics::{Mechanics, Plant, PlantParams};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::lifecycle_msgs::TransitionEvent;
@@ -31,6 +26,11 @@ use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
 use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
+use limbact_node::convert::{self, JointNames};
+use limbact_node::lifecycle;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
@@ -508,9 +508,11 @@ fn run() -> Result<(), String> {
                         if life.shared.get() == lifecycle::ACTIVE {
                             life.take(now_ns(period_index), limbact_msgs::lifecycle_msgs::Transition::TRANSITION_DEACTIVATE, "deactivate", lifecycle::INACTIVE);
                         }
+                        // the fresh state gets the next period's stamp, never one already published:
+                        // a copy of the old state still in flight cannot pass for the fresh one
+                        period_index += 1;
                         let armed = if autostart { life.arm(&mut guard, now_ns(period_index)) } else { Ok(()) };
-                        // the stamp of the current period stays: time never runs backwards
-                        current = sample(&mut plant, &names, current.stamp);
+                        current = sample(&mut plant, &names, stamp_of(period_index));
                         stats.published(outputs.publish(&current));
                         let what = format!("reset: {:?} mechanics, load {:?}, {}", plant.params().mechanics, plant.params().load, lifecycle::state_label(life.shared.get()));
                         logger.info(&what);

@@ -3,8 +3,6 @@
 //! publishes the reference of each controller period and records every topic of the run.
 
 use limbact_experiments::{ExperimentSpec, LoopKind};
-use limbact_node::stamps::{ns_from_time, time_from_ns};
-use limbact_node::{topics, TimeMode};
 use limbact_msgs::limbact_interfaces::{
     ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
 };
@@ -16,6 +14,8 @@ use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
+use limbact_node::stamps::{ns_from_time, time_from_ns};
+use limbact_node::{topics, TimeMode};
 use limbact_recording::run::{RunRecording, Topic};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::RosNode;
@@ -29,6 +29,9 @@ pub const SERVICE_TIMEOUT: Duration = Duration::from_secs(30);
 const SERVICE_RESEND: Duration = Duration::from_millis(500);
 /// After the plant's reset reply: let every in-flight message of the old state arrive and be dropped.
 const SETTLE_AFTER_RESET: Duration = Duration::from_millis(150);
+/// Lockstep: samples still missing this long after the run's last period are named on stderr when
+/// they arrive (the grace time the main job used to give up after).
+const LOCKSTEP_REPAIR_NOTE: Duration = Duration::from_millis(500);
 
 struct Subs {
     joints: Subscription<JointState>,
@@ -64,18 +67,25 @@ pub struct Graph {
     reset_clients: BTreeMap<String, Client<TriggerRequest, TriggerResponse>>,
     /// give up when the graph makes no progress for this long
     stall_timeout: Duration,
+    /// stamps `prepare` drained per topic (explains a lost sample)
+    drained: Vec<(&'static str, Vec<u64>)>,
+    /// the newest plant stamp seen before the last reset: the plant stamps its fresh state after a
+    /// reset later than anything it published before, so a run's periods are the stamps above this
+    floor_ns: Option<u64>,
+    /// the newest plant stamp seen so far
+    newest_ns: Option<u64>,
 }
 
 fn stamp_ns(t: &limbact_msgs::builtin_interfaces::Time) -> u64 {
     ns_from_time(t).unwrap_or(0)
 }
 
-fn drain<M: RosMessage>(s: &Subscription<M>) -> usize {
-    let mut n = 0;
-    while let Ok(Some(_)) = s.take() {
-        n += 1;
+fn drain<M: RosMessage>(s: &Subscription<M>, stamp: impl Fn(&M) -> u64) -> Vec<u64> {
+    let mut stamps = Vec::new();
+    while let Ok(Some((m, _))) = s.take() {
+        stamps.push(stamp(&m));
     }
-    n
+    stamps
 }
 
 /// Takes everything waiting on `s` into `topic` (first copy of each stamp); returns how many arrived.
@@ -141,6 +151,9 @@ impl Graph {
             set_clients: BTreeMap::new(),
             reset_clients: BTreeMap::new(),
             stall_timeout,
+            drained: Vec::new(),
+            floor_ns: None,
+            newest_ns: None,
         })
     }
 
@@ -152,6 +165,10 @@ impl Graph {
         }
     }
 
+    fn see(&mut self, stamp: u64) {
+        self.newest_ns = Some(self.newest_ns.map_or(stamp, |f| f.max(stamp)));
+    }
+
     fn node_path(&self, node: &str) -> String {
         format!("{}/{node}", self.ns)
     }
@@ -160,7 +177,8 @@ impl Graph {
     pub fn wait_for_plant(&mut self, timeout: Duration) -> Result<(), String> {
         let start = Instant::now();
         while start.elapsed() < timeout {
-            if let Ok(Some(_)) = self.subs.joints.take() {
+            if let Ok(Some((js, _))) = self.subs.joints.take() {
+                self.see(stamp_ns(&js.header.stamp));
                 return Ok(());
             }
             std::thread::sleep(Duration::from_millis(5));
@@ -282,26 +300,148 @@ impl Graph {
         )?;
         self.set_strings("torque_controller", &[("mode", &settings.torque_mode)])?;
         self.set_strings("position_controller", &[("mode", &settings.position_mode)])?;
+        // what is queued now is the old state: thrown away, its newest stamp is the floor of the run
+        self.drain_all();
+        self.floor_ns = self.newest_ns;
         self.reset("torque_controller")?;
         self.reset("position_controller")?;
         self.reset("plant_sim")?;
-        std::thread::sleep(SETTLE_AFTER_RESET);
-        self.drain_all();
+        if self.time_mode == TimeMode::Realtime {
+            // the wall clock runs on: start from the samples after the reset has settled
+            std::thread::sleep(SETTLE_AFTER_RESET);
+            self.drain_all();
+        }
+        // lockstep: nothing after the reset is drained; the samples of the fresh state are told from
+        // copies of the old one by their stamps (the plant's reset moves to the next period), so a
+        // drain cannot take half of a period's topics (the cause of the lost samples of issue 11)
         Ok(())
     }
 
-    fn drain_all(&self) {
+    fn drain_all(&mut self) {
         let s = &self.subs;
-        drain(&s.joints);
-        drain(&s.chamber_a);
-        drain(&s.chamber_b);
-        drain(&s.supply);
-        drain(&s.hydraulic);
-        drain(&s.valve);
-        drain(&s.torque_reference);
-        drain(&s.torque_state);
-        drain(&s.position_state);
-        drain(&s.clock);
+        let h = |m: &FluidPressure| stamp_ns(&m.header.stamp);
+        let drained = vec![
+            (
+                "joint_states",
+                drain(&s.joints, |m| stamp_ns(&m.header.stamp)),
+            ),
+            ("chamber_a/pressure", drain(&s.chamber_a, h)),
+            ("chamber_b/pressure", drain(&s.chamber_b, h)),
+            ("supply/pressure", drain(&s.supply, h)),
+            (
+                "hydraulic_state",
+                drain(&s.hydraulic, |m| stamp_ns(&m.header.stamp)),
+            ),
+            (
+                "valve_command",
+                drain(&s.valve, |m| stamp_ns(&m.header.stamp)),
+            ),
+        ];
+        drain(&s.torque_reference, |m| stamp_ns(&m.header.stamp));
+        drain(&s.torque_state, |m| stamp_ns(&m.header.stamp));
+        drain(&s.position_state, |m| stamp_ns(&m.header.stamp));
+        drain(&s.clock, |m| stamp_ns(&m.clock));
+        for stamp in drained
+            .iter()
+            .flat_map(|(_, d)| d.iter().copied())
+            .collect::<Vec<_>>()
+        {
+            self.see(stamp);
+        }
+        self.drained = drained;
+    }
+
+    /// Which periods each incomplete topic of `rec` lacks, and whether `prepare` drained them.
+    pub fn explain_lost(&self, rec: &RunRecording) -> String {
+        let mut out = Vec::new();
+        let first = rec.stamps.first().copied().unwrap_or(0);
+        let topics: Vec<(&str, Vec<bool>)> = vec![
+            (
+                "chamber_a/pressure",
+                rec.stamps
+                    .iter()
+                    .map(|s| rec.chamber_a.by_stamp.contains_key(s))
+                    .collect(),
+            ),
+            (
+                "chamber_b/pressure",
+                rec.stamps
+                    .iter()
+                    .map(|s| rec.chamber_b.by_stamp.contains_key(s))
+                    .collect(),
+            ),
+            (
+                "supply/pressure",
+                rec.stamps
+                    .iter()
+                    .map(|s| rec.supply.by_stamp.contains_key(s))
+                    .collect(),
+            ),
+            (
+                "hydraulic_state",
+                rec.stamps
+                    .iter()
+                    .map(|s| rec.hydraulic.by_stamp.contains_key(s))
+                    .collect(),
+            ),
+            (
+                "valve_command",
+                rec.stamps
+                    .iter()
+                    .map(|s| rec.valve.by_stamp.contains_key(s))
+                    .collect(),
+            ),
+        ];
+        for (name, present) in topics {
+            let missing: Vec<usize> = present
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| !**p)
+                .map(|(k, _)| k)
+                .collect();
+            if missing.is_empty() {
+                continue;
+            }
+            let drained = self
+                .drained
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, d)| d.clone())
+                .unwrap_or_default();
+            let detail: Vec<String> = missing
+                .iter()
+                .take(5)
+                .map(|k| {
+                    let s = rec.stamps[*k];
+                    format!(
+                        "k={k} (stamp {s} ns{})",
+                        if drained.contains(&s) {
+                            ", taken and thrown away by the drain after the reset"
+                        } else {
+                            ""
+                        }
+                    )
+                })
+                .collect();
+            out.push(format!("{name} lacks {}", detail.join(", ")));
+        }
+        let drained: Vec<String> = self
+            .drained
+            .iter()
+            .map(|(n, d)| {
+                format!(
+                    "{n}: {:?}",
+                    d.iter()
+                        .map(|s| s.wrapping_sub(first) as i64)
+                        .collect::<Vec<_>>()
+                )
+            })
+            .collect();
+        format!(
+            "{}; the drain after the reset took (stamps relative to the run's first): {}",
+            out.join("; "),
+            drained.join(", ")
+        )
     }
 
     fn send_reference(
@@ -377,11 +517,17 @@ impl Graph {
         let mut answered: Vec<u64> = Vec::with_capacity(periods);
         let mut last_progress = Instant::now();
         let mut finished_at: Option<Instant> = None;
+        let mut late_report: Option<String> = None;
+        let mut newest: u64 = 0;
         loop {
             let mut busy = false;
             while let Ok(Some((js, _))) = self.subs.joints.take() {
                 busy = true;
                 let stamp = stamp_ns(&js.header.stamp);
+                if self.floor_ns.is_some_and(|f| stamp <= f) {
+                    continue; // a copy of the state before the reset
+                }
+                newest = newest.max(stamp);
                 let first_stamp = *first.get_or_insert(stamp);
                 if stamp < first_stamp {
                     continue;
@@ -434,9 +580,37 @@ impl Graph {
                     .iter()
                     .all(|c| c.count == 0 || c.count == periods)
                     && rec.has_core_samples();
-                // stragglers of the last period: a short grace time
-                if complete || at.elapsed() > Duration::from_millis(500) {
+                if complete {
+                    if late_report.is_some() || at.elapsed() > LOCKSTEP_REPAIR_NOTE {
+                        eprintln!(
+                            "{}: the last samples arrived {} ms after the run's last period{}",
+                            spec.id,
+                            at.elapsed().as_millis(),
+                            late_report
+                                .as_deref()
+                                .map(|r| format!(
+                                    " (missing {} ms after it: {r})",
+                                    LOCKSTEP_REPAIR_NOTE.as_millis()
+                                ))
+                                .unwrap_or_default()
+                        );
+                    }
                     break;
+                }
+                match self.time_mode {
+                    // stragglers of the last period: a short grace time, losses are reported
+                    TimeMode::Realtime if at.elapsed() > Duration::from_millis(500) => break,
+                    // no sample may be lost: a reliable sample lost on the wire comes back with the
+                    // writer's next heartbeat (up to 1 s in rustdds); wait for it
+                    TimeMode::Lockstep if at.elapsed() > self.stall_timeout => {
+                        return Err(format!("{}: samples of the last periods still missing {:?} after the run ended: {}", spec.id, self.stall_timeout, self.explain_lost(&rec)));
+                    }
+                    TimeMode::Lockstep
+                        if late_report.is_none() && at.elapsed() > LOCKSTEP_REPAIR_NOTE =>
+                    {
+                        late_report = Some(self.explain_lost(&rec));
+                    }
+                    _ => {}
                 }
             }
             if last_progress.elapsed() > self.stall_timeout {
@@ -452,6 +626,7 @@ impl Graph {
                 std::thread::sleep(Duration::from_micros(20));
             }
         }
+        self.see(newest);
         rec.stamps = answered;
         Ok(rec)
     }

@@ -246,7 +246,7 @@ fn run() -> Result<(), String> {
         bar.set_position(done);
         if let Err(e) = rec.check_complete() {
             match time_mode {
-                TimeMode::Lockstep => return Err(e),
+                TimeMode::Lockstep => return Err(format!("{e} [{}]", graph.explain_lost(&rec))),
                 // the wall clock does not wait: missed periods are reported, not fatal
                 TimeMode::Realtime => lost.push(e),
             }
