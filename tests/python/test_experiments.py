@@ -1,7 +1,8 @@
 """The main job (scripts/run_experiments.sh) end to end on the reduced matrix (--quick): a valid
 summary.json, rosbag2/MCAP files that rosbags reads back (counts and values against the CSV),
 figures, index.html in headless Chromium with every figure loaded, a rerun with an identical
-summary.json (apart from git), and no process left behind by a killed run.
+summary.json (apart from git), three more runs in a row that all pass with it (issue 11), and no
+process left behind by a killed run.
 
 Runs inside a loopback-only network namespace (conftest refuses otherwise); the script sees that
 and starts the graph in it. Binaries come from $LIMBACT_BIN_DIR (scripts/test.sh sets it)."""
@@ -171,6 +172,22 @@ def test_a_rerun_gives_an_identical_summary(quick_run, tmp_path):
     first.pop("git")
     second.pop("git")
     assert first == second
+
+
+# issue 11: the quick job lost one sample per topic at a run's start or end now and then; three more
+# runs in a row (36 resets) with identical summaries each time (about 50 s on an idle machine)
+REPEATS = 3
+
+
+def test_the_quick_job_passes_every_time_with_the_same_numbers(quick_run, tmp_path):
+    first = load_summary(quick_run)
+    first.pop("git")
+    for i in range(REPEATS):
+        out = tmp_path / f"repeat-{i}"
+        run_job(out)
+        again = load_summary(out)
+        again.pop("git")
+        assert again == first, f"repeat {i + 1} of {REPEATS} gave a different summary"
 
 
 def marked_processes(marker: str) -> list[str]:

@@ -346,115 +346,248 @@ impl ActuatorGuard {
     }
 }
 
-/// Controller-side gate on a reference (parameter group `safety` of each controller).
+/// Controller-side gate on a reference (parameter group `safety` of each controller); the stop
+/// categories of docs/decisions/0009-stop-categories.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GateParams {
-    /// a reference older than this (by its stamp, against the state's stamp) is not followed
+    /// the reference timeout: a reference older than this (by its stamp, against the state's stamp)
+    /// is late, and the controller holds (Stop 2) until a fresh one arrives
     pub command_timeout_s: f64,
-    /// arming: the first reference after start, reset, timeout or e-stop must be within this of the
-    /// measured value (N·m for torque controllers, rad for position controllers)
+    /// arming and resuming: the first reference followed after start, reset, e-stop or a hold must be
+    /// within this of the measured value (N·m for torque controllers, rad for position controllers)
     pub rearm_window: f64,
+    /// torque loop in a hold: its last valid reference ramps to zero over this time (the position
+    /// loop holds its last valid reference and does not ramp)
+    pub hold_ramp_time_s: f64,
 }
 
 impl Default for GateParams {
     fn default() -> Self {
         Self {
-            command_timeout_s: 0.02,
+            command_timeout_s: 0.1,
             rearm_window: 5.0,
+            hold_ramp_time_s: 0.5,
         }
     }
 }
 
 impl GateParams {
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.command_timeout_s.is_finite() && self.command_timeout_s > 0.0) {
-            return Err(format!(
-                "safety.command_timeout_s must be finite and > 0, got {}",
-                self.command_timeout_s
-            ));
-        }
-        if !(self.rearm_window.is_finite() && self.rearm_window > 0.0) {
-            return Err(format!(
-                "safety.rearm_window must be finite and > 0, got {}",
-                self.rearm_window
-            ));
+        for (name, v) in [
+            ("command_timeout_s", self.command_timeout_s),
+            ("rearm_window", self.rearm_window),
+            ("hold_ramp_time_s", self.hold_ramp_time_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("safety.{name} must be finite and > 0, got {v}"));
+            }
         }
         Ok(())
     }
 }
 
-/// What the controller does this sample.
+/// What a controller does when its reference is late (Stop 2, controlled hold).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HoldBehaviour {
+    /// position loop: keep controlling to the last valid reference
+    KeepLastReference,
+    /// torque loop: the last valid reference ramps linearly to zero over `hold_ramp_time_s`
+    RampToZero,
+}
+
+/// What the controller does this sample. Every decision is answered with a command stamped with the
+/// state it was made for.
 #[derive(Debug, Clone, PartialEq)]
 pub enum GateDecision {
+    /// follow the fresh reference
     Follow,
-    /// output the safe value and clear the integrators; the reason is for diagnostics
-    Hold(String),
+    /// Stop 2, controlled hold: keep controlling to `reference` (rate `rate` per second) instead of
+    /// the late one; integrators stay; not latched, resumes by itself
+    Hold {
+        reference: f64,
+        rate: f64,
+        reason: String,
+    },
+    /// not armed (start, reset, e-stop, no reference yet): the safe output, integrators cleared
+    Safe(String),
+}
+
+/// The gate's state, for `/diagnostics`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GateState {
+    /// waiting for a reference within the re-arm window: safe output
+    Disarmed,
+    Following,
+    /// holding since the state stamped `since_ns`
+    Holding {
+        since_ns: u64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HeldReference {
+    since_ns: u64,
+    /// the last valid reference when the hold began
+    reference: f64,
 }
 
 #[derive(Debug, Clone)]
 pub struct ReferenceGate {
     params: GateParams,
+    behaviour: HoldBehaviour,
     armed: bool,
     estop: bool,
     /// references stamped before this are stale (set at reset)
     not_before_ns: u64,
+    /// the last reference followed
+    last_valid: Option<f64>,
+    hold: Option<HeldReference>,
+    holds: u64,
 }
 
 impl ReferenceGate {
-    pub fn new(params: GateParams) -> Self {
+    pub fn new(params: GateParams, behaviour: HoldBehaviour) -> Self {
         Self {
             params,
+            behaviour,
             armed: false,
             estop: false,
             not_before_ns: 0,
+            last_valid: None,
+            hold: None,
+            holds: 0,
         }
     }
     pub fn set_params(&mut self, params: GateParams) {
         self.params = params;
     }
+    /// Armed: following or holding (the controller is in control).
     pub fn armed(&self) -> bool {
         self.armed
+    }
+    pub fn state(&self) -> GateState {
+        match (self.armed, self.hold) {
+            (false, _) => GateState::Disarmed,
+            (true, None) => GateState::Following,
+            (true, Some(h)) => GateState::Holding {
+                since_ns: h.since_ns,
+            },
+        }
+    }
+    /// How many holds began since start.
+    pub fn holds(&self) -> u64 {
+        self.holds
     }
     pub fn set_estop(&mut self, pressed: bool) {
         self.estop = pressed;
         if pressed {
-            self.armed = false;
+            self.disarm();
         }
+    }
+    fn disarm(&mut self) {
+        self.armed = false;
+        self.hold = None;
+        self.last_valid = None;
     }
     /// Explicit reset at `now_ns`: disarmed; only references stamped from now on count.
     pub fn reset(&mut self, now_ns: u64) {
-        self.armed = false;
+        self.disarm();
         self.not_before_ns = now_ns;
     }
 
-    /// Decides for the sample stamped `state_ns` with a reference stamped `reference_ns`.
+    /// The held reference and its rate at `state_ns`.
+    fn held(&self, h: HeldReference, state_ns: u64) -> (f64, f64) {
+        match self.behaviour {
+            HoldBehaviour::KeepLastReference => (h.reference, 0.0),
+            HoldBehaviour::RampToZero => {
+                let ramp = self.params.hold_ramp_time_s;
+                let left = 1.0 - age_s(state_ns, h.since_ns) / ramp;
+                if left > 0.0 {
+                    (h.reference * left, -h.reference / ramp)
+                } else {
+                    (0.0, 0.0)
+                }
+            }
+        }
+    }
+
+    fn hold(&mut self, state_ns: u64, reason: String) -> GateDecision {
+        let Some(last) = self.last_valid else {
+            self.disarm();
+            return GateDecision::Safe(reason);
+        };
+        let h = *self.hold.get_or_insert_with(|| {
+            self.holds += 1;
+            HeldReference {
+                since_ns: state_ns,
+                reference: last,
+            }
+        });
+        let (reference, rate) = self.held(h, state_ns);
+        GateDecision::Hold {
+            reference,
+            rate,
+            reason,
+        }
+    }
+
+    /// Decides for the sample stamped `state_ns` with the newest reference (stamped `reference_ns`,
+    /// `None` when none has arrived yet); `measured` is the controlled quantity.
     pub fn decide(
         &mut self,
         state_ns: u64,
-        reference_ns: u64,
-        reference: f64,
+        reference: Option<(u64, f64)>,
         measured: f64,
     ) -> GateDecision {
         if self.estop {
-            self.armed = false;
-            return GateDecision::Hold("e-stop".into());
+            self.disarm();
+            return GateDecision::Safe("e-stop".into());
         }
+        let Some((reference_ns, value)) = reference else {
+            return if self.armed {
+                self.hold(state_ns, "no reference".into())
+            } else {
+                GateDecision::Safe("no reference yet".into())
+            };
+        };
         if reference_ns < self.not_before_ns {
-            self.armed = false;
-            return GateDecision::Hold("reference from before the reset".into());
+            return if self.armed {
+                self.hold(state_ns, "reference from before the reset".into())
+            } else {
+                GateDecision::Safe("waiting for a reference stamped after the reset".into())
+            };
         }
         let age = age_s(state_ns, reference_ns);
         if age > self.params.command_timeout_s {
-            self.armed = false;
-            return GateDecision::Hold(format!("reference timeout: {:.1} ms old", age * 1e3));
+            let reason = format!(
+                "reference late: {:.1} ms old (timeout {:.0} ms)",
+                age * 1e3,
+                self.params.command_timeout_s * 1e3
+            );
+            return if self.armed {
+                self.hold(state_ns, reason)
+            } else {
+                GateDecision::Safe(reason)
+            };
         }
-        if !self.armed {
-            if (reference - measured).abs() > self.params.rearm_window {
-                return GateDecision::Hold(format!("waiting for a reference within {} of the measured {measured:.4} (got {reference:.4})", self.params.rearm_window));
+        // a fresh reference: arm or resume only near the measured value, never jump to a far setpoint
+        if !self.armed || self.hold.is_some() {
+            if (value - measured).abs() > self.params.rearm_window {
+                let reason = format!(
+                    "waiting for a reference within {} of the measured {measured:.4} (got {value:.4})",
+                    self.params.rearm_window
+                );
+                return if self.armed {
+                    self.hold(state_ns, reason)
+                } else {
+                    GateDecision::Safe(reason)
+                };
             }
             self.armed = true;
+            self.hold = None;
         }
+        self.last_valid = Some(value);
         GateDecision::Follow
     }
 }
@@ -561,46 +694,159 @@ mod tests {
         assert!(matches!(g.latched(), Some(Fault::Velocity { .. })));
     }
 
+    fn gate(behaviour: HoldBehaviour) -> ReferenceGate {
+        ReferenceGate::new(
+            GateParams {
+                command_timeout_s: 0.1,
+                rearm_window: 5.0,
+                hold_ramp_time_s: 0.5,
+            },
+            behaviour,
+        )
+    }
+
+    fn is_safe(d: &GateDecision) -> bool {
+        matches!(d, GateDecision::Safe(_))
+    }
+
     #[test]
-    fn the_gate_arms_only_near_the_state_and_disarms_on_timeout() {
-        let mut gate = ReferenceGate::new(GateParams {
-            command_timeout_s: 0.02,
-            rearm_window: 5.0,
-        });
+    fn the_gate_arms_only_near_the_state_and_never_on_an_old_reference() {
+        let mut g = gate(HoldBehaviour::RampToZero);
         assert!(
-            matches!(gate.decide(MS, MS, 40.0, 0.0), GateDecision::Hold(_)),
-            "an old far setpoint does not arm"
+            is_safe(&g.decide(MS, None, 0.0)),
+            "no reference yet: safe output"
         );
-        assert_eq!(gate.decide(2 * MS, 2 * MS, 2.0, 0.0), GateDecision::Follow);
+        assert!(
+            is_safe(&g.decide(MS, Some((MS, 40.0)), 0.0)),
+            "a far setpoint does not arm"
+        );
         assert_eq!(
-            gate.decide(3 * MS, 3 * MS, 40.0, 0.0),
+            g.decide(2 * MS, Some((2 * MS, 2.0)), 0.0),
+            GateDecision::Follow
+        );
+        assert_eq!(
+            g.decide(3 * MS, Some((3 * MS, 40.0)), 0.0),
             GateDecision::Follow,
             "armed: follows steps"
         );
+        g.reset(50 * MS);
+        assert!(!g.armed());
         assert!(
-            matches!(
-                gate.decide(40 * MS, 3 * MS, 40.0, 0.0),
-                GateDecision::Hold(_)
-            ),
-            "stale reference"
-        );
-        assert!(!gate.armed());
-        gate.reset(50 * MS);
-        assert!(
-            matches!(
-                gate.decide(50 * MS, 45 * MS, 0.0, 0.0),
-                GateDecision::Hold(_)
-            ),
+            is_safe(&g.decide(50 * MS, Some((45 * MS, 0.0)), 0.0)),
             "from before the reset"
         );
         assert_eq!(
-            gate.decide(51 * MS, 51 * MS, 0.0, 0.0),
+            g.decide(51 * MS, Some((51 * MS, 0.0)), 0.0),
             GateDecision::Follow
         );
-        gate.set_estop(true);
+        g.set_estop(true);
+        assert!(is_safe(&g.decide(52 * MS, Some((52 * MS, 0.0)), 0.0)));
+        g.set_estop(false);
+        assert!(
+            is_safe(&g.decide(53 * MS, Some((40 * MS, 0.0)), 0.0)),
+            "after an e-stop a late reference does not re-arm"
+        );
+        assert_eq!(
+            g.decide(54 * MS, Some((54 * MS, 0.0)), 0.0),
+            GateDecision::Follow
+        );
+    }
+
+    #[test]
+    fn a_short_gap_is_followed_through_and_a_long_one_holds_the_position_and_resumes() {
+        let mut g = gate(HoldBehaviour::KeepLastReference);
+        assert_eq!(g.decide(0, Some((0, 0.3)), 0.3), GateDecision::Follow);
+        // a 50 ms gap in a 100 Hz stream: the newest reference is 50 ms old, still followed
+        assert_eq!(g.decide(50 * MS, Some((0, 0.3)), 0.3), GateDecision::Follow);
+        assert_eq!(g.holds(), 0);
+        // past the timeout: hold the last valid reference, stay armed
+        match g.decide(101 * MS, Some((0, 0.3)), 0.29) {
+            GateDecision::Hold {
+                reference, rate, ..
+            } => assert_eq!((reference, rate), (0.3, 0.0)),
+            d => panic!("expected a hold, got {d:?}"),
+        }
+        assert!(g.armed());
+        assert_eq!(g.state(), GateState::Holding { since_ns: 101 * MS });
+        match g.decide(900 * MS, Some((0, 0.3)), 0.3) {
+            GateDecision::Hold { reference, .. } => {
+                assert_eq!(reference, 0.3, "no ramp in the position loop")
+            }
+            d => panic!("expected a hold, got {d:?}"),
+        }
+        // a fresh reference near the measured value: resumes by itself, one hold counted
+        assert_eq!(
+            g.decide(1000 * MS, Some((1000 * MS, 0.31)), 0.3),
+            GateDecision::Follow
+        );
+        assert_eq!(g.state(), GateState::Following);
+        assert_eq!(g.holds(), 1);
+    }
+
+    #[test]
+    fn the_torque_hold_ramps_the_last_reference_to_zero() {
+        let mut g = gate(HoldBehaviour::RampToZero);
+        assert_eq!(g.decide(0, Some((0, 20.0)), 19.0), GateDecision::Follow);
+        let held =
+            |g: &mut ReferenceGate, t_ms: u64| match g.decide(t_ms * MS, Some((0, 20.0)), 10.0) {
+                GateDecision::Hold {
+                    reference, rate, ..
+                } => (reference, rate),
+                d => panic!("expected a hold at {t_ms} ms, got {d:?}"),
+            };
+        assert_eq!(
+            held(&mut g, 200),
+            (20.0, -40.0),
+            "the ramp starts at the last valid reference"
+        );
+        let (r, rate) = held(&mut g, 450);
+        assert!((r - 10.0).abs() < 1e-9 && rate == -40.0, "{r} {rate}");
+        assert_eq!(held(&mut g, 700), (0.0, 0.0), "zero after hold_ramp_time_s");
+        assert_eq!(held(&mut g, 5000), (0.0, 0.0));
+        assert!(g.armed(), "a hold is not latched");
+    }
+
+    #[test]
+    fn a_hold_resumes_only_on_a_fresh_reference_within_the_rearm_window() {
+        let mut g = gate(HoldBehaviour::RampToZero);
+        assert_eq!(g.decide(0, Some((0, 2.0)), 2.0), GateDecision::Follow);
         assert!(matches!(
-            gate.decide(52 * MS, 52 * MS, 0.0, 0.0),
-            GateDecision::Hold(_)
+            g.decide(200 * MS, Some((0, 2.0)), 2.0),
+            GateDecision::Hold { .. }
         ));
+        // fresh but far from the measured torque: keeps holding (never a jump)
+        assert!(matches!(
+            g.decide(300 * MS, Some((300 * MS, 30.0)), 1.0),
+            GateDecision::Hold { .. }
+        ));
+        assert_eq!(g.holds(), 1, "one hold, not one per sample");
+        assert_eq!(
+            g.decide(400 * MS, Some((400 * MS, 3.0)), 1.0),
+            GateDecision::Follow
+        );
+        // a second gap is a second hold
+        assert!(matches!(
+            g.decide(600 * MS, Some((400 * MS, 3.0)), 1.0),
+            GateDecision::Hold { .. }
+        ));
+        assert_eq!(g.holds(), 2);
+        // a reset during a hold disarms: the safe output until a fresh, near reference
+        g.reset(700 * MS);
+        assert!(is_safe(&g.decide(700 * MS, Some((400 * MS, 3.0)), 1.0)));
+        assert!(is_safe(&g.decide(700 * MS, None, 1.0)));
+        assert_eq!(
+            g.decide(701 * MS, Some((701 * MS, 1.0)), 1.0),
+            GateDecision::Follow
+        );
+    }
+
+    #[test]
+    fn gate_parameters_are_checked() {
+        assert!(GateParams::default().validate().is_ok());
+        let bad = GateParams {
+            hold_ramp_time_s: f64::NAN,
+            ..Default::default()
+        };
+        assert!(bad.validate().unwrap_err().contains("hold_ramp_time_s"));
     }
 }

@@ -27,7 +27,7 @@ use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
 use limbact_ros::RosNode;
-use limbact_safety::{GateDecision, GateParams, ReferenceGate};
+use limbact_safety::{GateDecision, GateParams, GateState, HoldBehaviour, ReferenceGate};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -40,14 +40,15 @@ const DOCS: &[Doc] = &[
 ];
 
 const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
-    doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (rad)", Change::Live),
+    doc("safety.command_timeout_s", "reference timeout: a position reference older than this (its stamp against the state's) is late: controlled hold (Stop 2, decision 0009) on the last valid reference", Change::Live),
+    doc("safety.rearm_window", "after start, reset, e-stop or a hold: the first reference followed must be within this of the measured value (rad)", Change::Live),
+    doc("safety.hold_ramp_time_s", "torque loop only (the position loop holds its last valid reference without a ramp)", Change::Live),
 ];
 
 fn gate_defaults() -> GateParams {
     GateParams {
-        command_timeout_s: 0.02,
         rearm_window: 0.02,
+        ..GateParams::default()
     }
 }
 
@@ -149,7 +150,10 @@ fn run() -> Result<(), String> {
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
         .map_err(e)?;
-    let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
+    let mut gate = ReferenceGate::new(
+        params.values().deserialize_group::<GateParams>("safety")?,
+        HoldBehaviour::KeepLastReference,
+    );
     let valve_out = node
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
@@ -219,23 +223,35 @@ fn run() -> Result<(), String> {
             }
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
-                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
+                // every state is answered, with or without a (fresh) reference (decision 0009)
+                TimeMode::Realtime => if fresh_joints { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
             };
             if let Some(stamp) = ready {
                 let mut pending_state = None;
                 let sent = match &last_answer {
                     Some((t, sent)) if *t == stamp => Some(sent.clone()),
                     _ => {
-                        let (Some((_, Input::Joints(fb))), Some((reference_stamp, Input::Reference(position_rad)))) = (inbox.get(JOINTS).cloned(), inbox.get(REFERENCE).cloned()) else {
+                        let Some((_, Input::Joints(fb))) = inbox.get(JOINTS).cloned() else {
                             continue;
                         };
-                        let decision = match (ns_from_time(&stamp), ns_from_time(&reference_stamp)) {
-                            (Some(state_ns), Some(reference_ns)) => gate.decide(state_ns, reference_ns, position_rad, fb.q_load_rad),
-                            _ => GateDecision::Hold(format!("invalid stamp {stamp:?} / {reference_stamp:?}")),
+                        let reference = match inbox.get(REFERENCE) {
+                            Some((t, Input::Reference(r))) => Some((*t, *r)),
+                            _ => None,
+                        };
+                        let position_rad = reference.map_or(fb.q_load_rad, |(_, r)| r);
+                        let decision = match (ns_from_time(&stamp), reference.map(|(t, _)| ns_from_time(&t))) {
+                            (Some(state_ns), None) => gate.decide(state_ns, None, fb.q_load_rad),
+                            (Some(state_ns), Some(Some(reference_ns))) => gate.decide(state_ns, Some((reference_ns, position_rad)), fb.q_load_rad),
+                            _ => GateDecision::Safe(format!("invalid stamp {stamp:?} / {:?}", reference.map(|r| r.0))),
                         };
                         let (cmd, loop_state) = match decision {
                             GateDecision::Follow => controller.update(position_rad, &fb),
-                            GateDecision::Hold(reason) => {
+                            // Stop 2: keep controlling, to the last valid reference
+                            GateDecision::Hold { reference, reason, .. } => {
+                                hold_reason = reason;
+                                controller.update(reference, &fb)
+                            }
+                            GateDecision::Safe(reason) => {
                                 // the safe output (0 V to the valve, or 0 N·m to the torque loop), integrator cleared
                                 controller.reset();
                                 hold_reason = reason;
@@ -277,6 +293,8 @@ fn run() -> Result<(), String> {
                 last_diagnostics = Instant::now();
                 let (level, message) = if !gate.armed() {
                     (Level::Warn, format!("safe output: {hold_reason}"))
+                } else if let GateState::Holding { .. } = gate.state() {
+                    (Level::Warn, format!("controlled hold (Stop 2) on the last valid position reference: {hold_reason}"))
                 } else if dropped > 0 {
                     (Level::Warn, format!("mode {}, {dropped} dropped messages", mode_name(&controller)))
                 } else {
@@ -284,6 +302,8 @@ fn run() -> Result<(), String> {
                 };
                 let status = Status::new(level, "loop", message)
                     .value("armed", gate.armed())
+                    .value("holding", matches!(gate.state(), GateState::Holding { .. }))
+                    .value("holds", gate.holds())
                     .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)

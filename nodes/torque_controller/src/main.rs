@@ -26,7 +26,7 @@ use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
 use limbact_ros::RosNode;
-use limbact_safety::{GateDecision, GateParams, ReferenceGate};
+use limbact_safety::{GateDecision, GateParams, GateState, HoldBehaviour, ReferenceGate};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -41,14 +41,15 @@ const DOCS: &[Doc] = &[
 ];
 
 const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
-    doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (N·m)", Change::Live),
+    doc("safety.command_timeout_s", "reference timeout: a torque reference older than this (its stamp against the state's) is late: controlled hold (Stop 2, decision 0009), the last valid reference ramps to zero", Change::Live),
+    doc("safety.rearm_window", "after start, reset, e-stop or a hold: the first reference followed must be within this of the measured value (N·m)", Change::Live),
+    doc("safety.hold_ramp_time_s", "in a hold, the last valid torque reference ramps linearly to zero over this time", Change::Live),
 ];
 
 fn gate_defaults() -> GateParams {
     GateParams {
-        command_timeout_s: 0.02,
         rearm_window: 5.0,
+        ..GateParams::default()
     }
 }
 
@@ -157,7 +158,10 @@ fn run() -> Result<(), String> {
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
         .map_err(e)?;
-    let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
+    let mut gate = ReferenceGate::new(
+        params.values().deserialize_group::<GateParams>("safety")?,
+        HoldBehaviour::RampToZero,
+    );
     let command = node
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
@@ -239,7 +243,8 @@ fn run() -> Result<(), String> {
             // which period to act on
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
-                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
+                // every state is answered, with or without a (fresh) reference (decision 0009)
+                TimeMode::Realtime => if fresh_joints && [JOINTS, PRESSURE_A, PRESSURE_B].iter().all(|s| inbox.get(*s).is_some()) { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
             };
             if let Some(stamp) = ready {
                 match &last_answer {
@@ -248,20 +253,31 @@ fn run() -> Result<(), String> {
                         if let Err(err) = command.publish(cmd.clone()) { last_error = format!("valve_command: {err:?}"); }
                     }
                     _ => {
-                        let (Some((_, Input::Joints(mut fb))), Some((_, Input::Pressure(pa))), Some((_, Input::Pressure(pb))), Some((reference_stamp, Input::Reference { torque_nm, rate_nm_s }))) =
-                            (inbox.get(JOINTS).cloned(), inbox.get(PRESSURE_A).cloned(), inbox.get(PRESSURE_B).cloned(), inbox.get(REFERENCE).cloned())
+                        let (Some((_, Input::Joints(mut fb))), Some((_, Input::Pressure(pa))), Some((_, Input::Pressure(pb)))) =
+                            (inbox.get(JOINTS).cloned(), inbox.get(PRESSURE_A).cloned(), inbox.get(PRESSURE_B).cloned())
                         else {
                             continue;
                         };
+                        let reference = match inbox.get(REFERENCE) {
+                            Some((t, Input::Reference { torque_nm, rate_nm_s })) => Some((*t, *torque_nm, *rate_nm_s)),
+                            _ => None,
+                        };
+                        let (torque_nm, rate_nm_s) = reference.map_or((0.0, 0.0), |(_, r, d)| (r, d));
                         fb.chamber_pressure_a_pa = pa;
                         fb.chamber_pressure_b_pa = pb;
-                        let decision = match (ns_from_time(&stamp), ns_from_time(&reference_stamp)) {
-                            (Some(state_ns), Some(reference_ns)) => gate.decide(state_ns, reference_ns, torque_nm, fb.torque_spring_nm),
-                            _ => GateDecision::Hold(format!("invalid stamp {stamp:?} / {reference_stamp:?}")),
+                        let decision = match (ns_from_time(&stamp), reference.map(|(t, _, _)| ns_from_time(&t))) {
+                            (Some(state_ns), None) => gate.decide(state_ns, None, fb.torque_spring_nm),
+                            (Some(state_ns), Some(Some(reference_ns))) => gate.decide(state_ns, Some((reference_ns, torque_nm)), fb.torque_spring_nm),
+                            _ => GateDecision::Safe(format!("invalid stamp {stamp:?} / {:?}", reference.map(|r| r.0))),
                         };
                         let (u, loop_state) = match decision {
                             GateDecision::Follow => controller.update(torque_nm, rate_nm_s, &fb),
-                            GateDecision::Hold(reason) => {
+                            // Stop 2: keep controlling, to the held (ramping) reference
+                            GateDecision::Hold { reference, rate, reason } => {
+                                hold_reason = reason;
+                                controller.update(reference, rate, &fb)
+                            }
+                            GateDecision::Safe(reason) => {
                                 // the safe output: 0 V, integrators cleared
                                 controller.reset();
                                 hold_reason = reason;
@@ -281,6 +297,8 @@ fn run() -> Result<(), String> {
                 last_diagnostics = Instant::now();
                 let (level, message) = if !gate.armed() {
                     (Level::Warn, format!("safe output: {hold_reason}"))
+                } else if let GateState::Holding { .. } = gate.state() {
+                    (Level::Warn, format!("controlled hold (Stop 2), torque reference ramping to zero: {hold_reason}"))
                 } else if dropped > 0 {
                     (Level::Warn, format!("mode {}, {dropped} dropped messages", mode_name(&controller)))
                 } else {
@@ -288,6 +306,8 @@ fn run() -> Result<(), String> {
                 };
                 let status = Status::new(level, "loop", message)
                     .value("armed", gate.armed())
+                    .value("holding", matches!(gate.state(), GateState::Holding { .. }))
+                    .value("holds", gate.holds())
                     .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)
