@@ -357,8 +357,9 @@ pub struct GateParams {
     /// arming and resuming: the first reference followed after start, reset, e-stop or a hold must be
     /// within this of the measured value (N·m for torque controllers, rad for position controllers)
     pub rearm_window: f64,
-    /// torque loop in a hold: its last valid reference ramps to zero over this time (the position
-    /// loop holds its last valid reference and does not ramp)
+    /// torque loop in a hold: its last valid reference ramps to zero over this time, then the safe
+    /// output (0 V) until a fresh reference resumes (the position loop holds its last valid
+    /// reference and does not ramp)
     pub hold_ramp_time_s: f64,
 }
 
@@ -367,7 +368,7 @@ impl Default for GateParams {
         Self {
             command_timeout_s: 0.1,
             rearm_window: 5.0,
-            hold_ramp_time_s: 0.5,
+            hold_ramp_time_s: 0.2,
         }
     }
 }
@@ -392,7 +393,8 @@ impl GateParams {
 pub enum HoldBehaviour {
     /// position loop: keep controlling to the last valid reference
     KeepLastReference,
-    /// torque loop: the last valid reference ramps linearly to zero over `hold_ramp_time_s`
+    /// torque loop: the last valid reference ramps linearly to zero over `hold_ramp_time_s`, then
+    /// the safe output (0 V: ΔP ≈ 0, no torque) while the hold lasts
     RampToZero,
 }
 
@@ -496,18 +498,14 @@ impl ReferenceGate {
         self.not_before_ns = now_ns;
     }
 
-    /// The held reference and its rate at `state_ns`.
-    fn held(&self, h: HeldReference, state_ns: u64) -> (f64, f64) {
+    /// The held reference and its rate at `state_ns`; `None` once a torque ramp has ended.
+    fn held(&self, h: HeldReference, state_ns: u64) -> Option<(f64, f64)> {
         match self.behaviour {
-            HoldBehaviour::KeepLastReference => (h.reference, 0.0),
+            HoldBehaviour::KeepLastReference => Some((h.reference, 0.0)),
             HoldBehaviour::RampToZero => {
                 let ramp = self.params.hold_ramp_time_s;
                 let left = 1.0 - age_s(state_ns, h.since_ns) / ramp;
-                if left > 0.0 {
-                    (h.reference * left, -h.reference / ramp)
-                } else {
-                    (0.0, 0.0)
-                }
+                (left > 0.0).then(|| (h.reference * left, -h.reference / ramp))
             }
         }
     }
@@ -524,11 +522,14 @@ impl ReferenceGate {
                 reference: last,
             }
         });
-        let (reference, rate) = self.held(h, state_ns);
-        GateDecision::Hold {
-            reference,
-            rate,
-            reason,
+        match self.held(h, state_ns) {
+            Some((reference, rate)) => GateDecision::Hold {
+                reference,
+                rate,
+                reason,
+            },
+            // still holding (armed, resumes by itself), at the safe output
+            None => GateDecision::Safe(format!("hold, torque ramped to zero: {reason}")),
         }
     }
 
@@ -801,9 +802,17 @@ mod tests {
         );
         let (r, rate) = held(&mut g, 450);
         assert!((r - 10.0).abs() < 1e-9 && rate == -40.0, "{r} {rate}");
-        assert_eq!(held(&mut g, 700), (0.0, 0.0), "zero after hold_ramp_time_s");
-        assert_eq!(held(&mut g, 5000), (0.0, 0.0));
+        assert!(
+            is_safe(&g.decide(700 * MS, Some((0, 20.0)), 1.0)),
+            "the safe output once the ramp has ended"
+        );
+        assert!(is_safe(&g.decide(5000 * MS, Some((0, 20.0)), 0.0)));
         assert!(g.armed(), "a hold is not latched");
+        assert_eq!(g.state(), GateState::Holding { since_ns: 200 * MS });
+        assert_eq!(
+            g.decide(5001 * MS, Some((5001 * MS, 0.5)), 0.0),
+            GateDecision::Follow
+        );
     }
 
     #[test]

@@ -1,0 +1,315 @@
+//! Stop categories over DDS (docs/decisions/0009-stop-categories.md): an external reference source
+//! in a process of its own (`examples/reference_source.rs`, publishing like an rclpy application:
+//! 100 Hz wall-clock timer, stamps = now) with injected gaps of 50 ms, 150 ms and 1 s, against the
+//! realtime loops with the default reference timeout (0.1 s).
+//!
+//! - 50 ms gap: the controllers keep following, no hold, every state answered, no latch;
+//! - 150 ms and 1 s gaps: a controlled hold (Stop 2, on `/diagnostics`), and an automatic resume;
+//! - the plant's command timeout never fires while the controllers live; killing the controller
+//!   that drives the valve still latches it (Stop 0).
+//!
+//! Each test prints its measured figures (`FIGURE …`).
+
+use limbact_msgs::diagnostic_msgs::DiagnosticArray;
+use limbact_node::TimeMode;
+use limbact_ros::args::RosArgs;
+use limbact_ros::env::{DdsEnv, DiscoveryRange};
+use limbact_ros::qos::TopicQos;
+use limbact_ros::spec::ParamSpecSet;
+use limbact_ros::RosNode;
+use limbact_tests::graph::bin_dir;
+use limbact_tests::{isolate, Graph, Probe};
+use ros2_client::Subscription;
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::BufRead;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// Realtime tests judge wall-clock behaviour: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+const MS: u64 = 1_000_000;
+/// (start after the source's first sample, length), s
+const GAPS: [(f64, f64); 3] = [(2.0, 0.05), (3.5, 0.15), (5.0, 1.0)];
+
+fn wall_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+/// The reference source process; killed when dropped.
+struct Source {
+    child: Child,
+    /// wall clock (ns) when it said `ready` (its timer starts right after)
+    started_ns: u64,
+}
+
+impl Source {
+    fn start(ns: &str, kind: &str, value: f64, duration_s: f64) -> Self {
+        let exe = bin_dir().join("examples").join("reference_source");
+        assert!(
+            exe.exists(),
+            "{} not built (scripts/test.sh builds the examples)",
+            exe.display()
+        );
+        let mut cmd = Command::new(&exe);
+        cmd.args(["--ns", ns, "--kind", kind, "--value", &value.to_string()])
+            .args(["--rate-hz", "100", "--duration-s", &duration_s.to_string()]);
+        for (a, l) in GAPS {
+            cmd.arg("--gap").arg(format!("{a}:{l}"));
+        }
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", exe.display()));
+        let stdout = child.stdout.take().expect("stdout");
+        let mut lines = std::io::BufReader::new(stdout).lines();
+        let first = lines.next().and_then(Result::ok).unwrap_or_default();
+        assert_eq!(first, "ready", "reference_source did not start");
+        let started_ns = wall_ns();
+        // keep reading so that it never blocks on a full pipe
+        std::thread::spawn(move || for _ in lines.map_while(Result::ok) {});
+        Self { child, started_ns }
+    }
+
+    /// Wall-clock window (ns) of gap `i`, widened by `after` past its end.
+    fn gap_window(&self, i: usize, after: Duration) -> (u64, u64) {
+        let (a, l) = GAPS[i];
+        let from = self.started_ns + (a * 1e9) as u64;
+        (from, from + (l * 1e9) as u64 + after.as_nanos() as u64)
+    }
+}
+
+impl Drop for Source {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Every `/diagnostics` status of the run, by name, in arrival order.
+struct DiagnosticsLog {
+    _node: RosNode,
+    sub: Subscription<DiagnosticArray>,
+    statuses: BTreeMap<String, Vec<BTreeMap<String, String>>>,
+}
+
+impl DiagnosticsLog {
+    fn new() -> Self {
+        let (args, _) = RosArgs::parse(["--ros-args"]).expect("args");
+        let env = DdsEnv {
+            domain_id: 0,
+            discovery_range: DiscoveryRange::Localhost,
+        };
+        let mut node =
+            RosNode::new("diagnostics_log", "/", ParamSpecSet::new(), args, env).expect("node");
+        let sub = node
+            .subscription("/diagnostics", TopicQos::RecorderSubscription)
+            .expect("diagnostics");
+        Self {
+            _node: node,
+            sub,
+            statuses: BTreeMap::new(),
+        }
+    }
+
+    fn take(&mut self) {
+        while let Ok(Some((a, _))) = self.sub.take() {
+            for s in a.status {
+                let mut kv: BTreeMap<String, String> =
+                    s.values.into_iter().map(|v| (v.key, v.value)).collect();
+                kv.insert("_level".into(), s.level.to_string());
+                kv.insert("_message".into(), s.message);
+                self.statuses.entry(s.name).or_default().push(kv);
+            }
+        }
+    }
+
+    /// Waits (taking) until the newest status of `name` satisfies `accept`.
+    fn wait_for(
+        &mut self,
+        name: &str,
+        timeout: Duration,
+        accept: impl Fn(&BTreeMap<String, String>) -> bool,
+    ) -> BTreeMap<String, String> {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            self.take();
+            if let Some(kv) = self.statuses.get(name).and_then(|v| v.last()) {
+                if accept(kv) {
+                    return kv.clone();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        panic!(
+            "'{name}' diagnostics not accepted within {timeout:?}; last: {:?}",
+            self.statuses.get(name).and_then(|v| v.last())
+        );
+    }
+}
+
+fn value<'a>(kv: &'a BTreeMap<String, String>, key: &str) -> &'a str {
+    kv.get(key).map(String::as_str).unwrap_or("")
+}
+
+/// States seen in `window` (stamps, ns) and how many of them were not answered with a valve
+/// command stamped with that state.
+fn unanswered_in(
+    states: &[u64],
+    commands: &BTreeSet<u64>,
+    (from, to): (u64, u64),
+) -> (usize, usize) {
+    let inside: Vec<u64> = states
+        .iter()
+        .copied()
+        .filter(|s| *s >= from && *s < to)
+        .collect();
+    let missing = inside.iter().filter(|s| !commands.contains(s)).count();
+    (inside.len(), missing)
+}
+
+/// Runs the realtime graph fed by the external source for `observe`, then checks the gaps.
+/// `controller` is the node the source feeds; `drives_valve` the node whose death is a Stop 0.
+fn gaps_hold_and_resume(
+    label: &str,
+    nodes: &[(&str, &[(&str, &str)])],
+    source_kind: &str,
+    source_value: f64,
+    controller: &str,
+    drives_valve_index: usize,
+) {
+    let ns = "/t";
+    let mut graph = Graph::new(label);
+    for (exe, overrides) in nodes {
+        let mut o: Vec<(&str, &str)> = vec![("time_mode", "realtime")];
+        o.extend_from_slice(overrides);
+        graph.start_node(exe, ns, &o);
+    }
+    let mut probe = Probe::new(ns, TimeMode::Realtime);
+    let mut diag = DiagnosticsLog::new();
+    probe.wait_for_plant(Duration::from_secs(30));
+    // the controllers answer every state from the start, before any reference (decision 0009)
+    let (seen, commands) = probe.follow(Duration::from_millis(500), |_, _| None);
+    assert!(
+        !seen.is_empty() && !commands.is_empty(),
+        "no states or no answers before the source started\n{}",
+        graph.logs()
+    );
+    let source = Source::start(ns, source_kind, source_value, 9.0);
+    let (seen, commands) = probe.follow(Duration::from_millis(7500), |_, _| None);
+    graph.check_alive().unwrap();
+    let states: Vec<u64> = seen.iter().map(|s| s.stamp_ns).collect();
+    let answered: BTreeSet<u64> = commands.iter().map(|c| c.0).collect();
+    // the short gap and the 100 ms after it: every state answered with its own stamp
+    let (n_short, missing_short) = unanswered_in(
+        &states,
+        &answered,
+        source.gap_window(0, Duration::from_millis(100)),
+    );
+    // a window of the same length without a gap, for comparison
+    let quiet = source.gap_window(0, Duration::ZERO);
+    let quiet = (quiet.0 - 1000 * MS, quiet.1 - 1000 * MS + 100 * MS);
+    let (n_quiet, missing_quiet) = unanswered_in(&states, &answered, quiet);
+    let (n_all, missing_all) = unanswered_in(&states, &answered, (0, u64::MAX));
+    let name = format!("{controller}: loop");
+    let during = diag.wait_for(&name, Duration::from_secs(5), |kv| {
+        value(kv, "holds") == "2"
+    });
+    let end = diag.wait_for(&name, Duration::from_secs(5), |kv| {
+        value(kv, "holding") == "false"
+    });
+    let plant = diag.wait_for("plant_sim: actuator", Duration::from_secs(5), |_| true);
+    eprintln!(
+        "FIGURE {label}: 50 ms gap: {missing_short} of {n_short} states unanswered (same-length window without a gap: {missing_quiet} of {n_quiet}); whole run: {missing_all} of {n_all}; holds {} (150 ms and 1 s gaps), resumed: holding {}; plant {} faults {} missed periods {}",
+        value(&end, "holds"),
+        value(&end, "holding"),
+        value(&plant, "lifecycle_state"),
+        value(&plant, "faults"),
+        value(&plant, "missed_periods"),
+    );
+    assert!(
+        n_short > 100,
+        "too few states seen in the short gap window: {n_short}"
+    );
+    assert_eq!(
+        missing_short,
+        0,
+        "states not answered during the 50 ms gap\n{}",
+        graph.logs()
+    );
+    // exactly two holds: the 50 ms gap made none, the 150 ms and 1 s gaps one each
+    assert_eq!(value(&during, "holds"), "2", "{during:?}");
+    assert_eq!(
+        value(&end, "holds"),
+        "2",
+        "resumed after the 1 s gap: {end:?}"
+    );
+    assert_eq!(value(&end, "armed"), "true", "{end:?}");
+    // and every hold told on /diagnostics while it lasted
+    diag.take();
+    let told = diag.statuses[&name].iter().any(|kv| {
+        value(kv, "holding") == "true" && value(kv, "_message").contains("controlled hold")
+    });
+    assert!(told, "no hold on /diagnostics: {:?}", diag.statuses[&name]);
+    // no latch: the plant stayed active
+    assert_eq!(value(&plant, "lifecycle_state"), "active", "{plant:?}");
+    assert_eq!(value(&plant, "faults"), "0", "{plant:?}");
+    assert_eq!(value(&plant, "last_fault"), "", "{plant:?}");
+    // Stop 0 is still there: the controller driving the valve killed → command timeout latched
+    drop(source);
+    graph.kill(drives_valve_index);
+    let latched = diag.wait_for("plant_sim: actuator", Duration::from_secs(10), |kv| {
+        value(kv, "last_fault").contains("command timeout")
+    });
+    assert_eq!(
+        value(&latched, "lifecycle_state"),
+        "inactive",
+        "{latched:?}"
+    );
+}
+
+#[test]
+fn position_reference_gaps_hold_and_resume_without_a_latch() {
+    let _serial = serial();
+    if !isolate("position_reference_gaps_hold_and_resume_without_a_latch") {
+        return;
+    }
+    gaps_hold_and_resume(
+        "position-gaps",
+        &[
+            ("plant_sim", &[("mechanics", "rigid"), ("load", "free")]),
+            ("torque_controller", &[("mode", "mb")]),
+            ("position_controller", &[("mode", "mb_cascade")]),
+        ],
+        "position",
+        0.0,
+        "position_controller",
+        1,
+    );
+}
+
+#[test]
+fn torque_reference_gaps_ramp_hold_and_resume_without_a_latch() {
+    let _serial = serial();
+    if !isolate("torque_reference_gaps_ramp_hold_and_resume_without_a_latch") {
+        return;
+    }
+    gaps_hold_and_resume(
+        "torque-gaps",
+        &[
+            ("plant_sim", &[("mechanics", "seha"), ("load", "blocked")]),
+            ("torque_controller", &[("mode", "seha_pi")]),
+        ],
+        "torque",
+        2.0,
+        "torque_controller",
+        1,
+    );
+}
