@@ -1,7 +1,7 @@
 //! An external reference source in a process of its own, publishing the way an rclpy application
 //! (or `ros2 topic pub -r 100`) does: a wall-clock timer, `header.stamp` = now, a reliable
 //! keep-last-10 publisher. Gaps can be injected to test the controllers' controlled hold
-//! (docs/decisions/0009-stop-categories.md).
+//! (docs/decisions/0010-stop-categories.md).
 //!
 //! ```text
 //! reference_source --ns /t --kind position --value 0.0 --rate-hz 100 --duration-s 8 \

@@ -1,4 +1,4 @@
-//! Stop categories over DDS (docs/decisions/0009-stop-categories.md): an external reference source
+//! Stop categories over DDS (docs/decisions/0010-stop-categories.md): an external reference source
 //! in a process of its own (`examples/reference_source.rs`, publishing like an rclpy application:
 //! 100 Hz wall-clock timer, stamps = now) with injected gaps of 50 ms, 150 ms and 1 s, against the
 //! realtime loops with the default reference timeout (0.1 s).
@@ -195,13 +195,6 @@ fn gaps_hold_and_resume(
     let mut probe = Probe::new(ns, TimeMode::Realtime);
     let mut diag = DiagnosticsLog::new();
     probe.wait_for_plant(Duration::from_secs(30));
-    // the controllers answer every state from the start, before any reference (decision 0009)
-    let (seen, commands) = probe.follow(Duration::from_millis(500), |_, _| None);
-    assert!(
-        !seen.is_empty() && !commands.is_empty(),
-        "no states or no answers before the source started\n{}",
-        graph.logs()
-    );
     let source = Source::start(ns, source_kind, source_value, 9.0);
     let (seen, commands) = probe.follow(Duration::from_millis(7500), |_, _| None);
     graph.check_alive().unwrap();
@@ -218,6 +211,22 @@ fn gaps_hold_and_resume(
     let quiet = (quiet.0 - 1000 * MS, quiet.1 - 1000 * MS + 100 * MS);
     let (n_quiet, missing_quiet) = unanswered_in(&states, &answered, quiet);
     let (n_all, missing_all) = unanswered_in(&states, &answered, (0, u64::MAX));
+    // the 1 s gap of a torque reference: after the timeout and the ramp, the safe output (0 V)
+    let (g_from, g_to) = source.gap_window(2, Duration::ZERO);
+    let settled_from = g_from + 100 * MS + 200 * MS + 50 * MS;
+    let in_gap: Vec<f64> = commands
+        .iter()
+        .filter(|c| c.0 >= settled_from && c.0 < g_to)
+        .map(|c| c.1)
+        .collect();
+    let nonzero_in_gap = in_gap.iter().filter(|u| **u != 0.0).count();
+    if source_kind == "torque" {
+        assert!(
+            in_gap.len() > 300 && nonzero_in_gap == 0,
+            "torque hold: {nonzero_in_gap} of {} commands not 0 V after the ramp",
+            in_gap.len()
+        );
+    }
     let name = format!("{controller}: loop");
     let during = diag.wait_for(&name, Duration::from_secs(5), |kv| {
         value(kv, "holds") == "2"
@@ -227,7 +236,8 @@ fn gaps_hold_and_resume(
     });
     let plant = diag.wait_for("plant_sim: actuator", Duration::from_secs(5), |_| true);
     eprintln!(
-        "FIGURE {label}: 50 ms gap: {missing_short} of {n_short} states unanswered (same-length window without a gap: {missing_quiet} of {n_quiet}); whole run: {missing_all} of {n_all}; holds {} (150 ms and 1 s gaps), resumed: holding {}; plant {} faults {} missed periods {}",
+        "FIGURE {label}: 1 s gap after timeout + ramp: {nonzero_in_gap} of {} commands not 0 V; 50 ms gap: {missing_short} of {n_short} states unanswered (same-length window without a gap: {missing_quiet} of {n_quiet}); whole run: {missing_all} of {n_all}; holds {} (150 ms and 1 s gaps), resumed: holding {}; plant {} faults {} missed periods {}",
+        in_gap.len(),
         value(&end, "holds"),
         value(&end, "holding"),
         value(&plant, "lifecycle_state"),

@@ -347,7 +347,7 @@ impl ActuatorGuard {
 }
 
 /// Controller-side gate on a reference (parameter group `safety` of each controller); the stop
-/// categories of docs/decisions/0009-stop-categories.md.
+/// categories of docs/decisions/0010-stop-categories.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GateParams {

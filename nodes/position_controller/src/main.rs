@@ -40,7 +40,7 @@ const DOCS: &[Doc] = &[
 ];
 
 const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "reference timeout: a position reference older than this (its stamp against the state's) is late: controlled hold (Stop 2, decision 0009) on the last valid reference", Change::Live),
+    doc("safety.command_timeout_s", "reference timeout: a position reference older than this (its stamp against the state's) is late: controlled hold (Stop 2, decision 0010) on the last valid reference", Change::Live),
     doc("safety.rearm_window", "after start, reset, e-stop or a hold: the first reference followed must be within this of the measured value (rad)", Change::Live),
     doc("safety.hold_ramp_time_s", "torque loop only (the position loop holds its last valid reference without a ramp)", Change::Live),
 ];
@@ -223,8 +223,9 @@ fn run() -> Result<(), String> {
             }
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
-                // every state is answered, with or without a (fresh) reference (decision 0009)
-                TimeMode::Realtime => if fresh_joints { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
+                // from the first reference after start or reset on, every state is answered, with
+                // its hold or safe output when the reference is late (decision 0010)
+                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
             };
             if let Some(stamp) = ready {
                 let mut pending_state = None;

@@ -41,7 +41,7 @@ const DOCS: &[Doc] = &[
 ];
 
 const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "reference timeout: a torque reference older than this (its stamp against the state's) is late: controlled hold (Stop 2, decision 0009), the last valid reference ramps to zero", Change::Live),
+    doc("safety.command_timeout_s", "reference timeout: a torque reference older than this (its stamp against the state's) is late: controlled hold (Stop 2, decision 0010), the last valid reference ramps to zero", Change::Live),
     doc("safety.rearm_window", "after start, reset, e-stop or a hold: the first reference followed must be within this of the measured value (N·m)", Change::Live),
     doc("safety.hold_ramp_time_s", "in a hold, the last valid torque reference ramps linearly to zero over this time", Change::Live),
 ];
@@ -243,8 +243,9 @@ fn run() -> Result<(), String> {
             // which period to act on
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
-                // every state is answered, with or without a (fresh) reference (decision 0009)
-                TimeMode::Realtime => if fresh_joints && [JOINTS, PRESSURE_A, PRESSURE_B].iter().all(|s| inbox.get(*s).is_some()) { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
+                // from the first reference after start or reset on, every state is answered, with
+                // its hold or safe output when the reference is late (decision 0010)
+                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
             };
             if let Some(stamp) = ready {
                 match &last_answer {
