@@ -43,7 +43,7 @@ const DOCS: &[Doc] = &[
 const SAFETY_DOCS: &[Doc] = &[
     doc("safety.command_timeout_s", "reference timeout: a torque reference older than this (its stamp against the state's) is late: controlled hold (Stop 2, decision 0010), the last valid reference ramps to zero", Change::Live),
     doc("safety.rearm_window", "after start, reset, e-stop or a hold: the first reference followed must be within this of the measured value (N·m)", Change::Live),
-    doc("safety.hold_ramp_time_s", "in a hold, the last valid torque reference ramps linearly to zero over this time", Change::Live),
+    doc("safety.hold_ramp_time_s", "in a hold, the last valid torque reference ramps linearly to zero over this time, then 0 V until a fresh reference resumes", Change::Live),
 ];
 
 fn gate_defaults() -> GateParams {
