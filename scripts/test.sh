@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # The project's test command (README "Testing"; .ci/run runs exactly this).
+#   0. the gate, first so that CI fails fast: cargo fmt --check and clippy with warnings as errors;
 #   1. builds every crate, node and example in release mode (the process-level tests start them);
 #   2. cargo test: unit, integration and process-level DDS tests (each DDS test makes its own
 #      loopback-only network namespace and runs inside it);
@@ -29,6 +30,9 @@ bounded() {
     return "$rc"
 }
 
+echo "== gate: cargo fmt --check, cargo clippy -D warnings"
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo build (release: nodes, tools, examples)"
 cargo build --release --workspace --locked --bins --examples
 echo "== cargo test"

@@ -19,11 +19,6 @@
 //! plant to its initial state, clears a latched fault (once the e-stop is released) and, with
 //! `autostart`, re-arms; commands stamped before the re-arm are never applied.
 
-use limbact_node::convert::{self, JointNames};
-use limbact_node::lifecycle;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
-use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_hydraulics::{Mechanics, Plant, PlantParams};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::lifecycle_msgs::TransitionEvent;
@@ -31,6 +26,11 @@ use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
 use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
+use limbact_node::convert::{self, JointNames};
+use limbact_node::lifecycle;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
