@@ -35,14 +35,14 @@
 //! `--priority` / `LIMBACT_BENCH_PRIORITY` (the `thread_priority` of the realtime runs, 50; 0 runs
 //! everything on the normal scheduler, and part 5 then has one block instead of two).
 
-use limbact_node::stamps::{ns_from_time, time_from_ns};
-use limbact_node::topics;
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::diagnostic_msgs::DiagnosticArray;
 use limbact_msgs::limbact_interfaces::{PositionReference, TorqueReference, ValveCommand};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::RosMessage;
+use limbact_node::stamps::{ns_from_time, time_from_ns};
+use limbact_node::topics;
 use limbact_ros::args::RosArgs;
 use limbact_ros::env::{DdsEnv, DiscoveryRange};
 use limbact_ros::qos::TopicQos;

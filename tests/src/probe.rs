@@ -1,7 +1,6 @@
 //! The test's own ROS node: drives references period by period, records what the graph publishes,
 //! and calls services the way `ros2 param set` / `ros2 service call` do (Fast-DDS-style requests).
 
-use limbact_node::{topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
@@ -13,6 +12,7 @@ use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
+use limbact_node::{topics, TimeMode};
 use limbact_ros::args::RosArgs;
 use limbact_ros::env::{DdsEnv, DiscoveryRange};
 use limbact_ros::qos::TopicQos;

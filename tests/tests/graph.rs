@@ -3,8 +3,8 @@
 //! side.
 
 use limbact_experiments::{ClosedLoop, LoopKind, Setup};
-use limbact_node::TimeMode;
 use limbact_hydraulics::{LoadCondition, Mechanics};
+use limbact_node::TimeMode;
 use limbact_tests::graph::params_file;
 use limbact_tests::probe::{Recording, Reference};
 use limbact_tests::{isolate, Graph, Probe};

@@ -3,10 +3,10 @@
 //! state is u = 0 V applied by the plant's input stage (docs/decisions/0007-safe-state.md). Each
 //! test prints its measured figure.
 
-use limbact_node::TimeMode;
 use limbact_msgs::rcl_interfaces::{parameter_type, Parameter, ParameterValue};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
+use limbact_node::TimeMode;
 use limbact_tests::graph::params_file;
 use limbact_tests::observers::{ObserverSpec, Observers};
 use limbact_tests::probe::{DiagnosticsReader, Reference};

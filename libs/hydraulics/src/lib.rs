@@ -10,12 +10,14 @@
 //! assert!(y.chamber_pressure_a_pa > 0.0);
 //! ```
 
+pub mod arm;
 pub mod friction;
 pub mod params;
 pub mod plant;
 pub mod sensors;
 pub mod valve;
 
+pub use arm::{ArmOutputs, ArmParams};
 pub use params::{LoadCondition, Mechanics, ParamError, PlantParams};
 pub use plant::{Plant, PlantError, PlantOutputs};
 pub use sensors::Measurement;

@@ -3,6 +3,7 @@
 //! `ros__parameters` mapping of `params/plant_sim.yaml` (nested groups become dotted ROS names such as
 //! `valve.underlap_m`).
 
+pub use crate::arm::ArmParams;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -14,12 +15,14 @@ pub enum Mechanics {
     Rigid,
 }
 
-/// Free: the load moves. Blocked: q_load held at 0 (and, for rigid mechanics, q_act too).
+/// Free: the load moves. Blocked: q_load held at 0 (and, for rigid mechanics, q_act too). Arm: the
+/// load moves with a human forearm strapped to it (group `arm`, [`crate::arm`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LoadCondition {
     Free,
     Blocked,
+    Arm,
 }
 
 impl std::str::FromStr for Mechanics {
@@ -39,7 +42,10 @@ impl std::str::FromStr for LoadCondition {
         match s {
             "free" => Ok(Self::Free),
             "blocked" => Ok(Self::Blocked),
-            _ => Err(format!("load must be 'free' or 'blocked', not '{s}'")),
+            "arm" => Ok(Self::Arm),
+            _ => Err(format!(
+                "load must be 'free', 'blocked' or 'arm', not '{s}'"
+            )),
         }
     }
 }
@@ -169,6 +175,8 @@ pub struct PlantParams {
     pub spring: SpringParams,
     pub sensors: SensorParams,
     pub integration: IntegrationParams,
+    /// the human forearm of `load: arm` (ignored otherwise)
+    pub arm: ArmParams,
 }
 
 impl Default for FluidParams {
@@ -296,6 +304,7 @@ impl Default for PlantParams {
             spring: SpringParams::default(),
             sensors: SensorParams::default(),
             integration: IntegrationParams::default(),
+            arm: ArmParams::default(),
         }
     }
 }
@@ -457,6 +466,8 @@ impl PlantParams {
         non_negative("sensors.pressure_resolution_pa", s.pressure_resolution_pa)?;
         non_negative("sensors.encoder_noise_sd_rad", s.encoder_noise_sd_rad)?;
         non_negative("sensors.pressure_noise_sd_pa", s.pressure_noise_sd_pa)?;
+
+        self.arm.validate()?;
 
         positive("integration.step_s", self.integration.step_s)?;
         if self.integration.step_s > 1.0e-3 {

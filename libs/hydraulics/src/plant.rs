@@ -2,9 +2,10 @@
 //! → mechanics (eqs. 10–15) with stick/slip friction and vane end stops, integrated with classical
 //! RK4 at a fixed step. Everything is deterministic: the same inputs give bit-identical outputs.
 
+use crate::arm::{ArmOutputs, ReflexHistory};
 use crate::friction::{stribeck_torque_nm, StickSlip};
 use crate::params::{LoadCondition, Mechanics, ParamError, PlantParams};
-use crate::sensors::{Measurement, Sensors};
+use crate::sensors::{quantise, Measurement, Sensors, SplitMix64};
 use crate::valve::{ValveFlowLaw, ValveFlows};
 use std::f64::consts::PI;
 
@@ -121,11 +122,37 @@ impl Model {
 
     fn bodies(&self) -> Bodies {
         match (self.p.mechanics, self.p.load) {
-            (Mechanics::Seha, LoadCondition::Free) => Bodies::TwoBody,
+            (Mechanics::Seha, LoadCondition::Free | LoadCondition::Arm) => Bodies::TwoBody,
             (Mechanics::Seha, LoadCondition::Blocked) => Bodies::ActuatorOnly,
-            (Mechanics::Rigid, LoadCondition::Free) => Bodies::Rigid,
+            (Mechanics::Rigid, LoadCondition::Free | LoadCondition::Arm) => Bodies::Rigid,
             (Mechanics::Rigid, LoadCondition::Blocked) => Bodies::None,
         }
+    }
+
+    fn has_arm(&self) -> bool {
+        self.p.load == LoadCondition::Arm
+    }
+
+    /// Inertia strapped to the load body: the forearm's J_arm with `load: arm`, else 0.
+    fn arm_inertia(&self) -> f64 {
+        if self.has_arm() {
+            self.p.arm.inertia_kg_m2
+        } else {
+            0.0
+        }
+    }
+
+    /// τ_muscle on the load (intrinsic about the moving equilibrium + the frozen reflex torque);
+    /// 0 without the arm.
+    fn muscle_torque(&self, t_s: f64, y: &[f64], reflex_nm: f64) -> f64 {
+        if !self.has_arm() {
+            return 0.0;
+        }
+        let l = self.layout;
+        self.p
+            .arm
+            .intrinsic_torque_nm(t_s, y[l.q_load()], y[l.qd_load()])
+            + reflex_nm
     }
 
     fn initial_state(&self) -> Vec<f64> {
@@ -159,14 +186,15 @@ impl Model {
     }
 
     /// Net torque on each moving body except friction: [actuator (or rigid body), load].
-    fn driving_torques(&self, y: &[f64]) -> [f64; 2] {
+    /// `muscle_nm` is the arm's torque on the load (0 without the arm).
+    fn driving_torques(&self, y: &[f64], muscle_nm: f64) -> [f64; 2] {
         let t_act = self.actuator_torque(y);
         match self.bodies() {
             Bodies::TwoBody | Bodies::ActuatorOnly => {
                 let spring = self.spring_torque(y);
-                [t_act - spring, spring] // eqs. 10 and 15
+                [t_act - spring, spring + muscle_nm] // eqs. 10 and 15
             }
-            Bodies::Rigid => [t_act, 0.0],
+            Bodies::Rigid => [t_act + muscle_nm, 0.0],
             Bodies::None => [0.0, 0.0],
         }
     }
@@ -187,8 +215,17 @@ impl Model {
             .flows(y[Layout::SPOOL_X], y[l.hose_a_p()], y[l.hose_b_p()])
     }
 
-    /// dy/dt for valve command `u_v` (already clamped) with the stick/slip modes frozen.
-    fn derivatives(&self, y: &[f64], u_v: f64, friction: &[StickSlip; 2], dy: &mut [f64]) {
+    /// dy/dt at time `t_s` for valve command `u_v` (already clamped) with the stick/slip modes and
+    /// the arm's reflex torque frozen.
+    fn derivatives(
+        &self,
+        t_s: f64,
+        y: &[f64],
+        u_v: f64,
+        friction: &[StickSlip; 2],
+        reflex_nm: f64,
+        dy: &mut [f64],
+    ) {
         let l = self.layout;
         let n = l.n;
         let p = &self.p;
@@ -235,7 +272,7 @@ impl Model {
         dy[l.chamber_b()] = beta / volume_b * (hose_end_flow[1] + displacement_flow + leak); // eq. 9
 
         // mechanics (eqs. 10–15)
-        let drive = self.driving_torques(y);
+        let drive = self.driving_torques(y, self.muscle_torque(t_s, y, reflex_nm));
         let fa = &p.actuator.friction;
         let fl = &p.load_body.friction;
         let accel = |stuck: bool, drive: f64, friction_nm: f64, inertia: f64| {
@@ -264,7 +301,7 @@ impl Model {
                     friction[1].stuck,
                     drive[1],
                     stribeck_torque_nm(fl, qd_load, friction[1].direction),
-                    p.load_body.inertia_kg_m2,
+                    p.load_body.inertia_kg_m2 + self.arm_inertia(),
                 );
             }
             Bodies::ActuatorOnly => {
@@ -284,7 +321,7 @@ impl Model {
                     friction[0].stuck,
                     drive[0],
                     friction_nm,
-                    a.inertia_kg_m2 + p.load_body.inertia_kg_m2,
+                    a.inertia_kg_m2 + p.load_body.inertia_kg_m2 + self.arm_inertia(),
                 );
                 dy[l.q_act()] = qd_act;
                 dy[l.qd_act()] = acc;
@@ -400,6 +437,11 @@ pub struct Plant {
     u_applied_v: f64,
     sensors: Sensors,
     end_stop_hits: u64,
+    /// `load: arm`: the velocity record the delayed reflex reads, its torque over the last step and
+    /// the interaction-torque sensor's noise
+    reflex_history: ReflexHistory,
+    reflex_nm: f64,
+    arm_sensor_rng: SplitMix64,
 }
 
 impl Plant {
@@ -421,6 +463,9 @@ impl Plant {
             u_applied_v: 0.0,
             sensors,
             end_stop_hits: 0,
+            reflex_history: ReflexHistory::default(),
+            reflex_nm: 0.0,
+            arm_sensor_rng: SplitMix64::new(model.p.arm.torque_sensor_seed),
             model,
         })
     }
@@ -438,6 +483,9 @@ impl Plant {
         self.u_applied_v = 0.0;
         self.sensors.reset();
         self.end_stop_hits = 0;
+        self.reflex_history.clear();
+        self.reflex_nm = 0.0;
+        self.arm_sensor_rng = SplitMix64::new(self.model.p.arm.torque_sensor_seed);
     }
 
     pub fn time_s(&self) -> f64 {
@@ -483,17 +531,23 @@ impl Plant {
         } else {
             (ratio.floor() as u64, duration_s - ratio.floor() * h)
         };
+        let mut t = self.time_s;
         for _ in 0..full_steps {
-            self.step(u, h);
+            self.step(u, h, t);
+            t += h;
         }
         if rest > 0.0 {
-            self.step(u, rest);
+            self.step(u, rest, t);
         }
         self.time_s += duration_s;
         Ok(())
     }
 
-    fn step(&mut self, u: f64, h: f64) {
+    fn step(&mut self, u: f64, h: f64, t: f64) {
+        if self.model.has_arm() {
+            self.update_reflex(t);
+        }
+        let reflex = self.reflex_nm;
         let model = &self.model;
         let l = model.layout;
         let bodies = model.bodies();
@@ -503,7 +557,7 @@ impl Plant {
             Bodies::ActuatorOnly | Bodies::Rigid => &[0],
             Bodies::None => &[],
         };
-        let drive = model.driving_torques(&self.state);
+        let drive = model.driving_torques(&self.state, model.muscle_torque(t, &self.state, reflex));
         for &b in moving {
             self.friction[b].before_step(drive[b], breakaway[b]);
         }
@@ -516,13 +570,14 @@ impl Plant {
                 *o = y + factor * k;
             }
         }
-        model.derivatives(y, u, &self.friction, &mut rk.k1);
+        let fr = &self.friction;
+        model.derivatives(t, y, u, fr, reflex, &mut rk.k1);
         stage(&mut rk.stage, y, &rk.k1, 0.5 * h);
-        model.derivatives(&rk.stage, u, &self.friction, &mut rk.k2);
+        model.derivatives(t + 0.5 * h, &rk.stage, u, fr, reflex, &mut rk.k2);
         stage(&mut rk.stage, y, &rk.k2, 0.5 * h);
-        model.derivatives(&rk.stage, u, &self.friction, &mut rk.k3);
+        model.derivatives(t + 0.5 * h, &rk.stage, u, fr, reflex, &mut rk.k3);
         stage(&mut rk.stage, y, &rk.k3, h);
-        model.derivatives(&rk.stage, u, &self.friction, &mut rk.k4);
+        model.derivatives(t + h, &rk.stage, u, fr, reflex, &mut rk.k4);
         let sixth = h / 6.0;
         for ((((y, k1), k2), k3), k4) in
             y.iter_mut().zip(&rk.k1).zip(&rk.k2).zip(&rk.k3).zip(&rk.k4)
@@ -531,7 +586,7 @@ impl Plant {
         }
 
         // slip → stick where the velocity reached zero and friction can hold the body
-        let drive = model.driving_torques(y);
+        let drive = model.driving_torques(y, model.muscle_torque(t + h, y, reflex));
         let velocity_index = [l.qd_act(), l.qd_load()];
         for &b in moving {
             if self.friction[b].after_step(y[velocity_index[b]], drive[b], breakaway[b]) {
@@ -558,6 +613,69 @@ impl Plant {
             y[l.q_load()] = y[l.q_act()];
             y[l.qd_load()] = y[l.qd_act()];
         }
+    }
+
+    /// Records q̇ − q̇_eq at `t` and sets the reflex torque −G_v·(q̇ − q̇_eq)(t − τ_d) for the next
+    /// step (held over the step).
+    fn update_reflex(&mut self, t: f64) {
+        let arm = &self.model.p.arm;
+        let l = self.model.layout;
+        let (_, qd_eq) = arm.equilibrium(t);
+        let relative = self.state[l.qd_load()] - qd_eq;
+        self.reflex_history
+            .push(t, relative, arm.reflex_delay_s + 1.0e-3);
+        let delayed = if arm.reflex_delay_s > 0.0 {
+            self.reflex_history.at(t - arm.reflex_delay_s)
+        } else {
+            relative
+        };
+        self.reflex_nm = -arm.reflex_velocity_gain_nm_s_per_rad * delayed;
+    }
+
+    /// With `load: arm`, the forearm's true signals now: equilibrium, intrinsic and reflex torques and
+    /// the interaction torque τ_int = J_arm·q̈ − τ_muscle of the cuff on the arm. `None` otherwise.
+    pub fn arm_outputs(&self) -> Option<ArmOutputs> {
+        let m = &self.model;
+        if !m.has_arm() {
+            return None;
+        }
+        let l = m.layout;
+        let y = &self.state;
+        let t = self.time_s;
+        let mut dy = vec![0.0; l.len()];
+        m.derivatives(
+            t,
+            y,
+            self.u_applied_v,
+            &self.friction,
+            self.reflex_nm,
+            &mut dy,
+        );
+        let (q_eq, qd_eq) = m.p.arm.equilibrium(t);
+        let intrinsic =
+            m.p.arm
+                .intrinsic_torque_nm(t, y[l.q_load()], y[l.qd_load()]);
+        let reflex = self.reflex_nm;
+        Some(ArmOutputs {
+            equilibrium_rad: q_eq,
+            equilibrium_velocity_rad_s: qd_eq,
+            intrinsic_torque_nm: intrinsic,
+            reflex_torque_nm: reflex,
+            interaction_torque_nm: m.p.arm.inertia_kg_m2 * dy[l.qd_load()] - intrinsic - reflex,
+        })
+    }
+
+    /// What the cuff's interaction-torque sensor reads now (seeded noise, then quantisation);
+    /// `None` without the arm. Call once per controller period.
+    pub fn measure_interaction_torque_nm(&mut self) -> Option<f64> {
+        let truth = self.arm_outputs()?.interaction_torque_nm;
+        let arm = &self.model.p.arm;
+        let noise = if arm.torque_sensor_noise_sd_nm > 0.0 {
+            arm.torque_sensor_noise_sd_nm * self.arm_sensor_rng.next_gaussian()
+        } else {
+            0.0
+        };
+        Some(quantise(truth + noise, arm.torque_sensor_resolution_nm))
     }
 
     /// The true signals now.

@@ -19,11 +19,6 @@
 //! plant to its initial state, clears a latched fault (once the e-stop is released) and, with
 //! `autostart`, re-arms; commands stamped before the re-arm are never applied.
 
-use limbact_node::convert::{self, JointNames};
-use limbact_node::lifecycle;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
-use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_hydraulics::{Mechanics, Plant, PlantParams};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::lifecycle_msgs::TransitionEvent;
@@ -31,6 +26,11 @@ use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
 use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
+use limbact_node::convert::{self, JointNames};
+use limbact_node::lifecycle;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
@@ -42,7 +42,8 @@ use std::time::{Duration, Instant};
 
 const DOCS: &[Doc] = &[
     doc("mechanics", "seha (two bodies and the torsion spring) or rigid (one body, for the MB controller); applied at the next reset", Change::Live),
-    doc("load", "free, or blocked (q_load held at 0; rigid: both held); applied at the next reset", Change::Live),
+    doc("load", "free, blocked (q_load held at 0; rigid: both held) or arm (a human forearm strapped to the load, group arm.); applied at the next reset", Change::Live),
+    doc("arm.", "human forearm of load: arm (docs/diagnostic-measurement.md); applied at the next reset", Change::Live),
     doc("supply_pressure_pa", "P_S, supply (accumulator) pressure, gauge", Change::ReadOnly),
     doc("tank_pressure_pa", "P_T, tank pressure, gauge", Change::ReadOnly),
     doc("fluid.", "fluid", Change::ReadOnly),
@@ -77,7 +78,7 @@ fn spec() -> Result<ParamSpecSet, String> {
     let set = spec_for(
         &PlantParams::default(),
         DOCS,
-        &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked"])],
+        &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked", "arm"])],
         vec![
             time_mode_spec(),
             limbact_node::realtime::thread_priority_spec(),

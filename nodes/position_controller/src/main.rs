@@ -11,11 +11,6 @@
 use limbact_control::{
     JointFeedback, PositionCommand, PositionController, PositionControllerParams,
 };
-use limbact_node::convert::{self, JointNames};
-use limbact_node::inbox::Inbox;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_node::stamps::ns_from_time;
-use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     ControllerState, PositionReference, TorqueReference, ValveCommand,
@@ -23,6 +18,11 @@ use limbact_msgs::limbact_interfaces::{
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
 use limbact_msgs::std_msgs::Header;
+use limbact_node::convert::{self, JointNames};
+use limbact_node::inbox::Inbox;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::ns_from_time;
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};

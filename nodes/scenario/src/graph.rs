@@ -3,8 +3,6 @@
 //! publishes the reference of each controller period and records every topic of the run.
 
 use limbact_experiments::{ExperimentSpec, LoopKind};
-use limbact_node::stamps::{ns_from_time, time_from_ns};
-use limbact_node::{topics, TimeMode};
 use limbact_msgs::limbact_interfaces::{
     ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
 };
@@ -16,6 +14,8 @@ use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
+use limbact_node::stamps::{ns_from_time, time_from_ns};
+use limbact_node::{topics, TimeMode};
 use limbact_recording::run::{RunRecording, Topic};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::RosNode;

@@ -12,16 +12,16 @@
 //! the latest reference.
 
 use limbact_control::{JointFeedback, TorqueController, TorqueControllerParams};
-use limbact_node::convert::{self, JointNames};
-use limbact_node::inbox::Inbox;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_node::stamps::ns_from_time;
-use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{ControllerState, TorqueReference, ValveCommand};
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
 use limbact_msgs::std_msgs::Header;
+use limbact_node::convert::{self, JointNames};
+use limbact_node::inbox::Inbox;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::ns_from_time;
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
