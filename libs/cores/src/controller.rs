@@ -1,0 +1,658 @@
+//! A controller node's per-period behaviour, shared by the torque and the position controller: the
+//! inbox that matches one period's inputs, the reference gate (limbact_safety), the safe output,
+//! re-answering a period the plant re-published, live parameters from the next sample on, resets
+//! and `/diagnostics`. What differs between the two is the [`Law`].
+
+use crate::inbox::Inbox;
+use crate::{Level, Log, Pacing, Report, StampNs};
+use limbact_control::{
+    GainError, JointFeedback, LoopState, PositionCommand, PositionController,
+    PositionControllerParams, PositionMode, TorqueController, TorqueControllerParams, TorqueMode,
+};
+use limbact_safety::{GateDecision, GateParams, ReferenceGate};
+
+/// The control law behind a [`ControllerCore`].
+pub trait Law {
+    /// one input sample (its slot is [`Law::slot`])
+    type Input: Clone + std::fmt::Debug;
+    /// what is sent for a period
+    type Output: Clone + Copy + PartialEq + std::fmt::Debug;
+    type Params;
+    /// number of inbox slots
+    const SLOTS: usize;
+    /// the slot of `joint_states`: in realtime a fresh one triggers an answer
+    const JOINTS: usize;
+    /// the slot of the reference the gate judges
+    const REFERENCE: usize;
+    fn slot(input: &Self::Input) -> usize;
+    /// Refuses an input that must not reach the law (a non-finite reference).
+    fn check(input: &Self::Input) -> Result<(), String>;
+    /// (reference, measured value) the gate compares, from the period's inputs in slot order.
+    fn gate_view(inputs: &[Self::Input]) -> (f64, f64);
+    fn update(&mut self, inputs: &[Self::Input]) -> (Self::Output, LoopState);
+    /// The safe output and the loop state shown while holding.
+    fn held(&self, inputs: &[Self::Input]) -> (Self::Output, LoopState);
+    fn reset(&mut self);
+    fn set_params(&mut self, params: Self::Params) -> Result<(), GainError>;
+    /// the mode's parameter spelling (a constant, looked up once per change, not per sample)
+    fn mode_name(&self) -> &'static str;
+}
+
+/// What a controller sends for a period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Answer<O> {
+    /// the stamp of the state it answers
+    pub stamp_ns: StampNs,
+    pub output: O,
+    /// the loop state for `~/state`; `None` when this re-sends the answer to a re-published period
+    pub state: Option<LoopState>,
+    pub mode: &'static str,
+}
+
+#[derive(Debug, Default, Clone)]
+struct Stats {
+    samples: u64,
+    dropped: u64,
+    last_error: String,
+}
+
+/// The per-period core of a controller node.
+pub struct ControllerCore<L: Law> {
+    law: L,
+    gate: ReferenceGate,
+    pacing: Pacing,
+    inbox: Inbox<L::Input>,
+    last_answer: Option<(StampNs, L::Output)>,
+    hold_reason: String,
+    stats: Stats,
+    logs: Vec<Log>,
+}
+
+impl<L: Law> ControllerCore<L> {
+    pub fn new(law: L, gate: GateParams, pacing: Pacing) -> Self {
+        Self {
+            law,
+            gate: ReferenceGate::new(gate),
+            pacing,
+            inbox: Inbox::new(L::SLOTS),
+            last_answer: None,
+            hold_reason: "not armed yet".into(),
+            stats: Stats::default(),
+            logs: Vec::new(),
+        }
+    }
+
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+    pub fn armed(&self) -> bool {
+        self.gate.armed()
+    }
+    pub fn mode_name(&self) -> &'static str {
+        self.law.mode_name()
+    }
+    pub fn samples(&self) -> u64 {
+        self.stats.samples
+    }
+    pub fn dropped(&self) -> u64 {
+        self.stats.dropped
+    }
+    pub fn take_logs(&mut self) -> Vec<Log> {
+        std::mem::take(&mut self.logs)
+    }
+
+    /// An input stamped `stamp_ns`; returns what to send when a period is ready.
+    pub fn input(&mut self, stamp_ns: StampNs, input: L::Input) -> Option<Answer<L::Output>> {
+        if let Err(e) = L::check(&input) {
+            self.refuse(e);
+            return None;
+        }
+        let slot = L::slot(&input);
+        self.inbox.put(slot, stamp_ns, input);
+        let ready = match self.pacing {
+            Pacing::Lockstep => self.inbox.common_stamp(),
+            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
+            Pacing::Realtime => None,
+        }?;
+        if let Some((t, out)) = self.last_answer {
+            if t == ready {
+                // the plant re-published a period already answered: send the same again, once per
+                // re-published state
+                return (slot == L::JOINTS).then_some(Answer {
+                    stamp_ns: t,
+                    output: out,
+                    state: None,
+                    mode: self.law.mode_name(),
+                });
+            }
+        }
+        let inputs = self.inbox.values()?;
+        let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
+        let (reference, measured) = L::gate_view(&inputs);
+        let (output, state) = match self.gate.decide(ready, reference_ns, reference, measured) {
+            GateDecision::Follow => self.law.update(&inputs),
+            GateDecision::Hold(reason) => {
+                // the safe output, integrators cleared
+                self.law.reset();
+                self.hold_reason = reason;
+                self.law.held(&inputs)
+            }
+        };
+        self.last_answer = Some((ready, output));
+        self.stats.samples += 1;
+        Some(Answer {
+            stamp_ns: ready,
+            output,
+            state: Some(state),
+            mode: self.law.mode_name(),
+        })
+    }
+
+    /// A message that could not be read or was refused: counted for `/diagnostics`.
+    pub fn refuse(&mut self, what: String) {
+        self.stats.dropped += 1;
+        self.stats.last_error = what;
+    }
+
+    /// A publish that failed.
+    pub fn publish_failed(&mut self, what: String) {
+        self.stats.last_error = what;
+    }
+
+    /// The latched e-stop: safe output until released, reset and a fresh reference.
+    pub fn set_estop(&mut self, pressed: bool) {
+        self.gate.set_estop(pressed);
+        if pressed {
+            self.law.reset();
+            self.logs.push(Log::Error(
+                "e-stop pressed: safe output until released, reset and a fresh reference".into(),
+            ));
+        }
+    }
+
+    /// New validated parameters: in force from the next sample.
+    pub fn set_params(&mut self, params: L::Params, gate: GateParams) -> Result<(), GainError> {
+        self.gate.set_params(gate);
+        self.law.set_params(params)
+    }
+
+    /// `~/reset`: integrators and filters cleared, the inbox emptied; only references stamped from
+    /// the newest state on re-arm the gate.
+    pub fn reset(&mut self) {
+        self.law.reset();
+        let now = self.inbox.get(L::JOINTS).map_or(0, |(t, _)| *t);
+        self.gate.reset(now);
+        self.inbox.clear();
+        self.last_answer = None;
+    }
+
+    /// The `/diagnostics` status.
+    pub fn report(&self) -> Report {
+        let mode = self.law.mode_name();
+        let (level, message) = if !self.gate.armed() {
+            (Level::Warn, format!("safe output: {}", self.hold_reason))
+        } else if self.stats.dropped > 0 {
+            (
+                Level::Warn,
+                format!("mode {mode}, {} dropped messages", self.stats.dropped),
+            )
+        } else {
+            (Level::Ok, format!("mode {mode}, following"))
+        };
+        Report::new(level, "loop", message)
+            .value("armed", self.gate.armed())
+            .value("last_fault", &self.hold_reason)
+            .value("samples", self.stats.samples)
+            .value("dropped_messages", self.stats.dropped)
+            .value("last_error", &self.stats.last_error)
+    }
+}
+
+fn finite(what: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{what} {v} dropped"))
+    }
+}
+
+/// The parameter spelling of a torque mode.
+pub fn torque_mode_name(m: TorqueMode) -> &'static str {
+    match m {
+        TorqueMode::SehaPi => "seha_pi",
+        TorqueMode::Mb => "mb",
+        TorqueMode::MbFeedforward => "mb_feedforward",
+    }
+}
+
+/// The parameter spelling of a position mode.
+pub fn position_mode_name(m: PositionMode) -> &'static str {
+    match m {
+        PositionMode::SehaPi => "seha_pi",
+        PositionMode::SehaCascade => "seha_cascade",
+        PositionMode::MbCascade => "mb_cascade",
+        PositionMode::MbTrajectory => "mb_trajectory",
+    }
+}
+
+/// Inputs of the torque controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TorqueInput {
+    Joints(JointFeedback),
+    PressureA(f64),
+    PressureB(f64),
+    Reference { torque_nm: f64, rate_nm_s: f64 },
+}
+
+/// The torque loop: SEHA PI or the MB controller.
+pub struct TorqueLaw(pub TorqueController);
+
+impl TorqueLaw {
+    pub fn new(params: TorqueControllerParams) -> Result<Self, GainError> {
+        TorqueController::new(params).map(Self)
+    }
+}
+
+/// (joint feedback with the period's pressures, torque reference, rate)
+fn torque_inputs(inputs: &[TorqueInput]) -> (JointFeedback, f64, f64) {
+    let mut fb = JointFeedback::default();
+    let (mut r, mut rate) = (0.0, 0.0);
+    for i in inputs {
+        match *i {
+            TorqueInput::Joints(j) => {
+                fb = JointFeedback {
+                    chamber_pressure_a_pa: fb.chamber_pressure_a_pa,
+                    chamber_pressure_b_pa: fb.chamber_pressure_b_pa,
+                    ..j
+                }
+            }
+            TorqueInput::PressureA(p) => fb.chamber_pressure_a_pa = p,
+            TorqueInput::PressureB(p) => fb.chamber_pressure_b_pa = p,
+            TorqueInput::Reference {
+                torque_nm,
+                rate_nm_s,
+            } => (r, rate) = (torque_nm, rate_nm_s),
+        }
+    }
+    (fb, r, rate)
+}
+
+impl Law for TorqueLaw {
+    type Input = TorqueInput;
+    type Output = f64;
+    type Params = TorqueControllerParams;
+    const SLOTS: usize = 4;
+    const JOINTS: usize = 0;
+    const REFERENCE: usize = 3;
+
+    fn slot(input: &TorqueInput) -> usize {
+        match input {
+            TorqueInput::Joints(_) => 0,
+            TorqueInput::PressureA(_) => 1,
+            TorqueInput::PressureB(_) => 2,
+            TorqueInput::Reference { .. } => 3,
+        }
+    }
+    fn check(input: &TorqueInput) -> Result<(), String> {
+        match *input {
+            TorqueInput::Reference {
+                torque_nm,
+                rate_nm_s,
+            } => finite("torque_reference", torque_nm)
+                .and_then(|()| finite("torque_reference rate", rate_nm_s)),
+            _ => Ok(()),
+        }
+    }
+    fn gate_view(inputs: &[TorqueInput]) -> (f64, f64) {
+        let (fb, r, _) = torque_inputs(inputs);
+        (r, fb.torque_spring_nm)
+    }
+    fn update(&mut self, inputs: &[TorqueInput]) -> (f64, LoopState) {
+        let (fb, r, rate) = torque_inputs(inputs);
+        self.0.update(r, rate, &fb)
+    }
+    fn held(&self, inputs: &[TorqueInput]) -> (f64, LoopState) {
+        let (fb, r, _) = torque_inputs(inputs);
+        let m = fb.torque_spring_nm;
+        let state = LoopState {
+            reference: r,
+            feedback: m,
+            error: r - m,
+            ..Default::default()
+        };
+        (0.0, state)
+    }
+    fn reset(&mut self) {
+        self.0.reset()
+    }
+    fn set_params(&mut self, params: TorqueControllerParams) -> Result<(), GainError> {
+        self.0.set_params(params)
+    }
+    fn mode_name(&self) -> &'static str {
+        torque_mode_name(self.0.mode())
+    }
+}
+
+/// Inputs of the position controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PositionInput {
+    Joints(JointFeedback),
+    Reference { position_rad: f64 },
+}
+
+/// The position loop: straight to the valve or a cascade into the torque loop.
+pub struct PositionLaw(pub PositionController);
+
+impl PositionLaw {
+    pub fn new(params: PositionControllerParams) -> Result<Self, GainError> {
+        PositionController::new(params).map(Self)
+    }
+}
+
+fn position_inputs(inputs: &[PositionInput]) -> (JointFeedback, f64) {
+    let mut fb = JointFeedback::default();
+    let mut r = 0.0;
+    for i in inputs {
+        match *i {
+            PositionInput::Joints(j) => fb = j,
+            PositionInput::Reference { position_rad } => r = position_rad,
+        }
+    }
+    (fb, r)
+}
+
+impl Law for PositionLaw {
+    type Input = PositionInput;
+    type Output = PositionCommand;
+    type Params = PositionControllerParams;
+    const SLOTS: usize = 2;
+    const JOINTS: usize = 0;
+    const REFERENCE: usize = 1;
+
+    fn slot(input: &PositionInput) -> usize {
+        match input {
+            PositionInput::Joints(_) => 0,
+            PositionInput::Reference { .. } => 1,
+        }
+    }
+    fn check(input: &PositionInput) -> Result<(), String> {
+        match *input {
+            PositionInput::Reference { position_rad } => finite("position_reference", position_rad),
+            _ => Ok(()),
+        }
+    }
+    fn gate_view(inputs: &[PositionInput]) -> (f64, f64) {
+        let (fb, r) = position_inputs(inputs);
+        (r, fb.q_load_rad)
+    }
+    fn update(&mut self, inputs: &[PositionInput]) -> (PositionCommand, LoopState) {
+        let (fb, r) = position_inputs(inputs);
+        self.0.update(r, &fb)
+    }
+    fn held(&self, inputs: &[PositionInput]) -> (PositionCommand, LoopState) {
+        let (fb, r) = position_inputs(inputs);
+        let state = LoopState {
+            reference: r,
+            feedback: fb.q_load_rad,
+            error: r - fb.q_load_rad,
+            ..Default::default()
+        };
+        // the safe output: 0 V to the valve, or 0 N·m to the torque loop
+        let cmd = match self.0.mode() {
+            PositionMode::SehaPi => PositionCommand::Valve { u_v: 0.0 },
+            _ => PositionCommand::Torque {
+                torque_nm: 0.0,
+                rate_nm_s: 0.0,
+            },
+        };
+        (cmd, state)
+    }
+    fn reset(&mut self) {
+        self.0.reset()
+    }
+    fn set_params(&mut self, params: PositionControllerParams) -> Result<(), GainError> {
+        self.0.set_params(params)
+    }
+    fn mode_name(&self) -> &'static str {
+        position_mode_name(self.0.mode())
+    }
+}
+
+pub type TorqueControllerCore = ControllerCore<TorqueLaw>;
+pub type PositionControllerCore = ControllerCore<PositionLaw>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    fn torque(pacing: Pacing, mode: TorqueMode) -> TorqueControllerCore {
+        let params = TorqueControllerParams {
+            mode,
+            ..Default::default()
+        };
+        ControllerCore::new(
+            TorqueLaw::new(params).unwrap(),
+            GateParams::default(),
+            pacing,
+        )
+    }
+
+    fn joints(spring_nm: f64) -> TorqueInput {
+        TorqueInput::Joints(JointFeedback {
+            torque_spring_nm: spring_nm,
+            ..Default::default()
+        })
+    }
+
+    fn reference(torque_nm: f64) -> TorqueInput {
+        TorqueInput::Reference {
+            torque_nm,
+            rate_nm_s: 0.0,
+        }
+    }
+
+    /// Feeds one lockstep period; returns the answer (if any) after the last input.
+    fn period(c: &mut TorqueControllerCore, k: u64, spring_nm: f64, r: f64) -> Option<Answer<f64>> {
+        let t = k * MS;
+        assert_eq!(c.input(t, TorqueInput::PressureA(1e5)), None);
+        assert_eq!(c.input(t, TorqueInput::PressureB(1e5)), None);
+        assert_eq!(
+            c.input(t, joints(spring_nm)),
+            None,
+            "no reference of period {k} yet"
+        );
+        c.input(t, reference(r))
+    }
+
+    #[test]
+    fn lockstep_acts_once_every_input_has_the_periods_stamp() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let a = period(&mut c, 0, 0.0, 1.0).expect("period 0 is complete");
+        assert_eq!(a.stamp_ns, 0);
+        assert!(
+            a.output > 0.0,
+            "PI pushes towards the reference: {}",
+            a.output
+        );
+        assert_eq!(a.state.unwrap().reference, 1.0);
+        // a reference for period 1 before its state: nothing yet
+        assert_eq!(c.input(MS, reference(1.0)), None);
+        assert_eq!(c.samples(), 1);
+    }
+
+    #[test]
+    fn a_republished_period_is_answered_again_with_the_same_command() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let first = period(&mut c, 0, 0.0, 1.0).unwrap();
+        // the plant re-publishes period 0: pressures, then joints
+        assert_eq!(c.input(0, TorqueInput::PressureA(1e5)), None);
+        let again = c
+            .input(0, joints(0.0))
+            .expect("the re-published state is answered");
+        assert_eq!(again.output.to_bits(), first.output.to_bits());
+        assert_eq!(
+            again.state, None,
+            "no new loop state: the integrator did not run twice"
+        );
+        assert_eq!(c.samples(), 1);
+    }
+
+    #[test]
+    fn a_late_reference_gives_the_safe_output_and_rearming_needs_a_fresh_near_one() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        assert!(period(&mut c, 0, 0.0, 1.0).unwrap().output != 0.0);
+        assert!(c.armed());
+        // state of period 30 with the reference of period 0 still in the inbox: in realtime the
+        // reference is 30 ms old
+        let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
+        rt.input(0, TorqueInput::PressureA(1e5));
+        rt.input(0, TorqueInput::PressureB(1e5));
+        rt.input(0, reference(1.0));
+        assert!(rt.input(0, joints(0.0)).unwrap().output != 0.0);
+        let held = rt.input(30 * MS, joints(0.0)).unwrap();
+        assert_eq!(held.output, 0.0, "safe output on a stale reference");
+        assert!(!rt.armed());
+        assert!(rt.report().message.contains("reference timeout"));
+        // a fresh reference far from the measured torque does not re-arm
+        rt.input(31 * MS, reference(20.0));
+        assert_eq!(rt.input(31 * MS, joints(0.0)).unwrap().output, 0.0);
+        assert!(!rt.armed());
+        // one near the measured torque does
+        rt.input(32 * MS, reference(1.0));
+        assert!(rt.input(32 * MS, joints(0.0)).unwrap().output != 0.0);
+        assert!(rt.armed());
+    }
+
+    #[test]
+    fn estop_holds_until_reset_and_reset_refuses_old_references() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        period(&mut c, 0, 0.0, 1.0).unwrap();
+        c.set_estop(true);
+        assert_eq!(period(&mut c, 1, 0.0, 1.0).unwrap().output, 0.0);
+        c.set_estop(false);
+        // still held: an e-stop needs a reset
+        assert!(matches!(c.take_logs()[..], [Log::Error(_)]));
+        c.reset();
+        // after the reset (at the newest state, period 1) the reference of period 0 is stale
+        c.input(MS, TorqueInput::PressureA(1e5));
+        c.input(MS, TorqueInput::PressureB(1e5));
+        c.input(MS, joints(0.0));
+        // state 0 re-published with its old reference: from before the reset
+        c.input(0, TorqueInput::PressureA(1e5));
+        c.input(0, TorqueInput::PressureB(1e5));
+        c.input(0, joints(0.0));
+        assert_eq!(c.input(0, reference(1.0)).unwrap().output, 0.0);
+        assert!(c
+            .report()
+            .get("last_fault")
+            .unwrap()
+            .contains("before the reset"));
+        assert!(period(&mut c, 2, 0.0, 1.0).unwrap().output != 0.0);
+        assert!(c.armed());
+    }
+
+    #[test]
+    fn a_live_gain_takes_effect_at_the_next_sample() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let before = period(&mut c, 0, 0.0, 1.0).unwrap().output;
+        let mut p = TorqueControllerParams::default();
+        p.seha_pi.p *= 2.0;
+        c.set_params(p.clone(), GateParams::default()).unwrap();
+        c.reset(); // compare without the integrator of period 0
+        let after = period(&mut c, 1, 0.0, 1.0).unwrap().output;
+        // the same as a controller that had the new gain from the start
+        let mut fresh = ControllerCore::new(
+            TorqueLaw::new(p).unwrap(),
+            GateParams::default(),
+            Pacing::Lockstep,
+        );
+        let expected = period(&mut fresh, 1, 0.0, 1.0).unwrap().output;
+        assert_eq!(after.to_bits(), expected.to_bits());
+        assert_ne!(after.to_bits(), before.to_bits());
+    }
+
+    #[test]
+    fn a_refused_gain_changes_nothing() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let mut reference = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let mut p = TorqueControllerParams {
+            mode: TorqueMode::Mb,
+            ..Default::default()
+        };
+        p.seha_pi.p = f64::NAN;
+        // the node's spec refuses this before it gets here; the core refuses it as well
+        assert!(c.set_params(p, GateParams::default()).is_err());
+        assert_eq!(c.mode_name(), "seha_pi");
+        let a = period(&mut c, 0, 0.0, 1.0).unwrap().output;
+        let b = period(&mut reference, 0, 0.0, 1.0).unwrap().output;
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+
+    #[test]
+    fn non_finite_references_are_dropped_and_counted() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        assert_eq!(c.input(0, reference(f64::NAN)), None);
+        assert_eq!(c.dropped(), 1);
+        assert_eq!(c.report().level, Level::Warn);
+    }
+
+    #[test]
+    fn mode_names_are_the_parameter_spellings() {
+        for m in [
+            TorqueMode::SehaPi,
+            TorqueMode::Mb,
+            TorqueMode::MbFeedforward,
+        ] {
+            assert_eq!(torque_mode_name(m).parse::<TorqueMode>(), Ok(m));
+        }
+        for m in [
+            PositionMode::SehaPi,
+            PositionMode::SehaCascade,
+            PositionMode::MbCascade,
+            PositionMode::MbTrajectory,
+        ] {
+            assert_eq!(position_mode_name(m).parse::<PositionMode>(), Ok(m));
+        }
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let p = TorqueControllerParams {
+            mode: TorqueMode::Mb,
+            ..Default::default()
+        };
+        c.set_params(p, GateParams::default()).unwrap();
+        assert_eq!(period(&mut c, 0, 0.0, 0.0).unwrap().mode, "mb");
+    }
+
+    #[test]
+    fn position_cascade_holds_with_zero_torque_and_seha_pi_with_zero_volts() {
+        for (mode, safe) in [
+            (
+                PositionMode::MbCascade,
+                PositionCommand::Torque {
+                    torque_nm: 0.0,
+                    rate_nm_s: 0.0,
+                },
+            ),
+            (PositionMode::SehaPi, PositionCommand::Valve { u_v: 0.0 }),
+        ] {
+            let params = PositionControllerParams {
+                mode,
+                ..Default::default()
+            };
+            let mut c = ControllerCore::new(
+                PositionLaw::new(params).unwrap(),
+                GateParams::default(),
+                Pacing::Lockstep,
+            );
+            let j = PositionInput::Joints(JointFeedback::default());
+            c.input(0, j);
+            // a reference 10 rad away cannot arm the gate (window 5)
+            let a = c
+                .input(0, PositionInput::Reference { position_rad: 10.0 })
+                .unwrap();
+            assert_eq!(a.output, safe, "{mode:?}");
+            assert!(!c.armed());
+        }
+    }
+}
