@@ -311,24 +311,26 @@ pub struct MbTorqueController {
 }
 
 impl MbTorqueController {
-    pub fn new(params: MbParams, period_s: f64) -> Self {
-        Self {
-            pi: Pid::new(params.pressure_pi.clone(), period_s),
+    pub fn new(params: MbParams, period_s: f64) -> Result<Self, GainError> {
+        Ok(Self {
+            pi: Pid::new(params.pressure_pi.clone(), period_s)?,
             velocity: VelocityFilter::new(params.velocity_filter_time_constant_s, period_s),
             previous_spool_m: 0.0,
             params,
-        }
+        })
     }
 
     pub fn params(&self) -> &MbParams {
         &self.params
     }
 
-    pub fn set_params(&mut self, params: MbParams) {
-        self.pi.set_gains(params.pressure_pi.clone());
+    /// Invalid PI gains are refused and change nothing.
+    pub fn set_params(&mut self, params: MbParams) -> Result<(), GainError> {
+        self.pi.set_gains(params.pressure_pi.clone())?;
         self.velocity
             .set_time_constant(params.velocity_filter_time_constant_s);
         self.params = params;
+        Ok(())
     }
 
     pub fn reset(&mut self) {

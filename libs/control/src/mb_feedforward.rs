@@ -86,18 +86,19 @@ pub struct MbFeedforwardController {
 }
 
 impl MbFeedforwardController {
-    pub fn new(params: MbFeedforwardParams, period_s: f64) -> Self {
-        Self {
-            mb: MbTorqueController::new(params.mb_params(), period_s),
+    pub fn new(params: MbFeedforwardParams, period_s: f64) -> Result<Self, GainError> {
+        Ok(Self {
+            mb: MbTorqueController::new(params.mb_params(), period_s)?,
             params,
             period_s,
             references: VecDeque::new(),
-        }
+        })
     }
 
-    pub fn set_params(&mut self, params: MbFeedforwardParams) {
-        self.mb.set_params(params.mb_params());
+    pub fn set_params(&mut self, params: MbFeedforwardParams) -> Result<(), GainError> {
+        self.mb.set_params(params.mb_params())?;
         self.params = params;
+        Ok(())
     }
 
     pub fn reset(&mut self) {

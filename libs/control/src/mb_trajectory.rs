@@ -33,6 +33,9 @@ use crate::trajectory::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Longest look-back [`MbTrajectoryParams::validate`] accepts (2·τ_d + t₂), s.
+pub const MAX_HISTORY_SPAN_S: f64 = 5.0;
+
 /// `position_controller.mb_trajectory`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -117,7 +120,6 @@ impl MbTrajectoryParams {
                 l.max_acceleration_rad_s2,
             ),
             ("trajectory.max_jerk_rad_s3", l.max_jerk_rad_s3),
-            ("shaper.damping_ratio", 1.0 - self.shaper.damping_ratio),
             (
                 "friction_smoothing_velocity_rad_s",
                 self.friction_smoothing_velocity_rad_s,
@@ -143,15 +145,37 @@ impl MbTrajectoryParams {
                 return err(n, format!("must be finite and ≥ 0, got {v}"));
             }
         }
-        let f = self.feedback_rate_fraction;
-        if self.feedback_delay_s > 1.0
-            || (self.shaper.frequency_hz > 0.0 && self.shaper.frequency_hz < 1.0)
-        {
+        if self.shaper.damping_ratio >= 1.0 {
             return err(
-                "feedback_delay_s",
-                "feedback_delay_s must be ≤ 1 s and shaper.frequency_hz 0 (off) or ≥ 1 Hz".into(),
+                "shaper.damping_ratio",
+                format!("must be < 1, got {}", self.shaper.damping_ratio),
             );
         }
+        if self.feedback_delay_s > 1.0 {
+            return err(
+                "feedback_delay_s",
+                format!("must be ≤ 1 s, got {}", self.feedback_delay_s),
+            );
+        }
+        if self.shaper.frequency_hz > 0.0 && self.shaper.frequency_hz < 1.0 {
+            return err(
+                "shaper.frequency_hz",
+                format!(
+                    "must be 0 (off) or ≥ 1 Hz, got {}",
+                    self.shaper.frequency_hz
+                ),
+            );
+        }
+        let span = self.history_span_s();
+        if span > MAX_HISTORY_SPAN_S {
+            return err(
+                "feedback_delay_s",
+                format!(
+                    "the feed-forward looks back 2·feedback_delay_s + the shaper's t₂ = {span:.3} s; at most {MAX_HISTORY_SPAN_S} s"
+                ),
+            );
+        }
+        let f = self.feedback_rate_fraction;
         if !(f.is_finite() && (0.0..=1.0).contains(&f)) {
             return err(
                 "feedback_rate_fraction",
@@ -159,6 +183,12 @@ impl MbTrajectoryParams {
             );
         }
         Ok(())
+    }
+
+    /// How far back [`MbTrajectoryLoop::update`] reads the trajectory: the transmission-line
+    /// feed-forward at age 2·τ_d, through the shaper whose second impulse is t₂ older still.
+    pub fn history_span_s(&self) -> f64 {
+        2.0 * self.feedback_delay_s + self.shaper.impulses().2
     }
 
     /// Inverse rigid-body model of a trajectory point: (T_ff in N·m, Ṫ_ff in N·m/s).
@@ -195,30 +225,27 @@ pub struct MbTrajectoryOutput {
 }
 
 impl MbTrajectoryLoop {
-    pub fn new(params: MbTrajectoryParams, period_s: f64) -> Self {
-        Self {
-            pid: Pid::new(params.pid.clone(), period_s),
+    pub fn new(params: MbTrajectoryParams, period_s: f64) -> Result<Self, GainError> {
+        Ok(Self {
+            pid: Pid::new(params.pid.clone(), period_s)?,
             trajectory: SetpointTrajectory::new(params.trajectory.clone()),
-            history: TrajectoryHistory::new(Self::history_span_s(&params), period_s),
+            history: TrajectoryHistory::new(params.history_span_s(), period_s),
             previous_feedback_nm: None,
             params,
             period_s,
-        }
+        })
     }
 
-    fn history_span_s(p: &MbTrajectoryParams) -> f64 {
-        p.feedback_delay_s + p.shaper.impulses().2 + 0.01
-    }
-
-    pub fn set_params(&mut self, params: MbTrajectoryParams) {
-        if Self::history_span_s(&params) > Self::history_span_s(&self.params) {
+    pub fn set_params(&mut self, params: MbTrajectoryParams) -> Result<(), GainError> {
+        self.pid.set_gains(params.pid.clone())?;
+        if params.history_span_s() > self.params.history_span_s() {
             // a longer look-back: restart the record (the loop is re-planned from the measurement)
-            self.history = TrajectoryHistory::new(Self::history_span_s(&params), self.period_s);
+            self.history = TrajectoryHistory::new(params.history_span_s(), self.period_s);
             self.trajectory.reset();
         }
-        self.pid.set_gains(params.pid.clone());
         self.trajectory.set_limits(params.trajectory.clone());
         self.params = params;
+        Ok(())
     }
 
     pub fn reset(&mut self) {
@@ -284,5 +311,77 @@ impl MbTrajectoryLoop {
                 + self.params.feedback_rate_fraction * feedback_rate,
             state,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_history_holds_everything_the_feedforward_reads() {
+        // τ_d = 30 ms and a 10 Hz shaper: the feed-forward reads 2·τ_d + t₂ ≈ 110 ms back; the old
+        // record kept τ_d + t₂ + 10 ms ≈ 90 ms and handed out its oldest point instead
+        let period = 1.0e-3;
+        let params = MbTrajectoryParams {
+            feedback_delay_s: 0.03,
+            shaper: ShaperParams {
+                frequency_hz: 10.0,
+                damping_ratio: 0.05,
+            },
+            ..MbTrajectoryParams::default()
+        };
+        params.validate("mb_trajectory").unwrap();
+        let mut lp = MbTrajectoryLoop::new(params.clone(), period).unwrap();
+        let n = 300;
+        for k in 0..n {
+            lp.history.push(TrajectoryPoint {
+                position_rad: k as f64,
+                ..TrajectoryPoint::default()
+            });
+        }
+        let (a1, a2, t2) = params.shaper.impulses();
+        let age = 2.0 * params.feedback_delay_s;
+        let newest = (n - 1) as f64;
+        let expected = a1 * (newest - age / period) + a2 * (newest - (age + t2) / period);
+        let got = lp
+            .history
+            .shaped_at_age(age, params.shaper.impulses(), period)
+            .position_rad;
+        assert!((got - expected).abs() < 1e-9, "{got} vs {expected}");
+    }
+
+    #[test]
+    fn validation_names_the_parameter_that_is_wrong_and_its_value() {
+        let refused = |p: MbTrajectoryParams| p.validate("mb_trajectory").unwrap_err();
+        let mut p = MbTrajectoryParams::default();
+        p.shaper.damping_ratio = 1.0;
+        let e = refused(p);
+        assert_eq!(e.field, "mb_trajectory.shaper.damping_ratio");
+        assert!(e.reason.contains("got 1"), "{e}");
+        let mut p = MbTrajectoryParams::default();
+        p.shaper.frequency_hz = 0.5;
+        let e = refused(p);
+        assert_eq!(e.field, "mb_trajectory.shaper.frequency_hz");
+        assert!(e.reason.contains("got 0.5"), "{e}");
+        let p = MbTrajectoryParams {
+            feedback_delay_s: 1.5,
+            ..MbTrajectoryParams::default()
+        };
+        let e = refused(p);
+        assert_eq!(e.field, "mb_trajectory.feedback_delay_s");
+        assert!(e.reason.contains("got 1.5"), "{e}");
+        // a look-back longer than the record may be: 2·1 s + t₂(1 Hz, ζ 0.99) ≈ 5.5 s
+        let p = MbTrajectoryParams {
+            feedback_delay_s: 1.0,
+            shaper: ShaperParams {
+                frequency_hz: 1.0,
+                damping_ratio: 0.99,
+            },
+            ..MbTrajectoryParams::default()
+        };
+        let e = refused(p);
+        assert_eq!(e.field, "mb_trajectory.feedback_delay_s");
+        assert!(e.reason.contains("2·feedback_delay_s"), "{e}");
     }
 }

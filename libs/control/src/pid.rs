@@ -72,9 +72,14 @@ pub struct GainError {
 impl PidGains {
     /// Checks the gains; `group` prefixes the field names in errors (e.g. `seha_pi`).
     pub fn validate(&self, group: &str) -> Result<(), GainError> {
+        self.validate_fields(&format!("{group}."))
+    }
+
+    /// [`Self::validate`] with `prefix` put verbatim in front of the field names.
+    fn validate_fields(&self, prefix: &str) -> Result<(), GainError> {
         let e = |f: &str, r: String| {
             Err(GainError {
-                field: format!("{group}.{f}"),
+                field: format!("{prefix}{f}"),
                 reason: r,
             })
         };
@@ -92,8 +97,11 @@ impl PidGains {
                 return e(name, format!("must be ≥ 0, got {v}"));
             }
         }
-        if self.u_clamp_max.is_nan() || self.u_clamp_min.is_nan() {
-            return e("u_clamp_max", "clamps must not be NaN".into());
+        if self.u_clamp_max.is_nan() {
+            return e("u_clamp_max", "must not be NaN".into());
+        }
+        if self.u_clamp_min.is_nan() {
+            return e("u_clamp_min", "must not be NaN".into());
         }
         if self.u_clamp_min >= self.u_clamp_max {
             return e(
@@ -132,24 +140,37 @@ pub struct Pid {
 }
 
 impl Pid {
-    pub fn new(gains: PidGains, period_s: f64) -> Self {
-        Self {
+    /// Refuses gains that [`PidGains::validate`] refuses (NaN, negative gains, `u_clamp_min ≥
+    /// u_clamp_max`: `f64::clamp` would panic on them in [`Pid::update`]) and a period that is not
+    /// finite and > 0. Field names in the error are bare (`p`, `u_clamp_min`, `period_s`).
+    pub fn new(gains: PidGains, period_s: f64) -> Result<Self, GainError> {
+        gains.validate_fields("")?;
+        if !(period_s.is_finite() && period_s > 0.0) {
+            return Err(GainError {
+                field: "period_s".into(),
+                reason: format!("must be finite and > 0, got {period_s}"),
+            });
+        }
+        Ok(Self {
             gains,
             period_s,
             integral: 0.0,
             d_state: 0.0,
             previous_measurement: None,
             last_increment: 0.0,
-        }
+        })
     }
 
     pub fn gains(&self) -> &PidGains {
         &self.gains
     }
 
-    /// New gains take effect at the next sample; the integrator keeps its contribution.
-    pub fn set_gains(&mut self, gains: PidGains) {
+    /// New gains take effect at the next sample; the integrator keeps its contribution. Invalid
+    /// gains are refused and change nothing.
+    pub fn set_gains(&mut self, gains: PidGains) -> Result<(), GainError> {
+        gains.validate_fields("")?;
         self.gains = gains;
+        Ok(())
     }
 
     pub fn reset(&mut self) {
@@ -249,7 +270,7 @@ mod tests {
 
     #[test]
     fn pi_terms_follow_the_discrete_law() {
-        let mut pid = Pid::new(gains(2.0, 10.0), 0.001);
+        let mut pid = Pid::new(gains(2.0, 10.0), 0.001).unwrap();
         let t0 = pid.update(1.0, 0.0, 0.5);
         assert_eq!(
             (t0.p_term, t0.i_term, t0.feedforward, t0.output),
@@ -269,7 +290,8 @@ mod tests {
                 ..PidGains::default()
             },
             0.001,
-        );
+        )
+        .unwrap();
         pid.update(0.0, 0.0, 0.0);
         // a reference step gives no derivative kick
         assert_eq!(pid.update(5.0, 0.0, 0.0).d_term, 0.0);
@@ -288,7 +310,8 @@ mod tests {
                 ..PidGains::default()
             },
             0.001,
-        );
+        )
+        .unwrap();
         pid.update(0.0, 0.0, 0.0);
         let mut y = 0.0;
         let mut last = 0.0;
@@ -311,7 +334,7 @@ mod tests {
             tracking_time_constant: 0.02,
             ..PidGains::default()
         };
-        let mut pid = Pid::new(g, 0.001);
+        let mut pid = Pid::new(g, 0.001).unwrap();
         // a plant that cannot follow: long saturation, then the reference drops
         for _ in 0..2000 {
             pid.update(5.0, 0.0, 0.0);
@@ -357,5 +380,46 @@ mod tests {
         assert_eq!(e.field, "g.u_clamp_min");
         let e = gains(1.0, -1.0).validate("g").unwrap_err();
         assert_eq!(e.field, "g.i");
+    }
+
+    #[test]
+    fn new_and_set_gains_refuse_what_clamp_would_panic_on() {
+        // before: Pid::new took these and the first update panicked in f64::clamp
+        let inverted = PidGains {
+            u_clamp_min: 1.0,
+            u_clamp_max: -1.0,
+            ..gains(1.0, 1.0)
+        };
+        assert_eq!(
+            Pid::new(inverted.clone(), 0.001).unwrap_err().field,
+            "u_clamp_min"
+        );
+        let nan_min = PidGains {
+            u_clamp_min: f64::NAN,
+            ..gains(1.0, 1.0)
+        };
+        assert_eq!(
+            Pid::new(nan_min.clone(), 0.001).unwrap_err().field,
+            "u_clamp_min"
+        );
+        let nan_max = PidGains {
+            u_clamp_max: f64::NAN,
+            ..gains(1.0, 1.0)
+        };
+        assert_eq!(Pid::new(nan_max, 0.001).unwrap_err().field, "u_clamp_max");
+        assert_eq!(
+            Pid::new(gains(f64::NAN, 1.0), 0.001).unwrap_err().field,
+            "p"
+        );
+        assert_eq!(
+            Pid::new(gains(1.0, 1.0), 0.0).unwrap_err().field,
+            "period_s"
+        );
+        let mut pid = Pid::new(gains(2.0, 0.0), 0.001).unwrap();
+        assert!(pid.set_gains(inverted).is_err());
+        assert!(pid.set_gains(nan_min).is_err());
+        // refused sets changed nothing, and the update does not panic
+        assert_eq!(pid.gains(), &gains(2.0, 0.0));
+        assert_eq!(pid.update(1.0, 0.0, 0.0).output, 2.0);
     }
 }

@@ -125,9 +125,9 @@ pub struct PositionController {
 impl PositionController {
     pub fn new(params: PositionControllerParams) -> Result<Self, GainError> {
         params.validate()?;
-        let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s);
+        let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s)?;
         Ok(Self {
-            trajectory: MbTrajectoryLoop::new(params.mb_trajectory.clone(), params.period_s),
+            trajectory: MbTrajectoryLoop::new(params.mb_trajectory.clone(), params.period_s)?,
             params,
             pid,
             previous_torque_nm: None,
@@ -161,8 +161,9 @@ impl PositionController {
             });
         }
         let mode_changed = params.mode != self.params.mode;
-        self.pid.set_gains(Self::gains_of(&params).clone());
-        self.trajectory.set_params(params.mb_trajectory.clone());
+        // validated above, so neither can refuse (and leave a partial update behind)
+        self.pid.set_gains(Self::gains_of(&params).clone())?;
+        self.trajectory.set_params(params.mb_trajectory.clone())?;
         self.params = params;
         if mode_changed {
             self.reset();

@@ -90,12 +90,12 @@ impl TorqueController {
     pub fn new(params: TorqueControllerParams) -> Result<Self, GainError> {
         params.validate()?;
         Ok(Self {
-            seha: Pid::new(params.seha_pi.clone(), params.period_s),
-            mb: MbTorqueController::new(params.mb.clone(), params.period_s),
+            seha: Pid::new(params.seha_pi.clone(), params.period_s)?,
+            mb: MbTorqueController::new(params.mb.clone(), params.period_s)?,
             mb_feedforward: MbFeedforwardController::new(
                 params.mb_feedforward.clone(),
                 params.period_s,
-            ),
+            )?,
             params,
         })
     }
@@ -120,10 +120,11 @@ impl TorqueController {
             });
         }
         let mode_changed = params.mode != self.params.mode;
-        self.seha.set_gains(params.seha_pi.clone());
-        self.mb.set_params(params.mb.clone());
+        // validated above, so none of these can refuse (and leave a partial update behind)
+        self.seha.set_gains(params.seha_pi.clone())?;
+        self.mb.set_params(params.mb.clone())?;
         self.mb_feedforward
-            .set_params(params.mb_feedforward.clone());
+            .set_params(params.mb_feedforward.clone())?;
         self.params = params;
         if mode_changed {
             self.reset();

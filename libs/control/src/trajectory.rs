@@ -238,9 +238,11 @@ pub struct TrajectoryHistory {
 impl TrajectoryHistory {
     /// Keeps enough points to look `span_s` back at `period_s`.
     pub fn new(span_s: f64, period_s: f64) -> Self {
-        let capacity = ((span_s / period_s).ceil() as usize).clamp(1, 100_000) + 2;
+        // no upper clamp: a record shorter than what is read back would silently hand out its
+        // oldest point (the callers bound the span, e.g. `mb_trajectory::MAX_HISTORY_SPAN_S`)
+        let capacity = ((span_s / period_s).ceil() as usize).max(1) + 2;
         Self {
-            points: std::collections::VecDeque::with_capacity(capacity),
+            points: std::collections::VecDeque::with_capacity(capacity.min(1 << 16)),
             capacity,
         }
     }

@@ -400,6 +400,8 @@ pub struct Plant {
     u_applied_v: f64,
     sensors: Sensors,
     end_stop_hits: u64,
+    /// the vane is resting against an end stop (an impact is counted on arrival only)
+    at_end_stop: bool,
 }
 
 impl Plant {
@@ -421,6 +423,7 @@ impl Plant {
             u_applied_v: 0.0,
             sensors,
             end_stop_hits: 0,
+            at_end_stop: false,
             model,
         })
     }
@@ -438,6 +441,7 @@ impl Plant {
         self.u_applied_v = 0.0;
         self.sensors.reset();
         self.end_stop_hits = 0;
+        self.at_end_stop = false;
     }
 
     pub fn time_s(&self) -> f64 {
@@ -460,6 +464,7 @@ impl Plant {
         self.state[l.qd_act()] = 0.0;
         self.state[l.qd_load()] = 0.0;
         self.friction = [StickSlip::default(); 2];
+        self.at_end_stop = false;
     }
 
     /// Integrates for `duration_s` with the valve command `u_v` held (zero-order hold), in fixed RK4
@@ -551,7 +556,13 @@ impl Plant {
                 if y[l.qd_act()] * q > 0.0 {
                     y[l.qd_act()] = 0.0;
                 }
-                self.end_stop_hits += 1;
+                // an impact, not every step the vane is held pressed against the stop
+                if !self.at_end_stop {
+                    self.end_stop_hits += 1;
+                }
+                self.at_end_stop = true;
+            } else if q.abs() < s {
+                self.at_end_stop = false;
             }
         }
         if bodies == Bodies::Rigid {
@@ -609,6 +620,8 @@ impl Plant {
         [self.friction[0].breakaways, self.friction[1].breakaways]
     }
 
+    /// Number of arrivals at a vane end stop (impacts) since the start; resting against a stop counts
+    /// once.
     pub fn end_stop_hits(&self) -> u64 {
         self.end_stop_hits
     }

@@ -246,6 +246,25 @@ fn vane_stops_at_the_end_of_its_stroke() {
 }
 
 #[test]
+fn end_stop_hits_count_impacts_not_steps_held_against_the_stop() {
+    let p = params(Mechanics::Rigid, LoadCondition::Free);
+    let s = p.actuator.half_stroke_rad;
+    let mut plant = Plant::new(p).unwrap();
+    // 3 s pushed towards +S: it arrives once and is then held there for thousands of RK4 steps
+    plant.advance(10.0, 3.0).unwrap();
+    assert_eq!(plant.outputs().q_act_rad, s);
+    assert_eq!(plant.end_stop_hits(), 1);
+    plant.advance(10.0, 1.0).unwrap();
+    assert_eq!(plant.end_stop_hits(), 1);
+    // across to −S: a second impact
+    plant.advance(-10.0, 3.0).unwrap();
+    assert_eq!(plant.outputs().q_act_rad, -s);
+    assert_eq!(plant.end_stop_hits(), 2);
+    plant.reset();
+    assert_eq!(plant.end_stop_hits(), 0);
+}
+
+#[test]
 fn the_same_inputs_give_bit_identical_outputs() {
     let run = || {
         let mut p = params(Mechanics::Seha, LoadCondition::Free);
