@@ -468,15 +468,16 @@ impl PlantParams {
                 ),
             ));
         }
-        let lambda = self.stiffest_eigenvalue_estimate_per_s();
+        let (mode, lambda) = self.stiffest_mode();
         if self.integration.step_s * lambda > RK4_STABILITY_LIMIT {
             return Err(err(
                 "integration.step_s",
                 format!(
-                    "{} s is unstable for RK4 with {} hose segments (stiffest rate ≈ {:.3e} 1/s); use ≤ {:.2e} s",
+                    "{} s is unstable for RK4: the {mode} mode is at ≈ {:.3e} 1/s (with {} hose segments, J_act {} kg·m²); use ≤ {:.2e} s",
                     self.integration.step_s,
-                    self.hose.segments,
                     lambda,
+                    self.hose.segments,
+                    self.actuator.inertia_kg_m2,
                     RK4_STABILITY_LIMIT / lambda
                 ),
             ));
@@ -515,12 +516,33 @@ impl PlantParams {
         0.5 * (self.supply_pressure_pa + self.tank_pressure_pa)
     }
 
-    /// Fastest decay rate of the model, for the RK4 step check: the laminar orifice slope
-    /// (1.25·√p_lam/p_lam per unit conductance) of a fully open port on the first hose node, or the
-    /// hose's own LC mode (2/√(L·C) per segment), whichever is larger.
+    /// Fastest rate |λ| of the model, for the RK4 step check: the largest of [`Self::stiff_modes`].
     pub fn stiffest_eigenvalue_estimate_per_s(&self) -> f64 {
+        self.stiffest_mode().1
+    }
+
+    /// The stiff mode that limits the RK4 step, with its name.
+    pub fn stiffest_mode(&self) -> (&'static str, f64) {
+        self.stiff_modes()
+            .into_iter()
+            .fold(("none", 0.0), |a, b| if b.1 > a.1 { b } else { a })
+    }
+
+    /// Estimates of |λ| (1/s) of every fast mode of the model, each at its worst operating point:
+    /// - `orifice`: the laminar slope (1.25/√p_lam per unit conductance) of a fully open port
+    ///   discharging into the first hose node (real);
+    /// - `hose LC`: the highest mode of the lumped line, 2/√(L_seg·C_seg) (imaginary);
+    /// - `vane`: the vane inertia on the chambers' oil springs with the vane at an end stop,
+    ///   √(β·V_r²·(1/V_dead + 1/(V_dead + 2·S·V_r))/J_act) (eqs. 8–10);
+    /// - `chamber node`: the smallest chamber (V_dead) between the last hose inertance and the vane,
+    ///   √(β/V_dead·(1/L_seg + V_r²/J_act));
+    /// - `spool`: ω_s (complex pair) or the fast real root ω_s·(ζ + √(ζ² − 1)) when overdamped;
+    /// - `spring`: √(k·(1/J_act + 1/J_load)) (eqs. 14–15);
+    /// - `viscous`: f_v/J of each body.
+    pub fn stiff_modes(&self) -> Vec<(&'static str, f64)> {
+        let beta = self.fluid.bulk_modulus_pa;
         let n = self.hose.segments.max(1) as f64;
-        let seg_capacitance = self.hose_volume_m3() / n / self.fluid.bulk_modulus_pa;
+        let seg_capacitance = self.hose_volume_m3() / n / beta;
         let d_max = self
             .valve
             .underlap_m
@@ -533,7 +555,29 @@ impl PlantParams {
         let inertance =
             self.fluid.density_kg_m3 * self.hose.length_m / n / self.hose_cross_section_m2();
         let lc_rate = 2.0 / (inertance * seg_capacitance).sqrt();
-        orifice_rate.max(lc_rate)
+        let a = &self.actuator;
+        let vr2 = a.displacement_m3_per_rad * a.displacement_m3_per_rad;
+        let v_min = a.dead_volume_m3;
+        let v_max = a.dead_volume_m3 + 2.0 * a.half_stroke_rad * a.displacement_m3_per_rad;
+        let vane = (beta * vr2 * (1.0 / v_min + 1.0 / v_max) / a.inertia_kg_m2).sqrt();
+        let chamber_node = (beta / v_min * (1.0 / inertance + vr2 / a.inertia_kg_m2)).sqrt();
+        let w = 2.0 * PI * self.valve.spool_natural_frequency_hz;
+        let z = self.valve.spool_damping_ratio;
+        let spool = w * (z + (z * z - 1.0).max(0.0).sqrt()).max(1.0);
+        let j_load = self.load_body.inertia_kg_m2;
+        let spring =
+            (self.spring.stiffness_nm_per_rad * (1.0 / a.inertia_kg_m2 + 1.0 / j_load)).sqrt();
+        let viscous = (a.friction.viscous_nm_s_per_rad / a.inertia_kg_m2)
+            .max(self.load_body.friction.viscous_nm_s_per_rad / j_load);
+        vec![
+            ("orifice", orifice_rate),
+            ("hose LC", lc_rate),
+            ("vane", vane),
+            ("chamber node", chamber_node),
+            ("spool", spool),
+            ("spring", spring),
+            ("viscous", viscous),
+        ]
     }
 }
 
@@ -591,5 +635,41 @@ mod tests {
         p.hose.segments = 8;
         p.integration.step_s = 1.0e-4;
         p.validate().unwrap();
+    }
+
+    #[test]
+    fn a_small_actuator_inertia_is_refused_for_the_vane_mode() {
+        // J_act = 1e-5 kg·m²: the vane on the dead volume's oil spring is at ≈ 3.4e4 1/s, so the
+        // reference step of 1e-4 s gives h·|λ| ≈ 3.4 > 2.7 (the hose modes alone pass)
+        let mut p = PlantParams::default();
+        p.actuator.inertia_kg_m2 = 1.0e-5;
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.field, "integration.step_s");
+        assert!(
+            e.reason.contains("vane") || e.reason.contains("chamber node"),
+            "{e}"
+        );
+        let (mode, rate) = p.stiffest_mode();
+        println!("J_act 1e-5: stiffest mode {mode} at {rate:.3e} 1/s");
+        // a step that resolves it is accepted
+        p.integration.step_s = 2.0e-5;
+        p.validate().unwrap();
+        // the reference set: the orifice limits, every mode is listed
+        let p = PlantParams::default();
+        let modes = p.stiff_modes();
+        for name in [
+            "orifice",
+            "hose LC",
+            "vane",
+            "chamber node",
+            "spool",
+            "spring",
+            "viscous",
+        ] {
+            assert!(modes.iter().any(|m| m.0 == name), "{name}");
+        }
+        assert_eq!(p.stiffest_mode().0, "orifice");
+        let vane = modes.iter().find(|m| m.0 == "vane").unwrap().1;
+        assert!((vane - 2.42e3).abs() < 0.01e3, "{vane}");
     }
 }

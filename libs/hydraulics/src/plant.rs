@@ -648,3 +648,49 @@ impl Plant {
         hose + volume_a / m.p.fluid.bulk_modulus_pa * self.state[l.chamber_a()]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{LoadCondition, Mechanics};
+
+    /// SEHA with a light vane (J_act = 1e-5 kg·m²) near the end stop, driven for 0.1 s; `step_s`
+    /// is forced past validation. Returns the largest |chamber pressure| seen.
+    fn light_vane_near_the_stop(step_s: f64) -> f64 {
+        let mut p = PlantParams {
+            mechanics: Mechanics::Seha,
+            load: LoadCondition::Free,
+            ..PlantParams::default()
+        };
+        p.actuator.inertia_kg_m2 = 1.0e-5;
+        p.integration.step_s = 2.0e-5;
+        let mut plant = Plant::new(p).unwrap();
+        plant.model.p.integration.step_s = step_s;
+        plant.place_at_rest(1.35, 1.35);
+        let mut peak: f64 = 0.0;
+        for k in 0..100 {
+            let u = if k % 20 < 10 { 2.0 } else { -2.0 };
+            plant.advance(u, 1.0e-3).unwrap();
+            let o = plant.outputs();
+            let m = o
+                .chamber_pressure_a_pa
+                .abs()
+                .max(o.chamber_pressure_b_pa.abs());
+            if !m.is_finite() {
+                return f64::INFINITY;
+            }
+            peak = peak.max(m);
+        }
+        peak
+    }
+
+    #[test]
+    fn the_light_vane_the_step_check_refuses_really_goes_unstable() {
+        let refused = light_vane_near_the_stop(1.0e-4);
+        let accepted = light_vane_near_the_stop(2.0e-5);
+        println!("peak chamber pressure: step 1e-4 s (refused) {refused:.3e} Pa, step 2e-5 s (accepted) {accepted:.3e} Pa");
+        // supply pressure is 7 MPa: the refused step produces pressures far beyond it
+        assert!(accepted < 1.0e7, "{accepted}");
+        assert!(refused > 5.0e7, "{refused}");
+    }
+}
