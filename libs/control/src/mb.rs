@@ -77,22 +77,29 @@ pub struct MbModel {
 }
 
 impl Default for MbModel {
-    /// The reference plant of plant-model.md.
+    /// The reference plant of plant-model.md ([`limbact_hydraulics::PlantParams::default`]).
     fn default() -> Self {
-        let bore = 4.0e-3_f64;
+        Self::from_plant(&limbact_hydraulics::PlantParams::default())
+    }
+}
+
+impl MbModel {
+    /// The model that matches a plant exactly (no mismatch): every value taken from the plant's
+    /// parameters, the hose volume compressed with its chamber.
+    pub fn from_plant(p: &limbact_hydraulics::PlantParams) -> Self {
         Self {
-            displacement_m3_per_rad: 1.0e-5,
-            bulk_modulus_pa: 2.2e8,
-            half_stroke_rad: 1.4,
-            dead_volume_m3: 2.0e-6,
-            hose_volume_m3: std::f64::consts::PI * (bore * bore) / 4.0 * 4.0,
-            orifice_coefficient: 3.0e-3 * 0.61 * (2.0 / 870.0_f64).sqrt(),
-            underlap_m: [5.0e-6; 4],
-            leakage_m3_per_s_pa: 2.0e-13,
-            supply_pressure_pa: 7.0e6,
-            tank_pressure_pa: 0.0,
-            valve_gain_m_per_v: 5.0e-5,
-            u_max_v: 10.0,
+            displacement_m3_per_rad: p.actuator.displacement_m3_per_rad,
+            bulk_modulus_pa: p.fluid.bulk_modulus_pa,
+            half_stroke_rad: p.actuator.half_stroke_rad,
+            dead_volume_m3: p.actuator.dead_volume_m3,
+            hose_volume_m3: p.hose_volume_m3(),
+            orifice_coefficient: p.orifice_coefficient(),
+            underlap_m: p.valve.underlap_m,
+            leakage_m3_per_s_pa: p.actuator.leakage_m3_per_s_pa,
+            supply_pressure_pa: p.supply_pressure_pa,
+            tank_pressure_pa: p.tank_pressure_pa,
+            valve_gain_m_per_v: p.valve.gain_m_per_v,
+            u_max_v: p.valve.u_max_v,
         }
     }
 }

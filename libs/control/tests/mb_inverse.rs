@@ -25,6 +25,45 @@ fn reference_model_matches_the_reference_plant() {
 }
 
 #[test]
+fn the_model_is_derived_from_the_plant_parameters_not_repeated() {
+    assert_eq!(
+        MbModel::default(),
+        MbModel::from_plant(&PlantParams::default())
+    );
+    // every value of a changed plant reaches the model
+    let mut p = PlantParams::default();
+    p.actuator.displacement_m3_per_rad = 2.0e-5;
+    p.fluid.bulk_modulus_pa = 1.0e9;
+    p.actuator.half_stroke_rad = 1.0;
+    p.actuator.dead_volume_m3 = 3.0e-6;
+    p.hose.length_m = 2.0;
+    p.valve.port_height_m = 2.0e-3;
+    p.valve.underlap_m = [1.0e-6, 2.0e-6, 3.0e-6, 4.0e-6];
+    p.actuator.leakage_m3_per_s_pa = 1.0e-12;
+    p.supply_pressure_pa = 1.0e7;
+    p.tank_pressure_pa = 2.0e5;
+    p.valve.gain_m_per_v = 4.0e-5;
+    p.valve.u_max_v = 5.0;
+    let m = MbModel::from_plant(&p);
+    let d = MbModel::default();
+    assert_eq!(m.displacement_m3_per_rad, 2.0e-5);
+    assert_eq!(m.bulk_modulus_pa, 1.0e9);
+    assert_eq!(m.half_stroke_rad, 1.0);
+    assert_eq!(m.dead_volume_m3, 3.0e-6);
+    assert_eq!(m.hose_volume_m3, p.hose_volume_m3());
+    assert!((m.hose_volume_m3 / d.hose_volume_m3 - 0.5).abs() < 1e-12);
+    assert_eq!(m.orifice_coefficient, p.orifice_coefficient());
+    assert_ne!(m.orifice_coefficient, d.orifice_coefficient);
+    assert_eq!(m.underlap_m, [1.0e-6, 2.0e-6, 3.0e-6, 4.0e-6]);
+    assert_eq!(m.leakage_m3_per_s_pa, 1.0e-12);
+    assert_eq!(m.supply_pressure_pa, 1.0e7);
+    assert_eq!(m.tank_pressure_pa, 2.0e5);
+    assert_eq!(m.valve_gain_m_per_v, 4.0e-5);
+    assert_eq!(m.u_max_v, 5.0);
+    m.validate("mb.model").unwrap();
+}
+
+#[test]
 fn the_inverse_reproduces_the_commanded_flow_through_the_valve_law() {
     let p = PlantParams::default();
     let valve = law(&p);
