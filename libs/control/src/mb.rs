@@ -198,15 +198,26 @@ impl MbModel {
             + 2.0 * self.leakage_m3_per_s_pa * delta_p_pa
     }
 
-    /// Spool position that delivers `flow_sum` = Q_A + Q_B at chamber pressures `p_a`, `p_b`, with the
-    /// open ports judged at `previous_spool_m` (eqs. 18–19, consistent form; see the module doc).
-    pub fn spool_for_flow_sum(
+    /// ΔṖ for which [`Self::required_flow_sum_m3_s`] asks `flow_sum` (its inverse).
+    pub fn delta_p_rate_for_flow_sum(
         &self,
         flow_sum_m3_s: f64,
-        p_a_pa: f64,
-        p_b_pa: f64,
-        previous_spool_m: f64,
-    ) -> ValveInverse {
+        delta_p_pa: f64,
+        q_act_rad: f64,
+        qd_act_rad_s: f64,
+    ) -> f64 {
+        let (va, vb) = self.side_volumes_m3(q_act_rad);
+        (flow_sum_m3_s
+            - 2.0 * self.displacement_m3_per_rad * qd_act_rad_s
+            - 2.0 * self.leakage_m3_per_s_pa * delta_p_pa)
+            * self.bulk_modulus_pa
+            * (va + vb)
+            / (2.0 * va * vb)
+    }
+
+    /// Σ o_i·w_i and Σ (−1)^i·o_i·d_i·w_i of the module doc, with the open ports judged at
+    /// `spool_m`.
+    fn port_weights(&self, p_a_pa: f64, p_b_pa: f64, spool_m: f64) -> (f64, f64) {
         let (ps, pt) = (self.supply_pressure_pa, self.tank_pressure_pa);
         let root = |dp: f64| dp.max(0.0).sqrt();
         let w = [
@@ -216,7 +227,7 @@ impl MbModel {
             root(ps - p_b_pa),
         ];
         let d = self.underlap_m;
-        let x0 = previous_spool_m;
+        let x0 = spool_m;
         let open = [x0 >= -d[0], x0 <= d[1], x0 >= -d[2], x0 <= d[3]];
         let mut weight_sum = 0.0;
         let mut underlap_term = 0.0;
@@ -228,6 +239,28 @@ impl MbModel {
                 underlap_term += sign * d[i] * w[i];
             }
         }
+        (weight_sum, underlap_term)
+    }
+
+    /// Q_A + Q_B the valve delivers at spool position `spool_m` by the law the inverse uses (the
+    /// forward of [`Self::spool_for_flow_sum`] with the open ports judged at `spool_m`); `None`
+    /// where the inverse reports a flow-saturated valve.
+    pub fn flow_sum_for_spool(&self, spool_m: f64, p_a_pa: f64, p_b_pa: f64) -> Option<f64> {
+        let (weight_sum, underlap_term) = self.port_weights(p_a_pa, p_b_pa, spool_m);
+        (weight_sum >= 1.0)
+            .then(|| self.orifice_coefficient * (spool_m * weight_sum - underlap_term))
+    }
+
+    /// Spool position that delivers `flow_sum` = Q_A + Q_B at chamber pressures `p_a`, `p_b`, with the
+    /// open ports judged at `previous_spool_m` (eqs. 18–19, consistent form; see the module doc).
+    pub fn spool_for_flow_sum(
+        &self,
+        flow_sum_m3_s: f64,
+        p_a_pa: f64,
+        p_b_pa: f64,
+        previous_spool_m: f64,
+    ) -> ValveInverse {
+        let (weight_sum, underlap_term) = self.port_weights(p_a_pa, p_b_pa, previous_spool_m);
         let stroke = self.valve_gain_m_per_v * self.u_max_v;
         // no usable pressure drop across the open ports (≤ 1 Pa^½ summed): flow-saturated valve
         if weight_sum < 1.0 {
@@ -315,6 +348,8 @@ pub struct MbTorqueController {
     pi: Pid,
     velocity: VelocityFilter,
     previous_spool_m: f64,
+    /// bumpless transfer: the valve command the next update must give, V
+    output_preset_v: Option<f64>,
 }
 
 impl MbTorqueController {
@@ -323,6 +358,7 @@ impl MbTorqueController {
             pi: Pid::new(params.pressure_pi.clone(), period_s)?,
             velocity: VelocityFilter::new(params.velocity_filter_time_constant_s, period_s),
             previous_spool_m: 0.0,
+            output_preset_v: None,
             params,
         })
     }
@@ -344,6 +380,14 @@ impl MbTorqueController {
         self.pi.reset();
         self.velocity.reset();
         self.previous_spool_m = 0.0;
+        self.output_preset_v = None;
+    }
+
+    /// Bumpless transfer: the next [`Self::update`] presets the PI's integrator so that the valve
+    /// command equals `u_v` (the ΔṖ demand that the inverse model turns into this spool position at
+    /// the state of that sample). Cleared by [`Self::reset`].
+    pub fn preset_output(&mut self, u_v: f64) {
+        self.output_preset_v = u_v.is_finite().then_some(u_v);
     }
 
     /// One sample. `torque_reference_rate_nm_s` is only used with `reference_rate_feedforward > 0`.
@@ -359,8 +403,17 @@ impl MbTorqueController {
         let dp_ref = torque_reference_nm / vr;
         let dp = fb.chamber_pressure_a_pa - fb.chamber_pressure_b_pa;
         let ff = self.params.reference_rate_feedforward * torque_reference_rate_nm_s / vr;
-        let terms = self.pi.update(dp_ref, dp, ff);
         let qd = self.velocity.update(fb.qd_act_rad_s);
+        if let Some(u) = self.output_preset_v.take() {
+            let spool = u.clamp(-m.u_max_v, m.u_max_v) * m.valve_gain_m_per_v;
+            let (pa, pb) = (fb.chamber_pressure_a_pa, fb.chamber_pressure_b_pa);
+            if let Some(flow) = m.flow_sum_for_spool(spool, pa, pb) {
+                self.previous_spool_m = spool;
+                self.pi
+                    .preset_output(m.delta_p_rate_for_flow_sum(flow, dp, fb.q_act_rad, qd));
+            }
+        }
+        let terms = self.pi.update(dp_ref, dp, ff);
         let flow = m.required_flow_sum_m3_s(terms.output, dp, fb.q_act_rad, qd);
         let inverse = m.spool_for_flow_sum(
             flow,

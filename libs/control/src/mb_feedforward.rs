@@ -106,6 +106,12 @@ impl MbFeedforwardController {
         self.references.clear();
     }
 
+    /// Bumpless transfer: the next update gives the valve command `u_v`
+    /// ([`MbTorqueController::preset_output`]).
+    pub fn preset_output(&mut self, u_v: f64) {
+        self.mb.preset_output(u_v);
+    }
+
     fn delayed_reference(&self, delay_s: f64) -> f64 {
         let n = self.references.len();
         if n == 0 {

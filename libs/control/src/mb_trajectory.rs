@@ -248,6 +248,12 @@ impl MbTrajectoryLoop {
         Ok(())
     }
 
+    /// Bumpless transfer: the next update's torque reference (feed-forward included) is
+    /// `torque_nm`; the PID's integrator absorbs the difference.
+    pub fn preset_output(&mut self, torque_nm: f64) {
+        self.pid.preset_output(torque_nm);
+    }
+
     pub fn reset(&mut self) {
         self.pid.reset();
         self.trajectory.reset();

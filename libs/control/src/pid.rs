@@ -137,6 +137,8 @@ pub struct Pid {
     d_state: f64,
     previous_measurement: Option<f64>,
     last_increment: f64,
+    /// bumpless transfer: the output the next update must give (see [`Pid::preset_output`])
+    output_preset: Option<f64>,
 }
 
 impl Pid {
@@ -158,6 +160,7 @@ impl Pid {
             d_state: 0.0,
             previous_measurement: None,
             last_increment: 0.0,
+            output_preset: None,
         })
     }
 
@@ -178,6 +181,14 @@ impl Pid {
         self.d_state = 0.0;
         self.previous_measurement = None;
         self.last_increment = 0.0;
+        self.output_preset = None;
+    }
+
+    /// Bumpless transfer: the next [`Pid::update`] sets the integrator so that its (unclamped)
+    /// output is `output`, whatever the error then is; integration goes on from there. Cleared by
+    /// [`Pid::reset`].
+    pub fn preset_output(&mut self, output: f64) {
+        self.output_preset = output.is_finite().then_some(output);
     }
 
     /// Presets the integrator so that the next output equals `output` for zero error (bumpless
@@ -203,6 +214,9 @@ impl Pid {
         self.previous_measurement = Some(measurement);
         let tau = g.d_filter_time_constant_s;
         self.d_state = (tau * self.d_state - g.d * dy) / (tau + t);
+        if let Some(target) = self.output_preset.take() {
+            self.integral = target - p_term - self.d_state - feedforward;
+        }
         let i_term = self.integral;
         let unclamped = p_term + i_term + self.d_state + feedforward;
         let output = unclamped.clamp(g.u_clamp_min, g.u_clamp_max);

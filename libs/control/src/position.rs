@@ -120,6 +120,8 @@ pub struct PositionController {
     pid: Pid,
     previous_torque_nm: Option<f64>,
     trajectory: MbTrajectoryLoop,
+    /// the last command of [`Self::update`], for a bumpless mode switch
+    last_command: Option<PositionCommand>,
 }
 
 impl PositionController {
@@ -131,6 +133,7 @@ impl PositionController {
             params,
             pid,
             previous_torque_nm: None,
+            last_command: None,
         })
     }
 
@@ -151,7 +154,11 @@ impl PositionController {
         self.params.mode
     }
 
-    /// Gains take effect at the next sample; a mode change resets the integrator.
+    /// Gains take effect at the next sample. A mode change clears the loops and is bumpless where
+    /// the output stays the same quantity (between the torque cascades and `mb_trajectory`, N·m):
+    /// the new loop's integrator is preset so that its first output equals the old loop's last
+    /// ([`Self::preset_output`]). Between `seha_pi` (valve V) and a cascade (N·m) there is no common
+    /// output to keep, and the new loop starts from a cleared integrator.
     pub fn set_params(&mut self, params: PositionControllerParams) -> Result<(), GainError> {
         params.validate()?;
         if params.period_s != self.params.period_s {
@@ -166,18 +173,50 @@ impl PositionController {
         self.trajectory.set_params(params.mb_trajectory.clone())?;
         self.params = params;
         if mode_changed {
+            let last = self.last_command;
             self.reset();
+            if let Some(c) = last {
+                self.preset_output(c);
+            }
         }
         Ok(())
     }
 
+    /// Clears every loop (no bumpless preset survives a reset).
     pub fn reset(&mut self) {
         self.pid.reset();
         self.previous_torque_nm = None;
         self.trajectory.reset();
+        self.last_command = None;
+    }
+
+    /// Bumpless transfer: the next output of the active loop is `command`, if it is the kind of
+    /// command that loop gives (valve V for `seha_pi`, N·m otherwise); otherwise nothing changes.
+    pub fn preset_output(&mut self, command: PositionCommand) {
+        match (self.params.mode, command) {
+            (PositionMode::SehaPi, PositionCommand::Valve { u_v }) => self.pid.preset_output(u_v),
+            (PositionMode::MbTrajectory, PositionCommand::Torque { torque_nm, .. }) => {
+                self.trajectory.preset_output(torque_nm)
+            }
+            (
+                PositionMode::SehaCascade | PositionMode::MbCascade,
+                PositionCommand::Torque { torque_nm, .. },
+            ) => self.pid.preset_output(torque_nm),
+            _ => {}
+        }
     }
 
     pub fn update(
+        &mut self,
+        position_reference_rad: f64,
+        fb: &JointFeedback,
+    ) -> (PositionCommand, LoopState) {
+        let (command, state) = self.update_active(position_reference_rad, fb);
+        self.last_command = Some(command);
+        (command, state)
+    }
+
+    fn update_active(
         &mut self,
         position_reference_rad: f64,
         fb: &JointFeedback,

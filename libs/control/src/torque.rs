@@ -84,6 +84,8 @@ pub struct TorqueController {
     seha: Pid,
     mb: MbTorqueController,
     mb_feedforward: MbFeedforwardController,
+    /// the last valve command of [`Self::update`], for a bumpless mode switch
+    last_output_v: Option<f64>,
 }
 
 impl TorqueController {
@@ -96,6 +98,7 @@ impl TorqueController {
                 params.mb_feedforward.clone(),
                 params.period_s,
             )?,
+            last_output_v: None,
             params,
         })
     }
@@ -108,9 +111,10 @@ impl TorqueController {
         self.params.mode
     }
 
-    /// New gains take effect at the next sample. A mode change resets both loops' integrators
-    /// (bumpless in the sense that no stale integral of the other loop is carried over). The period
-    /// is fixed at construction.
+    /// New gains take effect at the next sample. A mode change is bumpless: every loop is cleared
+    /// and the new loop's integrator is preset at its first sample so that its valve command equals
+    /// the old loop's last one ([`Self::preset_output`]); the error is then integrated from there.
+    /// The period is fixed at construction.
     pub fn set_params(&mut self, params: TorqueControllerParams) -> Result<(), GainError> {
         params.validate()?;
         if params.period_s != self.params.period_s {
@@ -127,20 +131,47 @@ impl TorqueController {
             .set_params(params.mb_feedforward.clone())?;
         self.params = params;
         if mode_changed {
+            let last = self.last_output_v;
             self.reset();
+            if let Some(u) = last {
+                self.preset_output(u);
+            }
         }
         Ok(())
     }
 
+    /// Clears every loop (no bumpless preset survives a reset).
     pub fn reset(&mut self) {
         self.seha.reset();
         self.mb.reset();
         self.mb_feedforward.reset();
+        self.last_output_v = None;
+    }
+
+    /// Bumpless transfer: the active loop's next output is `u_v` (its integrator absorbs the
+    /// difference). [`Self::set_params`] calls it on a mode change.
+    pub fn preset_output(&mut self, u_v: f64) {
+        match self.params.mode {
+            TorqueMode::SehaPi => self.seha.preset_output(u_v),
+            TorqueMode::Mb => self.mb.preset_output(u_v),
+            TorqueMode::MbFeedforward => self.mb_feedforward.preset_output(u_v),
+        }
     }
 
     /// One sample: the valve command (V) and the loop state. The SEHA loop reports N·m, the MB loop
     /// pressure difference (Pa) and its ΔṖ demand terms (Pa/s).
     pub fn update(
+        &mut self,
+        torque_reference_nm: f64,
+        torque_reference_rate_nm_s: f64,
+        fb: &JointFeedback,
+    ) -> (f64, LoopState) {
+        let (u, state) = self.update_active(torque_reference_nm, torque_reference_rate_nm_s, fb);
+        self.last_output_v = Some(u);
+        (u, state)
+    }
+
+    fn update_active(
         &mut self,
         torque_reference_nm: f64,
         torque_reference_rate_nm_s: f64,
