@@ -3,6 +3,7 @@
 //! controller of eqs. 17–19 ([`torque`], [`mb`]), and the position loops ([`position`]). Every loop
 //! exposes its internal terms ([`LoopState`]) for recording.
 
+pub mod diagnostic;
 pub mod feedback;
 pub mod mb;
 pub mod mb_feedforward;
@@ -12,6 +13,9 @@ pub mod position;
 pub mod torque;
 pub mod trajectory;
 
+pub use diagnostic::{
+    DiagnosticCommand, DiagnosticController, DiagnosticFamily, DiagnosticGains, FamilyGains,
+};
 pub use feedback::{JointFeedback, LoopState};
 pub use mb::{MbModel, MbParams, MbTorqueController};
 pub use mb_feedforward::{MbFeedforwardController, MbFeedforwardParams};

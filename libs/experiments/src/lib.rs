@@ -5,6 +5,8 @@
 
 pub mod beyond;
 pub mod closed_loop;
+pub mod diagnostic;
+pub mod identify;
 pub mod matrix;
 pub mod metrics;
 pub mod record;

@@ -8,6 +8,7 @@
 //! ```
 
 mod beyond_cli;
+mod diagnostic_cli;
 mod replay;
 mod table;
 mod tune;
@@ -92,6 +93,25 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         supply_mpa: Option<Vec<f64>>,
     },
+    /// The diagnostic measurement (issue 16): a human forearm on the load, transparent reach,
+    /// ramp-and-hold perturbations, identification of J, B, K and the reflex delay, per family.
+    Diagnostic {
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// output folder (created): diagnostic.md, diagnostic.json, <condition>/<family>/*.csv
+        #[arg(long)]
+        out: PathBuf,
+        /// NAME=VALUE on the study's config (gains.seha.transparent.interaction_p=2, arm.…,
+        /// protocol.…); repeatable
+        #[arg(long = "set")]
+        set: Vec<String>,
+        /// families (default all three)
+        #[arg(long, value_delimiter = ',', default_value = "seha,mb,mbff")]
+        families: Vec<String>,
+        /// the relaxed arm only (no robustness conditions)
+        #[arg(long)]
+        nominal_only: bool,
+    },
     /// Run the plant open loop on a recorded valve input.
     Replay {
         /// parameter file with a plant_sim section
@@ -151,6 +171,13 @@ fn main() -> ExitCode {
             hose_lengths,
             supply_mpa,
         } => study_cmd(&params, &out, hose_lengths, supply_mpa),
+        Command::Diagnostic {
+            params,
+            out,
+            set,
+            families,
+            nominal_only,
+        } => diagnostic_cmd(&params, &out, &set, &families, nominal_only),
         Command::Replay {
             params,
             mechanics,
@@ -174,6 +201,26 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn diagnostic_cmd(
+    params: &[PathBuf],
+    out: &Path,
+    set: &[String],
+    families: &[String],
+    nominal_only: bool,
+) -> Result<(), String> {
+    let setup = load_setup(params)?;
+    let families = families
+        .iter()
+        .map(|f| match f.as_str() {
+            "seha" => Ok(limbact_control::DiagnosticFamily::Seha),
+            "mb" => Ok(limbact_control::DiagnosticFamily::Mb),
+            "mbff" => Ok(limbact_control::DiagnosticFamily::Mbff),
+            _ => Err(format!("--families: '{f}' is not seha, mb or mbff")),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    diagnostic_cli::run(&setup, out, set, &families, nominal_only)
 }
 
 pub fn load_setup(params: &[PathBuf]) -> Result<Setup, String> {

@@ -1,0 +1,577 @@
+//! The diagnostic measurement's two outer laws (issue 16), on top of each family's torque loop:
+//!
+//! - **transparent**: the interaction torque τ_int measured at the cuff is controlled to zero while
+//!   the subject moves. The torque reference handed to the family's torque loop is
+//!
+//!   ```text
+//!   T_r = Ĵ·q̈̂ + T̂_c·tanh(q̇̂/q̇_ε) + f̂_v·q̇̂  −  p·τ_int − i·∫τ_int dt
+//!   ```
+//!
+//!   the exoskeleton's own inertia and friction as the family sees them (SEHA: the load body behind
+//!   the spring, the spring torque being the reference; MB and MBFF: actuator and load body, the
+//!   actuator torque V_r·ΔP being the reference), minus a PI on the interaction torque. q̇̂ is the
+//!   filtered encoder velocity, q̈̂ its filtered difference. Which terms a family uses is in its gains
+//!   (`params/diagnostic.yaml`, `docs/diagnostic-measurement.md`).
+//! - **tracking** (position control during the perturbation): the load follows q_ref(t) with
+//!
+//!   ```text
+//!   T_r = Ĵ·q̈_ref(t + τ_lead) + T̂_c·tanh(q̇_ref(t + τ_lead)/q̇_ε) + f̂_v·q̇_ref(t + τ_lead)
+//!         + w·τ_int + p·e + i·∫e dt + d·ė,   e = q_ref(t) − q_load
+//!   ```
+//!
+//!   the inverse rigid body of the trajectory (led by τ_lead, as `mb_trajectory` does for the hose
+//!   delay), the measured interaction torque fed forward with weight w (the arm's reaction is a
+//!   disturbance the exoskeleton can measure), and a PID on the tracking error.
+//!
+//! SEHA: T_r is the spring torque (PI on the deflection, Fig. 3); MB: the paper's loop (eq. 19);
+//! MBFF: `mb_feedforward` with the reference rate Ṫ_r of the feed-forward part.
+
+use crate::feedback::{JointFeedback, LoopState};
+use crate::pid::GainError;
+use crate::torque::{TorqueController, TorqueControllerParams, TorqueMode};
+use crate::trajectory::TrajectoryPoint;
+use crate::VelocityFilter;
+use serde::{Deserialize, Serialize};
+
+/// Controller family of the diagnostic measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DiagnosticFamily {
+    Seha,
+    Mb,
+    Mbff,
+}
+
+impl DiagnosticFamily {
+    pub const ALL: [DiagnosticFamily; 3] = [Self::Seha, Self::Mb, Self::Mbff];
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Seha => "SEHA",
+            Self::Mb => "MB",
+            Self::Mbff => "MBFF",
+        }
+    }
+    pub fn torque_mode(self) -> TorqueMode {
+        match self {
+            Self::Seha => TorqueMode::SehaPi,
+            Self::Mb => TorqueMode::Mb,
+            Self::Mbff => TorqueMode::MbFeedforward,
+        }
+    }
+}
+
+/// The exoskeleton model a family compensates: T̂ = Ĵ·q̈ + T̂_c·tanh(q̇/q̇_ε) + f̂_v·q̇.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Compensation {
+    pub inertia_kg_m2: f64,
+    pub coulomb_torque_nm: f64,
+    pub viscous_nm_s_per_rad: f64,
+    /// q̇_ε of the smoothed friction sign
+    pub friction_velocity_rad_s: f64,
+}
+
+impl Default for Compensation {
+    fn default() -> Self {
+        Self {
+            inertia_kg_m2: 0.0,
+            coulomb_torque_nm: 0.0,
+            viscous_nm_s_per_rad: 0.0,
+            friction_velocity_rad_s: 0.1,
+        }
+    }
+}
+
+impl Compensation {
+    pub fn torque_nm(&self, velocity_rad_s: f64, acceleration_rad_s2: f64) -> f64 {
+        self.inertia_kg_m2 * acceleration_rad_s2
+            + self.coulomb_torque_nm * (velocity_rad_s / self.friction_velocity_rad_s).tanh()
+            + self.viscous_nm_s_per_rad * velocity_rad_s
+    }
+
+    fn validate(&self, group: &str) -> Result<(), GainError> {
+        non_negative(&format!("{group}.inertia_kg_m2"), self.inertia_kg_m2)?;
+        non_negative(
+            &format!("{group}.coulomb_torque_nm"),
+            self.coulomb_torque_nm,
+        )?;
+        non_negative(
+            &format!("{group}.viscous_nm_s_per_rad"),
+            self.viscous_nm_s_per_rad,
+        )?;
+        positive(
+            &format!("{group}.friction_velocity_rad_s"),
+            self.friction_velocity_rad_s,
+        )
+    }
+}
+
+/// Transparent mode of one family.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TransparentGains {
+    pub compensation: Compensation,
+    /// p on −τ_int (N·m of torque reference per N·m of interaction torque)
+    pub interaction_p: f64,
+    /// i on −τ_int, 1/s
+    pub interaction_i: f64,
+    /// |i-term| limit, N·m
+    pub interaction_i_limit_nm: f64,
+    /// first-order filters of the encoder velocity and of its difference (acceleration), s
+    pub velocity_filter_time_constant_s: f64,
+    pub acceleration_filter_time_constant_s: f64,
+}
+
+impl Default for TransparentGains {
+    fn default() -> Self {
+        Self {
+            compensation: Compensation::default(),
+            interaction_p: 1.0,
+            interaction_i: 0.0,
+            interaction_i_limit_nm: 10.0,
+            velocity_filter_time_constant_s: 0.005,
+            acceleration_filter_time_constant_s: 0.01,
+        }
+    }
+}
+
+/// Position tracking of one family during the perturbation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingGains {
+    pub feedforward: Compensation,
+    /// τ_lead: the feed-forward is evaluated for the trajectory this far ahead, s
+    pub lead_s: f64,
+    /// w: weight of the measured interaction torque fed forward
+    pub interaction_feedforward: f64,
+    /// PID on e = q_ref − q_load: N·m/rad, N·m/(rad·s), N·m·s/rad
+    pub p: f64,
+    pub i: f64,
+    pub d: f64,
+    /// |i-term| limit, N·m
+    pub i_limit_nm: f64,
+    /// |T_r| limit, N·m
+    pub torque_limit_nm: f64,
+}
+
+impl Default for TrackingGains {
+    fn default() -> Self {
+        Self {
+            feedforward: Compensation::default(),
+            lead_s: 0.0,
+            interaction_feedforward: 1.0,
+            p: 300.0,
+            i: 0.0,
+            d: 10.0,
+            i_limit_nm: 20.0,
+            torque_limit_nm: 65.0,
+        }
+    }
+}
+
+/// One family's diagnostic gains (`diagnostic.<family>` in `params/diagnostic.yaml`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FamilyGains {
+    pub transparent: TransparentGains,
+    pub tracking: TrackingGains,
+}
+
+/// All families' gains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiagnosticGains {
+    pub seha: FamilyGains,
+    pub mb: FamilyGains,
+    pub mbff: FamilyGains,
+}
+
+/// The load body of the reference plant (J_load, load friction) and the rigid body (J_act + J_load,
+/// both frictions summed) of `shared/design/plant-model.md`: what each family can know of the
+/// exoskeleton.
+fn load_body_model() -> Compensation {
+    Compensation {
+        inertia_kg_m2: 0.10,
+        coulomb_torque_nm: 0.3,
+        viscous_nm_s_per_rad: 0.02,
+        friction_velocity_rad_s: 0.1,
+    }
+}
+fn rigid_body_model() -> Compensation {
+    Compensation {
+        inertia_kg_m2: 0.102,
+        coulomb_torque_nm: 2.3,
+        viscous_nm_s_per_rad: 0.12,
+        friction_velocity_rad_s: 0.1,
+    }
+}
+
+impl Default for DiagnosticGains {
+    /// The shipped gains (`docs/diagnostic-measurement.md`, "Tuning").
+    fn default() -> Self {
+        Self {
+            seha: FamilyGains {
+                transparent: TransparentGains {
+                    compensation: load_body_model(),
+                    interaction_p: 1.0,
+                    interaction_i: 0.0,
+                    ..TransparentGains::default()
+                },
+                tracking: TrackingGains {
+                    feedforward: load_body_model(),
+                    p: 100.0,
+                    d: 5.0,
+                    ..TrackingGains::default()
+                },
+            },
+            mb: FamilyGains {
+                transparent: TransparentGains {
+                    compensation: Compensation {
+                        inertia_kg_m2: 0.0,
+                        ..rigid_body_model()
+                    },
+                    interaction_p: 2.0,
+                    interaction_i: 0.0,
+                    ..TransparentGains::default()
+                },
+                tracking: TrackingGains {
+                    feedforward: rigid_body_model(),
+                    p: 600.0,
+                    d: 15.0,
+                    ..TrackingGains::default()
+                },
+            },
+            mbff: FamilyGains {
+                transparent: TransparentGains {
+                    compensation: rigid_body_model(),
+                    interaction_p: 2.0,
+                    interaction_i: 20.0,
+                    ..TransparentGains::default()
+                },
+                tracking: TrackingGains {
+                    feedforward: rigid_body_model(),
+                    lead_s: 0.007,
+                    p: 600.0,
+                    i: 500.0,
+                    d: 15.0,
+                    ..TrackingGains::default()
+                },
+            },
+        }
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), GainError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(GainError {
+            field: field.into(),
+            reason: format!("must be finite and > 0, got {v}"),
+        })
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), GainError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(GainError {
+            field: field.into(),
+            reason: format!("must be finite and ≥ 0, got {v}"),
+        })
+    }
+}
+
+impl FamilyGains {
+    pub fn validate(&self, group: &str) -> Result<(), GainError> {
+        let t = &self.transparent;
+        let g = |n: &str| format!("{group}.transparent.{n}");
+        t.compensation.validate(&g("compensation"))?;
+        non_negative(&g("interaction_p"), t.interaction_p)?;
+        non_negative(&g("interaction_i"), t.interaction_i)?;
+        non_negative(&g("interaction_i_limit_nm"), t.interaction_i_limit_nm)?;
+        positive(
+            &g("velocity_filter_time_constant_s"),
+            t.velocity_filter_time_constant_s,
+        )?;
+        positive(
+            &g("acceleration_filter_time_constant_s"),
+            t.acceleration_filter_time_constant_s,
+        )?;
+        let k = &self.tracking;
+        let g = |n: &str| format!("{group}.tracking.{n}");
+        k.feedforward.validate(&g("feedforward"))?;
+        non_negative(&g("lead_s"), k.lead_s)?;
+        if k.lead_s > 0.05 {
+            return Err(GainError {
+                field: g("lead_s"),
+                reason: format!("must be ≤ 0.05 s, got {}", k.lead_s),
+            });
+        }
+        non_negative(&g("interaction_feedforward"), k.interaction_feedforward)?;
+        non_negative(&g("p"), k.p)?;
+        non_negative(&g("i"), k.i)?;
+        non_negative(&g("d"), k.d)?;
+        non_negative(&g("i_limit_nm"), k.i_limit_nm)?;
+        positive(&g("torque_limit_nm"), k.torque_limit_nm)
+    }
+}
+
+impl DiagnosticGains {
+    pub fn family(&self, f: DiagnosticFamily) -> &FamilyGains {
+        match f {
+            DiagnosticFamily::Seha => &self.seha,
+            DiagnosticFamily::Mb => &self.mb,
+            DiagnosticFamily::Mbff => &self.mbff,
+        }
+    }
+    pub fn validate(&self) -> Result<(), GainError> {
+        self.seha.validate("seha")?;
+        self.mb.validate("mb")?;
+        self.mbff.validate("mbff")
+    }
+}
+
+/// What the outer law does this period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DiagnosticCommand {
+    /// interaction torque to zero
+    Transparent,
+    /// follow `now`; `ahead` is the trajectory τ_lead later (for the feed-forward)
+    Track {
+        now: TrajectoryPoint,
+        ahead: TrajectoryPoint,
+    },
+}
+
+/// The terms of one period, for recording.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DiagnosticTerms {
+    pub torque_reference_nm: f64,
+    pub compensation_nm: f64,
+    pub interaction_term_nm: f64,
+    pub feedback_nm: f64,
+    pub velocity_estimate_rad_s: f64,
+    pub acceleration_estimate_rad_s2: f64,
+    pub tracking: bool,
+}
+
+/// The outer law plus the family's torque loop: one call per controller period.
+#[derive(Debug, Clone)]
+pub struct DiagnosticController {
+    family: DiagnosticFamily,
+    gains: FamilyGains,
+    period_s: f64,
+    torque: TorqueController,
+    velocity: VelocityFilter,
+    acceleration: VelocityFilter,
+    previous_velocity: Option<f64>,
+    interaction_integral_nm: f64,
+    error_integral_nm: f64,
+    previous_error: Option<f64>,
+    previous_feedforward_nm: Option<f64>,
+    was_tracking: bool,
+}
+
+impl DiagnosticController {
+    /// `torque` are the torque loop's parameters (its mode is set from the family).
+    pub fn new(
+        family: DiagnosticFamily,
+        gains: FamilyGains,
+        mut torque: TorqueControllerParams,
+    ) -> Result<Self, GainError> {
+        gains.validate(family.label())?;
+        torque.mode = family.torque_mode();
+        let period_s = torque.period_s;
+        Ok(Self {
+            velocity: VelocityFilter::new(
+                gains.transparent.velocity_filter_time_constant_s,
+                period_s,
+            ),
+            acceleration: VelocityFilter::new(
+                gains.transparent.acceleration_filter_time_constant_s,
+                period_s,
+            ),
+            torque: TorqueController::new(torque)?,
+            family,
+            gains,
+            period_s,
+            previous_velocity: None,
+            interaction_integral_nm: 0.0,
+            error_integral_nm: 0.0,
+            previous_error: None,
+            previous_feedforward_nm: None,
+            was_tracking: false,
+        })
+    }
+
+    pub fn family(&self) -> DiagnosticFamily {
+        self.family
+    }
+
+    pub fn reset(&mut self) {
+        self.torque.reset();
+        self.velocity.reset();
+        self.acceleration.reset();
+        self.previous_velocity = None;
+        self.interaction_integral_nm = 0.0;
+        self.error_integral_nm = 0.0;
+        self.previous_error = None;
+        self.previous_feedforward_nm = None;
+        self.was_tracking = false;
+    }
+
+    /// One period: valve command (V), the torque loop's state and the outer terms.
+    pub fn update(
+        &mut self,
+        command: DiagnosticCommand,
+        fb: &JointFeedback,
+        interaction_torque_nm: f64,
+    ) -> (f64, LoopState, DiagnosticTerms) {
+        let v = self.velocity.update(fb.qd_load_rad_s);
+        let raw_acc = match self.previous_velocity {
+            Some(prev) => (v - prev) / self.period_s,
+            None => 0.0,
+        };
+        self.previous_velocity = Some(v);
+        let a = self.acceleration.update(raw_acc);
+        let mut terms = DiagnosticTerms {
+            velocity_estimate_rad_s: v,
+            acceleration_estimate_rad_s2: a,
+            ..DiagnosticTerms::default()
+        };
+        let (torque_ref, feedforward) = match command {
+            DiagnosticCommand::Transparent => {
+                self.was_tracking = false;
+                let g = &self.gains.transparent;
+                let comp = g.compensation.torque_nm(v, a);
+                let lim = g.interaction_i_limit_nm;
+                self.interaction_integral_nm = (self.interaction_integral_nm
+                    + g.interaction_i * interaction_torque_nm * self.period_s)
+                    .clamp(-lim, lim);
+                let inter = -g.interaction_p * interaction_torque_nm - self.interaction_integral_nm;
+                terms.compensation_nm = comp;
+                terms.interaction_term_nm = inter;
+                (comp + inter, comp)
+            }
+            DiagnosticCommand::Track { now, ahead } => {
+                if !self.was_tracking {
+                    // bumpless start of tracking: no stale error history
+                    self.error_integral_nm = 0.0;
+                    self.previous_error = None;
+                    self.was_tracking = true;
+                }
+                let g = &self.gains.tracking;
+                let ff = g
+                    .feedforward
+                    .torque_nm(ahead.velocity_rad_s, ahead.acceleration_rad_s2);
+                let e = now.position_rad - fb.q_load_rad;
+                let ed = now.velocity_rad_s - v;
+                self.error_integral_nm = (self.error_integral_nm + g.i * e * self.period_s)
+                    .clamp(-g.i_limit_nm, g.i_limit_nm);
+                self.previous_error = Some(e);
+                let fbk = g.p * e + self.error_integral_nm + g.d * ed;
+                let inter = g.interaction_feedforward * interaction_torque_nm;
+                terms.compensation_nm = ff;
+                terms.interaction_term_nm = inter;
+                terms.feedback_nm = fbk;
+                terms.tracking = true;
+                let t = (ff + inter + fbk).clamp(-g.torque_limit_nm, g.torque_limit_nm);
+                (t, ff)
+            }
+        };
+        let rate = match self.previous_feedforward_nm {
+            Some(prev) => (feedforward - prev) / self.period_s,
+            None => 0.0,
+        };
+        self.previous_feedforward_nm = Some(feedforward);
+        terms.torque_reference_nm = torque_ref;
+        let (u, state) = self.torque.update(torque_ref, rate, fb);
+        (u, state, terms)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gains_are_validated_naming_the_field() {
+        let mut g = FamilyGains::default();
+        g.validate("mb").unwrap();
+        g.tracking.lead_s = 0.2;
+        assert_eq!(g.validate("mb").unwrap_err().field, "mb.tracking.lead_s");
+        let mut g = FamilyGains::default();
+        g.transparent.compensation.friction_velocity_rad_s = 0.0;
+        assert_eq!(
+            g.validate("seha").unwrap_err().field,
+            "seha.transparent.compensation.friction_velocity_rad_s"
+        );
+        let mut g = FamilyGains::default();
+        g.transparent.interaction_p = f64::NAN;
+        assert!(DiagnosticController::new(
+            DiagnosticFamily::Mb,
+            g,
+            TorqueControllerParams::default()
+        )
+        .is_err());
+    }
+
+    #[test]
+    fn transparent_reference_opposes_the_interaction_torque() {
+        let g = FamilyGains {
+            transparent: TransparentGains {
+                interaction_p: 2.0,
+                ..TransparentGains::default()
+            },
+            ..FamilyGains::default()
+        };
+        let mut c =
+            DiagnosticController::new(DiagnosticFamily::Seha, g, TorqueControllerParams::default())
+                .unwrap();
+        let (_, state, terms) = c.update(
+            DiagnosticCommand::Transparent,
+            &JointFeedback::default(),
+            1.5,
+        );
+        assert_eq!(terms.torque_reference_nm, -3.0);
+        assert_eq!(state.reference, -3.0, "the spring-torque loop gets T_r");
+    }
+
+    #[test]
+    fn tracking_adds_feedforward_interaction_and_pd() {
+        let g = FamilyGains {
+            tracking: TrackingGains {
+                feedforward: Compensation {
+                    inertia_kg_m2: 0.2,
+                    ..Compensation::default()
+                },
+                interaction_feedforward: 1.0,
+                p: 100.0,
+                d: 0.0,
+                ..TrackingGains::default()
+            },
+            ..FamilyGains::default()
+        };
+        let mut c =
+            DiagnosticController::new(DiagnosticFamily::Mb, g, TorqueControllerParams::default())
+                .unwrap();
+        let p = |q: f64, a: f64| TrajectoryPoint {
+            position_rad: q,
+            velocity_rad_s: 0.0,
+            acceleration_rad_s2: a,
+            jerk_rad_s3: 0.0,
+        };
+        let (_, _, t) = c.update(
+            DiagnosticCommand::Track {
+                now: p(0.01, 0.0),
+                ahead: p(0.0, 10.0),
+            },
+            &JointFeedback::default(),
+            0.5,
+        );
+        assert!((t.torque_reference_nm - (0.2 * 10.0 + 0.5 + 100.0 * 0.01)).abs() < 1e-12);
+        assert!(t.tracking);
+    }
+}

@@ -1,0 +1,526 @@
+//! The diagnostic measurement of issue 16, in-process: the arm (`load: arm`) reaches while the
+//! exoskeleton is transparent; then, in other trials, the controller switches to position control
+//! during the reach and applies a ramp-and-hold perturbation at a seeded random time; the impedance
+//! is identified from the recorded interaction torque and angle ([`crate::identify`]).
+//! Method and results: `docs/diagnostic-measurement.md`.
+
+use crate::closed_loop::{feedback_from, LoopError, Setup};
+use crate::identify::{identify, IdentificationSettings, ImpedanceEstimate};
+use limbact_control::diagnostic::{DiagnosticCommand, DiagnosticController, DiagnosticFamily};
+use limbact_control::{DiagnosticGains, TrajectoryPoint};
+use limbact_hydraulics::arm::minimum_jerk;
+use limbact_hydraulics::sensors::SplitMix64;
+use limbact_hydraulics::{ArmParams, LoadCondition, Mechanics, Plant, PlantParams};
+use serde::{Deserialize, Serialize};
+
+/// The protocol (timing of the trials, the perturbation, the repetitions).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Protocol {
+    /// length of every trial, s
+    pub trial_s: f64,
+    /// position control starts this long after the reach starts, s
+    pub switch_after_reach_start_s: f64,
+    /// the perturbation starts at a seeded uniform time in this window after the switch, s
+    pub onset_window_s: [f64; 2],
+    /// ramp-and-hold: amplitude, ramp time (minimum-jerk ramp), hold time; then back by the same ramp
+    pub amplitude_rad: f64,
+    pub ramp_s: f64,
+    pub hold_s: f64,
+    pub repetitions: usize,
+    /// unperturbed trials averaged into the baseline
+    pub baselines: usize,
+    pub seed: u64,
+    /// the identification window: from this long before the onset to this long after
+    pub window_before_s: f64,
+    pub window_after_s: f64,
+    pub identification: IdentificationSettings,
+}
+
+impl Default for Protocol {
+    fn default() -> Self {
+        Self {
+            trial_s: 1.3,
+            switch_after_reach_start_s: 0.1,
+            onset_window_s: [0.05, 0.25],
+            amplitude_rad: 0.03,
+            ramp_s: 0.02,
+            hold_s: 0.25,
+            repetitions: 6,
+            baselines: 4,
+            seed: 16,
+            window_before_s: 0.05,
+            window_after_s: 0.45,
+            identification: IdentificationSettings::default(),
+        }
+    }
+}
+
+impl Protocol {
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |n: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("protocol.{n} must be finite and > 0, got {v}"))
+            }
+        };
+        pos("trial_s", self.trial_s)?;
+        pos(
+            "switch_after_reach_start_s",
+            self.switch_after_reach_start_s,
+        )?;
+        pos("ramp_s", self.ramp_s)?;
+        pos("hold_s", self.hold_s)?;
+        pos("window_before_s", self.window_before_s)?;
+        pos("window_after_s", self.window_after_s)?;
+        if !(self.amplitude_rad.is_finite() && self.amplitude_rad.abs() <= 0.2) {
+            return Err(format!(
+                "protocol.amplitude_rad must be within ±0.2 rad, got {}",
+                self.amplitude_rad
+            ));
+        }
+        let [a, b] = self.onset_window_s;
+        if !(a.is_finite() && b.is_finite() && 0.0 <= a && a <= b) {
+            return Err(format!(
+                "protocol.onset_window_s must be 0 ≤ a ≤ b, got [{a}, {b}]"
+            ));
+        }
+        if self.repetitions == 0 || self.baselines == 0 {
+            return Err("protocol.repetitions and protocol.baselines must be ≥ 1".into());
+        }
+        Ok(())
+    }
+
+    /// The perturbation p(t) (position, velocity, acceleration) `t` after its onset.
+    pub fn perturbation(&self, t: f64) -> TrajectoryPoint {
+        let back = self.ramp_s + self.hold_s;
+        let f = |t: f64| {
+            let (q1, v1, a1) = mj_full(t, self.ramp_s, self.amplitude_rad);
+            let (q2, v2, a2) = mj_full(t - back, self.ramp_s, self.amplitude_rad);
+            (q1 - q2, v1 - v2, a1 - a2)
+        };
+        let (q, v, a) = f(t);
+        TrajectoryPoint {
+            position_rad: q,
+            velocity_rad_s: v,
+            acceleration_rad_s2: a,
+            jerk_rad_s3: 0.0,
+        }
+    }
+}
+
+/// Minimum-jerk position, velocity and acceleration.
+fn mj_full(t: f64, duration: f64, amplitude: f64) -> (f64, f64, f64) {
+    let (q, v) = minimum_jerk(t, duration, amplitude);
+    let a = if t <= 0.0 || t >= duration {
+        0.0
+    } else {
+        let s = t / duration;
+        amplitude / (duration * duration) * 60.0 * s * (1.0 - 3.0 * s + 2.0 * s * s)
+    };
+    (q, v, a)
+}
+
+/// A condition of the study: the arm and the sensor as the plant simulates them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Condition {
+    pub name: String,
+    pub arm: ArmParams,
+}
+
+impl Condition {
+    /// nominal (relaxed arm), co-contracted (stiffness ×4), doubled sensor noise
+    pub fn study(arm: &ArmParams) -> Vec<Condition> {
+        let mut stiff = arm.clone();
+        stiff.stiffness_nm_per_rad *= 4.0;
+        let mut noisy = arm.clone();
+        noisy.torque_sensor_noise_sd_nm *= 2.0;
+        vec![
+            Condition {
+                name: "relaxed".into(),
+                arm: arm.clone(),
+            },
+            Condition {
+                name: "co-contracted (K ×4)".into(),
+                arm: stiff,
+            },
+            Condition {
+                name: "sensor noise ×2".into(),
+                arm: noisy,
+            },
+        ]
+    }
+}
+
+/// One period of a trial.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrialSample {
+    pub t_s: f64,
+    /// encoder q_load and the interaction-torque sensor (what the identification sees)
+    pub q_measured_rad: f64,
+    pub torque_interaction_measured_nm: f64,
+    /// true values
+    pub q_rad: f64,
+    pub torque_interaction_nm: f64,
+    pub equilibrium_rad: f64,
+    pub q_reference_rad: f64,
+    pub tracking: bool,
+    pub torque_reference_nm: f64,
+    pub u_v: f64,
+}
+
+/// Plant parameters of the diagnostic setup of one family: the family's mechanics, `load: arm`.
+pub fn plant_for(family: DiagnosticFamily, plant: &PlantParams, arm: &ArmParams) -> PlantParams {
+    let mut p = plant.clone();
+    p.mechanics = match family {
+        DiagnosticFamily::Seha => Mechanics::Seha,
+        DiagnosticFamily::Mb | DiagnosticFamily::Mbff => Mechanics::Rigid,
+    };
+    p.load = LoadCondition::Arm;
+    p.arm = arm.clone();
+    p
+}
+
+/// What a trial does after the switch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum TrialKind {
+    Transparent,
+    Baseline,
+    Perturbed { onset_s: f64 },
+}
+
+fn run_trial(
+    setup: &Setup,
+    gains: &DiagnosticGains,
+    family: DiagnosticFamily,
+    arm: &ArmParams,
+    protocol: &Protocol,
+    kind: TrialKind,
+    sensor_seed: u64,
+) -> Result<Vec<TrialSample>, LoopError> {
+    let mut arm = arm.clone();
+    arm.torque_sensor_seed = sensor_seed;
+    let params = plant_for(family, &setup.plant, &arm);
+    let mut plant = Plant::new(params)?;
+    let mut ctrl =
+        DiagnosticController::new(family, gains.family(family).clone(), setup.torque.clone())?;
+    let h = setup.torque.period_s;
+    let lead = gains.family(family).tracking.lead_s;
+    let n = (protocol.trial_s / h).round() as usize;
+    let switch_s = arm.reach_start_s + protocol.switch_after_reach_start_s;
+    let template = |t: f64| {
+        let (q, v, a) = mj_full(
+            t - arm.reach_start_s,
+            arm.reach_duration_s,
+            arm.reach_amplitude_rad,
+        );
+        TrajectoryPoint {
+            position_rad: q,
+            velocity_rad_s: v,
+            acceleration_rad_s2: a,
+            jerk_rad_s3: 0.0,
+        }
+    };
+    let mut offset: Option<f64> = None;
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = k as f64 * h;
+        let measured = plant.measure();
+        let tau_meas = plant
+            .measure_interaction_torque_nm()
+            .ok_or_else(|| LoopError::Setup("the diagnostic plant has no arm".into()))?;
+        let truth = plant.outputs();
+        let arm_out = plant
+            .arm_outputs()
+            .ok_or_else(|| LoopError::Setup("the diagnostic plant has no arm".into()))?;
+        let fb = feedback_from(&measured);
+        let tracking = kind != TrialKind::Transparent && t >= switch_s;
+        let reference = |t: f64, offset: f64| {
+            let mut p = template(t);
+            p.position_rad += offset;
+            if let TrialKind::Perturbed { onset_s } = kind {
+                let d = protocol.perturbation(t - onset_s);
+                p.position_rad += d.position_rad;
+                p.velocity_rad_s += d.velocity_rad_s;
+                p.acceleration_rad_s2 += d.acceleration_rad_s2;
+            }
+            p
+        };
+        let (command, q_ref) = if tracking {
+            let off = *offset.get_or_insert(measured.q_load_rad - template(t).position_rad);
+            let now = reference(t, off);
+            let ahead = reference(t + lead, off);
+            (DiagnosticCommand::Track { now, ahead }, now.position_rad)
+        } else {
+            (DiagnosticCommand::Transparent, f64::NAN)
+        };
+        let (u, _state, terms) = ctrl.update(command, &fb, tau_meas);
+        out.push(TrialSample {
+            t_s: t,
+            q_measured_rad: measured.q_load_rad,
+            torque_interaction_measured_nm: tau_meas,
+            q_rad: truth.q_load_rad,
+            torque_interaction_nm: arm_out.interaction_torque_nm,
+            equilibrium_rad: arm_out.equilibrium_rad,
+            q_reference_rad: q_ref,
+            tracking,
+            torque_reference_nm: terms.torque_reference_nm,
+            u_v: u,
+        });
+        plant.advance(u, h)?;
+    }
+    Ok(out)
+}
+
+/// Transparency during the reach.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TransparencyResult {
+    /// RMS and peak of the true interaction torque over the reach [t_0, t_0 + T]
+    pub rms_nm: f64,
+    pub peak_nm: f64,
+    /// largest |q − q_eq| during the reach (how far the exoskeleton held the arm back)
+    pub lag_rad: f64,
+}
+
+/// One perturbation repetition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Repetition {
+    pub onset_s: f64,
+    /// achieved perturbation: peak Δq and its 10–90 % rise time
+    pub peak_rad: f64,
+    pub rise_s: f64,
+    pub estimate: Option<ImpedanceEstimate>,
+    pub error: Option<String>,
+}
+
+/// mean and sample standard deviation
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Spread {
+    pub mean: f64,
+    pub sd: f64,
+}
+
+impl Spread {
+    pub fn of(values: &[f64]) -> Spread {
+        if values.is_empty() {
+            return Spread {
+                mean: f64::NAN,
+                sd: f64::NAN,
+            };
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let sd = if values.len() > 1 {
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+        } else {
+            0.0
+        };
+        Spread { mean, sd }
+    }
+}
+
+/// The identification of one family under one condition, against the truth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IdentificationResult {
+    pub inertia_kg_m2: Spread,
+    pub damping_nm_s_per_rad: Spread,
+    pub stiffness_nm_per_rad: Spread,
+    pub reflex_gain_nm_s_per_rad: Spread,
+    pub reflex_delay_s: Spread,
+    pub vaf_percent: Spread,
+    pub peak_rad: Spread,
+    pub rise_s: Spread,
+    /// errors of the means, relative (J, B, K) and absolute (delay, s)
+    pub inertia_error: f64,
+    pub damping_error: f64,
+    pub stiffness_error: f64,
+    pub delay_error_s: f64,
+    pub repetitions: Vec<Repetition>,
+}
+
+/// Everything of one family under one condition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FamilyResult {
+    pub family: DiagnosticFamily,
+    pub condition: String,
+    pub transparency: TransparencyResult,
+    pub identification: IdentificationResult,
+    pub truth: ArmParams,
+    /// the transparent reach and the first repetition with its baseline, for figures
+    #[serde(skip)]
+    pub reach: Vec<TrialSample>,
+    #[serde(skip)]
+    pub perturbed: Vec<TrialSample>,
+    #[serde(skip)]
+    pub baseline: Vec<TrialSample>,
+}
+
+/// Seeded onset times, one per repetition.
+pub fn onsets(protocol: &Protocol, arm: &ArmParams) -> Vec<f64> {
+    let mut rng = SplitMix64::new(protocol.seed);
+    let switch_s = arm.reach_start_s + protocol.switch_after_reach_start_s;
+    let [a, b] = protocol.onset_window_s;
+    (0..protocol.repetitions)
+        .map(|_| {
+            // whole milliseconds, so every onset lies on a controller period
+            let t = switch_s + a + (b - a) * rng.next_unit();
+            (t * 1e3).round() / 1e3
+        })
+        .collect()
+}
+
+fn transparency(reach: &[TrialSample], arm: &ArmParams) -> TransparencyResult {
+    let t0 = arm.reach_start_s;
+    let t1 = t0 + arm.reach_duration_s;
+    let during: Vec<&TrialSample> = reach
+        .iter()
+        .filter(|s| s.t_s >= t0 && s.t_s <= t1)
+        .collect();
+    let n = during.len().max(1) as f64;
+    TransparencyResult {
+        rms_nm: (during
+            .iter()
+            .map(|s| s.torque_interaction_nm.powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt(),
+        peak_nm: during
+            .iter()
+            .map(|s| s.torque_interaction_nm.abs())
+            .fold(0.0, f64::max),
+        lag_rad: during
+            .iter()
+            .map(|s| (s.q_rad - s.equilibrium_rad).abs())
+            .fold(0.0, f64::max),
+    }
+}
+
+/// Runs the whole measurement for one family under one condition: the transparent reach, the
+/// baselines, the perturbed repetitions and their identification.
+pub fn run_family(
+    setup: &Setup,
+    gains: &DiagnosticGains,
+    family: DiagnosticFamily,
+    condition: &Condition,
+    protocol: &Protocol,
+) -> Result<FamilyResult, LoopError> {
+    protocol.validate().map_err(LoopError::Setup)?;
+    let arm = &condition.arm;
+    let seed0 = arm.torque_sensor_seed;
+    let reach = run_trial(
+        setup,
+        gains,
+        family,
+        arm,
+        protocol,
+        TrialKind::Transparent,
+        seed0,
+    )?;
+    let mut baselines = Vec::with_capacity(protocol.baselines);
+    for b in 0..protocol.baselines {
+        baselines.push(run_trial(
+            setup,
+            gains,
+            family,
+            arm,
+            protocol,
+            TrialKind::Baseline,
+            seed0 + 1 + b as u64,
+        )?);
+    }
+    let n = baselines[0].len();
+    let mean_of = |f: &dyn Fn(&TrialSample) -> f64| -> Vec<f64> {
+        (0..n)
+            .map(|i| baselines.iter().map(|b| f(&b[i])).sum::<f64>() / baselines.len() as f64)
+            .collect()
+    };
+    let base_q = mean_of(&|s| s.q_measured_rad);
+    let base_tau = mean_of(&|s| s.torque_interaction_measured_nm);
+    let h = setup.torque.period_s;
+    let mut reps = Vec::new();
+    let mut first_perturbed = Vec::new();
+    for (r, onset_s) in onsets(protocol, arm).into_iter().enumerate() {
+        let trial = run_trial(
+            setup,
+            gains,
+            family,
+            arm,
+            protocol,
+            TrialKind::Perturbed { onset_s },
+            seed0 + 1000 + r as u64,
+        )?;
+        let i0 = ((onset_s - protocol.window_before_s) / h).round().max(0.0) as usize;
+        let i1 = (((onset_s + protocol.window_after_s) / h).round() as usize).min(n);
+        let dq: Vec<f64> = (i0..i1)
+            .map(|i| trial[i].q_measured_rad - base_q[i])
+            .collect();
+        let dtau: Vec<f64> = (i0..i1)
+            .map(|i| trial[i].torque_interaction_measured_nm - base_tau[i])
+            .collect();
+        // achieved perturbation: peak Δq before the return, 10–90 % rise from the onset
+        let ramp_end =
+            ((protocol.window_before_s + protocol.ramp_s + protocol.hold_s) / h) as usize;
+        let hold = &dq[..ramp_end.min(dq.len())];
+        let peak = hold
+            .iter()
+            .cloned()
+            .fold(0.0_f64, |m, v| if v.abs() > m.abs() { v } else { m });
+        let cross = |level: f64| {
+            hold.iter()
+                .position(|v| v.abs() >= level * peak.abs())
+                .map(|i| i as f64 * h)
+        };
+        let rise_s = match (cross(0.1), cross(0.9)) {
+            (Some(a), Some(b)) => b - a,
+            _ => f64::NAN,
+        };
+        let (estimate, error) = match identify(&dq, &dtau, &protocol.identification) {
+            Ok(e) => (Some(e), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        reps.push(Repetition {
+            onset_s,
+            peak_rad: peak,
+            rise_s,
+            estimate,
+            error,
+        });
+        if r == 0 {
+            first_perturbed = trial;
+        }
+    }
+    let est: Vec<ImpedanceEstimate> = reps.iter().filter_map(|r| r.estimate).collect();
+    let sp =
+        |f: &dyn Fn(&ImpedanceEstimate) -> f64| Spread::of(&est.iter().map(f).collect::<Vec<_>>());
+    let inertia = sp(&|e| e.inertia_kg_m2);
+    let damping = sp(&|e| e.damping_nm_s_per_rad);
+    let stiffness = sp(&|e| e.stiffness_nm_per_rad);
+    let delay = sp(&|e| e.reflex_delay_s);
+    let rel = |est: f64, truth: f64| (est - truth) / truth;
+    let identification = IdentificationResult {
+        inertia_error: rel(inertia.mean, arm.inertia_kg_m2),
+        damping_error: rel(damping.mean, arm.damping_nm_s_per_rad),
+        stiffness_error: rel(stiffness.mean, arm.stiffness_nm_per_rad),
+        delay_error_s: delay.mean - arm.reflex_delay_s,
+        inertia_kg_m2: inertia,
+        damping_nm_s_per_rad: damping,
+        stiffness_nm_per_rad: stiffness,
+        reflex_gain_nm_s_per_rad: sp(&|e| e.reflex_gain_nm_s_per_rad),
+        reflex_delay_s: delay,
+        vaf_percent: sp(&|e| e.vaf_percent),
+        peak_rad: Spread::of(&reps.iter().map(|r| r.peak_rad).collect::<Vec<_>>()),
+        rise_s: Spread::of(&reps.iter().map(|r| r.rise_s).collect::<Vec<_>>()),
+        repetitions: reps,
+    };
+    Ok(FamilyResult {
+        family,
+        condition: condition.name.clone(),
+        transparency: transparency(&reach, arm),
+        identification,
+        truth: arm.clone(),
+        reach,
+        perturbed: first_perturbed,
+        baseline: baselines.swap_remove(0),
+    })
+}
