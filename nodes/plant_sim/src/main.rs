@@ -42,7 +42,8 @@ use std::time::{Duration, Instant};
 
 const DOCS: &[Doc] = &[
     doc("mechanics", "seha (two bodies and the torsion spring) or rigid (one body, for the MB controller); applied at the next reset", Change::Live),
-    doc("load", "free, or blocked (q_load held at 0; rigid: both held); applied at the next reset", Change::Live),
+    doc("load", "free, blocked (q_load held at 0; rigid: both held) or arm (a human forearm strapped to the load, group arm.); applied at the next reset", Change::Live),
+    doc("arm.", "human forearm of load: arm (docs/diagnostic-measurement.md); applied at the next reset", Change::Live),
     doc("supply_pressure_pa", "P_S, supply (accumulator) pressure, gauge", Change::ReadOnly),
     doc("tank_pressure_pa", "P_T, tank pressure, gauge", Change::ReadOnly),
     doc("fluid.", "fluid", Change::ReadOnly),
@@ -77,7 +78,7 @@ fn spec() -> Result<ParamSpecSet, String> {
     let set = spec_for(
         &PlantParams::default(),
         DOCS,
-        &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked"])],
+        &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked", "arm"])],
         vec![
             time_mode_spec(),
             limbact_node::realtime::thread_priority_spec(),
