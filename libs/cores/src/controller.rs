@@ -9,7 +9,7 @@ use limbact_control::{
     GainError, JointFeedback, LoopState, PositionCommand, PositionController,
     PositionControllerParams, PositionMode, TorqueController, TorqueControllerParams, TorqueMode,
 };
-use limbact_safety::{GateDecision, GateParams, ReferenceGate};
+use limbact_safety::{GateDecision, GateParams, GateState, HoldBehaviour, ReferenceGate};
 
 /// The control law behind a [`ControllerCore`].
 pub trait Law {
@@ -24,12 +24,21 @@ pub trait Law {
     const JOINTS: usize;
     /// the slot of the reference the gate judges
     const REFERENCE: usize;
+    /// what the loop does in a controlled hold (decision 0010)
+    const HOLD: HoldBehaviour;
     fn slot(input: &Self::Input) -> usize;
     /// Refuses an input that must not reach the law (a non-finite reference).
     fn check(input: &Self::Input) -> Result<(), String>;
     /// (reference, measured value) the gate compares, from the period's inputs in slot order.
     fn gate_view(inputs: &[Self::Input]) -> (f64, f64);
     fn update(&mut self, inputs: &[Self::Input]) -> (Self::Output, LoopState);
+    /// [`Law::update`] with the held `reference` (and its rate) instead of the period's reference.
+    fn update_to(
+        &mut self,
+        inputs: &[Self::Input],
+        reference: f64,
+        rate: f64,
+    ) -> (Self::Output, LoopState);
     /// The safe output and the loop state shown while holding.
     fn held(&self, inputs: &[Self::Input]) -> (Self::Output, LoopState);
     fn reset(&mut self);
@@ -72,7 +81,7 @@ impl<L: Law> ControllerCore<L> {
     pub fn new(law: L, gate: GateParams, pacing: Pacing) -> Self {
         Self {
             law,
-            gate: ReferenceGate::new(gate),
+            gate: ReferenceGate::new(gate, L::HOLD),
             pacing,
             inbox: Inbox::new(L::SLOTS),
             last_answer: None,
@@ -129,9 +138,21 @@ impl<L: Law> ControllerCore<L> {
         let inputs = self.inbox.values()?;
         let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
         let (reference, measured) = L::gate_view(&inputs);
-        let (output, state) = match self.gate.decide(ready, reference_ns, reference, measured) {
+        let decision = self
+            .gate
+            .decide(ready, Some((reference_ns, reference)), measured);
+        let (output, state) = match decision {
             GateDecision::Follow => self.law.update(&inputs),
-            GateDecision::Hold(reason) => {
+            // Stop 2: keep controlling, to the held reference
+            GateDecision::Hold {
+                reference,
+                rate,
+                reason,
+            } => {
+                self.hold_reason = reason;
+                self.law.update_to(&inputs, reference, rate)
+            }
+            GateDecision::Safe(reason) => {
                 // the safe output, integrators cleared
                 self.law.reset();
                 self.hold_reason = reason;
@@ -189,8 +210,14 @@ impl<L: Law> ControllerCore<L> {
     /// The `/diagnostics` status.
     pub fn report(&self) -> Report {
         let mode = self.law.mode_name();
+        let holding = matches!(self.gate.state(), GateState::Holding { .. });
         let (level, message) = if !self.gate.armed() {
             (Level::Warn, format!("safe output: {}", self.hold_reason))
+        } else if holding {
+            (
+                Level::Warn,
+                format!("controlled hold (Stop 2): {}", self.hold_reason),
+            )
         } else if self.stats.dropped > 0 {
             (
                 Level::Warn,
@@ -201,6 +228,8 @@ impl<L: Law> ControllerCore<L> {
         };
         Report::new(level, "loop", message)
             .value("armed", self.gate.armed())
+            .value("holding", holding)
+            .value("holds", self.gate.holds())
             .value("last_fault", &self.hold_reason)
             .value("samples", self.stats.samples)
             .value("dropped_messages", self.stats.dropped)
@@ -284,6 +313,7 @@ impl Law for TorqueLaw {
     const SLOTS: usize = 4;
     const JOINTS: usize = 0;
     const REFERENCE: usize = 3;
+    const HOLD: HoldBehaviour = HoldBehaviour::RampToZero;
 
     fn slot(input: &TorqueInput) -> usize {
         match input {
@@ -310,6 +340,10 @@ impl Law for TorqueLaw {
     fn update(&mut self, inputs: &[TorqueInput]) -> (f64, LoopState) {
         let (fb, r, rate) = torque_inputs(inputs);
         self.0.update(r, rate, &fb)
+    }
+    fn update_to(&mut self, inputs: &[TorqueInput], reference: f64, rate: f64) -> (f64, LoopState) {
+        let (fb, _, _) = torque_inputs(inputs);
+        self.0.update(reference, rate, &fb)
     }
     fn held(&self, inputs: &[TorqueInput]) -> (f64, LoopState) {
         let (fb, r, _) = torque_inputs(inputs);
@@ -368,6 +402,7 @@ impl Law for PositionLaw {
     const SLOTS: usize = 2;
     const JOINTS: usize = 0;
     const REFERENCE: usize = 1;
+    const HOLD: HoldBehaviour = HoldBehaviour::KeepLastReference;
 
     fn slot(input: &PositionInput) -> usize {
         match input {
@@ -388,6 +423,15 @@ impl Law for PositionLaw {
     fn update(&mut self, inputs: &[PositionInput]) -> (PositionCommand, LoopState) {
         let (fb, r) = position_inputs(inputs);
         self.0.update(r, &fb)
+    }
+    fn update_to(
+        &mut self,
+        inputs: &[PositionInput],
+        reference: f64,
+        _rate: f64,
+    ) -> (PositionCommand, LoopState) {
+        let (fb, _) = position_inputs(inputs);
+        self.0.update(reference, &fb)
     }
     fn held(&self, inputs: &[PositionInput]) -> (PositionCommand, LoopState) {
         let (fb, r) = position_inputs(inputs);
@@ -500,29 +544,41 @@ mod tests {
     }
 
     #[test]
-    fn a_late_reference_gives_the_safe_output_and_rearming_needs_a_fresh_near_one() {
-        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
-        assert!(period(&mut c, 0, 0.0, 1.0).unwrap().output != 0.0);
-        assert!(c.armed());
-        // state of period 30 with the reference of period 0 still in the inbox: in realtime the
-        // reference is 30 ms old
+    fn a_late_reference_is_a_controlled_hold_that_ramps_and_resumes_on_a_fresh_near_one() {
+        // decision 0010, with the default reference timeout (0.1 s) and torque ramp (0.2 s)
         let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
         rt.input(0, TorqueInput::PressureA(1e5));
         rt.input(0, TorqueInput::PressureB(1e5));
         rt.input(0, reference(1.0));
         assert!(rt.input(0, joints(0.0)).unwrap().output != 0.0);
-        let held = rt.input(30 * MS, joints(0.0)).unwrap();
-        assert_eq!(held.output, 0.0, "safe output on a stale reference");
-        assert!(!rt.armed());
-        assert!(rt.report().message.contains("reference timeout"));
-        // a fresh reference far from the measured torque does not re-arm
-        rt.input(31 * MS, reference(20.0));
-        assert_eq!(rt.input(31 * MS, joints(0.0)).unwrap().output, 0.0);
-        assert!(!rt.armed());
-        // one near the measured torque does
-        rt.input(32 * MS, reference(1.0));
-        assert!(rt.input(32 * MS, joints(0.0)).unwrap().output != 0.0);
+        // 30 ms old: still followed
+        assert!(rt.input(30 * MS, joints(0.0)).unwrap().output != 0.0);
+        assert!(!rt.report().message.contains("hold"));
+        // 150 ms old: a hold, still controlling (to the ramping reference), still armed
+        let held = rt.input(150 * MS, joints(0.0)).unwrap();
+        assert!(held.output != 0.0, "a hold keeps controlling");
         assert!(rt.armed());
+        assert!(
+            rt.report().message.contains("controlled hold"),
+            "{:?}",
+            rt.report()
+        );
+        assert!(rt
+            .report()
+            .get("last_fault")
+            .unwrap()
+            .contains("reference late"));
+        // once the ramp has ended: the safe output, still holding
+        assert_eq!(rt.input(400 * MS, joints(0.0)).unwrap().output, 0.0);
+        assert!(rt.armed());
+        // a fresh reference far from the measured torque does not resume
+        rt.input(401 * MS, reference(20.0));
+        assert_eq!(rt.input(401 * MS, joints(0.0)).unwrap().output, 0.0);
+        // one near the measured torque does
+        rt.input(402 * MS, reference(1.0));
+        assert!(rt.input(402 * MS, joints(0.0)).unwrap().output != 0.0);
+        assert!(!rt.report().message.contains("hold"));
+        assert_eq!(rt.report().get("holds"), Some("1"));
     }
 
     #[test]

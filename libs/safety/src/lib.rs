@@ -556,7 +556,7 @@ impl ReferenceGate {
             return if self.armed {
                 self.hold(state_ns, "reference from before the reset".into())
             } else {
-                GateDecision::Safe("waiting for a reference stamped after the reset".into())
+                GateDecision::Safe("reference from before the reset".into())
             };
         }
         let age = age_s(state_ns, reference_ns);
