@@ -505,7 +505,11 @@ impl ReferenceGate {
             HoldBehaviour::RampToZero => {
                 let ramp = self.params.hold_ramp_time_s;
                 let left = 1.0 - age_s(state_ns, h.since_ns) / ramp;
-                (left > 0.0).then(|| (h.reference * left, -h.reference / ramp))
+                if left > 0.0 {
+                    Some((h.reference * left, -h.reference / ramp))
+                } else {
+                    None
+                }
             }
         }
     }
