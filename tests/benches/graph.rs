@@ -1519,15 +1519,31 @@ fn run(cfg: &Config) -> ExitCode {
             "part 2: realtime 1 kHz, plant + torque controller, {:.0} s",
             cfg.realtime.as_secs_f64()
         ));
-        match run_realtime(
+        // the machine's own limit, beside the loop in the same run: a bare 1 kHz SCHED_FIFO timer
+        // without DDS, for the loop's warm-up and measured window
+        let bare = limbact_tests::timer_baseline::spawn(
+            cfg.warmup + cfg.realtime,
+            cfg.priority.clamp(0, 99) as i32,
+        );
+        let realtime = run_realtime(
             "realtime",
             false,
             cfg.realtime,
             cfg.warmup,
             Layout::NONE,
             cfg.priority,
-        ) {
+        );
+        let bare = bare.join().unwrap_or_default();
+        match realtime {
             Ok(r) => {
+                rows.push(row(
+                    "2",
+                    "bare 1 kHz timer, no DDS (a thread sleeping to absolute 1 ms deadlines, beside the loop, same run)",
+                    bare.describe(),
+                    "the machine's own limit".to_string(),
+                    "baseline",
+                    "",
+                ));
                 let p50s = window_values(&r, |w| w.p50);
                 let p99s = window_values(&r, |w| w.p99);
                 let worst_p99 = p99s.iter().copied().fold(f64::NAN, f64::max);
@@ -1547,6 +1563,19 @@ fn run(cfg: &Config) -> ExitCode {
                     verdict(r.probe.p99 <= 2.0 * pp_p99),
                 ));
                 let missed_share = r.missed() as f64 / r.periods().max(1) as f64;
+                rows.push(row(
+                    "2",
+                    "realtime missed periods against the bare timer (ratio target of issue 11)",
+                    format!(
+                        "loop missed {:.3} % of periods; bare timer late (> 500 µs) {:.3} % of wake-ups; ratio {:.2}",
+                        missed_share * 100.0,
+                        bare.late_share() * 100.0,
+                        missed_share / bare.late_share().max(1e-9)
+                    ),
+                    format!("bare timer {}", bare.describe()),
+                    "missed share ≤ 2× bare timer late share",
+                    verdict(missed_share <= 2.0 * bare.late_share()),
+                ));
                 rows.push(row(
                     "2",
                     "realtime state-to-command latency (plant /diagnostics: state published → command taken; on-time answers only, 1-s windows)",

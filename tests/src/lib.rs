@@ -11,6 +11,7 @@ pub mod link;
 pub mod netns;
 pub mod observers;
 pub mod probe;
+pub mod timer_baseline;
 
 pub use graph::Graph;
 pub use netns::{isolate, isolate_process, Isolation};
