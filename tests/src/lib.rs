@@ -6,6 +6,7 @@
 //! `scripts/test.sh` does); a missing one fails the test with that instruction.
 
 pub mod deadline;
+pub mod diagnostics_log;
 pub mod graph;
 pub mod link;
 pub mod netns;

@@ -10,20 +10,14 @@
 //!
 //! Each test prints its measured figures (`FIGURE …`).
 
-use limbact_msgs::diagnostic_msgs::DiagnosticArray;
 use limbact_node::TimeMode;
-use limbact_ros::args::RosArgs;
-use limbact_ros::env::{DdsEnv, DiscoveryRange};
-use limbact_ros::qos::TopicQos;
-use limbact_ros::spec::ParamSpecSet;
-use limbact_ros::RosNode;
+use limbact_tests::diagnostics_log::{value, DiagnosticsLog};
 use limbact_tests::graph::bin_dir;
 use limbact_tests::{isolate, Graph, Probe};
-use ros2_client::Subscription;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::io::BufRead;
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 /// Realtime tests judge wall-clock behaviour: one at a time.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -91,72 +85,6 @@ impl Drop for Source {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
-}
-
-/// Every `/diagnostics` status of the run, by name, in arrival order.
-struct DiagnosticsLog {
-    _node: RosNode,
-    sub: Subscription<DiagnosticArray>,
-    statuses: BTreeMap<String, Vec<BTreeMap<String, String>>>,
-}
-
-impl DiagnosticsLog {
-    fn new() -> Self {
-        let (args, _) = RosArgs::parse(["--ros-args"]).expect("args");
-        let env = DdsEnv {
-            domain_id: 0,
-            discovery_range: DiscoveryRange::Localhost,
-        };
-        let mut node =
-            RosNode::new("diagnostics_log", "/", ParamSpecSet::new(), args, env).expect("node");
-        let sub = node
-            .subscription("/diagnostics", TopicQos::RecorderSubscription)
-            .expect("diagnostics");
-        Self {
-            _node: node,
-            sub,
-            statuses: BTreeMap::new(),
-        }
-    }
-
-    fn take(&mut self) {
-        while let Ok(Some((a, _))) = self.sub.take() {
-            for s in a.status {
-                let mut kv: BTreeMap<String, String> =
-                    s.values.into_iter().map(|v| (v.key, v.value)).collect();
-                kv.insert("_level".into(), s.level.to_string());
-                kv.insert("_message".into(), s.message);
-                self.statuses.entry(s.name).or_default().push(kv);
-            }
-        }
-    }
-
-    /// Waits (taking) until the newest status of `name` satisfies `accept`.
-    fn wait_for(
-        &mut self,
-        name: &str,
-        timeout: Duration,
-        accept: impl Fn(&BTreeMap<String, String>) -> bool,
-    ) -> BTreeMap<String, String> {
-        let start = Instant::now();
-        while start.elapsed() < timeout {
-            self.take();
-            if let Some(kv) = self.statuses.get(name).and_then(|v| v.last()) {
-                if accept(kv) {
-                    return kv.clone();
-                }
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        panic!(
-            "'{name}' diagnostics not accepted within {timeout:?}; last: {:?}",
-            self.statuses.get(name).and_then(|v| v.last())
-        );
-    }
-}
-
-fn value<'a>(kv: &'a BTreeMap<String, String>, key: &str) -> &'a str {
-    kv.get(key).map(String::as_str).unwrap_or("")
 }
 
 /// States seen in `window` (stamps, ns) and how many of them were not answered with a valve

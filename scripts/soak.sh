@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The realtime soak (issue 11): realtime cascade, an external 100 Hz position reference from a
+# process of its own (stamps = now, like rclpy), two `ros2 topic echo`-style observer processes and
+# a DDS participant joining and leaving every 5 s, beside a bare 1 kHz SCHED_FIFO timer (the
+# machine's own limit). Prints latched faults (target 0), holds, missed periods next to the bare
+# timer, and the lifecycle state at the end (target active); exits non-zero when a fault latched
+# or the plant is not active at the end.
+#
+#   scripts/soak.sh [--duration-s S]    (default 600 s; tests/tests/soak.rs runs 60 s)
+#
+# Needs root: everything runs in a loopback-only network namespace the soak makes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+duration=600
+while [ "$#" -gt 0 ]; do
+    case "$1" in
+        --duration-s) [ "$#" -ge 2 ] || { echo "$0: --duration-s needs seconds" >&2; exit 2; }; duration=$2; shift 2 ;;
+        --duration-s=*) duration=${1#--duration-s=}; shift ;;
+        -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) echo "$0: unknown option '$1' (see --help)" >&2; exit 2 ;;
+    esac
+done
+cargo build --release --locked -p plant_sim -p torque_controller -p position_controller >&2
+cargo build --release --locked -p limbact_tests --example soak --example graph_bench --example reference_source >&2
+target_dir=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+exec "$target_dir/release/examples/soak" --duration-s "$duration"
