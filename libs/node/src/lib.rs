@@ -94,3 +94,4 @@ pub fn time_mode_spec() -> limbact_ros::spec::ParamSpec {
 pub mod lifecycle;
 pub mod realtime;
 pub mod reset;
+pub mod tick;

@@ -30,6 +30,7 @@ use limbact_node::convert::{self, JointNames};
 use limbact_node::lifecycle;
 use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
 use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
+use limbact_node::tick::{MissedPeriods, TickHandoff, TickSchedule, TickTaker};
 use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
@@ -38,6 +39,7 @@ use limbact_ros::RosNode;
 use limbact_safety::{ActuatorGuard, GuardInputs, GuardParams};
 use ros2_client::Publisher;
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 const DOCS: &[Doc] = &[
@@ -179,7 +181,7 @@ struct Stats {
     periods: u64,
     /// messages that could not be read (bad encoding, invalid stamp)
     undecodable: u64,
-    missed_periods: u64,
+    missed: MissedPeriods,
     /// state samples a (slow or stuck) subscriber made us fail to publish: counted, never fatal
     publish_errors: u64,
     latencies_us: Vec<f64>,
@@ -204,33 +206,37 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
-/// A steady 1/period tick: a thread sleeping to absolute deadlines (skipping, not bunching, the
-/// ticks it could not make in time) feeds a channel the node loop awaits.
-fn spawn_ticker(period: Duration) -> Result<tokio::sync::mpsc::UnboundedReceiver<()>, String> {
-    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+/// A steady 1/period tick: a thread sleeping to absolute deadlines ([`TickSchedule`]); a late
+/// wake-up fires once for every period that elapsed, and the hand-off to the node loop holds at most
+/// one pending tick ([`TickHandoff`]: a busy loop never replays a queued burst).
+fn spawn_ticker(period: Duration) -> Result<(Arc<TickHandoff>, Arc<tokio::sync::Notify>), String> {
+    let handoff = Arc::new(TickHandoff::default());
+    let notify = Arc::new(tokio::sync::Notify::new());
+    let (h, n) = (handoff.clone(), notify.clone());
+    let origin = Instant::now();
+    let ns = move || origin.elapsed().as_nanos() as u64;
     std::thread::Builder::new()
         .name("plant_sim-tick".into())
         .spawn(move || {
-            let mut next = Instant::now() + period;
+            let mut schedule = TickSchedule::new(ns(), period.as_nanos() as u64);
             loop {
-                let now = Instant::now();
+                let now = ns();
+                let next = schedule.next_deadline_ns();
                 if next > now {
-                    std::thread::sleep(next - now);
+                    std::thread::sleep(Duration::from_nanos(next - now));
                 }
-                if tx.send(()).is_err() {
+                let elapsed = schedule.woke(ns());
+                if elapsed > 0 {
+                    h.fire(elapsed);
+                    n.notify_one();
+                }
+                if Arc::strong_count(&h) == 1 {
                     return; // the node loop is gone
-                }
-                next += period;
-                let now = Instant::now();
-                if now > next {
-                    // overrun: skip the ticks that are already late instead of firing them back to back
-                    let behind = (now - next).as_nanos() / period.as_nanos().max(1) + 1;
-                    next += period * behind as u32;
                 }
             }
         })
         .map_err(|e| format!("cannot start the tick thread: {e}"))?;
-    Ok(rx)
+    Ok((handoff, notify))
 }
 
 /// The guard's view of the measured state of a period.
@@ -397,10 +403,13 @@ fn run() -> Result<(), String> {
         let mut last_diagnostics = Instant::now();
         // realtime ticks come from a thread sleeping to absolute deadlines: tokio's timer has a 1 ms
         // granularity, far too coarse for a 1 kHz loop (it bunched ticks: a third of them < 0.5 ms apart)
-        let mut ticks = match time_mode {
+        let ticks = match time_mode {
             TimeMode::Realtime => Some(spawn_ticker(Duration::from_nanos(period))?),
             TimeMode::Lockstep => None,
         };
+        let mut taker = TickTaker::default();
+        // periods the next advance stands for: 1, or more when the timer woke up late
+        let mut advance_periods: u64 = 1;
         let node_clock = node.clock().clone();
         // the plant's clock: the period's stamp in lockstep, the wall clock in realtime
         let now_ns = |k: u64| match time_mode {
@@ -436,6 +445,9 @@ fn run() -> Result<(), String> {
                         },
                         None => { stats.undecodable += 1; stats.last_error = format!("valve_command with an invalid stamp {:?}", cmd.header.stamp); }
                     }
+                    if time_mode == TimeMode::Realtime && cmd.header.stamp != current.stamp {
+                        if let Some(s) = stamp_ns { stats.missed.on_command_for_past(s); }
+                    }
                     if cmd.header.stamp == current.stamp {
                         match time_mode {
                             // the command for this period arrived (valid or not): the guard decides what is applied
@@ -458,11 +470,13 @@ fn run() -> Result<(), String> {
                 _ = tokio::time::sleep(republish), if time_mode == TimeMode::Lockstep => {
                     stats.published(outputs.publish(&current));
                 }
-                Some(()) = async { match ticks.as_mut() { Some(t) => t.recv().await, None => std::future::pending().await } } => {
-                    if !answered && period_index > 0 {
-                        stats.missed_periods += 1;
+                () = async { match ticks.as_ref() { Some((_, n)) => n.notified().await, None => std::future::pending().await } } => {
+                    let elapsed = ticks.as_ref().map_or(0, |(h, _)| taker.take(h));
+                    if elapsed > 0 {
+                        stats.missed.on_tick(ns_from_time(&current.stamp).unwrap_or(0), answered || period_index == 0, elapsed);
+                        advance_periods = elapsed;
+                        advance = true;
                     }
-                    advance = true;
                 }
             }
             if advance {
@@ -470,9 +484,14 @@ fn run() -> Result<(), String> {
                 let applied = guard.applied(now, &guard_inputs(&current));
                 last_command_age_s = applied.command_age_s.unwrap_or(f64::NAN);
                 life.follow_guard(&guard, now);
-                plant.advance(applied.u_v, period_s).map_err(|e| e.to_string())?;
-                period_index += 1;
-                stats.periods += 1;
+                // the simulated time follows the wall clock: every elapsed period is simulated (the
+                // command held), none is replayed later
+                for _ in 0..advance_periods {
+                    plant.advance(applied.u_v, period_s).map_err(|e| e.to_string())?;
+                }
+                period_index += advance_periods;
+                stats.periods += advance_periods;
+                advance_periods = 1;
                 current = sample(&mut plant, &names, stamp_of(period_index));
                 published_at = Instant::now();
                 answered = false;
@@ -533,7 +552,7 @@ fn run() -> Result<(), String> {
                 let c = guard.counters();
                 let (level, message) = match (guard.latched(), life.shared.get()) {
                     (Some(f), _) => (Level::Error, format!("safe state latched: {f}")),
-                    (None, lifecycle::ACTIVE) if stats.missed_periods > 0 => (Level::Warn, format!("armed, {} missed periods", stats.missed_periods)),
+                    (None, lifecycle::ACTIVE) if stats.missed.missed() > 0 => (Level::Warn, format!("armed, {} missed periods", stats.missed.missed())),
                     (None, lifecycle::ACTIVE) => (Level::Ok, "armed".to_string()),
                     (None, s) => (Level::Warn, format!("{} (safe state)", lifecycle::state_label(s))),
                 };
@@ -543,7 +562,10 @@ fn run() -> Result<(), String> {
                     .value("command_age_s", last_command_age_s)
                     .value("periods", stats.periods)
                     .value("sim_time_s", ns_from_time(&current.stamp).map_or(f64::NAN, |ns| ns as f64 * 1e-9))
-                    .value("missed_periods", stats.missed_periods)
+                    .value("missed_periods", stats.missed.missed())
+                    .value("missed_late_command", stats.missed.late)
+                    .value("missed_no_command", stats.missed.no_command)
+                    .value("skipped_ticks", stats.missed.skipped_ticks)
                     .value("dropped_commands", c.dropped() + stats.undecodable)
                     .value("dropped_not_finite", c.dropped_not_finite)
                     .value("dropped_out_of_range", c.dropped_out_of_range)
@@ -554,7 +576,7 @@ fn run() -> Result<(), String> {
                     .value("position_limit_hits", c.position_limit_hits)
                     .value("pressure_limit_hits", c.pressure_limit_hits)
                     .value("faults", c.faults)
-                    .value("loop_overruns", stats.missed_periods)
+                    .value("loop_overruns", stats.missed.missed())
                     .value("publish_errors", stats.publish_errors)
                     .value("latency_p50_us", format!("{:.1}", percentile(&lat, 0.5)))
                     .value("latency_p99_us", format!("{:.1}", percentile(&lat, 0.99)))
