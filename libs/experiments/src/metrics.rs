@@ -270,7 +270,13 @@ mod tests {
             .iter()
             .map(|&t| 0.5 * 50.0 * (c.phase_rad(t) - 0.6).sin() + 3.0)
             .collect();
-        for p in chirp_bode(&t, &r, &y, &c, &[1.0, 2.0, 5.0, 10.0]) {
+        let points = chirp_bode(&t, &r, &y, &c, &[1.0, 2.0, 5.0, 10.0]);
+        // one point per asked frequency: an empty answer must not pass the loop below
+        assert_eq!(
+            points.iter().map(|p| p.freq_hz).collect::<Vec<_>>(),
+            [1.0, 2.0, 5.0, 10.0]
+        );
+        for p in points {
             assert!((p.gain_db - 20.0 * 0.5_f64.log10()).abs() < 1e-6, "{p:?}");
             assert!((p.phase_deg + 0.6_f64.to_degrees()).abs() < 1e-6, "{p:?}");
         }
@@ -284,7 +290,10 @@ mod tests {
         let r: Vec<f64> = t.iter().map(|&t| c.value(t)).collect();
         let y: Vec<f64> = t.iter().map(|&t| c.value(t - tau)).collect();
         let points = chirp_bode(&t, &r, &y, &c, &[1.0, 2.0, 5.0, 10.0]);
-        assert_eq!(points.len(), 4);
+        assert_eq!(
+            points.iter().map(|p| p.freq_hz).collect::<Vec<_>>(),
+            [1.0, 2.0, 5.0, 10.0]
+        );
         for p in points {
             let expected = -360.0 * p.freq_hz * tau;
             assert!(p.gain_db.abs() < 0.05, "{p:?}");

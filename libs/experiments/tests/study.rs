@@ -100,24 +100,39 @@ fn relative_change(a: f64, b: f64) -> f64 {
 
 #[test]
 fn results_converge_in_segments_and_step_size() {
+    // each refinement alone: the step halved at 8 segments, then the segments doubled at that
+    // step (16 segments need the smaller step: the RK4 check refuses them at 1e-4 s)
     let matrix = MatrixConfig::default();
     let base = Setup::default();
+    assert_eq!(
+        (base.plant.hose.segments, base.plant.integration.step_s),
+        (8, 1.0e-4)
+    );
     let mut fine_step = base.clone();
     fine_step.plant.integration.step_s = 5.0e-5;
-    let mut more_segments = base.clone();
+    let mut more_segments = fine_step.clone();
     more_segments.plant.hose.segments = 16;
-    more_segments.plant.integration.step_s = 5.0e-5;
+    let mut coarse_16 = base.clone();
+    coarse_16.plant.hose.segments = 16;
+    assert!(
+        coarse_16.plant.validate().is_err(),
+        "16 segments at 1e-4 s would be the segments-alone case at the base step"
+    );
     // a chirp result: linear gain at 5 Hz; a step result: the rise time
     let gain = |s: &Setup| 10f64.powf(bode_at(&run("T-MB-50", s, &matrix), 5.0).gain_db / 20.0);
     let rise_of = |s: &Setup| rise(&run("P-MB-50", s, &matrix));
-    let (g8, g8h, g16) = (gain(&base), gain(&fine_step), gain(&more_segments));
-    let (r8, r8h, r16) = (rise_of(&base), rise_of(&fine_step), rise_of(&more_segments));
+    let (g8, g8h, g16h) = (gain(&base), gain(&fine_step), gain(&more_segments));
+    let (r8, r8h, r16h) = (rise_of(&base), rise_of(&fine_step), rise_of(&more_segments));
     for (what, a, b) in [
-        ("gain h/2", g8, g8h),
-        ("gain n_seg 16", g8, g16),
-        ("rise h/2", r8, r8h),
-        ("rise n_seg 16", r8, r16),
+        ("gain: h/2 alone (8 segments)", g8, g8h),
+        ("gain: 16 segments alone (h = 5e-5 s)", g8h, g16h),
+        ("rise: h/2 alone (8 segments)", r8, r8h),
+        ("rise: 16 segments alone (h = 5e-5 s)", r8h, r16h),
     ] {
+        println!(
+            "{what}: {a} vs {b} ({:.3} %)",
+            100.0 * relative_change(a, b)
+        );
         assert!(
             relative_change(a, b) < 0.005,
             "{what}: {a} vs {b} ({:.3} %)",
