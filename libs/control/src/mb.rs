@@ -46,33 +46,49 @@
 use crate::feedback::{JointFeedback, LoopState};
 use crate::pid::{GainError, Pid, PidGains};
 use crate::VelocityFilter;
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// The controller's own model of the plant: deliberately separate from the plant's parameters so
 /// that model mismatch can be studied.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct MbModel {
-    /// V_r
+    /// model V_r, displaced volume per radian
+    #[param(unit = "m³/rad")]
     pub displacement_m3_per_rad: f64,
-    /// β_eff
+    /// model β_eff, effective bulk modulus
+    #[param(unit = "Pa")]
     pub bulk_modulus_pa: f64,
-    /// S
+    /// model S, half stroke
+    #[param(unit = "rad")]
     pub half_stroke_rad: f64,
-    /// dead volume per chamber
+    /// model dead volume per chamber
+    #[param(unit = "m³")]
     pub dead_volume_m3: f64,
-    /// volume of one hose (it is compressed with its chamber)
+    /// model volume of one hose (it is compressed with its chamber)
+    #[param(unit = "m³")]
     pub hose_volume_m3: f64,
-    /// K_c = h·C_d·√(2/ρ) (eq. 7)
+    /// model K_c = h·C_d·√(2/ρ) (eq. 7)
+    #[param(unit = "m²/(s·√Pa)")]
     pub orifice_coefficient: f64,
-    /// d_1..d_4
+    /// model d_1..d_4, underlaps of P→A, A→T, B→T, P→B
+    #[param(unit = "m")]
     pub underlap_m: [f64; 4],
-    /// K_L
+    /// model K_L, internal leakage coefficient
+    #[param(unit = "m³/(s·Pa)")]
     pub leakage_m3_per_s_pa: f64,
+    /// model P_S, supply pressure (gauge)
+    #[param(unit = "Pa")]
     pub supply_pressure_pa: f64,
+    /// model P_T, tank pressure (gauge)
+    #[param(unit = "Pa")]
     pub tank_pressure_pa: f64,
-    /// K_ux
+    /// model K_ux, spool position per volt
+    #[param(unit = "m/V")]
     pub valve_gain_m_per_v: f64,
+    /// model u_max, largest valve command
+    #[param(unit = "V")]
     pub u_max_v: f64,
 }
 
@@ -250,15 +266,25 @@ impl MbModel {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct MbParams {
-    /// PI of Fig. 4 on the pressure difference: p in 1/s, i in 1/s², clamps in Pa/s (ΔṖ demand)
+    /// PI of Fig. 4 on the pressure difference ΔP, giving the ΔṖ demand
+    #[param(
+        leaf("p", unit = "1/s", min = 0.0, max = 10000.0),
+        leaf("i", unit = "1/s²", min = 0.0, max = 1000000.0),
+        leaf("d", min = 0.0, max = 1.0),
+        leaf("u_clamp_max", unit = "Pa/s"),
+        leaf("u_clamp_min", unit = "Pa/s")
+    )]
     pub pressure_pi: PidGains,
-    /// 0 = the paper (no feed-forward); 1 = add the reference rate ΔṖ_r to the PI's ΔṖ demand
+    /// weight of the reference rate ΔṖ_r added to the PI's ΔṖ demand (0 = the paper, 1 = all of it)
+    #[param(min = 0.0, max = 1.0)]
     pub reference_rate_feedforward: f64,
-    /// first-order filter on the velocity used in the 2·V_r·q̇ term, s
+    /// time constant of the first-order filter on the velocity in the 2·V_r·q̇ term
+    #[param(unit = "s")]
     pub velocity_filter_time_constant_s: f64,
+    /// the controller's own plant model (eqs. 17–19)
     pub model: MbModel,
 }
 

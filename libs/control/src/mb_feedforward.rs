@@ -16,21 +16,33 @@
 use crate::feedback::{JointFeedback, LoopState};
 use crate::mb::{MbModel, MbParams, MbTorqueController};
 use crate::pid::{GainError, PidGains};
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// `torque_controller.mb_feedforward`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct MbFeedforwardParams {
-    /// PI on ΔP: p in 1/s, i in 1/s², clamps in Pa/s (ΔṖ demand, feed-forward included)
+    /// PI on ΔP giving the ΔṖ demand (feed-forward included before the clamps)
+    #[param(
+        leaf("p", unit = "1/s", min = 0.0, max = 10000.0),
+        leaf("i", unit = "1/s²", min = 0.0, max = 1000000.0),
+        leaf("d", min = 0.0, max = 1.0),
+        leaf("u_clamp_max", unit = "Pa/s"),
+        leaf("u_clamp_min", unit = "Pa/s")
+    )]
     pub pressure_pi: PidGains,
     /// weight of ΔṖ_r in the demand (1 = the full reference rate)
+    #[param(min = 0.0, max = 1.0)]
     pub reference_rate_feedforward: f64,
-    /// τ_r: the PI compares ΔP with the reference this long ago, s
+    /// τ_r: the PI compares ΔP with the reference this long ago
+    #[param(unit = "s")]
     pub reference_delay_s: f64,
-    /// first-order filter on the velocity in the 2·V_r·q̇ term, s
+    /// time constant of the first-order filter on the velocity in the 2·V_r·q̇ term
+    #[param(unit = "s")]
     pub velocity_filter_time_constant_s: f64,
+    /// the controller's own plant model
     pub model: MbModel,
 }
 

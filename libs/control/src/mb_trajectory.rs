@@ -31,39 +31,57 @@ use crate::pid::{GainError, Pid, PidGains};
 use crate::trajectory::{
     SetpointTrajectory, ShaperParams, TrajectoryHistory, TrajectoryLimits, TrajectoryPoint,
 };
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// `position_controller.mb_trajectory`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct MbTrajectoryParams {
-    /// on the tracking error: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
-    /// (bounding the whole torque reference, feed-forward included)
+    /// PID on the tracking error q_ref(t − τ_d) − q_load; its clamps bound the whole torque
+    /// reference, feed-forward included
+    #[param(
+        leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
+        leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
+        leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
+        leaf("u_clamp_max", unit = "N·m"),
+        leaf("u_clamp_min", unit = "N·m")
+    )]
     pub pid: PidGains,
+    /// limits of the minimum-jerk segment per set-point change
     pub trajectory: TrajectoryLimits,
     /// ZV shaper on the trajectory for the first hose mode
     pub shaper: ShaperParams,
-    /// τ_d: the feedback compares q_load with the trajectory this long ago, s
+    /// τ_d: the feedback compares q_load with the trajectory this long ago
+    #[param(unit = "s")]
     pub feedback_delay_s: f64,
-    /// J of the rigid body (J_act + J_load) in the feed-forward, kg·m²
+    /// J of the rigid body (J_act + J_load) in the feed-forward
+    #[param(unit = "kg·m²")]
     pub inertia_kg_m2: f64,
-    /// T_c (actuator + load) in the feed-forward, N·m
+    /// T_c (actuator + load) in the feed-forward
+    #[param(unit = "N·m")]
     pub coulomb_torque_nm: f64,
-    /// f_v (actuator + load) in the feed-forward, N·m·s/rad
+    /// f_v (actuator + load) in the feed-forward
+    #[param(unit = "N·m·s/rad")]
     pub viscous_nm_s_per_rad: f64,
-    /// q̇_ε of the tanh that smooths sign(q̇_ref), rad/s
+    /// q̇_ε of the tanh that smooths sign(q̇_ref) in the friction feed-forward
+    #[param(unit = "rad/s")]
     pub friction_smoothing_velocity_rad_s: f64,
-    /// K_h = 2·V_r²/C_h (C_h = 2·V_A·V_B/(β·(V_A + V_B)), mid-stroke, hose included): converts the
-    /// velocity the joint will have τ_d from now into the torque rate that makes the MB inverse send
-    /// the displacement flow 2·V_r·q̇ ahead of the hose delay, N·m/rad; 0 switches it off
+    /// K_h = 2·V_r²/C_h (mid-stroke, hose included): turns the velocity the joint will have τ_d
+    /// from now into the torque rate that makes the MB inverse send the displacement flow ahead of
+    /// the hose delay; 0 switches it off
+    #[param(unit = "N·m/rad")]
     pub displacement_flow_gain_nm_per_rad: f64,
-    /// the displacement flow asked for is that of w·q̇_ref(t + τ_d) + (1 − w)·q̇_ref(t − τ_d); the
-    /// lossless line inverse gives w = ½
+    /// w: the displacement flow asked for is that of w·q̇_ref(t + τ_d) + (1 − w)·q̇_ref(t − τ_d);
+    /// the lossless line inverse gives w = ½
+    #[param(min = 0.0, max = 1.0)]
     pub displacement_lead_weight: f64,
-    /// C_hose/(C_hose + C_chamber) at mid-stroke (0.759 for the reference 4 m hose): the share of the
-    /// compressibility flow that goes through the line inverse (the rest is the chamber's own)
+    /// C_hose/(C_hose + C_chamber) at mid-stroke (0.759 for the reference 4 m hose): the share of
+    /// the compressibility flow that goes through the line inverse
+    #[param(min = 0.0, max = 1.0)]
     pub hose_compliance_fraction: f64,
-    /// share of the feedback part's rate (backward difference) added to the torque rate, 0..1
+    /// share of the feedback part's rate (backward difference) added to the torque rate
+    #[param(min = 0.0, max = 1.0)]
     pub feedback_rate_fraction: f64,
 }
 

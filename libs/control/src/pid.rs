@@ -9,9 +9,10 @@
 //!   direction that leaves the clamp. `back_calculation`: the integrator is pulled back by
 //!   `(u − u_unclamped)/tracking_time_constant`. `none`: plain integration (for comparison).
 
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "snake_case")]
 pub enum AntiWindup {
     None,
@@ -19,31 +20,28 @@ pub enum AntiWindup {
     BackCalculation,
 }
 
-impl std::str::FromStr for AntiWindup {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "none" => Ok(Self::None),
-            "conditional_integration" => Ok(Self::ConditionalIntegration),
-            "back_calculation" => Ok(Self::BackCalculation),
-            _ => Err(format!("antiwindup_strategy must be none, conditional_integration or back_calculation, not '{s}'")),
-        }
-    }
-}
-
-/// Gains and limits, in the units of the loop they serve (documented where each loop is built).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Gains and limits, in the units of the loop they serve: each field holding a `PidGains` says
+/// them with `#[param(leaf("p", unit = …))]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct PidGains {
+    /// proportional gain
     pub p: f64,
+    /// integral gain
     pub i: f64,
+    /// derivative gain, on the measurement
     pub d: f64,
+    /// upper clamp of the output
     pub u_clamp_max: f64,
+    /// lower clamp of the output
     pub u_clamp_min: f64,
+    /// what the integrator does while the output is clamped
     pub antiwindup_strategy: AntiWindup,
-    /// back-calculation time constant T_t, s; 0 means √(T_i·T_d) or, without D, T_i = p/i
+    /// back-calculation time constant T_t; 0 means √(T_i·T_d) or, without D, T_i = p/i
+    #[param(unit = "s")]
     pub tracking_time_constant: f64,
-    /// first-order filter on the derivative, s
+    /// time constant of the first-order filter on the derivative
+    #[param(unit = "s")]
     pub d_filter_time_constant_s: f64,
 }
 

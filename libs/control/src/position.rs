@@ -14,9 +14,10 @@
 use crate::feedback::{JointFeedback, LoopState};
 use crate::mb_trajectory::{MbTrajectoryLoop, MbTrajectoryParams};
 use crate::pid::{GainError, Pid, PidGains};
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "snake_case")]
 pub enum PositionMode {
     SehaPi,
@@ -26,34 +27,45 @@ pub enum PositionMode {
     MbTrajectory,
 }
 
-impl std::str::FromStr for PositionMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "seha_pi" => Ok(Self::SehaPi),
-            "seha_cascade" => Ok(Self::SehaCascade),
-            "mb_cascade" => Ok(Self::MbCascade),
-            "mb_trajectory" => Ok(Self::MbTrajectory),
-            _ => Err(format!(
-                "position controller mode must be seha_pi, seha_cascade, mb_cascade or mb_trajectory, not '{s}'"
-            )),
-        }
-    }
-}
-
 /// `params/position_controller.yaml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct PositionControllerParams {
+    /// seha_pi (the paper's PI to the valve), seha_cascade, mb_cascade (into the torque
+    /// controller) or mb_trajectory (beyond the paper, docs/); a switch resets the integrator
     pub mode: PositionMode,
+    /// controller period T
+    #[param(unit = "s", read_only)]
     pub period_s: f64,
-    /// valve command from position error: p in V/rad, i in V/(rad·s), clamps in V
+    /// direct SEHA PI (Fig. 6): valve command from the position error
+    #[param(
+        leaf("p", unit = "V/rad", min = 0.0, max = 1000.0),
+        leaf("i", unit = "V/(rad·s)", min = 0.0, max = 10000.0),
+        leaf("d", unit = "V·s/rad", min = 0.0, max = 100.0),
+        leaf("u_clamp_max", unit = "V"),
+        leaf("u_clamp_min", unit = "V")
+    )]
     pub seha_pi: PidGains,
-    /// torque reference: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
+    /// PID giving the torque reference of the SEHA torque PI
+    #[param(
+        leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
+        leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
+        leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
+        leaf("u_clamp_max", unit = "N·m"),
+        leaf("u_clamp_min", unit = "N·m")
+    )]
     pub seha_cascade: PidGains,
-    /// torque reference: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
+    /// PI (+ D on the measurement) giving the torque reference of the MB torque loop (Fig. 7)
+    #[param(
+        leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
+        leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
+        leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
+        leaf("u_clamp_max", unit = "N·m"),
+        leaf("u_clamp_min", unit = "N·m")
+    )]
     pub mb_cascade: PidGains,
-    /// beyond the paper; see `mb_trajectory.rs` for units
+    /// beyond the paper: minimum-jerk trajectory with inverse-model feed-forward into mb_feedforward
     pub mb_trajectory: MbTrajectoryParams,
 }
 

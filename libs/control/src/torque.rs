@@ -4,9 +4,10 @@ use crate::feedback::{JointFeedback, LoopState};
 use crate::mb::{MbParams, MbTorqueController};
 use crate::mb_feedforward::{MbFeedforwardController, MbFeedforwardParams};
 use crate::pid::{GainError, Pid, PidGains};
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "snake_case")]
 pub enum TorqueMode {
     /// PI on the spring torque k·(q_act − q_load) of the SEHA (Fig. 3)
@@ -18,31 +19,29 @@ pub enum TorqueMode {
     MbFeedforward,
 }
 
-impl std::str::FromStr for TorqueMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "seha_pi" => Ok(Self::SehaPi),
-            "mb" => Ok(Self::Mb),
-            "mb_feedforward" => Ok(Self::MbFeedforward),
-            _ => Err(format!(
-                "torque controller mode must be 'seha_pi', 'mb' or 'mb_feedforward', not '{s}'"
-            )),
-        }
-    }
-}
-
 /// `params/torque_controller.yaml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct TorqueControllerParams {
+    /// seha_pi (PI on the spring torque, Fig. 3), mb (model-based, eq. 19) or mb_feedforward
+    /// (beyond the paper, docs/beyond-the-paper.md); a switch resets the integrators
     pub mode: TorqueMode,
     /// controller period T
+    #[param(unit = "s", read_only)]
     pub period_s: f64,
-    /// p in V/(N·m), i in V/(N·m·s), clamps in V
+    /// SEHA torque PI on the spring torque error (Fig. 3)
+    #[param(
+        leaf("p", unit = "V/(N·m)", min = 0.0, max = 10.0),
+        leaf("i", unit = "V/(N·m·s)", min = 0.0, max = 1000.0),
+        leaf("d", unit = "V·s/(N·m)", min = 0.0, max = 1.0),
+        leaf("u_clamp_max", unit = "V"),
+        leaf("u_clamp_min", unit = "V")
+    )]
     pub seha_pi: PidGains,
+    /// MB: the model-based controller of eqs. 17–19
     pub mb: MbParams,
-    /// beyond the paper (mode `mb_feedforward`): same structure as `mb`, tuned with ΔṖ_r feed-forward
+    /// beyond the paper (mode `mb_feedforward`): the MB loop with the reference rate ΔṖ_r fed forward
     pub mb_feedforward: MbFeedforwardParams,
 }
 

@@ -20,19 +20,24 @@
 //! over the inertia); the jerk limit for the torque *rate*, which the valve flow into the compressed
 //! hose and chamber volumes sets (ΔṖ = β·Q·(1/V_A + 1/V_B)); the velocity limit for the flow V_r·q̇.
 
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// Limits that fix a segment's duration; SI.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrajectoryLimits {
-    /// shortest segment, s
+    /// shortest minimum-jerk segment
+    #[param(unit = "s")]
     pub min_duration_s: f64,
-    /// rad/s
+    /// highest velocity of a segment
+    #[param(unit = "rad/s")]
     pub max_velocity_rad_s: f64,
-    /// rad/s²
+    /// highest acceleration of a segment
+    #[param(unit = "rad/s²")]
     pub max_acceleration_rad_s2: f64,
-    /// rad/s³
+    /// highest jerk of a segment
+    #[param(unit = "rad/s³")]
     pub max_jerk_rad_s3: f64,
 }
 
@@ -193,12 +198,14 @@ impl SetpointTrajectory {
 /// `A₁·x(t) + A₂·x(t − t₂)` with `t₂ = 1/(2·f_d)`, `f_d = f·√(1 − ζ²)`, `K = exp(−ζπ/√(1 − ζ²))`,
 /// `A₁ = 1/(1 + K)`, `A₂ = K/(1 + K)`. The shaped trajectory has no energy at the mode (here the first
 /// hose mode, whose echo makes the actuator torque ring), at the cost of spreading the motion by t₂.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShaperParams {
-    /// mode frequency f, Hz; 0 switches the shaper off
+    /// frequency f of the mode the ZV shaper cancels; 0 switches the shaper off
+    #[param(unit = "Hz")]
     pub frequency_hz: f64,
-    /// mode damping ratio ζ (0 ≤ ζ < 1)
+    /// damping ratio ζ of that mode (0 ≤ ζ < 1)
+    #[param(min = 0.0, max = 1.0)]
     pub damping_ratio: f64,
 }
 

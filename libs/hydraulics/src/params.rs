@@ -3,11 +3,12 @@
 //! `ros__parameters` mapping of `params/plant_sim.yaml` (nested groups become dotted ROS names such as
 //! `valve.underlap_m`).
 
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// SEHA: actuator and load are two bodies joined by the torsion spring. Rigid: one body (MB controller).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "lowercase")]
 pub enum Mechanics {
     Seha,
@@ -15,159 +16,187 @@ pub enum Mechanics {
 }
 
 /// Free: the load moves. Blocked: q_load held at 0 (and, for rigid mechanics, q_act too).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "lowercase")]
 pub enum LoadCondition {
     Free,
     Blocked,
 }
 
-impl std::str::FromStr for Mechanics {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "seha" => Ok(Self::Seha),
-            "rigid" => Ok(Self::Rigid),
-            _ => Err(format!("mechanics must be 'seha' or 'rigid', not '{s}'")),
-        }
-    }
-}
-
-impl std::str::FromStr for LoadCondition {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "free" => Ok(Self::Free),
-            "blocked" => Ok(Self::Blocked),
-            _ => Err(format!("load must be 'free' or 'blocked', not '{s}'")),
-        }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct FluidParams {
-    /// ρ
+    /// ρ, oil density
+    #[param(unit = "kg/m³")]
     pub density_kg_m3: f64,
-    /// μ, dynamic viscosity
+    /// μ, dynamic viscosity of the oil
+    #[param(unit = "Pa·s")]
     pub viscosity_pa_s: f64,
     /// β_eff, oil bulk modulus reduced by hose wall compliance
+    #[param(unit = "Pa")]
     pub bulk_modulus_pa: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct ValveParams {
     /// K_ux, spool position per volt of input
+    #[param(unit = "m/V")]
     pub gain_m_per_v: f64,
-    /// |u| ≤ u_max; the spool stroke in the flow law is ±K_ux·u_max
+    /// u_max, largest valve input; the spool stroke in the flow law is ±K_ux·u_max
+    #[param(unit = "V")]
     pub u_max_v: f64,
-    /// built-in spool loop, 2nd-order low-pass
+    /// natural frequency of the built-in spool loop (2nd-order low-pass)
+    #[param(unit = "Hz")]
     pub spool_natural_frequency_hz: f64,
+    /// damping ratio of the built-in spool loop
+    #[param(min = 0.0, max = 10.0)]
     pub spool_damping_ratio: f64,
     /// h, port opening height (eq. 7)
+    #[param(unit = "m")]
     pub port_height_m: f64,
-    /// C_d (eq. 7)
+    /// C_d, discharge coefficient of the ports (eq. 7)
+    #[param(min = 0.0, max = 1.0)]
     pub discharge_coefficient: f64,
-    /// d_1..d_4 (eqs. 3–6): P→A, A→T, B→T, P→B. Positive = underlap (open at x_v = 0).
+    /// d_1..d_4 (eqs. 3–6), underlaps of P→A, A→T, B→T, P→B; positive = open at x_v = 0
+    #[param(unit = "m")]
     pub underlap_m: [f64; 4],
     /// p_lam, half-width of the laminar region of the regularised orifice root
+    #[param(unit = "Pa")]
     pub laminar_pressure_pa: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct FrictionParams {
-    /// T_s, breakaway (static) torque (eq. 13)
+    /// T_s, breakaway (static) torque of the Stribeck law (eq. 13)
+    #[param(unit = "N·m")]
     pub static_torque_nm: f64,
-    /// T_c, Coulomb torque
+    /// T_c, Coulomb torque (eq. 13)
+    #[param(unit = "N·m")]
     pub coulomb_torque_nm: f64,
-    /// q̇_s, Stribeck velocity
+    /// q̇_s, Stribeck velocity (eq. 13)
+    #[param(unit = "rad/s")]
     pub stribeck_velocity_rad_s: f64,
-    /// f_v, viscous coefficient
+    /// f_v, viscous friction coefficient (eq. 13)
+    #[param(unit = "N·m·s/rad")]
     pub viscous_nm_s_per_rad: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorParams {
-    /// V_r, displaced volume per radian
+    /// V_r, volume the vane displaces per radian
+    #[param(unit = "m³/rad")]
     pub displacement_m3_per_rad: f64,
     /// S, half stroke; the vane end stops are at ±S
+    #[param(unit = "rad", min = 0.0, max = PI)]
     pub half_stroke_rad: f64,
-    /// K_L, internal leakage coefficient (eqs. 8–9)
+    /// K_L, internal leakage coefficient across the vane (eqs. 8–9)
+    #[param(unit = "m³/(s·Pa)")]
     pub leakage_m3_per_s_pa: f64,
-    /// V_dead, per chamber
+    /// V_dead, dead volume of each chamber
+    #[param(unit = "m³")]
     pub dead_volume_m3: f64,
-    /// J_act, vane and shaft
+    /// J_act, inertia of vane and shaft
+    #[param(unit = "kg·m²")]
     pub inertia_kg_m2: f64,
+    /// Stribeck friction of the vane actuator (eq. 13)
     pub friction: FrictionParams,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct HoseParams {
-    /// per hose (A and B are equal)
+    /// length of each hose (A and B are equal)
+    #[param(unit = "m")]
     pub length_m: f64,
-    /// inner diameter
+    /// inner diameter of each hose
+    #[param(unit = "m")]
     pub bore_m: f64,
-    /// n_seg lumped segments per hose
+    /// n_seg, lumped segments per hose
+    #[param(min = 1, max = 256)]
     pub segments: usize,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoadBodyParams {
     /// J_load, exoskeleton and human forearm about the elbow
+    #[param(unit = "kg·m²")]
     pub inertia_kg_m2: f64,
+    /// Stribeck friction of the load (eq. 13)
     pub friction: FrictionParams,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct SpringParams {
-    /// k, SEHA torsion spring
+    /// k, stiffness of the SEHA torsion spring
+    #[param(unit = "N·m/rad")]
     pub stiffness_nm_per_rad: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorParams {
-    /// encoders on q_act and q_load; 2^16 counts per revolution
+    /// counts per revolution of the encoders on q_act and q_load (2^16)
     pub encoder_counts_per_rev: u64,
-    /// chamber pressure sensors' resolution; 0 = not quantised
+    /// resolution of the chamber pressure sensors; 0 = not quantised
+    #[param(unit = "Pa")]
     pub pressure_resolution_pa: f64,
-    /// seeded Gaussian noise, off by default
+    /// seeded Gaussian sensor noise on or off (off by default); applied at the next reset
+    #[param(live)]
     pub noise_enabled: bool,
+    /// seed of the sensor noise (the same seed gives the same noise)
     pub noise_seed: u64,
+    /// standard deviation of the encoder noise
+    #[param(unit = "rad")]
     pub encoder_noise_sd_rad: f64,
+    /// standard deviation of the pressure sensor noise
+    #[param(unit = "Pa")]
     pub pressure_noise_sd_pa: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct IntegrationParams {
-    /// fixed RK4 step
+    /// step of the fixed-step RK4 integration (at most one controller period)
+    #[param(unit = "s")]
     pub step_s: f64,
 }
 
 /// Everything the plant needs. `PlantParams::default()` is the reference set.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantParams {
+    /// seha (two bodies and the torsion spring) or rigid (one body, for the MB controller); applied at the next reset
+    #[param(live)]
     pub mechanics: Mechanics,
+    /// free, or blocked (q_load held at 0; rigid: both held); applied at the next reset
+    #[param(live)]
     pub load: LoadCondition,
-    /// P_S (gauge)
+    /// P_S, supply (accumulator) pressure, gauge
+    #[param(unit = "Pa")]
     pub supply_pressure_pa: f64,
-    /// P_T (gauge)
+    /// P_T, tank pressure, gauge
+    #[param(unit = "Pa")]
     pub tank_pressure_pa: f64,
+    /// the hydraulic oil
     pub fluid: FluidParams,
+    /// the proportional valve
     pub valve: ValveParams,
+    /// the rotary vane actuator
     pub actuator: ActuatorParams,
+    /// each of the two hoses between valve and actuator
     pub hose: HoseParams,
+    /// the load: exoskeleton and forearm
     pub load_body: LoadBodyParams,
+    /// the SEHA torsion spring between actuator and load
     pub spring: SpringParams,
+    /// the sensors
     pub sensors: SensorParams,
+    /// the numerical integration
     pub integration: IntegrationParams,
 }
 

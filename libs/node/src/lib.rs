@@ -31,27 +31,24 @@ pub mod topics {
     pub const LOAD_JOINT: &str = "load";
 }
 
-/// How a node paces itself.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How a node paces itself (parameter `time_mode` of every node).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    limbact_param_doc::ParamDoc,
+)]
+#[serde(rename_all = "snake_case")]
 pub enum TimeMode {
     /// Simulation: the plant advances one period only when the commands for the current period
     /// have arrived; every node acts on the stamp of the period. Deterministic.
     Lockstep,
     /// Wall clock: the plant ticks at 1/period and applies the latest command.
     Realtime,
-}
-
-impl std::str::FromStr for TimeMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "lockstep" => Ok(Self::Lockstep),
-            "realtime" => Ok(Self::Realtime),
-            _ => Err(format!(
-                "time_mode must be 'lockstep' or 'realtime', not '{s}'"
-            )),
-        }
-    }
 }
 
 impl TimeMode {
@@ -84,10 +81,13 @@ impl TimeMode {
     }
 }
 
-/// The node-level `time_mode` parameter, shared by every node.
+/// The node-level `time_mode` parameter, shared by every node; its choices are [`TimeMode`]'s.
 pub fn time_mode_spec() -> limbact_ros::spec::ParamSpec {
-    limbact_ros::spec::ParamSpec::string("time_mode", "lockstep")
-        .choices(&["lockstep", "realtime"])
+    use limbact_param_doc::ParamChoice;
+    let choices = TimeMode::choices();
+    let choices: Vec<&str> = choices.iter().map(String::as_str).collect();
+    limbact_ros::spec::ParamSpec::string("time_mode", TimeMode::Lockstep.to_string())
+        .choices(&choices)
         .describe("lockstep: simulation stepped by the plant, deterministic; realtime: 1 kHz wall-clock timer")
 }
 

@@ -1,44 +1,24 @@
-//! Parameter specs generated from the libraries' parameter structs: one definition (the struct, its
-//! serde defaults and its `validate()`) drives the declared parameters, their types, the
-//! whole-set validation, `describe_parameters`, the README table and the example YAML.
+//! Parameter specs generated from the libraries' parameter structs: one definition (the struct
+//! with its doc comments and `#[param(...)]` attributes, its serde defaults and its `validate()`)
+//! drives the declared parameters, their types, units, ranges, allowed values and changeability,
+//! the whole-set validation, `describe_parameters`, `docs/parameters.md` and the example YAML.
 //!
-//! Every leaf of the struct's serde form becomes a dotted parameter (`valve.underlap_m`); its unit is
-//! read off the name's suffix (`_pa` → Pa), its description and changeability come from a small
-//! table in the node. A cross-field rule deserializes the candidate values into the struct and runs
-//! the library's own validation, so a set that the library would refuse changes nothing.
+//! Every leaf of the struct's serde form becomes a dotted parameter (`valve.underlap_m`); what it
+//! is comes from [`limbact_param_doc::ParamDoc`] (derived on the struct). A leaf the derive does
+//! not describe, or a described leaf the serde form lacks, is an error, so the two cannot drift. A
+//! cross-field rule deserializes the candidate values into the struct and runs the library's own
+//! validation, so a set that the library would refuse changes nothing.
 
+pub use limbact_param_doc::FieldMeta;
+use limbact_param_doc::{Leaf, ParamDoc};
 use limbact_ros::spec::{ParamSpec, ParamSpecSet, ParamValues};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::Value;
 
-/// How a parameter may change while the node runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Change {
-    /// takes effect at the next sample
-    Live,
-    /// only at start-up
-    ReadOnly,
-}
-
-/// Description and changeability of one parameter (or of every parameter under a group prefix
-/// ending in `.`); the first matching entry wins.
-pub struct Doc {
-    pub name: &'static str,
-    pub description: &'static str,
-    pub change: Change,
-}
-
-pub const fn doc(name: &'static str, description: &'static str, change: Change) -> Doc {
-    Doc {
-        name,
-        description,
-        change,
-    }
-}
-
-/// Unit from the name's suffix (the project names carry their unit).
-pub fn unit_of(name: &str) -> &'static str {
+/// The unit a name's suffix implies (the project's names carry their unit), to check the declared
+/// units against; `None` when the name says nothing.
+pub fn unit_of_name(name: &str) -> Option<&'static str> {
     let leaf = name.rsplit('.').next().unwrap_or(name);
     const SUFFIXES: &[(&str, &str)] = &[
         ("_m3_per_s_pa", "m³/(s·Pa)"),
@@ -48,6 +28,8 @@ pub fn unit_of(name: &str) -> &'static str {
         ("_m_per_v", "m/V"),
         ("_kg_m3", "kg/m³"),
         ("_kg_m2", "kg·m²"),
+        ("_rad_s2", "rad/s²"),
+        ("_rad_s3", "rad/s³"),
         ("_rad_s", "rad/s"),
         ("_pa_s", "Pa·s"),
         ("_m3", "m³"),
@@ -62,27 +44,7 @@ pub fn unit_of(name: &str) -> &'static str {
     SUFFIXES
         .iter()
         .find(|(s, _)| leaf.ends_with(s))
-        .map_or("", |(_, u)| u)
-}
-
-fn describe(name: &str, docs: &[Doc]) -> (String, Change) {
-    for d in docs {
-        let matches = if let Some(prefix) = d.name.strip_suffix('.') {
-            name.starts_with(&format!("{prefix}."))
-        } else {
-            d.name == name
-        };
-        if matches {
-            let leaf = name.rsplit('.').next().unwrap_or(name).replace('_', " ");
-            let text = if d.name.ends_with('.') {
-                format!("{}: {leaf}", d.description)
-            } else {
-                d.description.to_string()
-            };
-            return (text, d.change);
-        }
-    }
-    (name.replace(['_', '.'], " "), Change::ReadOnly)
+        .map(|(_, u)| *u)
 }
 
 fn leaves(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
@@ -111,46 +73,65 @@ pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Val
 
 /// The spec of a node whose library parameters are `T` (defaults `defaults`), plus node-level
 /// parameters `extra` (which `T` does not know; they are left out when deserializing `T`).
-/// `choices` lists the allowed strings of enum-valued parameters.
+/// Every parameter must have a description.
 pub fn spec_for<T, F>(
     defaults: &T,
-    docs: &[Doc],
-    choices: &[(&str, &[&str])],
     extra: Vec<ParamSpec>,
     validate: F,
 ) -> Result<ParamSpecSet, String>
 where
-    T: Serialize + DeserializeOwned + 'static,
+    T: Serialize + DeserializeOwned + ParamDoc + 'static,
     F: Fn(&T) -> Result<(), String> + Send + Sync + 'static,
 {
     let mut set = ParamSpecSet::new();
-    let mut library_names = Vec::new();
-    for (name, value) in parameter_defaults(defaults)? {
-        set = set.param(leaf_spec(&name, &value, docs, choices)?);
-        library_names.push(name);
-    }
-    for s in extra {
+    let library = specs_of(defaults, &limbact_param_doc::leaves_of::<T>(), "")?;
+    let library_names: Vec<String> = library.iter().map(|s| s.name.clone()).collect();
+    for s in library.into_iter().chain(extra) {
+        if s.description.trim().is_empty() {
+            return Err(format!("parameter '{}' has no description", s.name));
+        }
         set = set.param(s);
     }
-    let rule_names = library_names.clone();
     Ok(set.rule(
         "the library's own validation of the whole set",
         move |values| {
-            let parsed: T = library_values(values, &rule_names)?;
+            let parsed: T = library_values(values, &library_names)?;
             validate(&parsed)
         },
     ))
 }
 
-/// One parameter from a leaf of a struct's serde form.
-fn leaf_spec(
-    name: &str,
-    value: &Value,
-    docs: &[Doc],
-    choices: &[(&str, &[&str])],
-) -> Result<ParamSpec, String> {
-    let name = name.to_string();
-    let (description, change) = describe(&name, docs);
+/// The parameters of `defaults` with what `leaves` says about each: every leaf of the serde form
+/// must be described and every described leaf must exist.
+fn specs_of<T: Serialize>(
+    defaults: &T,
+    leaves: &[Leaf],
+    group: &str,
+) -> Result<Vec<ParamSpec>, String> {
+    let values = parameter_defaults(defaults)?;
+    let mut out = Vec::new();
+    for (name, value) in &values {
+        let name = limbact_param_doc::join(group, name);
+        let leaf = leaves.iter().find(|l| l.name == name).ok_or_else(|| {
+            format!("parameter '{name}' is not described (derive ParamDoc on its struct)")
+        })?;
+        out.push(leaf_spec(leaf, value)?);
+    }
+    if let Some(stale) = leaves
+        .iter()
+        .find(|l| !out.iter().any(|s| s.name == l.name))
+    {
+        return Err(format!(
+            "parameter '{}' is described but is not a leaf of the struct's serde form",
+            stale.name
+        ));
+    }
+    Ok(out)
+}
+
+/// One parameter from a leaf of a struct's serde form and its description.
+fn leaf_spec(leaf: &Leaf, value: &Value) -> Result<ParamSpec, String> {
+    let name = leaf.name.clone();
     let spec = match value {
         Value::Bool(b) => ParamSpec::bool(name.clone(), *b),
         Value::Number(n) if n.is_i64() || n.is_u64() => ParamSpec::integer(
@@ -159,13 +140,7 @@ fn leaf_spec(
                 .ok_or_else(|| format!("{name}: default {n} out of range"))?,
         ),
         Value::Number(n) => ParamSpec::double(name.clone(), n.as_f64().unwrap_or(f64::NAN)),
-        Value::String(s) => {
-            let spec = ParamSpec::string(name.clone(), s.clone());
-            match choices.iter().find(|(n, _)| *n == name) {
-                Some((_, c)) => spec.choices(c),
-                None => spec,
-            }
-        }
+        Value::String(s) => ParamSpec::string(name.clone(), s.clone()),
         Value::Array(items) => {
             let numbers: Option<Vec<f64>> = items.iter().map(Value::as_f64).collect();
             let numbers =
@@ -179,25 +154,37 @@ fn leaf_spec(
         }
         Value::Object(_) => return Err(format!("{name}: not a leaf")),
     };
-    let spec = spec.unit(unit_of(&name)).describe(description);
-    Ok(match change {
-        Change::Live => spec.live(),
-        Change::ReadOnly => spec.read_only(),
+    let mut spec = spec
+        .unit(leaf.unit.clone())
+        .describe(leaf.description.clone());
+    if !leaf.choices.is_empty() {
+        let choices: Vec<&str> = leaf.choices.iter().map(String::as_str).collect();
+        spec = spec.choices(&choices);
+    }
+    if let Some((min, max)) = leaf.range {
+        spec = spec.range(min, max);
+    }
+    Ok(if leaf.live {
+        spec.live()
+    } else {
+        spec.read_only()
     })
 }
 
 /// The parameters of a struct nested under `group` (e.g. `safety.command_timeout_s`), for a node
-/// that adds a second library struct to its spec; read them back with
+/// that adds a second library struct to its spec; `meta` says what the group's leaves mean in
+/// this node (e.g. the unit of the gate's `rearm_window`). Read them back with
 /// `values.deserialize_group(group)`.
-pub fn group_specs<T: Serialize>(
+pub fn group_specs<T: Serialize + ParamDoc>(
     group: &str,
     defaults: &T,
-    docs: &[Doc],
+    meta: &FieldMeta,
 ) -> Result<Vec<ParamSpec>, String> {
-    parameter_defaults(defaults)?
-        .into_iter()
-        .map(|(name, value)| leaf_spec(&format!("{group}.{name}"), &value, docs, &[]))
-        .collect()
+    specs_of(
+        defaults,
+        &limbact_param_doc::leaves_under::<T>(group, meta),
+        group,
+    )
 }
 
 /// Deserializes the library struct from the node's values (only the names that belong to it).
@@ -234,44 +221,144 @@ pub fn values_as<T: Serialize + DeserializeOwned>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use limbact_control::{PositionControllerParams, TorqueControllerParams};
     use limbact_hydraulics::PlantParams;
+    use limbact_safety::{GateParams, GuardParams};
+
+    fn all_specs() -> Vec<ParamSpec> {
+        let mut all = Vec::new();
+        for set in [
+            spec_for(&PlantParams::default(), vec![], |_: &PlantParams| Ok(())).unwrap(),
+            spec_for(
+                &TorqueControllerParams::default(),
+                vec![],
+                |_: &TorqueControllerParams| Ok(()),
+            )
+            .unwrap(),
+            spec_for(
+                &PositionControllerParams::default(),
+                vec![],
+                |_: &PositionControllerParams| Ok(()),
+            )
+            .unwrap(),
+        ] {
+            all.extend(set.specs().iter().cloned());
+        }
+        all.extend(group_specs("safety", &GuardParams::default(), &FieldMeta::default()).unwrap());
+        all.extend(group_specs("safety", &GateParams::default(), &FieldMeta::default()).unwrap());
+        all
+    }
 
     #[test]
-    fn units_come_from_the_names() {
-        assert_eq!(unit_of("valve.underlap_m"), "m");
-        assert_eq!(unit_of("supply_pressure_pa"), "Pa");
-        assert_eq!(unit_of("actuator.leakage_m3_per_s_pa"), "m³/(s·Pa)");
-        assert_eq!(unit_of("fluid.viscosity_pa_s"), "Pa·s");
-        assert_eq!(unit_of("hose.segments"), "");
+    fn declared_units_agree_with_the_names() {
+        for s in all_specs() {
+            if let Some(u) = unit_of_name(&s.name) {
+                assert_eq!(
+                    s.unit, u,
+                    "parameter '{}': declared unit against its name",
+                    s.name
+                );
+            }
+        }
+        assert_eq!(
+            unit_of_name("actuator.leakage_m3_per_s_pa"),
+            Some("m³/(s·Pa)")
+        );
+        assert_eq!(unit_of_name("hose.segments"), None);
+    }
+
+    #[test]
+    fn every_parameter_has_a_description_and_gains_a_unit_and_range() {
+        for s in all_specs() {
+            assert!(
+                s.description.len() > 8,
+                "parameter '{}': description '{}'",
+                s.name,
+                s.description
+            );
+        }
+        let t = spec_for(
+            &TorqueControllerParams::default(),
+            vec![],
+            |_: &TorqueControllerParams| Ok(()),
+        )
+        .unwrap();
+        let p = t.get("seha_pi.p").unwrap();
+        assert_eq!(
+            (p.unit.as_str(), p.description.as_str()),
+            ("V/(N·m)", "proportional gain")
+        );
+        assert_eq!(
+            p.constraint,
+            limbact_ros::spec::Constraint::FloatRange {
+                min: 0.0,
+                max: 10.0
+            }
+        );
+        assert_eq!(p.mutability, limbact_ros::spec::Mutability::Live);
+        assert_eq!(
+            t.get("period_s").unwrap().mutability,
+            limbact_ros::spec::Mutability::ReadOnly
+        );
+        assert_eq!(t.get("mb.pressure_pi.i").unwrap().unit, "1/s²");
+        let mode = t.get("mode").unwrap();
+        assert_eq!(
+            mode.constraint,
+            limbact_ros::spec::Constraint::Choices(vec![
+                "seha_pi".into(),
+                "mb".into(),
+                "mb_feedforward".into()
+            ])
+        );
+        let aw = t.get("mb.pressure_pi.antiwindup_strategy").unwrap();
+        assert!(
+            matches!(&aw.constraint, limbact_ros::spec::Constraint::Choices(c) if c.len() == 3)
+        );
     }
 
     #[test]
     fn the_plant_struct_becomes_a_spec_that_validates_with_the_library() {
-        let docs = [
-            doc("valve.", "valve", Change::ReadOnly),
-            doc("mechanics", "seha or rigid", Change::Live),
-        ];
-        let spec = spec_for(
-            &PlantParams::default(),
-            &docs,
-            &[
-                ("mechanics", &["seha", "rigid"]),
-                ("load", &["free", "blocked"]),
-            ],
-            vec![],
-            |p: &PlantParams| p.validate().map_err(|e| e.to_string()),
-        )
+        let spec = spec_for(&PlantParams::default(), vec![], |p: &PlantParams| {
+            p.validate().map_err(|e| e.to_string())
+        })
         .unwrap();
         let s = spec.get("valve.underlap_m").unwrap();
         assert_eq!(s.unit, "m");
         assert!(spec.get("hose.segments").is_some());
+        assert_eq!(
+            spec.get("mechanics").unwrap().mutability,
+            limbact_ros::spec::Mutability::Live
+        );
         let defaults = spec.defaults().unwrap();
         let back: PlantParams = values_as(&defaults, &PlantParams::default()).unwrap();
         assert_eq!(back, PlantParams::default());
         let table = spec.markdown_table();
         assert!(
-            table.contains("`valve.underlap_m`") && table.contains("seha or rigid"),
+            table.contains("`valve.underlap_m`") && table.contains("β_eff, oil bulk modulus"),
             "{table}"
         );
+    }
+
+    #[test]
+    fn a_group_says_its_unit_where_it_is_used() {
+        let meta = FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit("N·m"));
+        let specs = group_specs("safety", &GateParams::default(), &meta).unwrap();
+        let w = specs
+            .iter()
+            .find(|s| s.name == "safety.rearm_window")
+            .unwrap();
+        assert_eq!(w.unit, "N·m");
+        assert_eq!(w.mutability, limbact_ros::spec::Mutability::Live);
+    }
+
+    #[test]
+    fn an_undescribed_extra_parameter_is_refused() {
+        let e = spec_for(
+            &GateParams::default(),
+            vec![ParamSpec::double("gain", 1.0)],
+            |_: &GateParams| Ok(()),
+        )
+        .unwrap_err();
+        assert_eq!(e, "parameter 'gain' has no description");
     }
 }

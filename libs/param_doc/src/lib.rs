@@ -69,6 +69,25 @@ pub struct FieldMeta {
 }
 
 impl FieldMeta {
+    /// What a group of parameters means where a node uses it, e.g.
+    /// `FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit("N·m"))`.
+    pub fn leaf(mut self, path: &str, meta: FieldMeta) -> Self {
+        self.overrides.push((path.to_string(), meta));
+        self
+    }
+    pub fn with_unit(mut self, unit: &str) -> Self {
+        self.unit = Some(unit.to_string());
+        self
+    }
+    pub fn with_description(mut self, description: &str) -> Self {
+        self.description = description.to_string();
+        self
+    }
+    pub fn with_range(mut self, min: f64, max: f64) -> Self {
+        self.range = Some((min, max));
+        self
+    }
+
     /// Replaces what `other` says (unit, range, liveness, a non-empty description).
     pub fn merge(&mut self, other: &FieldMeta) {
         if !other.description.is_empty() {

@@ -10,28 +10,39 @@
 //!   fresh, and after start, a reset, a timeout or an e-stop only once a fresh reference near the
 //!   current state has arrived.
 
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// Actuator-side limits and timeouts (parameter group `safety` of `plant_sim`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct GuardParams {
     /// a command older than this (by its stamp, against the plant's clock) is not applied; the
-    /// guard latches a timeout fault
+    /// guard latches a timeout fault (safe state)
+    #[param(unit = "s")]
     pub command_timeout_s: f64,
     /// a command stamped further than this in the future is dropped
+    #[param(unit = "s")]
     pub future_stamp_tolerance_s: f64,
     /// |u| above this is out of range: the command is dropped, not clamped
+    #[param(unit = "V")]
     pub valve_command_limit_v: f64,
     /// |V_r·ΔP| at or above this: commands that raise it further are replaced by the safe state
+    #[param(unit = "N·m")]
     pub torque_limit_nm: f64,
-    /// soft limits of q_act and q_load (inside the vane stroke and the patient's range of motion):
-    /// beyond one, commands that move further out are replaced by the safe state
+    /// lower soft limit of q_act and q_load (inside the vane stroke and the patient's range of
+    /// motion): beyond it, commands that move further out are replaced by the safe state
+    #[param(unit = "rad")]
     pub position_min_rad: f64,
+    /// upper soft limit of q_act and q_load, as position_min_rad
+    #[param(unit = "rad")]
     pub position_max_rad: f64,
     /// |q̇| above this latches a fault (a runaway)
+    #[param(unit = "rad/s")]
     pub velocity_limit_rad_s: f64,
     /// a chamber at or above this: commands that fill it further are replaced by the safe state
+    #[param(unit = "Pa")]
     pub chamber_pressure_max_pa: f64,
 }
 
@@ -347,10 +358,13 @@ impl ActuatorGuard {
 }
 
 /// Controller-side gate on a reference (parameter group `safety` of each controller).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct GateParams {
-    /// a reference older than this (by its stamp, against the state's stamp) is not followed
+    /// a reference older than this (by its stamp, against the state's stamp) is not followed:
+    /// safe output, integrators cleared
+    #[param(unit = "s")]
     pub command_timeout_s: f64,
     /// arming: the first reference after start, reset, timeout or e-stop must be within this of the
     /// measured value (N·m for torque controllers, rad for position controllers)

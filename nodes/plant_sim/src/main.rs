@@ -28,7 +28,7 @@ use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
 use limbact_node::convert::{self, JointNames};
 use limbact_node::lifecycle;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::spec::{spec_for, values_as, FieldMeta};
 use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
 use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
@@ -40,44 +40,12 @@ use ros2_client::Publisher;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-const DOCS: &[Doc] = &[
-    doc("mechanics", "seha (two bodies and the torsion spring) or rigid (one body, for the MB controller); applied at the next reset", Change::Live),
-    doc("load", "free, or blocked (q_load held at 0; rigid: both held); applied at the next reset", Change::Live),
-    doc("supply_pressure_pa", "P_S, supply (accumulator) pressure, gauge", Change::ReadOnly),
-    doc("tank_pressure_pa", "P_T, tank pressure, gauge", Change::ReadOnly),
-    doc("fluid.", "fluid", Change::ReadOnly),
-    doc("valve.underlap_m", "d_1..d_4, underlaps of P→A, A→T, B→T, P→B (eqs. 3–6)", Change::ReadOnly),
-    doc("valve.", "proportional valve", Change::ReadOnly),
-    doc("actuator.friction.", "actuator Stribeck friction (eq. 13)", Change::ReadOnly),
-    doc("actuator.", "vane actuator", Change::ReadOnly),
-    doc("hose.", "each of the two hoses", Change::ReadOnly),
-    doc("load_body.friction.", "load Stribeck friction (eq. 13)", Change::ReadOnly),
-    doc("load_body.", "load (exoskeleton and forearm)", Change::ReadOnly),
-    doc("spring.", "SEHA torsion spring", Change::ReadOnly),
-    doc("sensors.noise_enabled", "seeded sensor noise on/off; applied at the next reset", Change::Live),
-    doc("sensors.", "sensors", Change::ReadOnly),
-    doc("integration.", "fixed-step RK4 integration", Change::ReadOnly),
-];
-
-const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "a command older than this (stamp against the plant clock) is not applied: timeout fault, safe state", Change::Live),
-    doc("safety.future_stamp_tolerance_s", "commands stamped further ahead than this are dropped", Change::Live),
-    doc("safety.valve_command_limit_v", "commands beyond ±this are dropped (out of range), not clamped", Change::Live),
-    doc("safety.torque_limit_nm", "|V_r·ΔP| limit: commands raising the torque further are replaced by the safe state", Change::Live),
-    doc("safety.position_min_rad", "soft limit of q_act and q_load (stroke and patient range of motion)", Change::Live),
-    doc("safety.position_max_rad", "soft limit of q_act and q_load (stroke and patient range of motion)", Change::Live),
-    doc("safety.velocity_limit_rad_s", "|q̇| beyond this latches a fault", Change::Live),
-    doc("safety.chamber_pressure_max_pa", "a chamber at this pressure is not filled further", Change::Live),
-];
-
 fn spec() -> Result<ParamSpecSet, String> {
     let mut extra =
-        limbact_node::spec::group_specs("safety", &GuardParams::default(), SAFETY_DOCS)?;
+        limbact_node::spec::group_specs("safety", &GuardParams::default(), &FieldMeta::default())?;
     extra.push(ParamSpec::bool("autostart", true).read_only().describe("configure and activate (arm) at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … activate`"));
     let set = spec_for(
         &PlantParams::default(),
-        DOCS,
-        &[("mechanics", &["seha", "rigid"]), ("load", &["free", "blocked"])],
         vec![
             time_mode_spec(),
             limbact_node::realtime::thread_priority_spec(),

@@ -20,7 +20,7 @@ use limbact_msgs::std_msgs::Bool;
 use limbact_msgs::std_msgs::Header;
 use limbact_node::convert::{self, JointNames};
 use limbact_node::inbox::Inbox;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::spec::{spec_for, values_as, FieldMeta};
 use limbact_node::stamps::ns_from_time;
 use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
@@ -31,19 +31,6 @@ use limbact_safety::{GateDecision, GateParams, ReferenceGate};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-const DOCS: &[Doc] = &[
-    doc("mode", "seha_pi (the paper's PI to the valve), seha_cascade, mb_cascade (into the torque controller) or a mode beyond the paper (docs/); a switch resets the integrator", Change::Live),
-    doc("period_s", "controller period T", Change::ReadOnly),
-    doc("seha_pi.", "direct SEHA PI (V per rad of error)", Change::Live),
-    doc("seha_cascade.", "PID giving the SEHA torque reference (N·m per rad)", Change::Live),
-    doc("mb_cascade.", "PI (+ D on the measurement) giving the MB torque reference (N·m per rad)", Change::Live),
-];
-
-const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
-    doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (rad)", Change::Live),
-];
-
 fn gate_defaults() -> GateParams {
     GateParams {
         command_timeout_s: 0.02,
@@ -52,15 +39,8 @@ fn gate_defaults() -> GateParams {
 }
 
 fn spec() -> Result<ParamSpecSet, String> {
-    let aw: &[&str] = &["none", "conditional_integration", "back_calculation"];
     let set = spec_for(
         &PositionControllerParams::default(),
-        DOCS,
-        &[
-            ("seha_pi.antiwindup_strategy", aw),
-            ("seha_cascade.antiwindup_strategy", aw),
-            ("mb_cascade.antiwindup_strategy", aw),
-        ],
         vec![
             time_mode_spec(),
             limbact_node::realtime::thread_priority_spec(),
@@ -72,7 +52,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         .chain(limbact_node::spec::group_specs(
             "safety",
             &gate_defaults(),
-            SAFETY_DOCS,
+            &FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit("rad")),
         )?)
         .collect(),
         |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),

@@ -19,7 +19,7 @@ use limbact_msgs::std_msgs::Bool;
 use limbact_msgs::std_msgs::Header;
 use limbact_node::convert::{self, JointNames};
 use limbact_node::inbox::Inbox;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::spec::{spec_for, values_as, FieldMeta};
 use limbact_node::stamps::ns_from_time;
 use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
@@ -29,21 +29,6 @@ use limbact_ros::RosNode;
 use limbact_safety::{GateDecision, GateParams, ReferenceGate};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-
-const DOCS: &[Doc] = &[
-    doc("mode", "seha_pi (PI on the spring torque, Fig. 3), mb (model-based, eq. 19) or a mode beyond the paper (docs/); a switch resets the integrators", Change::Live),
-    doc("period_s", "controller period T", Change::ReadOnly),
-    doc("seha_pi.", "SEHA torque PI (V per N·m of error)", Change::Live),
-    doc("mb.pressure_pi.", "MB: PI of Fig. 4 on ΔP giving the ΔṖ demand (p 1/s, i 1/s², clamps Pa/s)", Change::Live),
-    doc("mb.reference_rate_feedforward", "MB: weight of the reference rate ΔṖ_r added to the ΔṖ demand (0 = the paper)", Change::Live),
-    doc("mb.velocity_filter_time_constant_s", "MB: filter on the velocity of the 2·V_r·q̇ term", Change::Live),
-    doc("mb.model.", "MB: the controller's own plant model", Change::Live),
-];
-
-const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
-    doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (N·m)", Change::Live),
-];
 
 fn gate_defaults() -> GateParams {
     GateParams {
@@ -55,17 +40,6 @@ fn gate_defaults() -> GateParams {
 fn spec() -> Result<ParamSpecSet, String> {
     let set = spec_for(
         &TorqueControllerParams::default(),
-        DOCS,
-        &[
-            (
-                "seha_pi.antiwindup_strategy",
-                &["none", "conditional_integration", "back_calculation"],
-            ),
-            (
-                "mb.pressure_pi.antiwindup_strategy",
-                &["none", "conditional_integration", "back_calculation"],
-            ),
-        ],
         vec![
             time_mode_spec(),
             limbact_node::realtime::thread_priority_spec(),
@@ -77,7 +51,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         .chain(limbact_node::spec::group_specs(
             "safety",
             &gate_defaults(),
-            SAFETY_DOCS,
+            &FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit("N·m")),
         )?)
         .collect(),
         |p: &TorqueControllerParams| p.validate().map_err(|e| e.to_string()),
