@@ -70,9 +70,14 @@ pub struct GainError {
 impl PidGains {
     /// Checks the gains; `group` prefixes the field names in errors (e.g. `seha_pi`).
     pub fn validate(&self, group: &str) -> Result<(), GainError> {
+        self.validate_fields(&format!("{group}."))
+    }
+
+    /// [`Self::validate`] with `prefix` put verbatim in front of the field names.
+    fn validate_fields(&self, prefix: &str) -> Result<(), GainError> {
         let e = |f: &str, r: String| {
             Err(GainError {
-                field: format!("{group}.{f}"),
+                field: format!("{prefix}{f}"),
                 reason: r,
             })
         };
@@ -90,8 +95,11 @@ impl PidGains {
                 return e(name, format!("must be ≥ 0, got {v}"));
             }
         }
-        if self.u_clamp_max.is_nan() || self.u_clamp_min.is_nan() {
-            return e("u_clamp_max", "clamps must not be NaN".into());
+        if self.u_clamp_max.is_nan() {
+            return e("u_clamp_max", "must not be NaN".into());
+        }
+        if self.u_clamp_min.is_nan() {
+            return e("u_clamp_min", "must not be NaN".into());
         }
         if self.u_clamp_min >= self.u_clamp_max {
             return e(
@@ -127,27 +135,43 @@ pub struct Pid {
     d_state: f64,
     previous_measurement: Option<f64>,
     last_increment: f64,
+    /// bumpless transfer: the output the next update must give (see [`Pid::preset_output`])
+    output_preset: Option<f64>,
 }
 
 impl Pid {
-    pub fn new(gains: PidGains, period_s: f64) -> Self {
-        Self {
+    /// Refuses gains that [`PidGains::validate`] refuses (NaN, negative gains, `u_clamp_min ≥
+    /// u_clamp_max`: `f64::clamp` would panic on them in [`Pid::update`]) and a period that is not
+    /// finite and > 0. Field names in the error are bare (`p`, `u_clamp_min`, `period_s`).
+    pub fn new(gains: PidGains, period_s: f64) -> Result<Self, GainError> {
+        gains.validate_fields("")?;
+        if !(period_s.is_finite() && period_s > 0.0) {
+            return Err(GainError {
+                field: "period_s".into(),
+                reason: format!("must be finite and > 0, got {period_s}"),
+            });
+        }
+        Ok(Self {
             gains,
             period_s,
             integral: 0.0,
             d_state: 0.0,
             previous_measurement: None,
             last_increment: 0.0,
-        }
+            output_preset: None,
+        })
     }
 
     pub fn gains(&self) -> &PidGains {
         &self.gains
     }
 
-    /// New gains take effect at the next sample; the integrator keeps its contribution.
-    pub fn set_gains(&mut self, gains: PidGains) {
+    /// New gains take effect at the next sample; the integrator keeps its contribution. Invalid
+    /// gains are refused and change nothing.
+    pub fn set_gains(&mut self, gains: PidGains) -> Result<(), GainError> {
+        gains.validate_fields("")?;
         self.gains = gains;
+        Ok(())
     }
 
     pub fn reset(&mut self) {
@@ -155,6 +179,14 @@ impl Pid {
         self.d_state = 0.0;
         self.previous_measurement = None;
         self.last_increment = 0.0;
+        self.output_preset = None;
+    }
+
+    /// Bumpless transfer: the next [`Pid::update`] sets the integrator so that its (unclamped)
+    /// output is `output`, whatever the error then is; integration goes on from there. Cleared by
+    /// [`Pid::reset`].
+    pub fn preset_output(&mut self, output: f64) {
+        self.output_preset = output.is_finite().then_some(output);
     }
 
     /// Presets the integrator so that the next output equals `output` for zero error (bumpless
@@ -180,6 +212,9 @@ impl Pid {
         self.previous_measurement = Some(measurement);
         let tau = g.d_filter_time_constant_s;
         self.d_state = (tau * self.d_state - g.d * dy) / (tau + t);
+        if let Some(target) = self.output_preset.take() {
+            self.integral = target - p_term - self.d_state - feedforward;
+        }
         let i_term = self.integral;
         let unclamped = p_term + i_term + self.d_state + feedforward;
         let output = unclamped.clamp(g.u_clamp_min, g.u_clamp_max);
@@ -247,7 +282,7 @@ mod tests {
 
     #[test]
     fn pi_terms_follow_the_discrete_law() {
-        let mut pid = Pid::new(gains(2.0, 10.0), 0.001);
+        let mut pid = Pid::new(gains(2.0, 10.0), 0.001).unwrap();
         let t0 = pid.update(1.0, 0.0, 0.5);
         assert_eq!(
             (t0.p_term, t0.i_term, t0.feedforward, t0.output),
@@ -267,7 +302,8 @@ mod tests {
                 ..PidGains::default()
             },
             0.001,
-        );
+        )
+        .unwrap();
         pid.update(0.0, 0.0, 0.0);
         // a reference step gives no derivative kick
         assert_eq!(pid.update(5.0, 0.0, 0.0).d_term, 0.0);
@@ -286,7 +322,8 @@ mod tests {
                 ..PidGains::default()
             },
             0.001,
-        );
+        )
+        .unwrap();
         pid.update(0.0, 0.0, 0.0);
         let mut y = 0.0;
         let mut last = 0.0;
@@ -309,7 +346,7 @@ mod tests {
             tracking_time_constant: 0.02,
             ..PidGains::default()
         };
-        let mut pid = Pid::new(g, 0.001);
+        let mut pid = Pid::new(g, 0.001).unwrap();
         // a plant that cannot follow: long saturation, then the reference drops
         for _ in 0..2000 {
             pid.update(5.0, 0.0, 0.0);
@@ -355,5 +392,46 @@ mod tests {
         assert_eq!(e.field, "g.u_clamp_min");
         let e = gains(1.0, -1.0).validate("g").unwrap_err();
         assert_eq!(e.field, "g.i");
+    }
+
+    #[test]
+    fn new_and_set_gains_refuse_what_clamp_would_panic_on() {
+        // before: Pid::new took these and the first update panicked in f64::clamp
+        let inverted = PidGains {
+            u_clamp_min: 1.0,
+            u_clamp_max: -1.0,
+            ..gains(1.0, 1.0)
+        };
+        assert_eq!(
+            Pid::new(inverted.clone(), 0.001).unwrap_err().field,
+            "u_clamp_min"
+        );
+        let nan_min = PidGains {
+            u_clamp_min: f64::NAN,
+            ..gains(1.0, 1.0)
+        };
+        assert_eq!(
+            Pid::new(nan_min.clone(), 0.001).unwrap_err().field,
+            "u_clamp_min"
+        );
+        let nan_max = PidGains {
+            u_clamp_max: f64::NAN,
+            ..gains(1.0, 1.0)
+        };
+        assert_eq!(Pid::new(nan_max, 0.001).unwrap_err().field, "u_clamp_max");
+        assert_eq!(
+            Pid::new(gains(f64::NAN, 1.0), 0.001).unwrap_err().field,
+            "p"
+        );
+        assert_eq!(
+            Pid::new(gains(1.0, 1.0), 0.0).unwrap_err().field,
+            "period_s"
+        );
+        let mut pid = Pid::new(gains(2.0, 0.0), 0.001).unwrap();
+        assert!(pid.set_gains(inverted).is_err());
+        assert!(pid.set_gains(nan_min).is_err());
+        // refused sets changed nothing, and the update does not panic
+        assert_eq!(pid.gains(), &gains(2.0, 0.0));
+        assert_eq!(pid.update(1.0, 0.0, 0.0).output, 2.0);
     }
 }

@@ -132,17 +132,20 @@ pub struct PositionController {
     pid: Pid,
     previous_torque_nm: Option<f64>,
     trajectory: MbTrajectoryLoop,
+    /// the last command of [`Self::update`], for a bumpless mode switch
+    last_command: Option<PositionCommand>,
 }
 
 impl PositionController {
     pub fn new(params: PositionControllerParams) -> Result<Self, GainError> {
         params.validate()?;
-        let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s);
+        let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s)?;
         Ok(Self {
-            trajectory: MbTrajectoryLoop::new(params.mb_trajectory.clone(), params.period_s),
+            trajectory: MbTrajectoryLoop::new(params.mb_trajectory.clone(), params.period_s)?,
             params,
             pid,
             previous_torque_nm: None,
+            last_command: None,
         })
     }
 
@@ -163,7 +166,11 @@ impl PositionController {
         self.params.mode
     }
 
-    /// Gains take effect at the next sample; a mode change resets the integrator.
+    /// Gains take effect at the next sample. A mode change clears the loops and is bumpless where
+    /// the output stays the same quantity (between the torque cascades and `mb_trajectory`, N·m):
+    /// the new loop's integrator is preset so that its first output equals the old loop's last
+    /// ([`Self::preset_output`]). Between `seha_pi` (valve V) and a cascade (N·m) there is no common
+    /// output to keep, and the new loop starts from a cleared integrator.
     pub fn set_params(&mut self, params: PositionControllerParams) -> Result<(), GainError> {
         params.validate()?;
         if params.period_s != self.params.period_s {
@@ -173,22 +180,55 @@ impl PositionController {
             });
         }
         let mode_changed = params.mode != self.params.mode;
-        self.pid.set_gains(Self::gains_of(&params).clone());
-        self.trajectory.set_params(params.mb_trajectory.clone());
+        // validated above, so neither can refuse (and leave a partial update behind)
+        self.pid.set_gains(Self::gains_of(&params).clone())?;
+        self.trajectory.set_params(params.mb_trajectory.clone())?;
         self.params = params;
         if mode_changed {
+            let last = self.last_command;
             self.reset();
+            if let Some(c) = last {
+                self.preset_output(c);
+            }
         }
         Ok(())
     }
 
+    /// Clears every loop (no bumpless preset survives a reset).
     pub fn reset(&mut self) {
         self.pid.reset();
         self.previous_torque_nm = None;
         self.trajectory.reset();
+        self.last_command = None;
+    }
+
+    /// Bumpless transfer: the next output of the active loop is `command`, if it is the kind of
+    /// command that loop gives (valve V for `seha_pi`, N·m otherwise); otherwise nothing changes.
+    pub fn preset_output(&mut self, command: PositionCommand) {
+        match (self.params.mode, command) {
+            (PositionMode::SehaPi, PositionCommand::Valve { u_v }) => self.pid.preset_output(u_v),
+            (PositionMode::MbTrajectory, PositionCommand::Torque { torque_nm, .. }) => {
+                self.trajectory.preset_output(torque_nm)
+            }
+            (
+                PositionMode::SehaCascade | PositionMode::MbCascade,
+                PositionCommand::Torque { torque_nm, .. },
+            ) => self.pid.preset_output(torque_nm),
+            _ => {}
+        }
     }
 
     pub fn update(
+        &mut self,
+        position_reference_rad: f64,
+        fb: &JointFeedback,
+    ) -> (PositionCommand, LoopState) {
+        let (command, state) = self.update_active(position_reference_rad, fb);
+        self.last_command = Some(command);
+        (command, state)
+    }
+
+    fn update_active(
         &mut self,
         position_reference_rad: f64,
         fb: &JointFeedback,

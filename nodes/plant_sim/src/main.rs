@@ -476,9 +476,11 @@ fn run() -> Result<(), String> {
                         if life.shared.get() == lifecycle::ACTIVE {
                             life.take(now_ns(period_index), limbact_msgs::lifecycle_msgs::Transition::TRANSITION_DEACTIVATE, "deactivate", lifecycle::INACTIVE);
                         }
+                        // the fresh state gets the next period's stamp, never one already published:
+                        // a copy of the old state still in flight cannot pass for the fresh one
+                        period_index += 1;
                         let armed = if autostart { life.arm(&mut guard, now_ns(period_index)) } else { Ok(()) };
-                        // the stamp of the current period stays: time never runs backwards
-                        current = sample(&mut plant, &names, current.stamp);
+                        current = sample(&mut plant, &names, stamp_of(period_index));
                         stats.published(outputs.publish(&current));
                         let what = format!("reset: {:?} mechanics, load {:?}, {}", plant.params().mechanics, plant.params().load, lifecycle::state_label(life.shared.get()));
                         logger.info(&what);
