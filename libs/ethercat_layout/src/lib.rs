@@ -256,6 +256,13 @@ impl Signal {
         }
         (raw as i128).clamp(lo, hi) as i64
     }
+    /// The SI value an output raw value stands for (the inverse of `raw_from_si`).
+    pub fn si_from_output_raw(&self, data_type: DataType, raw: i64) -> f64 {
+        if data_type == DataType::Bool {
+            return raw as f64;
+        }
+        (raw as f64 - self.offset) / self.factor
+    }
     /// The raw value an input must carry to read as `si` (the inverse of `si_from_raw`), saturated.
     pub fn raw_for_input(&self, data_type: DataType, si: f64) -> i64 {
         if data_type == DataType::Bool {

@@ -8,6 +8,7 @@
 //! ```
 
 mod beyond_cli;
+mod ethercat_cli;
 mod replay;
 mod table;
 mod tune;
@@ -92,6 +93,9 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         supply_mpa: Option<Vec<f64>>,
     },
+    /// Emulated EtherCAT segment of the reference rig (the plant behind Beckhoff-terminal
+    /// SubDevices) on a raw socket: a dry run of joint_driver without hardware.
+    Ethercat(ethercat_cli::EthercatArgs),
     /// Run the plant open loop on a recorded valve input.
     Replay {
         /// parameter file with a plant_sim section
@@ -151,6 +155,7 @@ fn main() -> ExitCode {
             hose_lengths,
             supply_mpa,
         } => study_cmd(&params, &out, hose_lengths, supply_mpa),
+        Command::Ethercat(args) => ethercat_cli::run(args),
         Command::Replay {
             params,
             mechanics,
