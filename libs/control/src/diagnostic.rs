@@ -117,6 +117,14 @@ pub struct TransparentGains {
     pub interaction_i: f64,
     /// |i-term| limit, N·m
     pub interaction_i_limit_nm: f64,
+    /// SEHA only: p (V/(N·m)) and i (V/(N·m·s)) of the spring-torque PI while transparent; both 0 keep
+    /// `torque_controller.seha_pi`
+    pub spring_torque_p: f64,
+    pub spring_torque_i: f64,
+    /// valve command added per rad/s of the filtered load velocity, V·s/rad: the valve is nearly a
+    /// velocity source, so the SEHA actuator follows the arm without first deflecting the spring
+    /// (0 for MB and MBFF, whose inverse model already delivers the displacement flow 2·V_r·q̇)
+    pub valve_velocity_feedforward_v_s_per_rad: f64,
     /// first-order filters of the encoder velocity and of its difference (acceleration), s
     pub velocity_filter_time_constant_s: f64,
     pub acceleration_filter_time_constant_s: f64,
@@ -129,6 +137,9 @@ impl Default for TransparentGains {
             interaction_p: 1.0,
             interaction_i: 0.0,
             interaction_i_limit_nm: 10.0,
+            spring_torque_p: 0.0,
+            spring_torque_i: 0.0,
+            valve_velocity_feedforward_v_s_per_rad: 0.0,
             velocity_filter_time_constant_s: 0.005,
             acceleration_filter_time_constant_s: 0.01,
         }
@@ -152,6 +163,9 @@ pub struct TrackingGains {
     pub i_limit_nm: f64,
     /// |T_r| limit, N·m
     pub torque_limit_nm: f64,
+    /// SEHA only: the spring-torque PI while tracking (both 0 keep `torque_controller.seha_pi`)
+    pub spring_torque_p: f64,
+    pub spring_torque_i: f64,
 }
 
 impl Default for TrackingGains {
@@ -165,6 +179,8 @@ impl Default for TrackingGains {
             d: 10.0,
             i_limit_nm: 20.0,
             torque_limit_nm: 65.0,
+            spring_torque_p: 0.0,
+            spring_torque_i: 0.0,
         }
     }
 }
@@ -207,14 +223,18 @@ fn rigid_body_model() -> Compensation {
 }
 
 impl Default for DiagnosticGains {
-    /// The shipped gains (`docs/diagnostic-measurement.md`, "Tuning").
+    /// The shipped gains (`docs/diagnostic-measurement.md`, "Tuning": grid searches with
+    /// `limbact-sim diagnostic --set …` on the relaxed arm).
     fn default() -> Self {
         Self {
             seha: FamilyGains {
                 transparent: TransparentGains {
                     compensation: load_body_model(),
-                    interaction_p: 1.0,
+                    interaction_p: 0.2,
                     interaction_i: 0.0,
+                    // an integral-dominated spring-torque loop rides over the vane's stick-slip
+                    spring_torque_p: 0.1,
+                    spring_torque_i: 40.0,
                     ..TransparentGains::default()
                 },
                 tracking: TrackingGains {
@@ -227,31 +247,36 @@ impl Default for DiagnosticGains {
             mb: FamilyGains {
                 transparent: TransparentGains {
                     compensation: Compensation {
-                        inertia_kg_m2: 0.0,
+                        inertia_kg_m2: 0.05,
                         ..rigid_body_model()
                     },
-                    interaction_p: 2.0,
-                    interaction_i: 0.0,
+                    interaction_p: 0.8,
+                    interaction_i: 100.0,
                     ..TransparentGains::default()
                 },
                 tracking: TrackingGains {
                     feedforward: rigid_body_model(),
-                    p: 600.0,
+                    interaction_feedforward: 0.0,
+                    p: 300.0,
                     d: 15.0,
                     ..TrackingGains::default()
                 },
             },
             mbff: FamilyGains {
                 transparent: TransparentGains {
-                    compensation: rigid_body_model(),
-                    interaction_p: 2.0,
-                    interaction_i: 20.0,
+                    compensation: Compensation {
+                        inertia_kg_m2: 0.05,
+                        ..rigid_body_model()
+                    },
+                    interaction_p: 0.8,
+                    interaction_i: 100.0,
                     ..TransparentGains::default()
                 },
                 tracking: TrackingGains {
                     feedforward: rigid_body_model(),
+                    interaction_feedforward: 0.0,
                     lead_s: 0.007,
-                    p: 600.0,
+                    p: 300.0,
                     i: 500.0,
                     d: 15.0,
                     ..TrackingGains::default()
@@ -291,6 +316,14 @@ impl FamilyGains {
         non_negative(&g("interaction_p"), t.interaction_p)?;
         non_negative(&g("interaction_i"), t.interaction_i)?;
         non_negative(&g("interaction_i_limit_nm"), t.interaction_i_limit_nm)?;
+        non_negative(&g("spring_torque_p"), t.spring_torque_p)?;
+        non_negative(&g("spring_torque_i"), t.spring_torque_i)?;
+        if !t.valve_velocity_feedforward_v_s_per_rad.is_finite() {
+            return Err(GainError {
+                field: g("valve_velocity_feedforward_v_s_per_rad"),
+                reason: "must be finite".into(),
+            });
+        }
         positive(
             &g("velocity_filter_time_constant_s"),
             t.velocity_filter_time_constant_s,
@@ -314,6 +347,8 @@ impl FamilyGains {
         non_negative(&g("i"), k.i)?;
         non_negative(&g("d"), k.d)?;
         non_negative(&g("i_limit_nm"), k.i_limit_nm)?;
+        non_negative(&g("spring_torque_p"), k.spring_torque_p)?;
+        non_negative(&g("spring_torque_i"), k.spring_torque_i)?;
         positive(&g("torque_limit_nm"), k.torque_limit_nm)
     }
 }
@@ -364,6 +399,8 @@ pub struct DiagnosticController {
     gains: FamilyGains,
     period_s: f64,
     torque: TorqueController,
+    /// the torque loop's own parameters (the spring-torque PI overrides apply on top)
+    torque_params: TorqueControllerParams,
     velocity: VelocityFilter,
     acceleration: VelocityFilter,
     previous_velocity: Option<f64>,
@@ -393,7 +430,8 @@ impl DiagnosticController {
                 gains.transparent.acceleration_filter_time_constant_s,
                 period_s,
             ),
-            torque: TorqueController::new(torque)?,
+            torque: TorqueController::new(Self::loop_params(&torque, &gains, false))?,
+            torque_params: torque,
             family,
             gains,
             period_s,
@@ -404,6 +442,39 @@ impl DiagnosticController {
             previous_feedforward_nm: None,
             was_tracking: false,
         })
+    }
+
+    /// The torque loop's parameters for transparent (`tracking` false) or tracking mode.
+    fn loop_params(
+        base: &TorqueControllerParams,
+        gains: &FamilyGains,
+        tracking: bool,
+    ) -> TorqueControllerParams {
+        let mut p = base.clone();
+        let (kp, ki) = if tracking {
+            (
+                gains.tracking.spring_torque_p,
+                gains.tracking.spring_torque_i,
+            )
+        } else {
+            (
+                gains.transparent.spring_torque_p,
+                gains.transparent.spring_torque_i,
+            )
+        };
+        if kp > 0.0 || ki > 0.0 {
+            p.seha_pi.p = kp;
+            p.seha_pi.i = ki;
+        }
+        p
+    }
+
+    fn switch_loop(&mut self, tracking: bool) -> Result<(), GainError> {
+        let p = Self::loop_params(&self.torque_params, &self.gains, tracking);
+        if &p != self.torque.params() {
+            self.torque.set_params(p)?;
+        }
+        Ok(())
     }
 
     pub fn family(&self) -> DiagnosticFamily {
@@ -420,6 +491,7 @@ impl DiagnosticController {
         self.previous_error = None;
         self.previous_feedforward_nm = None;
         self.was_tracking = false;
+        let _ = self.switch_loop(false);
     }
 
     /// One period: valve command (V), the torque loop's state and the outer terms.
@@ -441,6 +513,12 @@ impl DiagnosticController {
             acceleration_estimate_rad_s2: a,
             ..DiagnosticTerms::default()
         };
+        let tracking = matches!(command, DiagnosticCommand::Track { .. });
+        if tracking != self.was_tracking {
+            // validated at construction: the override gains cannot be refused here
+            let _ = self.switch_loop(tracking);
+        }
+        let mut valve_ff = 0.0;
         let (torque_ref, feedforward) = match command {
             DiagnosticCommand::Transparent => {
                 self.was_tracking = false;
@@ -453,6 +531,7 @@ impl DiagnosticController {
                 let inter = -g.interaction_p * interaction_torque_nm - self.interaction_integral_nm;
                 terms.compensation_nm = comp;
                 terms.interaction_term_nm = inter;
+                valve_ff = g.valve_velocity_feedforward_v_s_per_rad * v;
                 (comp + inter, comp)
             }
             DiagnosticCommand::Track { now, ahead } => {
@@ -488,6 +567,12 @@ impl DiagnosticController {
         self.previous_feedforward_nm = Some(feedforward);
         terms.torque_reference_nm = torque_ref;
         let (u, state) = self.torque.update(torque_ref, rate, fb);
+        let u_max = self.torque.params().seha_pi.u_clamp_max.abs();
+        let u = if valve_ff != 0.0 {
+            (u + valve_ff).clamp(-u_max, u_max)
+        } else {
+            u
+        };
         (u, state, terms)
     }
 }

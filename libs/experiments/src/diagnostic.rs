@@ -23,7 +23,8 @@ pub struct Protocol {
     pub switch_after_reach_start_s: f64,
     /// the perturbation starts at a seeded uniform time in this window after the switch, s
     pub onset_window_s: [f64; 2],
-    /// ramp-and-hold: amplitude, ramp time (minimum-jerk ramp), hold time; then back by the same ramp
+    /// ramp-and-hold: amplitude, duration of the minimum-jerk ramp (its 10–90 % rise is half of it),
+    /// hold time; then back by the same ramp
     pub amplitude_rad: f64,
     pub ramp_s: f64,
     pub hold_s: f64,
@@ -44,7 +45,7 @@ impl Default for Protocol {
             switch_after_reach_start_s: 0.1,
             onset_window_s: [0.05, 0.25],
             amplitude_rad: 0.03,
-            ramp_s: 0.02,
+            ramp_s: 0.035,
             hold_s: 0.25,
             repetitions: 6,
             baselines: 4,
@@ -287,7 +288,8 @@ pub struct TransparencyResult {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Repetition {
     pub onset_s: f64,
-    /// achieved perturbation: peak Δq and its 10–90 % rise time
+    /// achieved perturbation: peak Δq (largest |Δq| before the return) and its rise time from 10 % to
+    /// 90 % of the commanded amplitude
     pub peak_rad: f64,
     pub rise_s: f64,
     pub estimate: Option<ImpedanceEstimate>,
@@ -466,9 +468,12 @@ pub fn run_family(
             .iter()
             .cloned()
             .fold(0.0_f64, |m, v| if v.abs() > m.abs() { v } else { m });
+        // levels of the commanded amplitude (an overshooting response is not credited with a
+        // shorter rise)
+        let amp = protocol.amplitude_rad.abs();
         let cross = |level: f64| {
             hold.iter()
-                .position(|v| v.abs() >= level * peak.abs())
+                .position(|v| v.abs() >= level * amp)
                 .map(|i| i as f64 * h)
         };
         let rise_s = match (cross(0.1), cross(0.9)) {

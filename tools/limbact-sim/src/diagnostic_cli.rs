@@ -16,6 +16,8 @@ pub struct DiagnosticConfig {
     pub gains: DiagnosticGains,
     pub protocol: Protocol,
     pub arm: ArmParams,
+    /// the families' torque loops (from `--params`, section torque_controller)
+    pub torque: limbact_control::TorqueControllerParams,
 }
 
 /// Sets `path=value` (dotted, JSON value or number) in `config`.
@@ -162,10 +164,15 @@ pub fn run(
         gains: DiagnosticGains::default(),
         protocol: Protocol::default(),
         arm: setup.plant.arm.clone(),
+        torque: setup.torque.clone(),
     };
     for s in sets {
         apply_set(&mut config, s)?;
     }
+    let mut setup = setup.clone();
+    setup.torque = config.torque.clone();
+    setup.torque.validate().map_err(|e| e.to_string())?;
+    let setup = &setup;
     config.gains.validate().map_err(|e| e.to_string())?;
     config.arm.validate().map_err(|e| e.to_string())?;
     config.protocol.validate()?;
