@@ -442,6 +442,8 @@ pub struct Plant {
     reflex_history: ReflexHistory,
     reflex_nm: f64,
     arm_sensor_rng: SplitMix64,
+    /// the vane is resting against an end stop (an impact is counted on arrival only)
+    at_end_stop: bool,
 }
 
 impl Plant {
@@ -466,6 +468,7 @@ impl Plant {
             reflex_history: ReflexHistory::default(),
             reflex_nm: 0.0,
             arm_sensor_rng: SplitMix64::new(model.p.arm.torque_sensor_seed),
+            at_end_stop: false,
             model,
         })
     }
@@ -486,6 +489,7 @@ impl Plant {
         self.reflex_history.clear();
         self.reflex_nm = 0.0;
         self.arm_sensor_rng = SplitMix64::new(self.model.p.arm.torque_sensor_seed);
+        self.at_end_stop = false;
     }
 
     pub fn time_s(&self) -> f64 {
@@ -508,6 +512,7 @@ impl Plant {
         self.state[l.qd_act()] = 0.0;
         self.state[l.qd_load()] = 0.0;
         self.friction = [StickSlip::default(); 2];
+        self.at_end_stop = false;
     }
 
     /// Integrates for `duration_s` with the valve command `u_v` held (zero-order hold), in fixed RK4
@@ -606,7 +611,13 @@ impl Plant {
                 if y[l.qd_act()] * q > 0.0 {
                     y[l.qd_act()] = 0.0;
                 }
-                self.end_stop_hits += 1;
+                // an impact, not every step the vane is held pressed against the stop
+                if !self.at_end_stop {
+                    self.end_stop_hits += 1;
+                }
+                self.at_end_stop = true;
+            } else if q.abs() < s {
+                self.at_end_stop = false;
             }
         }
         if bodies == Bodies::Rigid {
@@ -727,6 +738,8 @@ impl Plant {
         [self.friction[0].breakaways, self.friction[1].breakaways]
     }
 
+    /// Number of arrivals at a vane end stop (impacts) since the start; resting against a stop counts
+    /// once.
     pub fn end_stop_hits(&self) -> u64 {
         self.end_stop_hits
     }
@@ -751,5 +764,51 @@ impl Plant {
         let volume_a = a.displacement_m3_per_rad * (a.half_stroke_rad + self.state[l.q_act()])
             + a.dead_volume_m3;
         hose + volume_a / m.p.fluid.bulk_modulus_pa * self.state[l.chamber_a()]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{LoadCondition, Mechanics};
+
+    /// SEHA with a light vane (J_act = 1e-5 kg·m²) near the end stop, driven for 0.1 s; `step_s`
+    /// is forced past validation. Returns the largest |chamber pressure| seen.
+    fn light_vane_near_the_stop(step_s: f64) -> f64 {
+        let mut p = PlantParams {
+            mechanics: Mechanics::Seha,
+            load: LoadCondition::Free,
+            ..PlantParams::default()
+        };
+        p.actuator.inertia_kg_m2 = 1.0e-5;
+        p.integration.step_s = 2.0e-5;
+        let mut plant = Plant::new(p).unwrap();
+        plant.model.p.integration.step_s = step_s;
+        plant.place_at_rest(1.35, 1.35);
+        let mut peak: f64 = 0.0;
+        for k in 0..100 {
+            let u = if k % 20 < 10 { 2.0 } else { -2.0 };
+            plant.advance(u, 1.0e-3).unwrap();
+            let o = plant.outputs();
+            let m = o
+                .chamber_pressure_a_pa
+                .abs()
+                .max(o.chamber_pressure_b_pa.abs());
+            if !m.is_finite() {
+                return f64::INFINITY;
+            }
+            peak = peak.max(m);
+        }
+        peak
+    }
+
+    #[test]
+    fn the_light_vane_the_step_check_refuses_really_goes_unstable() {
+        let refused = light_vane_near_the_stop(1.0e-4);
+        let accepted = light_vane_near_the_stop(2.0e-5);
+        println!("peak chamber pressure: step 1e-4 s (refused) {refused:.3e} Pa, step 2e-5 s (accepted) {accepted:.3e} Pa");
+        // supply pressure is 7 MPa: the refused step produces pressures far beyond it
+        assert!(accepted < 1.0e7, "{accepted}");
+        assert!(refused > 5.0e7, "{refused}");
     }
 }
