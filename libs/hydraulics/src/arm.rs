@@ -20,32 +20,44 @@
 //! Literature orders of magnitude for a relaxed elbow are in `docs/diagnostic-measurement.md`.
 
 use crate::params::ParamError;
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// `plant_sim` group `arm`: used when `load` is `arm`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct ArmParams {
     /// J_arm, forearm and hand about the elbow
+    #[param(unit = "kg·m²")]
     pub inertia_kg_m2: f64,
     /// B, intrinsic damping
+    #[param(unit = "N·m·s/rad")]
     pub damping_nm_s_per_rad: f64,
     /// K, intrinsic stiffness
+    #[param(unit = "N·m/rad")]
     pub stiffness_nm_per_rad: f64,
     /// G_v, stretch-reflex gain on the delayed velocity relative to the equilibrium's
+    #[param(unit = "N·m·s/rad")]
     pub reflex_velocity_gain_nm_s_per_rad: f64,
     /// τ_d, reflex loop delay
+    #[param(unit = "s")]
     pub reflex_delay_s: f64,
     /// t_0: the voluntary reach (minimum-jerk equilibrium) starts this long after the plant's reset
+    #[param(unit = "s")]
     pub reach_start_s: f64,
     /// a: equilibrium change of the reach (0 = the arm holds still)
+    #[param(unit = "rad")]
     pub reach_amplitude_rad: f64,
     /// T: duration of the reach
+    #[param(unit = "s")]
     pub reach_duration_s: f64,
     /// interaction-torque sensor: resolution (0 = not quantised)
+    #[param(unit = "N·m")]
     pub torque_sensor_resolution_nm: f64,
     /// interaction-torque sensor: standard deviation of its seeded Gaussian noise (0 = none)
+    #[param(unit = "N·m")]
     pub torque_sensor_noise_sd_nm: f64,
+    /// seed of the interaction-torque sensor noise
     pub torque_sensor_seed: u64,
 }
 
