@@ -10,7 +10,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TorqueReference.msg"
   "msg/PositionReference.msg"
   "msg/HydraulicState.msg"
-  "msg/ControllerState.msg"
+  "msg/PositionControllerState.msg"
+  "msg/TorqueControllerState.msg"
   DEPENDENCIES std_msgs
 )
 

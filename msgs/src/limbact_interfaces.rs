@@ -32,16 +32,20 @@ pub struct PositionReference {
     pub acceleration_rad_s2: f64,
 }
 
-/// `limbact_interfaces/msg/HydraulicState`: the plant's internal state, one sample.
+/// `limbact_interfaces/msg/HydraulicState`: the plant's internal state, one sample. Pressures are
+/// gauge.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct HydraulicState {
     pub header: Header,
     pub spool_position_m: f64,
     pub spool_velocity_m_s: f64,
-    /// Flow through the valve into chamber A, m³/s (negative = out of A).
-    pub valve_flow_a_m3_s: f64,
-    /// Flow through the valve into chamber B, m³/s (negative = out of B).
-    pub valve_flow_b_m3_s: f64,
+    /// Flow at the valve's port A into hose A (towards chamber A), m³/s (negative: from hose A back
+    /// into the valve); Q_A of eq. 1. It reaches chamber A one hose delay L/c later (≈ 8 ms on the
+    /// reference plant), smoothed by the hose: it is not the chamber's flow.
+    pub valve_port_flow_a_m3_s: f64,
+    /// Flow at the valve's port B into hose B (towards chamber B), m³/s (negative: from hose B back
+    /// into the valve); −Q_B of eq. 2, which counts the flow out of line B. Like A, a port flow.
+    pub valve_port_flow_b_m3_s: f64,
     pub valve_port_pressure_a_pa: f64,
     pub valve_port_pressure_b_pa: f64,
     pub chamber_pressure_a_pa: f64,
@@ -51,26 +55,74 @@ pub struct HydraulicState {
     pub spring_torque_nm: f64,
     /// The valve command the plant applied in this step, V.
     pub valve_command_v: f64,
+    /// Lowest pressure anywhere in the circuit (every hose node and both chambers), Pa.
+    pub min_pressure_pa: f64,
+    /// `min_pressure_pa` is below the tank pressure: the oil would cavitate there, which the model
+    /// does not represent, so the pressures of this sample are not physical.
+    pub cavitation: bool,
 }
 
-/// `limbact_interfaces/msg/ControllerState`: one controller step, with the contribution of each
-/// term so that every log shows why the output is what it is. Values are in the unit of the
-/// controlled quantity (N·m for torque, rad for position); `output` in the unit of the command (V).
+/// `limbact_interfaces/msg/TorqueControllerState` (`torque_controller/state`): one step of the
+/// torque loop with the contribution of each term. Every field has one unit, named in it, in every
+/// mode; a field the running mode does not have is NaN (the SEHA PI has no pressure loop, the MB
+/// modes no volt-valued PI terms). Decision 0010 (docs/decisions).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct ControllerState {
+pub struct TorqueControllerState {
     pub header: Header,
-    /// Controller mode, e.g. `pi`, `pid`, `seha`, `mb`, `idle`.
+    /// `seha_pi`, `mb` or `mb_feedforward`.
     pub mode: String,
-    pub reference: f64,
-    pub feedback: f64,
-    /// reference − feedback.
-    pub error: f64,
-    pub p_term: f64,
-    pub i_term: f64,
-    pub d_term: f64,
-    pub feedforward: f64,
-    /// Command after saturation.
-    pub output: f64,
+    /// The torque reference the loop tracks in this step (`mb_feedforward`: the delayed one), N·m.
+    pub torque_reference_nm: f64,
+    /// The measured torque the mode closes on: k·(q_act − q_load) (`seha_pi`), V_r·(P_A − P_B)
+    /// (MB modes), N·m.
+    pub torque_feedback_nm: f64,
+    /// torque_reference_nm − torque_feedback_nm, N·m.
+    pub torque_error_nm: f64,
+    /// MB modes: ΔP reference τ/V_r, measured P_A − P_B and their difference, Pa (eq. 17).
+    pub pressure_difference_reference_pa: f64,
+    pub pressure_difference_feedback_pa: f64,
+    pub pressure_difference_error_pa: f64,
+    /// MB modes: terms of the ΔṖ demand of the pressure PI (eqs. 17–18), Pa/s.
+    pub p_term_pa_s: f64,
+    pub i_term_pa_s: f64,
+    pub feedforward_pa_s: f64,
+    /// `seha_pi`: terms of the PI on the spring torque, V.
+    pub p_term_v: f64,
+    pub i_term_v: f64,
+    /// The valve command sent, after saturation, V.
+    pub valve_command_v: f64,
+    /// True when the output was clamped in this step.
+    pub saturated: bool,
+}
+
+/// `limbact_interfaces/msg/PositionControllerState` (`position_controller/state`): one step of the
+/// position loop. Every field has one unit, named in it, in every mode; a field the running mode
+/// does not have is NaN (the cascade modes send a torque reference, `seha_pi` a valve command).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PositionControllerState {
+    pub header: Header,
+    /// `seha_pi`, `seha_cascade`, `mb_cascade` or `mb_trajectory`.
+    pub mode: String,
+    /// The position reference the loop tracks in this step (`mb_trajectory`: the trajectory point
+    /// it closes on), rad.
+    pub position_reference_rad: f64,
+    /// Measured q_load, rad.
+    pub position_feedback_rad: f64,
+    /// position_reference_rad − position_feedback_rad, rad.
+    pub position_error_rad: f64,
+    /// Cascade modes: the PID terms and the inverse-model feed-forward, N·m.
+    pub p_term_nm: f64,
+    pub i_term_nm: f64,
+    pub d_term_nm: f64,
+    pub feedforward_nm: f64,
+    /// Cascade modes: the torque reference sent to the torque loop, after saturation, N·m.
+    pub torque_reference_nm: f64,
+    /// `seha_pi`: the PID terms, V.
+    pub p_term_v: f64,
+    pub i_term_v: f64,
+    pub d_term_v: f64,
+    /// `seha_pi`: the valve command sent, after saturation, V.
+    pub valve_command_v: f64,
     /// True when the output was clamped in this step.
     pub saturated: bool,
 }
@@ -80,5 +132,6 @@ crate::ros_message! {
     TorqueReference => "limbact_interfaces/msg/TorqueReference",
     PositionReference => "limbact_interfaces/msg/PositionReference",
     HydraulicState => "limbact_interfaces/msg/HydraulicState",
-    ControllerState => "limbact_interfaces/msg/ControllerState",
+    TorqueControllerState => "limbact_interfaces/msg/TorqueControllerState",
+    PositionControllerState => "limbact_interfaces/msg/PositionControllerState",
 }

@@ -200,7 +200,8 @@ fn rust_types_match_the_msg_files() {
     check::<TorqueReference>();
     check::<PositionReference>();
     check::<HydraulicState>();
-    check::<ControllerState>();
+    check::<TorqueControllerState>();
+    check::<PositionControllerState>();
 }
 
 #[test]
@@ -212,7 +213,8 @@ fn every_msg_file_has_a_rust_type_and_is_in_cmakelists() {
         "TorqueReference",
         "PositionReference",
         "HydraulicState",
-        "ControllerState",
+        "TorqueControllerState",
+        "PositionControllerState",
     ];
     let mut found = Vec::new();
     for entry in std::fs::read_dir(dir.join("msg")).expect("msg dir") {

@@ -35,14 +35,14 @@
 //! `--priority` / `LIMBACT_BENCH_PRIORITY` (the `thread_priority` of the realtime runs, 50; 0 runs
 //! everything on the normal scheduler, and part 5 then has one block instead of two).
 
-use limbact_node::stamps::{ns_from_time, time_from_ns};
-use limbact_node::topics;
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::diagnostic_msgs::DiagnosticArray;
 use limbact_msgs::limbact_interfaces::{PositionReference, TorqueReference, ValveCommand};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::RosMessage;
+use limbact_node::stamps::{ns_from_time, time_from_ns};
+use limbact_node::topics;
 use limbact_ros::args::RosArgs;
 use limbact_ros::env::{DdsEnv, DiscoveryRange};
 use limbact_ros::qos::TopicQos;
@@ -1078,7 +1078,7 @@ impl Observer {
     fn new(ns: &str, name: &str, readers: usize, insist_reliable: bool) -> Result<Self, String> {
         use limbact_msgs::diagnostic_msgs::DiagnosticArray as Diag;
         use limbact_msgs::lifecycle_msgs::TransitionEvent;
-        use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState};
+        use limbact_msgs::limbact_interfaces::{HydraulicState, TorqueControllerState};
         use limbact_msgs::rcl_interfaces::{Log, ParameterEvent};
         use limbact_msgs::sensor_msgs::FluidPressure;
         fn drain<M: RosMessage + 'static>(
@@ -1117,7 +1117,7 @@ impl Observer {
                 topics::VALVE_COMMAND => drain::<ValveCommand>(n, topic, *qos)?,
                 topics::TORQUE_REFERENCE => drain::<TorqueReference>(n, topic, *qos)?,
                 topics::POSITION_REFERENCE => drain::<PositionReference>(n, topic, *qos)?,
-                "torque_controller/state" => drain::<ControllerState>(n, topic, *qos)?,
+                "torque_controller/state" => drain::<TorqueControllerState>(n, topic, *qos)?,
                 "plant_sim/transition_event" => drain::<TransitionEvent>(n, topic, *qos)?,
                 "/diagnostics" => drain::<Diag>(n, topic, *qos)?,
                 "/rosout" => drain::<Log>(n, topic, *qos)?,

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Callable, List, Optional, TypeVar
 
 import cyclonedds.idl.types as t
-from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription
 from cyclonedds.core import Qos, Policy
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
@@ -85,8 +85,8 @@ class HydraulicState(IdlStruct, typename="limbact_interfaces::msg::dds_::Hydraul
     header: Header = field(default_factory=Header)
     spool_position_m: t.float64 = 0.0
     spool_velocity_m_s: t.float64 = 0.0
-    valve_flow_a_m3_s: t.float64 = 0.0
-    valve_flow_b_m3_s: t.float64 = 0.0
+    valve_port_flow_a_m3_s: t.float64 = 0.0  # into hose A
+    valve_port_flow_b_m3_s: t.float64 = 0.0  # into hose B
     valve_port_pressure_a_pa: t.float64 = 0.0
     valve_port_pressure_b_pa: t.float64 = 0.0
     chamber_pressure_a_pa: t.float64 = 0.0
@@ -95,6 +95,8 @@ class HydraulicState(IdlStruct, typename="limbact_interfaces::msg::dds_::Hydraul
     actuator_torque_nm: t.float64 = 0.0
     spring_torque_nm: t.float64 = 0.0
     valve_command_v: t.float64 = 0.0
+    min_pressure_pa: t.float64 = 0.0
+    cavitation: bool = False
 
 
 # parameter types (rcl_interfaces)
@@ -309,6 +311,9 @@ class RosGraph:
         self._discovery = DataReader(self.dp, self._discovery_topic, qos=qos(True, True, 100))
         self._participants: dict[bytes, ParticipantEntitiesInfo] = {}
         self._publications = BuiltinDataReader(self.dp, BuiltinTopicDcpsPublication)
+        self._subscriptions = BuiltinDataReader(self.dp, BuiltinTopicDcpsSubscription)
+        self._reader_topics: dict[bytes, str] = {}
+        self._writer_topics: dict[bytes, str] = {}
         self._topics: dict[str, set[str]] = {}
         self._offered: dict[str, dict[bytes, Qos]] = {}
 
@@ -318,6 +323,33 @@ class RosGraph:
         for s in self._discovery.take(N=100):
             self._participants[bytes(s.gid.data)] = s
         return sorted({(n.node_namespace, n.node_name) for p in self._participants.values() for n in p.node_entities_info_seq})
+
+    def node_endpoints(self, namespace: str, name: str) -> tuple[set[str], set[str]]:
+        """(reader topics, writer topics) of one node, as rmw_dds_common's graph cache (what `ros2
+        node info` reads) knows them: the last ros_discovery_info of each participant lists the
+        node's reader and writer GIDs; the DDS discovery data gives each GID's topic."""
+        self.nodes()
+        for ep in self._subscriptions.take(N=500):
+            self._reader_topics[bytes(ep.key.bytes)[:16]] = ep.topic_name
+        for ep in self._publications.take(N=500):
+            self._writer_topics[bytes(ep.key.bytes)[:16]] = ep.topic_name
+            if ep.topic_name.startswith("rt/"):
+                self._topics.setdefault(ep.topic_name[2:], set()).add(ros_type_of(ep.type_name))
+                self._offered.setdefault(ep.topic_name[2:], {})[bytes(ep.key.bytes)] = ep.qos
+        readers, writers = set(), set()
+        for p in self._participants.values():
+            for n in p.node_entities_info_seq:
+                if (n.node_namespace, n.node_name) == (namespace, name):
+                    readers |= {self._reader_topics.get(bytes(g.data)) for g in n.reader_gid_seq}
+                    writers |= {self._writer_topics.get(bytes(g.data)) for g in n.writer_gid_seq}
+        return readers - {None}, writers - {None}
+
+    def node_service_servers(self, namespace: str, name: str) -> set[str]:
+        """The service servers `ros2 node info` lists: a reader of `rq<name>Request` among the node's
+        readers, with a writer of `rr<name>Reply` among its writers, serves `<name>`."""
+        readers, writers = self.node_endpoints(namespace, name)
+        return {t[2:-len("Request")] for t in readers
+                if t.startswith("rq/") and t.endswith("Request") and f"rr{t[2:-len('Request')]}Reply" in writers}
 
     def topics(self):
         """ROS topic name → ROS type names, as `ros2 topic list -t` (publications seen so far)."""

@@ -123,6 +123,41 @@ def test_bags_read_back_with_rosbags_match_the_csv(quick_run):
             assert float(row["torque_act_nm"]) == h.actuator_torque_nm
 
 
+def test_bags_pass_the_mcap_readers_crc_checks(quick_run):
+    """Issue 12: every chunk is compressed and carries a CRC, the data and summary sections carry
+    theirs, and the `mcap` package's reader validates all of them while reading every message."""
+    from mcap.reader import make_reader
+    from mcap.records import Chunk, DataEnd, Footer
+    from mcap.stream_reader import StreamReader
+
+    runs = sorted((quick_run / "runs").iterdir())
+    assert runs
+    for run in runs:
+        counts = json.loads((run / "messages.json").read_text())
+        (path,) = (run / "bag").glob("*.mcap")
+        chunks, data_end, footer = [], None, None
+        with path.open("rb") as f:
+            # validate_crcs: chunk CRCs and the data section CRC are checked while streaming
+            for record in StreamReader(f, validate_crcs=True, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    chunks.append(record)
+                elif isinstance(record, DataEnd):
+                    data_end = record
+                elif isinstance(record, Footer):
+                    footer = record
+        assert chunks, run.name
+        for c in chunks:
+            assert c.compression == "zstd" and c.uncompressed_crc != 0, (run.name, c.compression)
+        assert data_end is not None and data_end.data_section_crc != 0, run.name
+        assert footer is not None and footer.summary_crc != 0, run.name
+        with path.open("rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            summary = reader.get_summary()
+            assert summary is not None and len(summary.chunk_indexes) == len(chunks), run.name
+            n = sum(1 for _ in reader.iter_messages())
+        assert n == sum(c["count"] for c in counts["topics"]) == summary.statistics.message_count, run.name
+
+
 def test_figures_report_and_index_are_written(quick_run):
     figs = sorted((quick_run / "figures").glob("*.svg"))
     stems = {f.stem for f in figs}

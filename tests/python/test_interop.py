@@ -225,6 +225,22 @@ def test_project_message_bytes_equal_rosbags_serialisation():
         assert hex_ours == theirs, f"{name}: limbact_msgs {hex_ours} != rosbags {theirs}"
 
 
+def test_harness_idl_matches_the_msg_files():
+    """The harness's IdlStruct of each project message has the .msg file's fields, in order."""
+    import dataclasses
+    import ros2_harness
+    msg_dir = REPO / "msgs" / "limbact_interfaces" / "msg"
+    checked = 0
+    for f in sorted(msg_dir.glob("*.msg")):
+        cls = getattr(ros2_harness, f.stem, None)
+        if cls is None:
+            continue
+        wanted = [l.split("#")[0].split()[1] for l in f.read_text().splitlines() if l.split("#")[0].strip()]
+        assert [x.name for x in dataclasses.fields(cls)] == wanted, f.stem
+        checked += 1
+    assert checked >= 2, "ValveCommand and HydraulicState at least"
+
+
 def test_the_example_params_file_is_current_and_accepted(graph):
     example = REPO / "libs" / "ros" / "examples" / "demo_node.params.yaml"
     printed = subprocess.run([str(example_binary("demo_node")), "--print-readme"], capture_output=True, text=True, timeout=30).stdout

@@ -151,3 +151,19 @@ def test_estop_forces_inactive_and_blocks_activation_until_released_and_reset(pl
     reset = graph.call(f"{NODE}/reset", TriggerRequest, TriggerResponse, TriggerRequest(), 15.0)
     assert reset is not None and reset.success, reset.message if reset else None
     assert get_state(graph).label == "active", "reset re-arms with autostart"
+
+
+def test_node_info_lists_the_plants_service_servers(plant, graph):
+    """Issue 12: `ros2 node info /arm/plant_sim` showed no service servers, because the services
+    were not in ros_discovery_info. Computed here as ros2cli computes them."""
+    expected = {f"{NODE}/{s}" for s in (
+        "reset", "change_state", "get_state", "get_available_states", "get_available_transitions",
+        "get_parameters", "set_parameters", "set_parameters_atomically", "list_parameters",
+        "describe_parameters", "get_parameter_types")}
+    found = wait_until(lambda: expected <= graph.node_service_servers("/arm", "plant_sim"), 15, period_s=0.1)
+    servers = graph.node_service_servers("/arm", "plant_sim")
+    assert found, f"missing {sorted(expected - servers)}; node info shows {sorted(servers)}"
+    # the publishers and subscriptions ros2-client announces are still in the node's entry
+    readers, writers = graph.node_endpoints("/arm", "plant_sim")
+    assert {"rt/arm/hydraulic_state", "rt/arm/joint_states", "rt/rosout"} <= writers, sorted(writers)
+    assert "rt/arm/valve_command" in readers, sorted(readers)

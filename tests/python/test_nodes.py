@@ -65,7 +65,7 @@ def test_topics_have_the_right_ros_types(elbow_graph, graph):
         "/elbow/chamber_b/pressure": "sensor_msgs/msg/FluidPressure",
         "/elbow/supply/pressure": "sensor_msgs/msg/FluidPressure",
         "/elbow/hydraulic_state": "limbact_interfaces/msg/HydraulicState",
-        "/elbow/torque_controller/state": "limbact_interfaces/msg/ControllerState",
+        "/elbow/torque_controller/state": "limbact_interfaces/msg/TorqueControllerState",
         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
         "/rosout": "rcl_interfaces/msg/Log",
     }

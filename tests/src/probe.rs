@@ -1,10 +1,10 @@
 //! The test's own ROS node: drives references period by period, records what the graph publishes,
 //! and calls services the way `ros2 param set` / `ros2 service call` do (Fast-DDS-style requests).
 
-use limbact_node::{topics, TimeMode};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
-    ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
+    HydraulicState, PositionControllerState, PositionReference, TorqueControllerState,
+    TorqueReference, ValveCommand,
 };
 use limbact_msgs::rcl_interfaces::{
     parameter_type, Parameter, ParameterValue, SetParametersRequest, SetParametersResponse,
@@ -13,6 +13,7 @@ use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
+use limbact_node::{topics, TimeMode};
 use limbact_ros::args::RosArgs;
 use limbact_ros::env::{DdsEnv, DiscoveryRange};
 use limbact_ros::qos::TopicQos;
@@ -45,7 +46,7 @@ pub struct Probe {
     joints: Subscription<JointState>,
     hydraulic: Subscription<HydraulicState>,
     valve: Subscription<ValveCommand>,
-    torque_state: Subscription<ControllerState>,
+    torque_state: Subscription<TorqueControllerState>,
     torque_reference: Publisher<TorqueReference>,
     position_reference: Publisher<PositionReference>,
     last_stamp: Option<Time>,
@@ -215,7 +216,7 @@ impl Probe {
     }
 
     /// Drains the torque controller's `~/state` messages received so far.
-    pub fn torque_states(&self) -> Vec<ControllerState> {
+    pub fn torque_states(&self) -> Vec<TorqueControllerState> {
         let mut out = Vec::new();
         while let Ok(Some((s, _))) = self.torque_state.take() {
             out.push(s);

@@ -3,8 +3,8 @@
 //! side.
 
 use limbact_experiments::{ClosedLoop, LoopKind, Setup};
-use limbact_node::TimeMode;
 use limbact_hydraulics::{LoadCondition, Mechanics};
+use limbact_node::TimeMode;
 use limbact_tests::graph::params_file;
 use limbact_tests::probe::{Recording, Reference};
 use limbact_tests::{isolate, Graph, Probe};
@@ -185,8 +185,8 @@ fn seha_graph(graph: &mut Graph, ns: &str, extra_plant: &[(&str, &str)]) {
 fn gain_in_use(probe: &Probe) -> f64 {
     let states = probe.torque_states();
     let s = states.last().expect("controller state");
-    assert!(s.error.abs() > 1e-6, "{s:?}");
-    s.p_term / s.error
+    assert!(s.torque_error_nm.abs() > 1e-6, "{s:?}");
+    s.p_term_v / s.torque_error_nm
 }
 
 #[test]

@@ -3,10 +3,10 @@
 //! state is u = 0 V applied by the plant's input stage (docs/decisions/0007-safe-state.md). Each
 //! test prints its measured figure.
 
-use limbact_node::TimeMode;
 use limbact_msgs::rcl_interfaces::{parameter_type, Parameter, ParameterValue};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
+use limbact_node::TimeMode;
 use limbact_tests::graph::params_file;
 use limbact_tests::observers::{ObserverSpec, Observers};
 use limbact_tests::probe::{DiagnosticsReader, Reference};
@@ -468,10 +468,10 @@ fn a_thousand_bad_messages_and_a_thousand_bad_parameter_sets_change_nothing() {
     );
     assert_eq!(rec.valve_v.len(), 20, "the loop still runs");
     let states = probe.torque_states();
-    let s = states.iter().rev().find(|s| s.error.abs() > 1e-9);
+    let s = states.iter().rev().find(|s| s.torque_error_nm.abs() > 1e-9);
     if let Some(s) = s {
         assert!(
-            (s.p_term / s.error - 0.5).abs() < 1e-12,
+            (s.p_term_v / s.torque_error_nm - 0.5).abs() < 1e-12,
             "seha_pi.p changed"
         );
     }

@@ -365,7 +365,8 @@ pub struct PlantOutputs {
     pub u_v: f64,
     pub spool_position_m: f64,
     pub spool_velocity_m_s: f64,
-    /// Q_A into line A and Q_B out of line B at the valve (eqs. 1–2)
+    /// Q_A into line A and Q_B out of line B at the valve's ports (eqs. 1–2, the valve law's
+    /// signs); they reach the chambers one hose delay L/c later
     pub valve_flow_a_m3_s: f64,
     pub valve_flow_b_m3_s: f64,
     /// first hose node of each line
@@ -385,6 +386,9 @@ pub struct PlantOutputs {
     /// lowest pressure anywhere in the hydraulic circuit (below tank pressure means cavitation, which
     /// this model does not represent)
     pub min_pressure_pa: f64,
+    /// `min_pressure_pa` is below the tank pressure P_T: the oil there would cavitate or release
+    /// air, which this model does not represent, so its pressures are no longer physical
+    pub cavitation: bool,
     pub actuator_stuck: bool,
     pub load_stuck: bool,
 }
@@ -591,6 +595,7 @@ impl Plant {
             torque_act_nm: m.actuator_torque(y),
             torque_spring_nm: m.spring_torque(y),
             min_pressure_pa,
+            cavitation: min_pressure_pa < m.p.tank_pressure_pa,
             actuator_stuck: self.friction[0].stuck,
             load_stuck: self.friction[1].stuck,
         }

@@ -327,3 +327,38 @@ fn unknown_or_mistyped_parameters_in_a_file_are_refused() {
         .to_string();
     assert!(e.contains("supply_pressure_pa"), "{e}");
 }
+
+/// The lowest circuit pressure over a run of (command V, duration s) segments, and whether the
+/// plant flagged cavitation in any period.
+fn lowest_pressure(mut plant: Plant, segments: &[(f64, f64)]) -> (f64, bool) {
+    let mut lowest = f64::INFINITY;
+    let mut flagged = false;
+    for &(u, duration_s) in segments {
+        for _ in 0..(duration_s / PERIOD_S).round() as usize {
+            plant.advance(u, PERIOD_S).unwrap();
+            let o = plant.outputs();
+            lowest = lowest.min(o.min_pressure_pa);
+            flagged |= o.cavitation;
+            assert_eq!(
+                o.cavitation,
+                o.min_pressure_pa < plant.params().tank_pressure_pa
+            );
+        }
+    }
+    (lowest, flagged)
+}
+
+/// Issue 12 / plant-model.md: a pressure below tank must be visible (the flag in `PlantOutputs`,
+/// published in `HydraulicState` and on `/diagnostics`).
+#[test]
+fn pressure_below_tank_is_flagged_as_cavitation() {
+    // a quiet blocked actuator stays between tank and supply
+    let quiet = Plant::new(params(Mechanics::Rigid, LoadCondition::Blocked)).unwrap();
+    let (lowest, flagged) = lowest_pressure(quiet, &[(0.0, 0.2), (1.0, 0.2)]);
+    assert!(lowest >= 0.0 && !flagged, "lowest {lowest} Pa");
+    // full reversal of the valve on the free load: the inertia drives one side below tank
+    let free = Plant::new(params(Mechanics::Rigid, LoadCondition::Free)).unwrap();
+    let (lowest, flagged) = lowest_pressure(free, &[(10.0, 0.05), (-10.0, 0.05), (10.0, 0.05)]);
+    println!("lowest pressure after valve reversals: {lowest} Pa");
+    assert!(lowest < 0.0 && flagged, "lowest {lowest} Pa");
+}

@@ -1,10 +1,14 @@
 //! Between the libraries' types and ROS messages. Incoming messages are checked (names, lengths,
 //! finite values): a bad one is an error that says what was wrong, never a panic.
 
-use limbact_control::{JointFeedback, LoopState};
+use limbact_control::{
+    JointFeedback, LoopState, PositionController, PositionMode, TorqueController, TorqueMode,
+};
 use limbact_hydraulics::{Measurement, PlantOutputs};
 use limbact_msgs::builtin_interfaces::Time;
-use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState};
+use limbact_msgs::limbact_interfaces::{
+    HydraulicState, PositionControllerState, TorqueControllerState,
+};
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Header;
 
@@ -53,13 +57,15 @@ pub fn fluid_pressure(
     }
 }
 
+/// The plant's true state. The valve law counts Q_B out of line B (eq. 2); the message counts both
+/// port flows into their hose, so B changes sign here (and back when `limbact_recording` reads the message).
 pub fn hydraulic_state(o: &PlantOutputs, stamp: Time) -> HydraulicState {
     HydraulicState {
         header: Header::new(stamp, ""),
         spool_position_m: o.spool_position_m,
         spool_velocity_m_s: o.spool_velocity_m_s,
-        valve_flow_a_m3_s: o.valve_flow_a_m3_s,
-        valve_flow_b_m3_s: o.valve_flow_b_m3_s,
+        valve_port_flow_a_m3_s: o.valve_flow_a_m3_s,
+        valve_port_flow_b_m3_s: -o.valve_flow_b_m3_s,
         valve_port_pressure_a_pa: o.port_pressure_a_pa,
         valve_port_pressure_b_pa: o.port_pressure_b_pa,
         chamber_pressure_a_pa: o.chamber_pressure_a_pa,
@@ -68,22 +74,158 @@ pub fn hydraulic_state(o: &PlantOutputs, stamp: Time) -> HydraulicState {
         actuator_torque_nm: o.torque_act_nm,
         spring_torque_nm: o.torque_spring_nm,
         valve_command_v: o.u_v,
+        min_pressure_pa: o.min_pressure_pa,
+        cavitation: o.cavitation,
     }
 }
 
-pub fn controller_state(mode: &str, s: &LoopState, stamp: Time) -> ControllerState {
-    ControllerState {
+/// The name of a torque mode as in the `mode` parameter.
+pub fn torque_mode_name(mode: TorqueMode) -> &'static str {
+    match mode {
+        TorqueMode::SehaPi => "seha_pi",
+        TorqueMode::Mb => "mb",
+        TorqueMode::MbFeedforward => "mb_feedforward",
+    }
+}
+
+/// The name of a position mode as in the `mode` parameter.
+pub fn position_mode_name(mode: PositionMode) -> &'static str {
+    match mode {
+        PositionMode::SehaPi => "seha_pi",
+        PositionMode::SehaCascade => "seha_cascade",
+        PositionMode::MbCascade => "mb_cascade",
+        PositionMode::MbTrajectory => "mb_trajectory",
+    }
+}
+
+/// V_r of the model the running MB mode inverts, m³/rad.
+fn mb_displacement_m3_per_rad(c: &TorqueController) -> f64 {
+    let p = c.params();
+    match c.mode() {
+        TorqueMode::MbFeedforward => p.mb_feedforward.model.displacement_m3_per_rad,
+        _ => p.mb.model.displacement_m3_per_rad,
+    }
+}
+
+/// The loop state of a torque controller that holds its safe output (0 V, integrators cleared)
+/// for `torque_reference_nm`, in the units its mode reports ([`TorqueController::update`]): N·m
+/// for `seha_pi`, the pressure difference (Pa) for the MB modes.
+pub fn torque_hold_loop_state(
+    c: &TorqueController,
+    torque_reference_nm: f64,
+    fb: &JointFeedback,
+) -> LoopState {
+    let (reference, feedback) = match c.mode() {
+        TorqueMode::SehaPi => (torque_reference_nm, fb.torque_spring_nm),
+        TorqueMode::Mb | TorqueMode::MbFeedforward => (
+            torque_reference_nm / mb_displacement_m3_per_rad(c),
+            fb.chamber_pressure_a_pa - fb.chamber_pressure_b_pa,
+        ),
+    };
+    LoopState {
+        reference,
+        feedback,
+        error: reference - feedback,
+        ..Default::default()
+    }
+}
+
+/// `torque_controller/state` from the loop state of `c`'s mode (N·m and V for `seha_pi`; Pa and
+/// Pa/s for the MB modes, eqs. 17–19): every field in its one unit, NaN where the mode has no
+/// such term.
+pub fn torque_controller_state(
+    c: &TorqueController,
+    s: &LoopState,
+    stamp: Time,
+) -> TorqueControllerState {
+    let nan = f64::NAN;
+    let common = TorqueControllerState {
         header: Header::new(stamp, ""),
-        mode: mode.to_string(),
-        reference: s.reference,
-        feedback: s.feedback,
-        error: s.error,
-        p_term: s.p_term,
-        i_term: s.i_term,
-        d_term: s.d_term,
-        feedforward: s.feedforward,
-        output: s.output,
+        mode: torque_mode_name(c.mode()).to_string(),
+        valve_command_v: s.output,
         saturated: s.saturated,
+        ..Default::default()
+    };
+    match c.mode() {
+        TorqueMode::SehaPi => TorqueControllerState {
+            torque_reference_nm: s.reference,
+            torque_feedback_nm: s.feedback,
+            torque_error_nm: s.error,
+            pressure_difference_reference_pa: nan,
+            pressure_difference_feedback_pa: nan,
+            pressure_difference_error_pa: nan,
+            p_term_pa_s: nan,
+            i_term_pa_s: nan,
+            feedforward_pa_s: nan,
+            p_term_v: s.p_term,
+            i_term_v: s.i_term,
+            ..common
+        },
+        TorqueMode::Mb | TorqueMode::MbFeedforward => {
+            let vr = mb_displacement_m3_per_rad(c);
+            TorqueControllerState {
+                torque_reference_nm: vr * s.reference,
+                torque_feedback_nm: vr * s.feedback,
+                torque_error_nm: vr * s.error,
+                pressure_difference_reference_pa: s.reference,
+                pressure_difference_feedback_pa: s.feedback,
+                pressure_difference_error_pa: s.error,
+                p_term_pa_s: s.p_term,
+                i_term_pa_s: s.i_term,
+                feedforward_pa_s: s.feedforward,
+                p_term_v: nan,
+                i_term_v: nan,
+                ..common
+            }
+        }
+    }
+}
+
+/// `position_controller/state` from the loop state of `c`'s mode (rad in; N·m out in the cascade
+/// modes, V out in `seha_pi`): every field in its one unit, NaN where the mode has no such term.
+/// The safe-output branch passes a loop state with zero terms and output.
+pub fn position_controller_state(
+    c: &PositionController,
+    s: &LoopState,
+    stamp: Time,
+) -> PositionControllerState {
+    let nan = f64::NAN;
+    let common = PositionControllerState {
+        header: Header::new(stamp, ""),
+        mode: position_mode_name(c.mode()).to_string(),
+        position_reference_rad: s.reference,
+        position_feedback_rad: s.feedback,
+        position_error_rad: s.error,
+        saturated: s.saturated,
+        ..Default::default()
+    };
+    match c.mode() {
+        PositionMode::SehaPi => PositionControllerState {
+            p_term_nm: nan,
+            i_term_nm: nan,
+            d_term_nm: nan,
+            feedforward_nm: nan,
+            torque_reference_nm: nan,
+            p_term_v: s.p_term,
+            i_term_v: s.i_term,
+            d_term_v: s.d_term,
+            valve_command_v: s.output,
+            ..common
+        },
+        PositionMode::SehaCascade | PositionMode::MbCascade | PositionMode::MbTrajectory => {
+            PositionControllerState {
+                p_term_nm: s.p_term,
+                i_term_nm: s.i_term,
+                d_term_nm: s.d_term,
+                feedforward_nm: s.feedforward,
+                torque_reference_nm: s.output,
+                p_term_v: nan,
+                i_term_v: nan,
+                d_term_v: nan,
+                valve_command_v: nan,
+                ..common
+            }
+        }
     }
 }
 
@@ -170,5 +312,126 @@ mod tests {
         assert!(joint_feedback(&js, &JointNames::with_prefix("shoulder_"))
             .unwrap_err()
             .contains("names"));
+    }
+
+    #[test]
+    fn hydraulic_state_counts_both_port_flows_into_their_hose_and_carries_cavitation() {
+        // the valve law: Q_A into line A, Q_B out of line B (eqs. 1–2); open towards A gives both
+        // positive, i.e. oil into hose A and out of hose B
+        let o = PlantOutputs {
+            valve_flow_a_m3_s: 2.0e-5,
+            valve_flow_b_m3_s: 1.5e-5,
+            min_pressure_pa: -3.0e4,
+            cavitation: true,
+            ..Default::default()
+        };
+        let h = hydraulic_state(&o, Time::default());
+        assert_eq!(h.valve_port_flow_a_m3_s, 2.0e-5);
+        assert_eq!(
+            h.valve_port_flow_b_m3_s, -1.5e-5,
+            "out of hose B is negative"
+        );
+        assert_eq!((h.min_pressure_pa, h.cavitation), (-3.0e4, true));
+    }
+
+    fn torque_controller(mode: TorqueMode) -> TorqueController {
+        TorqueController::new(limbact_control::TorqueControllerParams {
+            mode,
+            ..Default::default()
+        })
+        .unwrap()
+    }
+
+    fn feedback() -> JointFeedback {
+        JointFeedback {
+            torque_spring_nm: 4.0,
+            chamber_pressure_a_pa: 30.0e5,
+            chamber_pressure_b_pa: 10.0e5,
+            ..Default::default()
+        }
+    }
+
+    /// Issue 12: the same stream must carry the same unit in every mode and in the hold branch.
+    #[test]
+    fn torque_state_fields_keep_their_unit_in_every_mode_and_while_holding() {
+        let fb = feedback();
+        for mode in [
+            TorqueMode::SehaPi,
+            TorqueMode::Mb,
+            TorqueMode::MbFeedforward,
+        ] {
+            let mut c = torque_controller(mode);
+            let vr = mb_displacement_m3_per_rad(&c);
+            let dp = fb.chamber_pressure_a_pa - fb.chamber_pressure_b_pa;
+            let held = torque_controller_state(
+                &c,
+                &torque_hold_loop_state(&c, 10.0, &fb),
+                Time::default(),
+            );
+            let (_, s) = c.update(10.0, 0.0, &fb);
+            let running = torque_controller_state(&c, &s, Time::default());
+            for m in [&held, &running] {
+                assert_eq!(m.mode, torque_mode_name(mode));
+                let expected_feedback = match mode {
+                    TorqueMode::SehaPi => fb.torque_spring_nm,
+                    _ => vr * dp,
+                };
+                assert!(
+                    (m.torque_feedback_nm - expected_feedback).abs() < 1e-9,
+                    "{m:?}"
+                );
+                assert!(
+                    (m.torque_error_nm - (m.torque_reference_nm - m.torque_feedback_nm)).abs()
+                        < 1e-9
+                );
+                match mode {
+                    TorqueMode::SehaPi => {
+                        assert_eq!(m.torque_reference_nm, 10.0);
+                        assert!(
+                            m.pressure_difference_reference_pa.is_nan() && m.p_term_pa_s.is_nan()
+                        );
+                        assert!(m.p_term_v.is_finite() && m.i_term_v.is_finite());
+                    }
+                    _ => {
+                        assert!((m.torque_reference_nm - 10.0).abs() < 1e-9, "{m:?}");
+                        assert!((m.pressure_difference_reference_pa - 10.0 / vr).abs() < 1e-6);
+                        assert_eq!(m.pressure_difference_feedback_pa, dp);
+                        assert!(m.p_term_pa_s.is_finite() && m.p_term_v.is_nan());
+                    }
+                }
+            }
+            assert_eq!((held.valve_command_v, held.saturated), (0.0, false));
+        }
+    }
+
+    #[test]
+    fn position_state_names_the_unit_of_what_the_mode_sends() {
+        let fb = JointFeedback {
+            q_load_rad: 0.01,
+            ..Default::default()
+        };
+        for mode in [
+            PositionMode::SehaPi,
+            PositionMode::SehaCascade,
+            PositionMode::MbCascade,
+            PositionMode::MbTrajectory,
+        ] {
+            let mut c = PositionController::new(limbact_control::PositionControllerParams {
+                mode,
+                ..Default::default()
+            })
+            .unwrap();
+            let (_, s) = c.update(0.05, &fb);
+            let m = position_controller_state(&c, &s, Time::default());
+            assert_eq!(m.mode, position_mode_name(mode));
+            assert_eq!(m.position_feedback_rad, 0.01);
+            if mode == PositionMode::SehaPi {
+                assert_eq!(m.valve_command_v, s.output);
+                assert!(m.torque_reference_nm.is_nan() && m.p_term_nm.is_nan());
+            } else {
+                assert_eq!(m.torque_reference_nm, s.output);
+                assert!(m.valve_command_v.is_nan() && m.p_term_v.is_nan());
+            }
+        }
     }
 }

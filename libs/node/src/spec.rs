@@ -206,7 +206,7 @@ pub fn library_values<T: DeserializeOwned>(
     names: &[String],
 ) -> Result<T, String> {
     let all = values.group_yaml("");
-    let mut keep = serde_yaml::Mapping::new();
+    let mut keep = serde_norway::Mapping::new();
     let tops: std::collections::BTreeSet<&str> = names
         .iter()
         .map(|n| n.split('.').next().unwrap_or(n))

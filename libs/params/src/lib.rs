@@ -19,7 +19,7 @@
 //! belong to the code that owns the parameters (it deserializes the merged mapping with serde).
 
 use serde::de::DeserializeOwned;
-use serde_yaml::{Mapping, Value};
+use serde_norway::{Mapping, Value};
 use std::path::{Path, PathBuf};
 
 mod typed;
@@ -38,7 +38,7 @@ pub enum ParamsError {
     #[error("{path}: not valid YAML: {source}")]
     Yaml {
         path: PathBuf,
-        source: serde_yaml::Error,
+        source: serde_norway::Error,
     },
     #[error("{path}: {what}")]
     Format { path: PathBuf, what: String },
@@ -72,7 +72,7 @@ impl ParamsFile {
     /// Parses the text of a parameter file; `path` is only used in error messages.
     pub fn parse(text: &str, path: impl Into<PathBuf>) -> Result<Self, ParamsError> {
         let path = path.into();
-        let root: Value = serde_yaml::from_str(text).map_err(|source| ParamsError::Yaml {
+        let root: Value = serde_norway::from_str(text).map_err(|source| ParamsError::Yaml {
             path: path.clone(),
             source,
         })?;
@@ -293,5 +293,23 @@ plant_sim:
             .unwrap_err()
             .to_string();
         assert!(e.contains("not valid YAML"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod dependency_tests {
+    /// Issue 12: `serde_yaml` is deprecated and unmaintained; the workspace reads YAML with
+    /// `serde_norway` (its maintained fork, same `Value`/`Mapping` API). Nothing may pull the old
+    /// crate back in.
+    #[test]
+    fn the_deprecated_serde_yaml_is_not_in_the_lock_file() {
+        let lock = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../Cargo.lock");
+        let text = std::fs::read_to_string(&lock).expect("Cargo.lock");
+        assert!(text.contains("name = \"serde_norway\""));
+        assert!(
+            !text.contains("name = \"serde_yaml\""),
+            "serde_yaml is back in {}",
+            lock.display()
+        );
     }
 }

@@ -1,7 +1,7 @@
 //! Typed parameter values (ROS 2 parameter types) and dotted-name flattening.
 
 use crate::{node_pattern_matches, ParamsError, ParamsFile};
-use serde_yaml::{Mapping, Value};
+use serde_norway::{Mapping, Value};
 
 /// A typed parameter value, as ROS 2 types parameters (`rcl_interfaces/msg/ParameterType`).
 #[derive(Debug, Clone, PartialEq)]
@@ -50,8 +50,8 @@ impl ParamValue {
 
     /// Parses a command-line value (`-p name:=VALUE`) as a YAML scalar or flow sequence.
     pub fn parse_cli(text: &str) -> Result<Self, String> {
-        let value: Value =
-            serde_yaml::from_str(text).map_err(|e| format!("'{text}' is not a YAML value: {e}"))?;
+        let value: Value = serde_norway::from_str(text)
+            .map_err(|e| format!("'{text}' is not a YAML value: {e}"))?;
         match value {
             // rcl treats an empty value as an empty string
             Value::Null if text.trim().is_empty() => Ok(ParamValue::String(String::new())),
@@ -80,7 +80,7 @@ impl ParamValue {
         }
         fn s(x: &str) -> String {
             // quote whatever YAML would read as something other than this string
-            match serde_yaml::from_str::<Value>(x) {
+            match serde_norway::from_str::<Value>(x) {
                 Ok(Value::String(ref back))
                     if back == x && !x.contains(['#', ':', ',', '[', ']', '{', '}']) =>
                 {
@@ -112,7 +112,7 @@ impl std::fmt::Display for ParamValue {
     }
 }
 
-fn number(n: &serde_yaml::Number) -> Result<ParamValue, String> {
+fn number(n: &serde_norway::Number) -> Result<ParamValue, String> {
     if let Some(i) = n.as_i64() {
         Ok(ParamValue::Integer(i))
     } else if n.is_f64() {

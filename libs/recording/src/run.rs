@@ -6,7 +6,8 @@ use limbact_control::LoopState;
 use limbact_experiments::{judged_output, ExperimentSpec, Sample};
 use limbact_hydraulics::{Measurement, PlantOutputs};
 use limbact_msgs::limbact_interfaces::{
-    ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
+    HydraulicState, PositionControllerState, PositionReference, TorqueControllerState,
+    TorqueReference, ValveCommand,
 };
 use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
@@ -76,8 +77,8 @@ pub struct RunRecording {
     pub valve: Topic<ValveCommand>,
     pub torque_reference: Topic<TorqueReference>,
     pub position_reference: Topic<PositionReference>,
-    pub torque_state: Topic<ControllerState>,
-    pub position_state: Topic<ControllerState>,
+    pub torque_state: Topic<TorqueControllerState>,
+    pub position_state: Topic<PositionControllerState>,
     pub clock: Topic<Clock>,
 }
 
@@ -260,8 +261,10 @@ impl RunRecording {
                     u_v: h.valve_command_v,
                     spool_position_m: h.spool_position_m,
                     spool_velocity_m_s: h.spool_velocity_m_s,
-                    valve_flow_a_m3_s: h.valve_flow_a_m3_s,
-                    valve_flow_b_m3_s: h.valve_flow_b_m3_s,
+                    // the message counts both port flows into their hose; the valve law (and
+                    // the CSV, like limbact-sim's) counts Q_B out of line B (eq. 2)
+                    valve_flow_a_m3_s: h.valve_port_flow_a_m3_s,
+                    valve_flow_b_m3_s: -h.valve_port_flow_b_m3_s,
                     port_pressure_a_pa: h.valve_port_pressure_a_pa,
                     port_pressure_b_pa: h.valve_port_pressure_b_pa,
                     chamber_pressure_a_pa: h.chamber_pressure_a_pa,
@@ -273,18 +276,9 @@ impl RunRecording {
                     qd_load_rad_s: vel(1),
                     torque_act_nm: h.actuator_torque_nm,
                     torque_spring_nm: h.spring_torque_nm,
+                    min_pressure_pa: h.min_pressure_pa,
+                    cavitation: h.cavitation,
                     ..Default::default()
-                };
-                let loop_state = |c: &ControllerState| LoopState {
-                    reference: c.reference,
-                    feedback: c.feedback,
-                    error: c.error,
-                    p_term: c.p_term,
-                    i_term: c.i_term,
-                    d_term: c.d_term,
-                    feedforward: c.feedforward,
-                    output: c.output,
-                    saturated: c.saturated,
                 };
                 Some((
                     *s,
@@ -300,9 +294,9 @@ impl RunRecording {
                             .torque_state
                             .by_stamp
                             .get(s)
-                            .map(loop_state)
+                            .map(torque_loop_state)
                             .unwrap_or_default(),
-                        position_loop: self.position_state.by_stamp.get(s).map(loop_state),
+                        position_loop: self.position_state.by_stamp.get(s).map(position_loop_state),
                     },
                 ))
             })
@@ -398,9 +392,48 @@ impl RunRecording {
     }
 }
 
+/// The loop state behind a `torque_controller/state` message, in the units of the mode (N·m and
+/// V for `seha_pi`, Pa and Pa/s for the MB modes), as the in-process loop records it.
+fn torque_loop_state(c: &TorqueControllerState) -> LoopState {
+    let mb = c.mode != "seha_pi";
+    let pick = |mb_value: f64, seha_value: f64| if mb { mb_value } else { seha_value };
+    LoopState {
+        reference: pick(c.pressure_difference_reference_pa, c.torque_reference_nm),
+        feedback: pick(c.pressure_difference_feedback_pa, c.torque_feedback_nm),
+        error: pick(c.pressure_difference_error_pa, c.torque_error_nm),
+        p_term: pick(c.p_term_pa_s, c.p_term_v),
+        i_term: pick(c.i_term_pa_s, c.i_term_v),
+        d_term: 0.0,
+        feedforward: pick(c.feedforward_pa_s, 0.0),
+        output: c.valve_command_v,
+        saturated: c.saturated,
+    }
+}
+
+/// The loop state behind a `position_controller/state` message (terms and output in V for
+/// `seha_pi`, N·m in the cascade modes).
+fn position_loop_state(c: &PositionControllerState) -> LoopState {
+    let valve = c.mode == "seha_pi";
+    let pick = |valve_value: f64, torque_value: f64| if valve { valve_value } else { torque_value };
+    LoopState {
+        reference: c.position_reference_rad,
+        feedback: c.position_feedback_rad,
+        error: c.position_error_rad,
+        p_term: pick(c.p_term_v, c.p_term_nm),
+        i_term: pick(c.i_term_v, c.i_term_nm),
+        d_term: pick(c.d_term_v, c.d_term_nm),
+        feedforward: pick(0.0, c.feedforward_nm),
+        output: pick(c.valve_command_v, c.torque_reference_nm),
+        saturated: c.saturated,
+    }
+}
+
 /// CSV header: `stamp_ns` (the messages' header stamp), then SI signals. `reference` and `output`
 /// are N·m in torque runs and rad in position runs; `output` is the judged signal of
 /// experiments.md (spring torque for SEHA, V_r·ΔP for MB, q_load for steps).
+/// `valve_flow_a_m3_s` / `valve_flow_b_m3_s` are the valve law's Q_A (into line A) and Q_B (out of
+/// line B) at the valve's ports, as in `limbact-sim`'s CSV; `hydraulic_state` counts both into their
+/// hose (`valve_port_flow_b_m3_s` = −Q_B).
 pub const CSV_COLUMNS: &[&str] = &[
     "stamp_ns",
     "t_s",

@@ -16,7 +16,8 @@ const DEFINITIONS: &[(&str, &str, &[&str])] = &[
     ("limbact_interfaces/msg/TorqueReference", include_str!("../../../msgs/limbact_interfaces/msg/TorqueReference.msg"), &["std_msgs/msg/Header"]),
     ("limbact_interfaces/msg/PositionReference", include_str!("../../../msgs/limbact_interfaces/msg/PositionReference.msg"), &["std_msgs/msg/Header"]),
     ("limbact_interfaces/msg/HydraulicState", include_str!("../../../msgs/limbact_interfaces/msg/HydraulicState.msg"), &["std_msgs/msg/Header"]),
-    ("limbact_interfaces/msg/ControllerState", include_str!("../../../msgs/limbact_interfaces/msg/ControllerState.msg"), &["std_msgs/msg/Header"]),
+    ("limbact_interfaces/msg/TorqueControllerState", include_str!("../../../msgs/limbact_interfaces/msg/TorqueControllerState.msg"), &["std_msgs/msg/Header"]),
+    ("limbact_interfaces/msg/PositionControllerState", include_str!("../../../msgs/limbact_interfaces/msg/PositionControllerState.msg"), &["std_msgs/msg/Header"]),
 ];
 
 fn lookup(

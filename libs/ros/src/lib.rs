@@ -13,6 +13,7 @@ pub mod args;
 pub mod clock;
 pub mod convert;
 pub mod diagnostics;
+pub mod discovery;
 pub mod env;
 pub mod names;
 pub mod node;

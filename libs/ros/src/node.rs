@@ -15,6 +15,7 @@
 use crate::args::{LogLevel, RosArgs};
 use crate::clock::NodeClock;
 use crate::diagnostics::Diagnostics;
+use crate::discovery::DiscoveryInfo;
 use crate::env::DdsEnv;
 use crate::names::NameResolver;
 use crate::params::{DeclareError, Params};
@@ -47,6 +48,7 @@ pub enum NodeError {
 /// Everything a node needs from ROS 2.
 pub struct RosNode {
     // field order = drop order: the service thread stops before the node and the context go
+    discovery: DiscoveryInfo,
     services: ServiceServer,
     params: Params,
     names: NameResolver,
@@ -154,7 +156,11 @@ impl RosNode {
 
         let services = ServiceServer::start(&participant, parameter_services(&fq, &params))
             .map_err(NodeError::Dds)?;
+        // `ros2 node info` finds the services in ros_discovery_info
+        let discovery = DiscoveryInfo::start(&context, &fq).map_err(NodeError::Dds)?;
+        discovery.add_services(services.endpoint_guids());
         Ok(Self {
+            discovery,
             services,
             params,
             names,
@@ -252,7 +258,10 @@ impl RosNode {
 
     /// Serves more services (e.g. `std_srvs/Trigger` resets) in both RMW styles.
     pub fn serve(&mut self, defs: Vec<ServiceDef>) -> Result<ServiceServer, NodeError> {
-        ServiceServer::start(&self.context.domain_participant(), defs).map_err(NodeError::Dds)
+        let server = ServiceServer::start(&self.context.domain_participant(), defs)
+            .map_err(NodeError::Dds)?;
+        self.discovery.add_services(server.endpoint_guids());
+        Ok(server)
     }
 
     /// The underlying ros2-client node, for what this crate does not wrap.

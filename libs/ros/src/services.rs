@@ -20,8 +20,8 @@ use limbact_msgs::{cdr, RosMessage};
 use rustdds::no_key::{DataWriter, SimpleDataReader};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
-    DataWriterStatus, DomainParticipant, QosPolicyBuilder, SampleIdentity, SequenceNumber,
-    StatusEvented, Timestamp, TopicKind, WriteOptionsBuilder, GUID,
+    DataWriterStatus, DomainParticipant, QosPolicyBuilder, RTPSEntity, SampleIdentity,
+    SequenceNumber, StatusEvented, Timestamp, TopicKind, WriteOptionsBuilder, GUID,
 };
 use std::collections::{BTreeSet, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -115,6 +115,8 @@ pub struct ServiceServer {
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
     stats: Arc<ServiceStats>,
+    /// (request reader, reply writer) of each service, for `ros_discovery_info`
+    endpoint_guids: Vec<(GUID, GUID)>,
 }
 
 /// The QoS of service topics (`rmw_qos_profile_services_default`): reliable, volatile, keep last 10.
@@ -138,6 +140,7 @@ impl ServiceServer {
             .create_subscriber(&qos)
             .map_err(|e| format!("service subscriber: {e}"))?;
         let mut endpoints = Vec::new();
+        let mut endpoint_guids = Vec::new();
         for def in defs {
             let rq = participant
                 .create_topic(
@@ -161,6 +164,7 @@ impl ServiceServer {
             let writer = publisher
                 .create_datawriter_no_key::<RawBody, RawAdapter>(&rr, Some(qos.clone()))
                 .map_err(|e| format!("{}: reply writer: {e}", def.name))?;
+            endpoint_guids.push((reader.guid(), writer.guid()));
             endpoints.push(Endpoint {
                 def,
                 reader,
@@ -179,11 +183,17 @@ impl ServiceServer {
             stop,
             thread: Some(thread),
             stats,
+            endpoint_guids,
         })
     }
 
     pub fn stats(&self) -> &ServiceStats {
         &self.stats
+    }
+
+    /// The (request reader, reply writer) GUIDs of every service, in the order served.
+    pub fn endpoint_guids(&self) -> &[(GUID, GUID)] {
+        &self.endpoint_guids
     }
 }
 

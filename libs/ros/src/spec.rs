@@ -730,8 +730,8 @@ impl ParamValues {
     }
     /// The values under a group as a YAML mapping with the group prefix removed
     /// (`valve.underlap_m` → `underlap_m` for group `valve`), for deserializing into a struct.
-    pub fn group_yaml(&self, group: &str) -> serde_yaml::Mapping {
-        let mut root = serde_yaml::Mapping::new();
+    pub fn group_yaml(&self, group: &str) -> serde_norway::Mapping {
+        let mut root = serde_norway::Mapping::new();
         let prefix = if group.is_empty() {
             String::new()
         } else {
@@ -744,17 +744,20 @@ impl ParamValues {
             let parts: Vec<&str> = rest.split('.').collect();
             let mut m = &mut root;
             for p in &parts[..parts.len() - 1] {
-                let key = serde_yaml::Value::String(p.to_string());
-                if !matches!(m.get(&key), Some(serde_yaml::Value::Mapping(_))) {
-                    m.insert(key.clone(), serde_yaml::Value::Mapping(Default::default()));
+                let key = serde_norway::Value::String(p.to_string());
+                if !matches!(m.get(&key), Some(serde_norway::Value::Mapping(_))) {
+                    m.insert(
+                        key.clone(),
+                        serde_norway::Value::Mapping(Default::default()),
+                    );
                 }
                 match m.get_mut(&key) {
-                    Some(serde_yaml::Value::Mapping(inner)) => m = inner,
+                    Some(serde_norway::Value::Mapping(inner)) => m = inner,
                     _ => unreachable!("inserted above"),
                 }
             }
             m.insert(
-                serde_yaml::Value::String(parts[parts.len() - 1].to_string()),
+                serde_norway::Value::String(parts[parts.len() - 1].to_string()),
                 to_yaml(v),
             );
         }
@@ -765,13 +768,13 @@ impl ParamValues {
         &self,
         group: &str,
     ) -> Result<T, String> {
-        serde_yaml::from_value(serde_yaml::Value::Mapping(self.group_yaml(group)))
+        serde_norway::from_value(serde_norway::Value::Mapping(self.group_yaml(group)))
             .map_err(|e| format!("parameters '{group}': {e}"))
     }
 }
 
-fn to_yaml(v: &ParamValue) -> serde_yaml::Value {
-    use serde_yaml::Value as Y;
+fn to_yaml(v: &ParamValue) -> serde_norway::Value {
+    use serde_norway::Value as Y;
     match v {
         ParamValue::Bool(b) => Y::Bool(*b),
         ParamValue::Integer(i) => Y::Number((*i).into()),

@@ -19,11 +19,6 @@
 //! plant to its initial state, clears a latched fault (once the e-stop is released) and, with
 //! `autostart`, re-arms; commands stamped before the re-arm are never applied.
 
-use limbact_node::convert::{self, JointNames};
-use limbact_node::lifecycle;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
-use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_hydraulics::{Mechanics, Plant, PlantParams};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::lifecycle_msgs::TransitionEvent;
@@ -31,6 +26,11 @@ use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
 use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
+use limbact_node::convert::{self, JointNames};
+use limbact_node::lifecycle;
+use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::stamps::{ns_from_time, period_ns, stamp_of_period};
+use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
@@ -183,9 +183,22 @@ struct Stats {
     publish_errors: u64,
     latencies_us: Vec<f64>,
     last_error: String,
+    /// lowest circuit pressure since the last `/diagnostics` (plant-model.md: below tank must show)
+    min_pressure_pa: Option<f64>,
+    /// periods whose lowest pressure was below tank, since the start
+    cavitation_periods: u64,
 }
 
 impl Stats {
+    /// The lowest pressure and cavitation of each simulated period.
+    fn note_pressures(&mut self, h: &HydraulicState) {
+        self.min_pressure_pa = Some(
+            self.min_pressure_pa
+                .map_or(h.min_pressure_pa, |p| p.min(h.min_pressure_pa)),
+        );
+        self.cavitation_periods += h.cavitation as u64;
+    }
+
     /// A failed publish must not stop the plant (a stuck `ros2 topic echo` would otherwise kill the
     /// simulation): count it and keep the last error for `/diagnostics`.
     fn published(&mut self, result: Result<(), String>) {
@@ -473,6 +486,7 @@ fn run() -> Result<(), String> {
                 period_index += 1;
                 stats.periods += 1;
                 current = sample(&mut plant, &names, stamp_of(period_index));
+                stats.note_pressures(&current.hydraulic);
                 published_at = Instant::now();
                 answered = false;
                 stats.published(outputs.publish(&current));
@@ -531,6 +545,7 @@ fn run() -> Result<(), String> {
                 let (level, message) = match (guard.latched(), life.shared.get()) {
                     (Some(f), _) => (Level::Error, format!("safe state latched: {f}")),
                     (None, lifecycle::ACTIVE) if stats.missed_periods > 0 => (Level::Warn, format!("armed, {} missed periods", stats.missed_periods)),
+                    (None, lifecycle::ACTIVE) if stats.cavitation_periods > 0 => (Level::Warn, format!("armed, pressure below tank (cavitation, not modelled) in {} periods", stats.cavitation_periods)),
                     (None, lifecycle::ACTIVE) => (Level::Ok, "armed".to_string()),
                     (None, s) => (Level::Warn, format!("{} (safe state)", lifecycle::state_label(s))),
                 };
@@ -556,6 +571,8 @@ fn run() -> Result<(), String> {
                     .value("latency_p50_us", format!("{:.1}", percentile(&lat, 0.5)))
                     .value("latency_p99_us", format!("{:.1}", percentile(&lat, 0.99)))
                     .value("latency_max_us", format!("{:.1}", lat.last().copied().unwrap_or(f64::NAN)))
+                    .value("min_pressure_pa", stats.min_pressure_pa.take().unwrap_or(f64::NAN))
+                    .value("cavitation_periods", stats.cavitation_periods)
                     .value("last_error", &stats.last_error)
                     .value("scheduling", scheduling.describe());
                 if let Err(e) = diagnostics.publish([status]) {

@@ -11,18 +11,18 @@
 use limbact_control::{
     JointFeedback, PositionCommand, PositionController, PositionControllerParams,
 };
+use limbact_msgs::builtin_interfaces::Time;
+use limbact_msgs::limbact_interfaces::{
+    PositionControllerState, PositionReference, TorqueReference, ValveCommand,
+};
+use limbact_msgs::sensor_msgs::JointState;
+use limbact_msgs::std_msgs::Bool;
+use limbact_msgs::std_msgs::Header;
 use limbact_node::convert::{self, JointNames};
 use limbact_node::inbox::Inbox;
 use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
 use limbact_node::stamps::ns_from_time;
 use limbact_node::{time_mode_spec, topics, TimeMode};
-use limbact_msgs::builtin_interfaces::Time;
-use limbact_msgs::limbact_interfaces::{
-    ControllerState, PositionReference, TorqueReference, ValveCommand,
-};
-use limbact_msgs::sensor_msgs::JointState;
-use limbact_msgs::std_msgs::Bool;
-use limbact_msgs::std_msgs::Header;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
@@ -154,7 +154,7 @@ fn run() -> Result<(), String> {
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
     let state = node
-        .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
+        .publisher::<PositionControllerState>(topics::CONTROLLER_STATE, stream_qos)
         .map_err(e)?;
     let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
@@ -248,7 +248,7 @@ fn run() -> Result<(), String> {
                             }
                         };
                         // published after the command: the loop waits for the command, only observers for the state
-                        pending_state = Some(convert::controller_state(&mode_name(&controller), &loop_state, stamp));
+                        pending_state = Some(convert::position_controller_state(&controller, &loop_state, stamp));
                         samples += 1;
                         let header = Header::new(stamp, "");
                         let sent = match cmd {

@@ -3,10 +3,9 @@
 //! publishes the reference of each controller period and records every topic of the run.
 
 use limbact_experiments::{ExperimentSpec, LoopKind};
-use limbact_node::stamps::{ns_from_time, time_from_ns};
-use limbact_node::{topics, TimeMode};
 use limbact_msgs::limbact_interfaces::{
-    ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
+    HydraulicState, PositionControllerState, PositionReference, TorqueControllerState,
+    TorqueReference, ValveCommand,
 };
 use limbact_msgs::rcl_interfaces::{
     parameter_type, Parameter, ParameterValue, SetParametersRequest, SetParametersResponse,
@@ -16,6 +15,8 @@ use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
+use limbact_node::stamps::{ns_from_time, time_from_ns};
+use limbact_node::{topics, TimeMode};
 use limbact_recording::run::{RunRecording, Topic};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::RosNode;
@@ -38,8 +39,8 @@ struct Subs {
     hydraulic: Subscription<HydraulicState>,
     valve: Subscription<ValveCommand>,
     torque_reference: Subscription<TorqueReference>,
-    torque_state: Subscription<ControllerState>,
-    position_state: Subscription<ControllerState>,
+    torque_state: Subscription<TorqueControllerState>,
+    position_state: Subscription<PositionControllerState>,
     clock: Subscription<Clock>,
 }
 

@@ -6,22 +6,22 @@
 //!
 //! Takes `joint_states`, `chamber_a/pressure`, `chamber_b/pressure` and `torque_reference`; publishes
 //! `valve_command` stamped with the state it answers, and its loop state on `~/state`
-//! (`limbact_interfaces/ControllerState`). Gains and the MB model are live parameters (`ros2 param set`
+//! (`limbact_interfaces/TorqueControllerState`). Gains and the MB model are live parameters (`ros2 param set`
 //! takes effect at the next sample; a mode switch resets the integrators). In lockstep it acts on a
 //! period only when every input carries that period's stamp; in realtime on each `joint_states` with
 //! the latest reference.
 
 use limbact_control::{JointFeedback, TorqueController, TorqueControllerParams};
+use limbact_msgs::builtin_interfaces::Time;
+use limbact_msgs::limbact_interfaces::{TorqueControllerState, TorqueReference, ValveCommand};
+use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
+use limbact_msgs::std_msgs::Bool;
+use limbact_msgs::std_msgs::Header;
 use limbact_node::convert::{self, JointNames};
 use limbact_node::inbox::Inbox;
 use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
 use limbact_node::stamps::ns_from_time;
 use limbact_node::{time_mode_spec, topics, TimeMode};
-use limbact_msgs::builtin_interfaces::Time;
-use limbact_msgs::limbact_interfaces::{ControllerState, TorqueReference, ValveCommand};
-use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
-use limbact_msgs::std_msgs::Bool;
-use limbact_msgs::std_msgs::Header;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
@@ -162,7 +162,7 @@ fn run() -> Result<(), String> {
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
     let state = node
-        .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
+        .publisher::<TorqueControllerState>(topics::CONTROLLER_STATE, stream_qos)
         .map_err(e)?;
     let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
@@ -265,12 +265,12 @@ fn run() -> Result<(), String> {
                                 // the safe output: 0 V, integrators cleared
                                 controller.reset();
                                 hold_reason = reason;
-                                (0.0, limbact_control::LoopState { reference: torque_nm, feedback: fb.torque_spring_nm, error: torque_nm - fb.torque_spring_nm, ..Default::default() })
+                                (0.0, convert::torque_hold_loop_state(&controller, torque_nm, &fb))
                             }
                         };
                         let cmd = ValveCommand { header: Header::new(stamp, ""), u_v: u };
                         if let Err(err) = command.publish(cmd.clone()) { last_error = format!("valve_command: {err:?}"); }
-                        if let Err(err) = state.publish(convert::controller_state(&mode_name(&controller), &loop_state, stamp)) { last_error = format!("state: {err:?}"); }
+                        if let Err(err) = state.publish(convert::torque_controller_state(&controller, &loop_state, stamp)) { last_error = format!("state: {err:?}"); }
                         last_answer = Some((stamp, cmd));
                         samples += 1;
                     }

@@ -1,10 +1,11 @@
 //! `limbact-sim robustness` and `limbact-sim study`: issue 7 items 3 and 4 for the controller
-//! beyond the paper (MBFF), written as markdown, CSV and (study) a hand-written SVG plot.
+//! beyond the paper (MBFF), written as markdown, CSV and (study) an SVG plot drawn with plotters.
 
 use limbact_experiments::beyond::{
     adapt_to_hardware, family_figures, robustness_variations, FamilyFigures,
 };
 use limbact_experiments::{run_experiment, ControllerFamily, MatrixConfig, ResultMetrics, Setup};
+use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -270,13 +271,12 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> Resu
     );
     write(&out.join("study.csv"), &csv_table("hose_m", &rows, &header))?;
     write(&out.join("study.md"), &md)?;
-    write(&out.join("study.svg"), &svg(&points, hoses, supplies))?;
+    write_svg(&out.join("study.svg"), &points, hoses, supplies)?;
     print!("{md}");
     println!("results in {}", out.display());
     Ok(())
 }
 
-/// Two panels: 50 mrad rise time and 5 Hz phase lag against hose length, one line per supply.
 /// One panel of the study figure: (title, y from, y to, target line, the value of a point).
 type Panel = (
     &'static str,
@@ -286,22 +286,31 @@ type Panel = (
     Box<dyn Fn(&StudyPoint) -> Option<f64>>,
 );
 
-fn svg(points: &[StudyPoint], hoses: &[f64], supplies: &[f64]) -> String {
-    let colours = [
-        "#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02",
-    ];
-    let (w, h) = (360.0, 260.0);
-    let (ml, mr, mt, mb) = (55.0, 15.0, 30.0, 45.0);
+/// Line colours, one per supply pressure.
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(0x1b, 0x9e, 0x77),
+    RGBColor(0xd9, 0x5f, 0x02),
+    RGBColor(0x75, 0x70, 0xb3),
+    RGBColor(0xe7, 0x29, 0x8a),
+    RGBColor(0x66, 0xa6, 0x1e),
+    RGBColor(0xe6, 0xab, 0x02),
+];
+
+fn plot_err<E: std::fmt::Debug>(e: E) -> String {
+    format!("study figure: {e:?}")
+}
+
+/// Two panels drawn with plotters (as the report's figures): 50 mrad rise time and 5 Hz phase lag
+/// against hose length, one line per supply, the requirement as a dashed red line.
+fn write_svg(
+    path: &Path,
+    points: &[StudyPoint],
+    hoses: &[f64],
+    supplies: &[f64],
+) -> Result<(), String> {
     let x_lo = hoses.iter().cloned().fold(f64::INFINITY, f64::min);
     let x_hi = hoses.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" font-family="sans-serif" font-size="11">"#,
-        2.0 * w,
-        h + 30.0
-    );
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let x_hi = if x_hi > x_lo { x_hi } else { x_lo + 1.0 };
     let panels: [Panel; 2] = [
         (
             "50 mrad step: 10-90 % rise (ms); target ≤ 20",
@@ -318,76 +327,54 @@ fn svg(points: &[StudyPoint], hoses: &[f64], supplies: &[f64]) -> String {
             Box::new(|p: &StudyPoint| Some(-p.phase_deg)),
         ),
     ];
-    for (k, (title, y_lo, y_hi, target, value)) in panels.iter().enumerate() {
-        let ox = k as f64 * w;
-        let px = |x: f64| ox + ml + (x - x_lo) / (x_hi - x_lo).max(1e-9) * (w - ml - mr);
-        let py =
-            |y: f64| mt + (1.0 - (y.clamp(*y_lo, *y_hi) - y_lo) / (y_hi - y_lo)) * (h - mt - mb);
-        let _ = writeln!(s, r#"<text x="{}" y="18">{title}</text>"#, ox + ml);
-        // axes, ticks
-        let _ = writeln!(
-            s,
-            r#"<line x1="{0}" y1="{1}" x2="{0}" y2="{2}" stroke="black"/><line x1="{0}" y1="{2}" x2="{3}" y2="{2}" stroke="black"/>"#,
-            px(x_lo),
-            py(*y_hi),
-            py(*y_lo),
-            px(x_hi)
-        );
-        for &x in hoses {
-            let _ = writeln!(
-                s,
-                r#"<text x="{}" y="{}" text-anchor="middle">{x}</text>"#,
-                px(x),
-                py(*y_lo) + 15.0
-            );
-        }
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="middle">hose length (m)</text>"#,
-            ox + ml + (w - ml - mr) / 2.0,
-            py(*y_lo) + 32.0
-        );
-        let mut y = *y_lo;
-        while y <= *y_hi + 1e-9 {
-            let _ = writeln!(
-                s,
-                r##"<text x="{0}" y="{1}" text-anchor="end">{y}</text><line x1="{2}" y1="{4}" x2="{3}" y2="{4}" stroke="#ddd"/>"##,
-                px(x_lo) - 4.0,
-                py(y) + 4.0,
-                px(x_lo),
-                px(x_hi),
-                py(y)
-            );
-            y += 10.0;
-        }
-        let _ = writeln!(
-            s,
-            r#"<line x1="{0}" y1="{2}" x2="{1}" y2="{2}" stroke="red" stroke-dasharray="4,3"/>"#,
-            px(x_lo),
-            px(x_hi),
-            py(*target)
-        );
+    let root = SVGBackend::new(path, (720, 290)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err)?;
+    let areas = root.split_evenly((1, 2));
+    for (area, (title, y_lo, y_hi, target, value)) in areas.iter().zip(&panels) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(*title, ("sans-serif", 13))
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(40)
+            .build_cartesian_2d(x_lo..x_hi, *y_lo..*y_hi)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("hose length (m)")
+            .x_labels(hoses.len().max(2))
+            .y_labels(5)
+            .label_style(("sans-serif", 11))
+            .draw()
+            .map_err(plot_err)?;
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(x_lo, *target), (x_hi, *target)],
+                4,
+                3,
+                RED.stroke_width(1),
+            ))
+            .map_err(plot_err)?;
         for (i, &ps) in supplies.iter().enumerate() {
-            let c = colours[i % colours.len()];
-            let pts: Vec<String> = points
+            let colour = COLOURS[i % COLOURS.len()];
+            let line: Vec<(f64, f64)> = points
                 .iter()
                 .filter(|p| p.supply_pa == ps)
-                .filter_map(|p| value(p).map(|v| format!("{:.1},{:.1}", px(p.hose_m), py(v))))
+                .filter_map(|p| value(p).map(|v| (p.hose_m, v.clamp(*y_lo, *y_hi))))
                 .collect();
-            let _ = writeln!(
-                s,
-                r#"<polyline fill="none" stroke="{c}" stroke-width="2" points="{}"/>"#,
-                pts.join(" ")
-            );
-            let _ = writeln!(
-                s,
-                r#"<text x="{}" y="{}" fill="{c}">{} MPa</text>"#,
-                ox + w - mr - 50.0,
-                mt + 12.0 + 13.0 * i as f64,
-                ps / 1e6
-            );
+            chart
+                .draw_series(LineSeries::new(line, colour.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(format!("{} MPa", ps / 1e6))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
         }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 11))
+            .draw()
+            .map_err(plot_err)?;
     }
-    s.push_str("</svg>\n");
-    s
+    root.present().map_err(plot_err)
 }

@@ -46,7 +46,15 @@ fn study_writes_table_csv_and_svg_for_the_asked_grid() {
     assert!(rise_ms <= 20.0, "{rise_ms}");
     let svg = std::fs::read_to_string(out.join("study.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-    assert_eq!(svg.matches("<polyline").count(), 2);
+    // drawn by plotters (issue 12): one line of the one supply in each of the two panels, the
+    // requirement dashed in red, axis titles
+    let supply_line = svg
+        .lines()
+        .filter(|l| l.starts_with("<polyline") && l.contains("stroke=\"#1B9E77\""))
+        .count();
+    assert_eq!(supply_line, 2, "{svg}");
+    assert!(svg.contains("hose length (m)") && svg.contains("7 MPa"));
+    assert!(svg.contains("stroke=\"#FF0000\""), "target line");
     assert!(out.join("study.md").exists());
 }
 
