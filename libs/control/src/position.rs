@@ -14,9 +14,10 @@
 use crate::feedback::{JointFeedback, LoopState};
 use crate::mb_trajectory::{MbTrajectoryLoop, MbTrajectoryParams};
 use crate::pid::{GainError, Pid, PidGains};
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "snake_case")]
 pub enum PositionMode {
     SehaPi,
@@ -26,34 +27,45 @@ pub enum PositionMode {
     MbTrajectory,
 }
 
-impl std::str::FromStr for PositionMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "seha_pi" => Ok(Self::SehaPi),
-            "seha_cascade" => Ok(Self::SehaCascade),
-            "mb_cascade" => Ok(Self::MbCascade),
-            "mb_trajectory" => Ok(Self::MbTrajectory),
-            _ => Err(format!(
-                "position controller mode must be seha_pi, seha_cascade, mb_cascade or mb_trajectory, not '{s}'"
-            )),
-        }
-    }
-}
-
 /// `params/position_controller.yaml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct PositionControllerParams {
+    /// seha_pi (the paper's PI to the valve), seha_cascade, mb_cascade (into the torque
+    /// controller) or mb_trajectory (beyond the paper, docs/); a switch resets the integrator
     pub mode: PositionMode,
+    /// controller period T
+    #[param(unit = "s", read_only)]
     pub period_s: f64,
-    /// valve command from position error: p in V/rad, i in V/(rad·s), clamps in V
+    /// direct SEHA PI (Fig. 6): valve command from the position error
+    #[param(
+        leaf("p", unit = "V/rad", min = 0.0, max = 1000.0),
+        leaf("i", unit = "V/(rad·s)", min = 0.0, max = 10000.0),
+        leaf("d", unit = "V·s/rad", min = 0.0, max = 100.0),
+        leaf("u_clamp_max", unit = "V"),
+        leaf("u_clamp_min", unit = "V")
+    )]
     pub seha_pi: PidGains,
-    /// torque reference: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
+    /// PID giving the torque reference of the SEHA torque PI
+    #[param(
+        leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
+        leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
+        leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
+        leaf("u_clamp_max", unit = "N·m"),
+        leaf("u_clamp_min", unit = "N·m")
+    )]
     pub seha_cascade: PidGains,
-    /// torque reference: p in N·m/rad, i in N·m/(rad·s), d in N·m·s/rad, clamps in N·m
+    /// PI (+ D on the measurement) giving the torque reference of the MB torque loop (Fig. 7)
+    #[param(
+        leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
+        leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
+        leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
+        leaf("u_clamp_max", unit = "N·m"),
+        leaf("u_clamp_min", unit = "N·m")
+    )]
     pub mb_cascade: PidGains,
-    /// beyond the paper; see `mb_trajectory.rs` for units
+    /// beyond the paper: minimum-jerk trajectory with inverse-model feed-forward into mb_feedforward
     pub mb_trajectory: MbTrajectoryParams,
 }
 
@@ -120,17 +132,20 @@ pub struct PositionController {
     pid: Pid,
     previous_torque_nm: Option<f64>,
     trajectory: MbTrajectoryLoop,
+    /// the last command of [`Self::update`], for a bumpless mode switch
+    last_command: Option<PositionCommand>,
 }
 
 impl PositionController {
     pub fn new(params: PositionControllerParams) -> Result<Self, GainError> {
         params.validate()?;
-        let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s);
+        let pid = Pid::new(Self::gains_of(&params).clone(), params.period_s)?;
         Ok(Self {
-            trajectory: MbTrajectoryLoop::new(params.mb_trajectory.clone(), params.period_s),
+            trajectory: MbTrajectoryLoop::new(params.mb_trajectory.clone(), params.period_s)?,
             params,
             pid,
             previous_torque_nm: None,
+            last_command: None,
         })
     }
 
@@ -151,7 +166,11 @@ impl PositionController {
         self.params.mode
     }
 
-    /// Gains take effect at the next sample; a mode change resets the integrator.
+    /// Gains take effect at the next sample. A mode change clears the loops and is bumpless where
+    /// the output stays the same quantity (between the torque cascades and `mb_trajectory`, N·m):
+    /// the new loop's integrator is preset so that its first output equals the old loop's last
+    /// ([`Self::preset_output`]). Between `seha_pi` (valve V) and a cascade (N·m) there is no common
+    /// output to keep, and the new loop starts from a cleared integrator.
     pub fn set_params(&mut self, params: PositionControllerParams) -> Result<(), GainError> {
         params.validate()?;
         if params.period_s != self.params.period_s {
@@ -161,22 +180,55 @@ impl PositionController {
             });
         }
         let mode_changed = params.mode != self.params.mode;
-        self.pid.set_gains(Self::gains_of(&params).clone());
-        self.trajectory.set_params(params.mb_trajectory.clone());
+        // validated above, so neither can refuse (and leave a partial update behind)
+        self.pid.set_gains(Self::gains_of(&params).clone())?;
+        self.trajectory.set_params(params.mb_trajectory.clone())?;
         self.params = params;
         if mode_changed {
+            let last = self.last_command;
             self.reset();
+            if let Some(c) = last {
+                self.preset_output(c);
+            }
         }
         Ok(())
     }
 
+    /// Clears every loop (no bumpless preset survives a reset).
     pub fn reset(&mut self) {
         self.pid.reset();
         self.previous_torque_nm = None;
         self.trajectory.reset();
+        self.last_command = None;
+    }
+
+    /// Bumpless transfer: the next output of the active loop is `command`, if it is the kind of
+    /// command that loop gives (valve V for `seha_pi`, N·m otherwise); otherwise nothing changes.
+    pub fn preset_output(&mut self, command: PositionCommand) {
+        match (self.params.mode, command) {
+            (PositionMode::SehaPi, PositionCommand::Valve { u_v }) => self.pid.preset_output(u_v),
+            (PositionMode::MbTrajectory, PositionCommand::Torque { torque_nm, .. }) => {
+                self.trajectory.preset_output(torque_nm)
+            }
+            (
+                PositionMode::SehaCascade | PositionMode::MbCascade,
+                PositionCommand::Torque { torque_nm, .. },
+            ) => self.pid.preset_output(torque_nm),
+            _ => {}
+        }
     }
 
     pub fn update(
+        &mut self,
+        position_reference_rad: f64,
+        fb: &JointFeedback,
+    ) -> (PositionCommand, LoopState) {
+        let (command, state) = self.update_active(position_reference_rad, fb);
+        self.last_command = Some(command);
+        (command, state)
+    }
+
+    fn update_active(
         &mut self,
         position_reference_rad: f64,
         fb: &JointFeedback,

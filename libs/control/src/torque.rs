@@ -4,9 +4,10 @@ use crate::feedback::{JointFeedback, LoopState};
 use crate::mb::{MbParams, MbTorqueController};
 use crate::mb_feedforward::{MbFeedforwardController, MbFeedforwardParams};
 use crate::pid::{GainError, Pid, PidGains};
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "snake_case")]
 pub enum TorqueMode {
     /// PI on the spring torque k·(q_act − q_load) of the SEHA (Fig. 3)
@@ -18,31 +19,29 @@ pub enum TorqueMode {
     MbFeedforward,
 }
 
-impl std::str::FromStr for TorqueMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "seha_pi" => Ok(Self::SehaPi),
-            "mb" => Ok(Self::Mb),
-            "mb_feedforward" => Ok(Self::MbFeedforward),
-            _ => Err(format!(
-                "torque controller mode must be 'seha_pi', 'mb' or 'mb_feedforward', not '{s}'"
-            )),
-        }
-    }
-}
-
 /// `params/torque_controller.yaml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct TorqueControllerParams {
+    /// seha_pi (PI on the spring torque, Fig. 3), mb (model-based, eq. 19) or mb_feedforward
+    /// (beyond the paper, docs/beyond-the-paper.md); a switch resets the integrators
     pub mode: TorqueMode,
     /// controller period T
+    #[param(unit = "s", read_only)]
     pub period_s: f64,
-    /// p in V/(N·m), i in V/(N·m·s), clamps in V
+    /// SEHA torque PI on the spring torque error (Fig. 3)
+    #[param(
+        leaf("p", unit = "V/(N·m)", min = 0.0, max = 10.0),
+        leaf("i", unit = "V/(N·m·s)", min = 0.0, max = 1000.0),
+        leaf("d", unit = "V·s/(N·m)", min = 0.0, max = 1.0),
+        leaf("u_clamp_max", unit = "V"),
+        leaf("u_clamp_min", unit = "V")
+    )]
     pub seha_pi: PidGains,
+    /// MB: the model-based controller of eqs. 17–19
     pub mb: MbParams,
-    /// beyond the paper (mode `mb_feedforward`): same structure as `mb`, tuned with ΔṖ_r feed-forward
+    /// beyond the paper (mode `mb_feedforward`): the MB loop with the reference rate ΔṖ_r fed forward
     pub mb_feedforward: MbFeedforwardParams,
 }
 
@@ -84,18 +83,21 @@ pub struct TorqueController {
     seha: Pid,
     mb: MbTorqueController,
     mb_feedforward: MbFeedforwardController,
+    /// the last valve command of [`Self::update`], for a bumpless mode switch
+    last_output_v: Option<f64>,
 }
 
 impl TorqueController {
     pub fn new(params: TorqueControllerParams) -> Result<Self, GainError> {
         params.validate()?;
         Ok(Self {
-            seha: Pid::new(params.seha_pi.clone(), params.period_s),
-            mb: MbTorqueController::new(params.mb.clone(), params.period_s),
+            seha: Pid::new(params.seha_pi.clone(), params.period_s)?,
+            mb: MbTorqueController::new(params.mb.clone(), params.period_s)?,
             mb_feedforward: MbFeedforwardController::new(
                 params.mb_feedforward.clone(),
                 params.period_s,
-            ),
+            )?,
+            last_output_v: None,
             params,
         })
     }
@@ -108,9 +110,10 @@ impl TorqueController {
         self.params.mode
     }
 
-    /// New gains take effect at the next sample. A mode change resets both loops' integrators
-    /// (bumpless in the sense that no stale integral of the other loop is carried over). The period
-    /// is fixed at construction.
+    /// New gains take effect at the next sample. A mode change is bumpless: every loop is cleared
+    /// and the new loop's integrator is preset at its first sample so that its valve command equals
+    /// the old loop's last one ([`Self::preset_output`]); the error is then integrated from there.
+    /// The period is fixed at construction.
     pub fn set_params(&mut self, params: TorqueControllerParams) -> Result<(), GainError> {
         params.validate()?;
         if params.period_s != self.params.period_s {
@@ -120,26 +123,54 @@ impl TorqueController {
             });
         }
         let mode_changed = params.mode != self.params.mode;
-        self.seha.set_gains(params.seha_pi.clone());
-        self.mb.set_params(params.mb.clone());
+        // validated above, so none of these can refuse (and leave a partial update behind)
+        self.seha.set_gains(params.seha_pi.clone())?;
+        self.mb.set_params(params.mb.clone())?;
         self.mb_feedforward
-            .set_params(params.mb_feedforward.clone());
+            .set_params(params.mb_feedforward.clone())?;
         self.params = params;
         if mode_changed {
+            let last = self.last_output_v;
             self.reset();
+            if let Some(u) = last {
+                self.preset_output(u);
+            }
         }
         Ok(())
     }
 
+    /// Clears every loop (no bumpless preset survives a reset).
     pub fn reset(&mut self) {
         self.seha.reset();
         self.mb.reset();
         self.mb_feedforward.reset();
+        self.last_output_v = None;
+    }
+
+    /// Bumpless transfer: the active loop's next output is `u_v` (its integrator absorbs the
+    /// difference). [`Self::set_params`] calls it on a mode change.
+    pub fn preset_output(&mut self, u_v: f64) {
+        match self.params.mode {
+            TorqueMode::SehaPi => self.seha.preset_output(u_v),
+            TorqueMode::Mb => self.mb.preset_output(u_v),
+            TorqueMode::MbFeedforward => self.mb_feedforward.preset_output(u_v),
+        }
     }
 
     /// One sample: the valve command (V) and the loop state. The SEHA loop reports N·m, the MB loop
     /// pressure difference (Pa) and its ΔṖ demand terms (Pa/s).
     pub fn update(
+        &mut self,
+        torque_reference_nm: f64,
+        torque_reference_rate_nm_s: f64,
+        fb: &JointFeedback,
+    ) -> (f64, LoopState) {
+        let (u, state) = self.update_active(torque_reference_nm, torque_reference_rate_nm_s, fb);
+        self.last_output_v = Some(u);
+        (u, state)
+    }
+
+    fn update_active(
         &mut self,
         torque_reference_nm: f64,
         torque_reference_rate_nm_s: f64,

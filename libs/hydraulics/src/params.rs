@@ -3,172 +3,209 @@
 //! `ros__parameters` mapping of `params/plant_sim.yaml` (nested groups become dotted ROS names such as
 //! `valve.underlap_m`).
 
+pub use crate::arm::ArmParams;
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// SEHA: actuator and load are two bodies joined by the torsion spring. Rigid: one body (MB controller).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "lowercase")]
 pub enum Mechanics {
     Seha,
     Rigid,
 }
 
-/// Free: the load moves. Blocked: q_load held at 0 (and, for rigid mechanics, q_act too).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// Free: the load moves. Blocked: q_load held at 0 (and, for rigid mechanics, q_act too). Arm: the
+/// load moves with a human forearm strapped to it (group `arm`, [`crate::arm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "lowercase")]
 pub enum LoadCondition {
     Free,
     Blocked,
+    Arm,
 }
 
-impl std::str::FromStr for Mechanics {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "seha" => Ok(Self::Seha),
-            "rigid" => Ok(Self::Rigid),
-            _ => Err(format!("mechanics must be 'seha' or 'rigid', not '{s}'")),
-        }
-    }
-}
-
-impl std::str::FromStr for LoadCondition {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "free" => Ok(Self::Free),
-            "blocked" => Ok(Self::Blocked),
-            _ => Err(format!("load must be 'free' or 'blocked', not '{s}'")),
-        }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct FluidParams {
-    /// ρ
+    /// ρ, oil density
+    #[param(unit = "kg/m³")]
     pub density_kg_m3: f64,
-    /// μ, dynamic viscosity
+    /// μ, dynamic viscosity of the oil
+    #[param(unit = "Pa·s")]
     pub viscosity_pa_s: f64,
     /// β_eff, oil bulk modulus reduced by hose wall compliance
+    #[param(unit = "Pa")]
     pub bulk_modulus_pa: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct ValveParams {
     /// K_ux, spool position per volt of input
+    #[param(unit = "m/V")]
     pub gain_m_per_v: f64,
-    /// |u| ≤ u_max; the spool stroke in the flow law is ±K_ux·u_max
+    /// u_max, largest valve input; the spool stroke in the flow law is ±K_ux·u_max
+    #[param(unit = "V")]
     pub u_max_v: f64,
-    /// built-in spool loop, 2nd-order low-pass
+    /// natural frequency of the built-in spool loop (2nd-order low-pass)
+    #[param(unit = "Hz")]
     pub spool_natural_frequency_hz: f64,
+    /// damping ratio of the built-in spool loop
+    #[param(min = 0.0, max = 10.0)]
     pub spool_damping_ratio: f64,
     /// h, port opening height (eq. 7)
+    #[param(unit = "m")]
     pub port_height_m: f64,
-    /// C_d (eq. 7)
+    /// C_d, discharge coefficient of the ports (eq. 7)
+    #[param(min = 0.0, max = 1.0)]
     pub discharge_coefficient: f64,
-    /// d_1..d_4 (eqs. 3–6): P→A, A→T, B→T, P→B. Positive = underlap (open at x_v = 0).
+    /// d_1..d_4 (eqs. 3–6), underlaps of P→A, A→T, B→T, P→B; positive = open at x_v = 0
+    #[param(unit = "m")]
     pub underlap_m: [f64; 4],
     /// p_lam, half-width of the laminar region of the regularised orifice root
+    #[param(unit = "Pa")]
     pub laminar_pressure_pa: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct FrictionParams {
-    /// T_s, breakaway (static) torque (eq. 13)
+    /// T_s, breakaway (static) torque of the Stribeck law (eq. 13)
+    #[param(unit = "N·m")]
     pub static_torque_nm: f64,
-    /// T_c, Coulomb torque
+    /// T_c, Coulomb torque (eq. 13)
+    #[param(unit = "N·m")]
     pub coulomb_torque_nm: f64,
-    /// q̇_s, Stribeck velocity
+    /// q̇_s, Stribeck velocity (eq. 13)
+    #[param(unit = "rad/s")]
     pub stribeck_velocity_rad_s: f64,
-    /// f_v, viscous coefficient
+    /// f_v, viscous friction coefficient (eq. 13)
+    #[param(unit = "N·m·s/rad")]
     pub viscous_nm_s_per_rad: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorParams {
-    /// V_r, displaced volume per radian
+    /// V_r, volume the vane displaces per radian
+    #[param(unit = "m³/rad")]
     pub displacement_m3_per_rad: f64,
     /// S, half stroke; the vane end stops are at ±S
+    #[param(unit = "rad", min = 0.0, max = PI)]
     pub half_stroke_rad: f64,
-    /// K_L, internal leakage coefficient (eqs. 8–9)
+    /// K_L, internal leakage coefficient across the vane (eqs. 8–9)
+    #[param(unit = "m³/(s·Pa)")]
     pub leakage_m3_per_s_pa: f64,
-    /// V_dead, per chamber
+    /// V_dead, dead volume of each chamber
+    #[param(unit = "m³")]
     pub dead_volume_m3: f64,
-    /// J_act, vane and shaft
+    /// J_act, inertia of vane and shaft
+    #[param(unit = "kg·m²")]
     pub inertia_kg_m2: f64,
+    /// Stribeck friction of the vane actuator (eq. 13)
     pub friction: FrictionParams,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct HoseParams {
-    /// per hose (A and B are equal)
+    /// length of each hose (A and B are equal)
+    #[param(unit = "m")]
     pub length_m: f64,
-    /// inner diameter
+    /// inner diameter of each hose
+    #[param(unit = "m")]
     pub bore_m: f64,
-    /// n_seg lumped segments per hose
+    /// n_seg, lumped segments per hose
+    #[param(min = 1, max = 256)]
     pub segments: usize,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoadBodyParams {
     /// J_load, exoskeleton and human forearm about the elbow
+    #[param(unit = "kg·m²")]
     pub inertia_kg_m2: f64,
+    /// Stribeck friction of the load (eq. 13)
     pub friction: FrictionParams,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct SpringParams {
-    /// k, SEHA torsion spring
+    /// k, stiffness of the SEHA torsion spring
+    #[param(unit = "N·m/rad")]
     pub stiffness_nm_per_rad: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorParams {
-    /// encoders on q_act and q_load; 2^16 counts per revolution
+    /// counts per revolution of the encoders on q_act and q_load (2^16)
     pub encoder_counts_per_rev: u64,
-    /// chamber pressure sensors' resolution; 0 = not quantised
+    /// resolution of the chamber pressure sensors; 0 = not quantised
+    #[param(unit = "Pa")]
     pub pressure_resolution_pa: f64,
-    /// seeded Gaussian noise, off by default
+    /// seeded Gaussian sensor noise on or off (off by default); applied at the next reset
+    #[param(live)]
     pub noise_enabled: bool,
+    /// seed of the sensor noise (the same seed gives the same noise)
     pub noise_seed: u64,
+    /// standard deviation of the encoder noise
+    #[param(unit = "rad")]
     pub encoder_noise_sd_rad: f64,
+    /// standard deviation of the pressure sensor noise
+    #[param(unit = "Pa")]
     pub pressure_noise_sd_pa: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct IntegrationParams {
-    /// fixed RK4 step
+    /// step of the fixed-step RK4 integration (at most one controller period)
+    #[param(unit = "s")]
     pub step_s: f64,
 }
 
 /// Everything the plant needs. `PlantParams::default()` is the reference set.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantParams {
+    /// seha (two bodies and the torsion spring) or rigid (one body, for the MB controller); applied at the next reset
+    #[param(live)]
     pub mechanics: Mechanics,
+    /// free, blocked (q_load held at 0; rigid: both held) or arm (a human forearm strapped to the
+    /// load, group arm); applied at the next reset
+    #[param(live)]
     pub load: LoadCondition,
-    /// P_S (gauge)
+    /// P_S, supply (accumulator) pressure, gauge
+    #[param(unit = "Pa")]
     pub supply_pressure_pa: f64,
-    /// P_T (gauge)
+    /// P_T, tank pressure, gauge
+    #[param(unit = "Pa")]
     pub tank_pressure_pa: f64,
+    /// the hydraulic oil
     pub fluid: FluidParams,
+    /// the proportional valve
     pub valve: ValveParams,
+    /// the rotary vane actuator
     pub actuator: ActuatorParams,
+    /// each of the two hoses between valve and actuator
     pub hose: HoseParams,
+    /// the load: exoskeleton and forearm
     pub load_body: LoadBodyParams,
+    /// the SEHA torsion spring between actuator and load
     pub spring: SpringParams,
+    /// the sensors
     pub sensors: SensorParams,
+    /// the numerical integration
     pub integration: IntegrationParams,
+    /// the human forearm of load: arm (docs/diagnostic-measurement.md; ignored otherwise); applied
+    /// at the next reset
+    #[param(live)]
+    pub arm: ArmParams,
 }
 
 impl Default for FluidParams {
@@ -296,6 +333,7 @@ impl Default for PlantParams {
             spring: SpringParams::default(),
             sensors: SensorParams::default(),
             integration: IntegrationParams::default(),
+            arm: ArmParams::default(),
         }
     }
 }
@@ -458,6 +496,8 @@ impl PlantParams {
         non_negative("sensors.encoder_noise_sd_rad", s.encoder_noise_sd_rad)?;
         non_negative("sensors.pressure_noise_sd_pa", s.pressure_noise_sd_pa)?;
 
+        self.arm.validate()?;
+
         positive("integration.step_s", self.integration.step_s)?;
         if self.integration.step_s > 1.0e-3 {
             return Err(err(
@@ -468,15 +508,16 @@ impl PlantParams {
                 ),
             ));
         }
-        let lambda = self.stiffest_eigenvalue_estimate_per_s();
+        let (mode, lambda) = self.stiffest_mode();
         if self.integration.step_s * lambda > RK4_STABILITY_LIMIT {
             return Err(err(
                 "integration.step_s",
                 format!(
-                    "{} s is unstable for RK4 with {} hose segments (stiffest rate ≈ {:.3e} 1/s); use ≤ {:.2e} s",
+                    "{} s is unstable for RK4: the {mode} mode is at ≈ {:.3e} 1/s (with {} hose segments, J_act {} kg·m²); use ≤ {:.2e} s",
                     self.integration.step_s,
-                    self.hose.segments,
                     lambda,
+                    self.hose.segments,
+                    self.actuator.inertia_kg_m2,
                     RK4_STABILITY_LIMIT / lambda
                 ),
             ));
@@ -515,12 +556,33 @@ impl PlantParams {
         0.5 * (self.supply_pressure_pa + self.tank_pressure_pa)
     }
 
-    /// Fastest decay rate of the model, for the RK4 step check: the laminar orifice slope
-    /// (1.25·√p_lam/p_lam per unit conductance) of a fully open port on the first hose node, or the
-    /// hose's own LC mode (2/√(L·C) per segment), whichever is larger.
+    /// Fastest rate |λ| of the model, for the RK4 step check: the largest of [`Self::stiff_modes`].
     pub fn stiffest_eigenvalue_estimate_per_s(&self) -> f64 {
+        self.stiffest_mode().1
+    }
+
+    /// The stiff mode that limits the RK4 step, with its name.
+    pub fn stiffest_mode(&self) -> (&'static str, f64) {
+        self.stiff_modes()
+            .into_iter()
+            .fold(("none", 0.0), |a, b| if b.1 > a.1 { b } else { a })
+    }
+
+    /// Estimates of |λ| (1/s) of every fast mode of the model, each at its worst operating point:
+    /// - `orifice`: the laminar slope (1.25/√p_lam per unit conductance) of a fully open port
+    ///   discharging into the first hose node (real);
+    /// - `hose LC`: the highest mode of the lumped line, 2/√(L_seg·C_seg) (imaginary);
+    /// - `vane`: the vane inertia on the chambers' oil springs with the vane at an end stop,
+    ///   √(β·V_r²·(1/V_dead + 1/(V_dead + 2·S·V_r))/J_act) (eqs. 8–10);
+    /// - `chamber node`: the smallest chamber (V_dead) between the last hose inertance and the vane,
+    ///   √(β/V_dead·(1/L_seg + V_r²/J_act));
+    /// - `spool`: ω_s (complex pair) or the fast real root ω_s·(ζ + √(ζ² − 1)) when overdamped;
+    /// - `spring`: √(k·(1/J_act + 1/J_load)) (eqs. 14–15);
+    /// - `viscous`: f_v/J of each body.
+    pub fn stiff_modes(&self) -> Vec<(&'static str, f64)> {
+        let beta = self.fluid.bulk_modulus_pa;
         let n = self.hose.segments.max(1) as f64;
-        let seg_capacitance = self.hose_volume_m3() / n / self.fluid.bulk_modulus_pa;
+        let seg_capacitance = self.hose_volume_m3() / n / beta;
         let d_max = self
             .valve
             .underlap_m
@@ -533,7 +595,29 @@ impl PlantParams {
         let inertance =
             self.fluid.density_kg_m3 * self.hose.length_m / n / self.hose_cross_section_m2();
         let lc_rate = 2.0 / (inertance * seg_capacitance).sqrt();
-        orifice_rate.max(lc_rate)
+        let a = &self.actuator;
+        let vr2 = a.displacement_m3_per_rad * a.displacement_m3_per_rad;
+        let v_min = a.dead_volume_m3;
+        let v_max = a.dead_volume_m3 + 2.0 * a.half_stroke_rad * a.displacement_m3_per_rad;
+        let vane = (beta * vr2 * (1.0 / v_min + 1.0 / v_max) / a.inertia_kg_m2).sqrt();
+        let chamber_node = (beta / v_min * (1.0 / inertance + vr2 / a.inertia_kg_m2)).sqrt();
+        let w = 2.0 * PI * self.valve.spool_natural_frequency_hz;
+        let z = self.valve.spool_damping_ratio;
+        let spool = w * (z + (z * z - 1.0).max(0.0).sqrt()).max(1.0);
+        let j_load = self.load_body.inertia_kg_m2;
+        let spring =
+            (self.spring.stiffness_nm_per_rad * (1.0 / a.inertia_kg_m2 + 1.0 / j_load)).sqrt();
+        let viscous = (a.friction.viscous_nm_s_per_rad / a.inertia_kg_m2)
+            .max(self.load_body.friction.viscous_nm_s_per_rad / j_load);
+        vec![
+            ("orifice", orifice_rate),
+            ("hose LC", lc_rate),
+            ("vane", vane),
+            ("chamber node", chamber_node),
+            ("spool", spool),
+            ("spring", spring),
+            ("viscous", viscous),
+        ]
     }
 }
 
@@ -591,5 +675,41 @@ mod tests {
         p.hose.segments = 8;
         p.integration.step_s = 1.0e-4;
         p.validate().unwrap();
+    }
+
+    #[test]
+    fn a_small_actuator_inertia_is_refused_for_the_vane_mode() {
+        // J_act = 1e-5 kg·m²: the vane on the dead volume's oil spring is at ≈ 3.4e4 1/s, so the
+        // reference step of 1e-4 s gives h·|λ| ≈ 3.4 > 2.7 (the hose modes alone pass)
+        let mut p = PlantParams::default();
+        p.actuator.inertia_kg_m2 = 1.0e-5;
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.field, "integration.step_s");
+        assert!(
+            e.reason.contains("vane") || e.reason.contains("chamber node"),
+            "{e}"
+        );
+        let (mode, rate) = p.stiffest_mode();
+        println!("J_act 1e-5: stiffest mode {mode} at {rate:.3e} 1/s");
+        // a step that resolves it is accepted
+        p.integration.step_s = 2.0e-5;
+        p.validate().unwrap();
+        // the reference set: the orifice limits, every mode is listed
+        let p = PlantParams::default();
+        let modes = p.stiff_modes();
+        for name in [
+            "orifice",
+            "hose LC",
+            "vane",
+            "chamber node",
+            "spool",
+            "spring",
+            "viscous",
+        ] {
+            assert!(modes.iter().any(|m| m.0 == name), "{name}");
+        }
+        assert_eq!(p.stiffest_mode().0, "orifice");
+        let vane = modes.iter().find(|m| m.0 == "vane").unwrap().1;
+        assert!((vane - 2.42e3).abs() < 0.01e3, "{vane}");
     }
 }

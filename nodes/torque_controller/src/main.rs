@@ -19,53 +19,27 @@ use limbact_msgs::std_msgs::Bool;
 use limbact_msgs::std_msgs::Header;
 use limbact_node::convert::{self, JointNames};
 use limbact_node::inbox::Inbox;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
+use limbact_node::spec::{spec_for, values_as, FieldMeta};
 use limbact_node::stamps::ns_from_time;
 use limbact_node::{time_mode_spec, topics, TimeMode};
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
 use limbact_ros::RosNode;
-use limbact_safety::{GateDecision, GateParams, ReferenceGate};
+use limbact_safety::{GateDecision, GateParams, GateState, HoldBehaviour, ReferenceGate};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-const DOCS: &[Doc] = &[
-    doc("mode", "seha_pi (PI on the spring torque, Fig. 3), mb (model-based, eq. 19) or a mode beyond the paper (docs/); a switch resets the integrators", Change::Live),
-    doc("period_s", "controller period T", Change::ReadOnly),
-    doc("seha_pi.", "SEHA torque PI (V per N·m of error)", Change::Live),
-    doc("mb.pressure_pi.", "MB: PI of Fig. 4 on ΔP giving the ΔṖ demand (p 1/s, i 1/s², clamps Pa/s)", Change::Live),
-    doc("mb.reference_rate_feedforward", "MB: weight of the reference rate ΔṖ_r added to the ΔṖ demand (0 = the paper)", Change::Live),
-    doc("mb.velocity_filter_time_constant_s", "MB: filter on the velocity of the 2·V_r·q̇ term", Change::Live),
-    doc("mb.model.", "MB: the controller's own plant model", Change::Live),
-];
-
-const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
-    doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (N·m)", Change::Live),
-];
-
 fn gate_defaults() -> GateParams {
     GateParams {
-        command_timeout_s: 0.02,
         rearm_window: 5.0,
+        ..GateParams::default()
     }
 }
 
 fn spec() -> Result<ParamSpecSet, String> {
     let set = spec_for(
         &TorqueControllerParams::default(),
-        DOCS,
-        &[
-            (
-                "seha_pi.antiwindup_strategy",
-                &["none", "conditional_integration", "back_calculation"],
-            ),
-            (
-                "mb.pressure_pi.antiwindup_strategy",
-                &["none", "conditional_integration", "back_calculation"],
-            ),
-        ],
         vec![
             time_mode_spec(),
             limbact_node::realtime::thread_priority_spec(),
@@ -77,7 +51,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         .chain(limbact_node::spec::group_specs(
             "safety",
             &gate_defaults(),
-            SAFETY_DOCS,
+            &FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit("N·m")),
         )?)
         .collect(),
         |p: &TorqueControllerParams| p.validate().map_err(|e| e.to_string()),
@@ -157,7 +131,10 @@ fn run() -> Result<(), String> {
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
         .map_err(e)?;
-    let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
+    let mut gate = ReferenceGate::new(
+        params.values().deserialize_group::<GateParams>("safety")?,
+        HoldBehaviour::RampToZero,
+    );
     let command = node
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
@@ -239,6 +216,8 @@ fn run() -> Result<(), String> {
             // which period to act on
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
+                // from the first reference after start or reset on, every state is answered, with
+                // its hold or safe output when the reference is late (decision 0010)
                 TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
             };
             if let Some(stamp) = ready {
@@ -248,20 +227,31 @@ fn run() -> Result<(), String> {
                         if let Err(err) = command.publish(cmd.clone()) { last_error = format!("valve_command: {err:?}"); }
                     }
                     _ => {
-                        let (Some((_, Input::Joints(mut fb))), Some((_, Input::Pressure(pa))), Some((_, Input::Pressure(pb))), Some((reference_stamp, Input::Reference { torque_nm, rate_nm_s }))) =
-                            (inbox.get(JOINTS).cloned(), inbox.get(PRESSURE_A).cloned(), inbox.get(PRESSURE_B).cloned(), inbox.get(REFERENCE).cloned())
+                        let (Some((_, Input::Joints(mut fb))), Some((_, Input::Pressure(pa))), Some((_, Input::Pressure(pb)))) =
+                            (inbox.get(JOINTS).cloned(), inbox.get(PRESSURE_A).cloned(), inbox.get(PRESSURE_B).cloned())
                         else {
                             continue;
                         };
+                        let reference = match inbox.get(REFERENCE) {
+                            Some((t, Input::Reference { torque_nm, rate_nm_s })) => Some((*t, *torque_nm, *rate_nm_s)),
+                            _ => None,
+                        };
+                        let (torque_nm, rate_nm_s) = reference.map_or((0.0, 0.0), |(_, r, d)| (r, d));
                         fb.chamber_pressure_a_pa = pa;
                         fb.chamber_pressure_b_pa = pb;
-                        let decision = match (ns_from_time(&stamp), ns_from_time(&reference_stamp)) {
-                            (Some(state_ns), Some(reference_ns)) => gate.decide(state_ns, reference_ns, torque_nm, fb.torque_spring_nm),
-                            _ => GateDecision::Hold(format!("invalid stamp {stamp:?} / {reference_stamp:?}")),
+                        let decision = match (ns_from_time(&stamp), reference.map(|(t, _, _)| ns_from_time(&t))) {
+                            (Some(state_ns), None) => gate.decide(state_ns, None, fb.torque_spring_nm),
+                            (Some(state_ns), Some(Some(reference_ns))) => gate.decide(state_ns, Some((reference_ns, torque_nm)), fb.torque_spring_nm),
+                            _ => GateDecision::Safe(format!("invalid stamp {stamp:?} / {:?}", reference.map(|r| r.0))),
                         };
                         let (u, loop_state) = match decision {
                             GateDecision::Follow => controller.update(torque_nm, rate_nm_s, &fb),
-                            GateDecision::Hold(reason) => {
+                            // Stop 2: keep controlling, to the held (ramping) reference
+                            GateDecision::Hold { reference, rate, reason } => {
+                                hold_reason = reason;
+                                controller.update(reference, rate, &fb)
+                            }
+                            GateDecision::Safe(reason) => {
                                 // the safe output: 0 V, integrators cleared
                                 controller.reset();
                                 hold_reason = reason;
@@ -281,6 +271,8 @@ fn run() -> Result<(), String> {
                 last_diagnostics = Instant::now();
                 let (level, message) = if !gate.armed() {
                     (Level::Warn, format!("safe output: {hold_reason}"))
+                } else if let GateState::Holding { .. } = gate.state() {
+                    (Level::Warn, format!("controlled hold (Stop 2), torque reference ramping to zero: {hold_reason}"))
                 } else if dropped > 0 {
                     (Level::Warn, format!("mode {}, {dropped} dropped messages", mode_name(&controller)))
                 } else {
@@ -288,6 +280,8 @@ fn run() -> Result<(), String> {
                 };
                 let status = Status::new(level, "loop", message)
                     .value("armed", gate.armed())
+                    .value("holding", matches!(gate.state(), GateState::Holding { .. }))
+                    .value("holds", gate.holds())
                     .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)
