@@ -1078,7 +1078,7 @@ impl Observer {
     fn new(ns: &str, name: &str, readers: usize, insist_reliable: bool) -> Result<Self, String> {
         use limbact_msgs::diagnostic_msgs::DiagnosticArray as Diag;
         use limbact_msgs::lifecycle_msgs::TransitionEvent;
-        use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState};
+        use limbact_msgs::limbact_interfaces::{HydraulicState, TorqueControllerState};
         use limbact_msgs::rcl_interfaces::{Log, ParameterEvent};
         use limbact_msgs::sensor_msgs::FluidPressure;
         fn drain<M: RosMessage + 'static>(
@@ -1117,7 +1117,7 @@ impl Observer {
                 topics::VALVE_COMMAND => drain::<ValveCommand>(n, topic, *qos)?,
                 topics::TORQUE_REFERENCE => drain::<TorqueReference>(n, topic, *qos)?,
                 topics::POSITION_REFERENCE => drain::<PositionReference>(n, topic, *qos)?,
-                "torque_controller/state" => drain::<ControllerState>(n, topic, *qos)?,
+                "torque_controller/state" => drain::<TorqueControllerState>(n, topic, *qos)?,
                 "plant_sim/transition_event" => drain::<TransitionEvent>(n, topic, *qos)?,
                 "/diagnostics" => drain::<Diag>(n, topic, *qos)?,
                 "/rosout" => drain::<Log>(n, topic, *qos)?,

@@ -4,7 +4,8 @@
 
 use limbact_experiments::{ExperimentSpec, LoopKind};
 use limbact_msgs::limbact_interfaces::{
-    ControllerState, HydraulicState, PositionReference, TorqueReference, ValveCommand,
+    HydraulicState, PositionControllerState, PositionReference, TorqueControllerState,
+    TorqueReference, ValveCommand,
 };
 use limbact_msgs::rcl_interfaces::{
     parameter_type, Parameter, ParameterValue, SetParametersRequest, SetParametersResponse,
@@ -41,8 +42,8 @@ struct Subs {
     hydraulic: Subscription<HydraulicState>,
     valve: Subscription<ValveCommand>,
     torque_reference: Subscription<TorqueReference>,
-    torque_state: Subscription<ControllerState>,
-    position_state: Subscription<ControllerState>,
+    torque_state: Subscription<TorqueControllerState>,
+    position_state: Subscription<PositionControllerState>,
     clock: Subscription<Clock>,
 }
 
