@@ -258,7 +258,32 @@ impl DriverCore {
         }
     }
 
-    /// One cycle: judge the exchange, decode, ask the guard, write the outputs for the next frame.
+    /// Before a frame: ask the guard about the newest reading and write the outputs the frame
+    /// carries (0 V and enable off when the guard or a latched bus fault says safe).
+    pub fn command(
+        &mut self,
+        reading: &Reading,
+        outputs: &mut [Vec<u8>],
+        now_ns: u64,
+    ) -> CycleOutput {
+        let x = self.guard_inputs(reading);
+        let applied = self.guard.applied(now_ns, &x);
+        let safe = applied.safe_state || self.bus_fault.is_some();
+        let (u, en) = if safe {
+            (0.0, false)
+        } else {
+            (applied.u_v, true)
+        };
+        self.write_outputs(outputs, u, en);
+        CycleOutput {
+            u_v: u,
+            enable: en,
+            safe_state: safe,
+            new_bus_fault: false,
+        }
+    }
+
+    /// One cycle as a test sees it: judge the exchange, decode, then the outputs of the next frame.
     pub fn cycle(
         &mut self,
         exchange: &Result<Exchange, String>,
@@ -268,24 +293,9 @@ impl DriverCore {
     ) -> (Reading, CycleOutput) {
         let new_bus_fault = self.judge(exchange);
         let reading = self.decode(inputs, now_ns);
-        let x = self.guard_inputs(&reading);
-        let applied = self.guard.applied(now_ns, &x);
-        let safe = applied.safe_state || self.bus_fault.is_some();
-        let (u, en) = if safe {
-            (0.0, false)
-        } else {
-            (applied.u_v, true)
-        };
-        self.write_outputs(outputs, u, en);
-        (
-            reading,
-            CycleOutput {
-                u_v: u,
-                enable: en,
-                safe_state: safe,
-                new_bus_fault,
-            },
-        )
+        let mut out = self.command(&reading, outputs, now_ns);
+        out.new_bus_fault = new_bus_fault;
+        (reading, out)
     }
 
     pub fn write_outputs(&self, outputs: &mut [Vec<u8>], u_v: f64, enable: bool) {
