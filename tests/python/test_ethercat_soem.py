@@ -18,9 +18,15 @@ import uuid
 
 import pytest
 
-from test_nodes import node_binary
-
 REPO = pathlib.Path(__file__).resolve().parents[2]
+
+
+def node_binary(name: str) -> pathlib.Path:
+    for c in [pathlib.Path(os.environ.get("LIMBACT_BIN_DIR", "/nonexistent")) / name, REPO / "target" / "release" / name]:
+        if c.is_file():
+            return c
+    raise pytest.UsageError(f"{name} not built; run: cargo build --release --workspace")
+
 pysoem = pytest.importorskip("pysoem")
 
 # the reference rig of params/joint_driver.yaml
@@ -55,21 +61,27 @@ for _ in range(200):
     if m.state_check(pysoem.OP_STATE, 5000) == pysoem.OP_STATE:
         break
 assert m.read_state() == pysoem.OP_STATE, "OP: " + ", ".join("%s 0x%x" % (s.name, s.state) for s in m.slaves)
-print("all in OP, expected working counter", expected_wkc)
+print("all in OP; SOEM's own expected working counter", expected_wkc)
 valve, enable, pressures, supply, enc = m.slaves[1], m.slaves[2], m.slaves[3], m.slaves[4], m.slaves[5]
 valve.output = struct.pack("<hh", 16384, 0)   # 5 V on channel 1
 enable.output = bytes([0x01])
 bad = 0
+seen = set()
 for k in range(300):
     m.send_processdata(); wkc = m.receive_processdata(2000)
-    if wkc != expected_wkc:
+    seen.add(wkc)
+    # ESC rule: +2 per SubDevice written, +1 per SubDevice read (2 output, 3 input terminals)
+    if wkc != 7:
         bad += 1
     time.sleep(0.001)
+print("working counters seen", sorted(seen))
+for i, s in enumerate(m.slaves):
+    print("slot %d image: %d output bytes, %d input bytes" % (i, len(s.output), len(s.input)))
 pa = struct.unpack("<BhBh", pressures.input)
 ps = struct.unpack("<BhBh", supply.input)
 qa = struct.unpack("<HI", enc.input[0:6])[1]
 ql = struct.unpack("<HI", enc.input[6:12])[1]
-print("300 cycles, wrong working counters", bad)
+print("300 cycles, working counter other than 7:", bad)
 print("chamber A %.3f MPa, chamber B %.3f MPa, supply %.3f MPa, spool %.4f mm" % (
     pa[1] * 1e7 / 32767 / 1e6, pa[3] * 1e7 / 32767 / 1e6, ps[1] * 1e7 / 32767 / 1e6, ps[3] * 5e-4 / 32767 * 1e3))
 print("encoder counts q_act %d q_load %d" % (qa, ql))
