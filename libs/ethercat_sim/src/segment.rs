@@ -115,7 +115,7 @@ impl Segment {
             self.stats.dropped += 1;
             return Err(Ignored::Dropped);
         }
-        if self.faults.drop_every > 0 && self.stats.frames % self.faults.drop_every == 0 {
+        if self.faults.drop_every > 0 && self.stats.frames.is_multiple_of(self.faults.drop_every) {
             self.stats.dropped += 1;
             return Err(Ignored::Dropped);
         }

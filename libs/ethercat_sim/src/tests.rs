@@ -295,7 +295,7 @@ fn process_data_through_fmmus_with_working_counter() {
     assert!((u - 5.0).abs() < 1e-3 && en, "{u} {en}");
     // the inputs carry the plant: supply pressure 70 bar on the supply terminal (status byte at 11, value at 12)
     let supply = i16::from_le_bytes([data[12], data[13]]);
-    let expect = (7.0e6f64 / 305.18509475997803).round() as i16;
+    let expect = (7.0e6f64 / (1.0e7 / 32767.0)).round() as i16;
     assert_eq!(supply, expect);
     // encoders at q = 0: 32768
     let q_act = u32::from_le_bytes([data[19], data[20], data[21], data[22]]);
