@@ -46,53 +46,76 @@
 use crate::feedback::{JointFeedback, LoopState};
 use crate::pid::{GainError, Pid, PidGains};
 use crate::VelocityFilter;
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// The controller's own model of the plant: deliberately separate from the plant's parameters so
 /// that model mismatch can be studied.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct MbModel {
-    /// V_r
+    /// model V_r, displaced volume per radian
+    #[param(unit = "m³/rad")]
     pub displacement_m3_per_rad: f64,
-    /// β_eff
+    /// model β_eff, effective bulk modulus
+    #[param(unit = "Pa")]
     pub bulk_modulus_pa: f64,
-    /// S
+    /// model S, half stroke
+    #[param(unit = "rad")]
     pub half_stroke_rad: f64,
-    /// dead volume per chamber
+    /// model dead volume per chamber
+    #[param(unit = "m³")]
     pub dead_volume_m3: f64,
-    /// volume of one hose (it is compressed with its chamber)
+    /// model volume of one hose (it is compressed with its chamber)
+    #[param(unit = "m³")]
     pub hose_volume_m3: f64,
-    /// K_c = h·C_d·√(2/ρ) (eq. 7)
+    /// model K_c = h·C_d·√(2/ρ) (eq. 7)
+    #[param(unit = "m²/(s·√Pa)")]
     pub orifice_coefficient: f64,
-    /// d_1..d_4
+    /// model d_1..d_4, underlaps of P→A, A→T, B→T, P→B
+    #[param(unit = "m")]
     pub underlap_m: [f64; 4],
-    /// K_L
+    /// model K_L, internal leakage coefficient
+    #[param(unit = "m³/(s·Pa)")]
     pub leakage_m3_per_s_pa: f64,
+    /// model P_S, supply pressure (gauge)
+    #[param(unit = "Pa")]
     pub supply_pressure_pa: f64,
+    /// model P_T, tank pressure (gauge)
+    #[param(unit = "Pa")]
     pub tank_pressure_pa: f64,
-    /// K_ux
+    /// model K_ux, spool position per volt
+    #[param(unit = "m/V")]
     pub valve_gain_m_per_v: f64,
+    /// model u_max, largest valve command
+    #[param(unit = "V")]
     pub u_max_v: f64,
 }
 
 impl Default for MbModel {
-    /// The reference plant of plant-model.md.
+    /// The reference plant of plant-model.md ([`limbact_hydraulics::PlantParams::default`]).
     fn default() -> Self {
-        let bore = 4.0e-3_f64;
+        Self::from_plant(&limbact_hydraulics::PlantParams::default())
+    }
+}
+
+impl MbModel {
+    /// The model that matches a plant exactly (no mismatch): every value taken from the plant's
+    /// parameters, the hose volume compressed with its chamber.
+    pub fn from_plant(p: &limbact_hydraulics::PlantParams) -> Self {
         Self {
-            displacement_m3_per_rad: 1.0e-5,
-            bulk_modulus_pa: 2.2e8,
-            half_stroke_rad: 1.4,
-            dead_volume_m3: 2.0e-6,
-            hose_volume_m3: std::f64::consts::PI * (bore * bore) / 4.0 * 4.0,
-            orifice_coefficient: 3.0e-3 * 0.61 * (2.0 / 870.0_f64).sqrt(),
-            underlap_m: [5.0e-6; 4],
-            leakage_m3_per_s_pa: 2.0e-13,
-            supply_pressure_pa: 7.0e6,
-            tank_pressure_pa: 0.0,
-            valve_gain_m_per_v: 5.0e-5,
-            u_max_v: 10.0,
+            displacement_m3_per_rad: p.actuator.displacement_m3_per_rad,
+            bulk_modulus_pa: p.fluid.bulk_modulus_pa,
+            half_stroke_rad: p.actuator.half_stroke_rad,
+            dead_volume_m3: p.actuator.dead_volume_m3,
+            hose_volume_m3: p.hose_volume_m3(),
+            orifice_coefficient: p.orifice_coefficient(),
+            underlap_m: p.valve.underlap_m,
+            leakage_m3_per_s_pa: p.actuator.leakage_m3_per_s_pa,
+            supply_pressure_pa: p.supply_pressure_pa,
+            tank_pressure_pa: p.tank_pressure_pa,
+            valve_gain_m_per_v: p.valve.gain_m_per_v,
+            u_max_v: p.valve.u_max_v,
         }
     }
 }
@@ -191,15 +214,26 @@ impl MbModel {
             + 2.0 * self.leakage_m3_per_s_pa * delta_p_pa
     }
 
-    /// Spool position that delivers `flow_sum` = Q_A + Q_B at chamber pressures `p_a`, `p_b`, with the
-    /// open ports judged at `previous_spool_m` (eqs. 18–19, consistent form; see the module doc).
-    pub fn spool_for_flow_sum(
+    /// ΔṖ for which [`Self::required_flow_sum_m3_s`] asks `flow_sum` (its inverse).
+    pub fn delta_p_rate_for_flow_sum(
         &self,
         flow_sum_m3_s: f64,
-        p_a_pa: f64,
-        p_b_pa: f64,
-        previous_spool_m: f64,
-    ) -> ValveInverse {
+        delta_p_pa: f64,
+        q_act_rad: f64,
+        qd_act_rad_s: f64,
+    ) -> f64 {
+        let (va, vb) = self.side_volumes_m3(q_act_rad);
+        (flow_sum_m3_s
+            - 2.0 * self.displacement_m3_per_rad * qd_act_rad_s
+            - 2.0 * self.leakage_m3_per_s_pa * delta_p_pa)
+            * self.bulk_modulus_pa
+            * (va + vb)
+            / (2.0 * va * vb)
+    }
+
+    /// Σ o_i·w_i and Σ (−1)^i·o_i·d_i·w_i of the module doc, with the open ports judged at
+    /// `spool_m`.
+    fn port_weights(&self, p_a_pa: f64, p_b_pa: f64, spool_m: f64) -> (f64, f64) {
         let (ps, pt) = (self.supply_pressure_pa, self.tank_pressure_pa);
         let root = |dp: f64| dp.max(0.0).sqrt();
         let w = [
@@ -209,7 +243,7 @@ impl MbModel {
             root(ps - p_b_pa),
         ];
         let d = self.underlap_m;
-        let x0 = previous_spool_m;
+        let x0 = spool_m;
         let open = [x0 >= -d[0], x0 <= d[1], x0 >= -d[2], x0 <= d[3]];
         let mut weight_sum = 0.0;
         let mut underlap_term = 0.0;
@@ -221,6 +255,28 @@ impl MbModel {
                 underlap_term += sign * d[i] * w[i];
             }
         }
+        (weight_sum, underlap_term)
+    }
+
+    /// Q_A + Q_B the valve delivers at spool position `spool_m` by the law the inverse uses (the
+    /// forward of [`Self::spool_for_flow_sum`] with the open ports judged at `spool_m`); `None`
+    /// where the inverse reports a flow-saturated valve.
+    pub fn flow_sum_for_spool(&self, spool_m: f64, p_a_pa: f64, p_b_pa: f64) -> Option<f64> {
+        let (weight_sum, underlap_term) = self.port_weights(p_a_pa, p_b_pa, spool_m);
+        (weight_sum >= 1.0)
+            .then(|| self.orifice_coefficient * (spool_m * weight_sum - underlap_term))
+    }
+
+    /// Spool position that delivers `flow_sum` = Q_A + Q_B at chamber pressures `p_a`, `p_b`, with the
+    /// open ports judged at `previous_spool_m` (eqs. 18–19, consistent form; see the module doc).
+    pub fn spool_for_flow_sum(
+        &self,
+        flow_sum_m3_s: f64,
+        p_a_pa: f64,
+        p_b_pa: f64,
+        previous_spool_m: f64,
+    ) -> ValveInverse {
+        let (weight_sum, underlap_term) = self.port_weights(p_a_pa, p_b_pa, previous_spool_m);
         let stroke = self.valve_gain_m_per_v * self.u_max_v;
         // no usable pressure drop across the open ports (≤ 1 Pa^½ summed): flow-saturated valve
         if weight_sum < 1.0 {
@@ -250,15 +306,25 @@ impl MbModel {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct MbParams {
-    /// PI of Fig. 4 on the pressure difference: p in 1/s, i in 1/s², clamps in Pa/s (ΔṖ demand)
+    /// PI of Fig. 4 on the pressure difference ΔP, giving the ΔṖ demand
+    #[param(
+        leaf("p", unit = "1/s", min = 0.0, max = 10000.0),
+        leaf("i", unit = "1/s²", min = 0.0, max = 1000000.0),
+        leaf("d", min = 0.0, max = 1.0),
+        leaf("u_clamp_max", unit = "Pa/s"),
+        leaf("u_clamp_min", unit = "Pa/s")
+    )]
     pub pressure_pi: PidGains,
-    /// 0 = the paper (no feed-forward); 1 = add the reference rate ΔṖ_r to the PI's ΔṖ demand
+    /// weight of the reference rate ΔṖ_r added to the PI's ΔṖ demand (0 = the paper, 1 = all of it)
+    #[param(min = 0.0, max = 1.0)]
     pub reference_rate_feedforward: f64,
-    /// first-order filter on the velocity used in the 2·V_r·q̇ term, s
+    /// time constant of the first-order filter on the velocity in the 2·V_r·q̇ term
+    #[param(unit = "s")]
     pub velocity_filter_time_constant_s: f64,
+    /// the controller's own plant model (eqs. 17–19)
     pub model: MbModel,
 }
 
@@ -308,33 +374,46 @@ pub struct MbTorqueController {
     pi: Pid,
     velocity: VelocityFilter,
     previous_spool_m: f64,
+    /// bumpless transfer: the valve command the next update must give, V
+    output_preset_v: Option<f64>,
 }
 
 impl MbTorqueController {
-    pub fn new(params: MbParams, period_s: f64) -> Self {
-        Self {
-            pi: Pid::new(params.pressure_pi.clone(), period_s),
+    pub fn new(params: MbParams, period_s: f64) -> Result<Self, GainError> {
+        Ok(Self {
+            pi: Pid::new(params.pressure_pi.clone(), period_s)?,
             velocity: VelocityFilter::new(params.velocity_filter_time_constant_s, period_s),
             previous_spool_m: 0.0,
+            output_preset_v: None,
             params,
-        }
+        })
     }
 
     pub fn params(&self) -> &MbParams {
         &self.params
     }
 
-    pub fn set_params(&mut self, params: MbParams) {
-        self.pi.set_gains(params.pressure_pi.clone());
+    /// Invalid PI gains are refused and change nothing.
+    pub fn set_params(&mut self, params: MbParams) -> Result<(), GainError> {
+        self.pi.set_gains(params.pressure_pi.clone())?;
         self.velocity
             .set_time_constant(params.velocity_filter_time_constant_s);
         self.params = params;
+        Ok(())
     }
 
     pub fn reset(&mut self) {
         self.pi.reset();
         self.velocity.reset();
         self.previous_spool_m = 0.0;
+        self.output_preset_v = None;
+    }
+
+    /// Bumpless transfer: the next [`Self::update`] presets the PI's integrator so that the valve
+    /// command equals `u_v` (the ΔṖ demand that the inverse model turns into this spool position at
+    /// the state of that sample). Cleared by [`Self::reset`].
+    pub fn preset_output(&mut self, u_v: f64) {
+        self.output_preset_v = u_v.is_finite().then_some(u_v);
     }
 
     /// One sample. `torque_reference_rate_nm_s` is only used with `reference_rate_feedforward > 0`.
@@ -350,8 +429,17 @@ impl MbTorqueController {
         let dp_ref = torque_reference_nm / vr;
         let dp = fb.chamber_pressure_a_pa - fb.chamber_pressure_b_pa;
         let ff = self.params.reference_rate_feedforward * torque_reference_rate_nm_s / vr;
-        let terms = self.pi.update(dp_ref, dp, ff);
         let qd = self.velocity.update(fb.qd_act_rad_s);
+        if let Some(u) = self.output_preset_v.take() {
+            let spool = u.clamp(-m.u_max_v, m.u_max_v) * m.valve_gain_m_per_v;
+            let (pa, pb) = (fb.chamber_pressure_a_pa, fb.chamber_pressure_b_pa);
+            if let Some(flow) = m.flow_sum_for_spool(spool, pa, pb) {
+                self.previous_spool_m = spool;
+                self.pi
+                    .preset_output(m.delta_p_rate_for_flow_sum(flow, dp, fb.q_act_rad, qd));
+            }
+        }
+        let terms = self.pi.update(dp_ref, dp, ff);
         let flow = m.required_flow_sum_m3_s(terms.output, dp, fb.q_act_rad, qd);
         let inverse = m.spool_for_flow_sum(
             flow,
