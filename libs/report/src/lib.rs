@@ -2,6 +2,7 @@
 //! the paper's and a verdict per finding of the paper, and `index.html` that shows it all (and
 //! checks in the browser that every figure loaded). No DDS.
 
+pub mod diagnostic;
 pub mod figures;
 
 use figures::{trim, Figure};

@@ -1,6 +1,7 @@
 //! `limbact-sim diagnostic`: the diagnostic measurement of issue 16 offline (transparent reach,
 //! perturbations, identification) for the three families under the three conditions, with the
-//! targets table. Method: `docs/diagnostic-measurement.md`.
+//! targets table, the figures (`figures/diag_*.svg`) and `report.md`. Method:
+//! `docs/diagnostic-measurement.md`.
 
 use limbact_control::{DiagnosticFamily, DiagnosticGains};
 use limbact_experiments::diagnostic::{run_family, Condition, FamilyResult, Protocol, TrialSample};
@@ -197,6 +198,16 @@ pub fn run(
     }
     let md = table(&results);
     println!("{md}");
+    let figures =
+        limbact_report::diagnostic::write_diagnostic_figures(&out.join("figures"), &results)?;
+    let mut report = format!("# Diagnostic measurement (issue 16)\n\n{md}\n");
+    for f in &figures {
+        report.push_str(&format!(
+            "## {}\n\n![{}](figures/{}.svg)\n\n",
+            f.title, f.title, f.stem
+        ));
+    }
+    std::fs::write(out.join("report.md"), report).map_err(|e| format!("{}: {e}", out.display()))?;
     std::fs::write(out.join("diagnostic.md"), &md)
         .map_err(|e| format!("{}: {e}", out.display()))?;
     let json = serde_json::json!({ "config": config, "results": results });

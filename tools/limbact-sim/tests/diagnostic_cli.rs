@@ -50,6 +50,13 @@ fn diagnostic_writes_the_targets_table_and_the_trials() {
             .len(),
         2
     );
+    for f in ["diag_reach", "diag_perturbation", "diag_estimates"] {
+        let svg = std::fs::read_to_string(out.join("figures").join(format!("{f}.svg"))).unwrap();
+        assert!(svg.contains("<svg") && svg.len() > 5000, "{f}");
+        assert!(std::fs::read_to_string(out.join("report.md"))
+            .unwrap()
+            .contains(&format!("figures/{f}.svg")));
+    }
     for f in ["reach", "perturbed", "baseline"] {
         let csv =
             std::fs::read_to_string(out.join("relaxed").join("seha").join(format!("{f}.csv")))
