@@ -10,28 +10,39 @@
 //!   fresh, and after start, a reset, a timeout or an e-stop only once a fresh reference near the
 //!   current state has arrived.
 
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// Actuator-side limits and timeouts (parameter group `safety` of `plant_sim`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct GuardParams {
     /// a command older than this (by its stamp, against the plant's clock) is not applied; the
-    /// guard latches a timeout fault
+    /// guard latches a timeout fault (safe state)
+    #[param(unit = "s")]
     pub command_timeout_s: f64,
     /// a command stamped further than this in the future is dropped
+    #[param(unit = "s")]
     pub future_stamp_tolerance_s: f64,
     /// |u| above this is out of range: the command is dropped, not clamped
+    #[param(unit = "V")]
     pub valve_command_limit_v: f64,
     /// |V_r·ΔP| at or above this: commands that raise it further are replaced by the safe state
+    #[param(unit = "N·m")]
     pub torque_limit_nm: f64,
-    /// soft limits of q_act and q_load (inside the vane stroke and the patient's range of motion):
-    /// beyond one, commands that move further out are replaced by the safe state
+    /// lower soft limit of q_act and q_load (inside the vane stroke and the patient's range of
+    /// motion): beyond it, commands that move further out are replaced by the safe state
+    #[param(unit = "rad")]
     pub position_min_rad: f64,
+    /// upper soft limit of q_act and q_load, as position_min_rad
+    #[param(unit = "rad")]
     pub position_max_rad: f64,
     /// |q̇| above this latches a fault (a runaway)
+    #[param(unit = "rad/s")]
     pub velocity_limit_rad_s: f64,
     /// a chamber at or above this: commands that fill it further are replaced by the safe state
+    #[param(unit = "Pa")]
     pub chamber_pressure_max_pa: f64,
 }
 
@@ -347,18 +358,22 @@ impl ActuatorGuard {
 }
 
 /// Controller-side gate on a reference (parameter group `safety` of each controller); the stop
-/// categories of docs/decisions/0009-stop-categories.md.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// categories of docs/decisions/0010-stop-categories.md.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
+#[param(live)]
 pub struct GateParams {
     /// the reference timeout: a reference older than this (by its stamp, against the state's stamp)
     /// is late, and the controller holds (Stop 2) until a fresh one arrives
+    #[param(unit = "s")]
     pub command_timeout_s: f64,
     /// arming and resuming: the first reference followed after start, reset, e-stop or a hold must be
     /// within this of the measured value (N·m for torque controllers, rad for position controllers)
     pub rearm_window: f64,
-    /// torque loop in a hold: its last valid reference ramps to zero over this time (the position
-    /// loop holds its last valid reference and does not ramp)
+    /// torque loop in a hold: its last valid reference ramps to zero over this time, then the safe
+    /// output (0 V) until a fresh reference resumes (the position loop holds its last valid
+    /// reference and does not ramp)
+    #[param(unit = "s")]
     pub hold_ramp_time_s: f64,
 }
 
@@ -367,7 +382,7 @@ impl Default for GateParams {
         Self {
             command_timeout_s: 0.1,
             rearm_window: 5.0,
-            hold_ramp_time_s: 0.5,
+            hold_ramp_time_s: 0.2,
         }
     }
 }
@@ -392,7 +407,8 @@ impl GateParams {
 pub enum HoldBehaviour {
     /// position loop: keep controlling to the last valid reference
     KeepLastReference,
-    /// torque loop: the last valid reference ramps linearly to zero over `hold_ramp_time_s`
+    /// torque loop: the last valid reference ramps linearly to zero over `hold_ramp_time_s`, then
+    /// the safe output (0 V: ΔP ≈ 0, no torque) while the hold lasts
     RampToZero,
 }
 
@@ -496,17 +512,17 @@ impl ReferenceGate {
         self.not_before_ns = now_ns;
     }
 
-    /// The held reference and its rate at `state_ns`.
-    fn held(&self, h: HeldReference, state_ns: u64) -> (f64, f64) {
+    /// The held reference and its rate at `state_ns`; `None` once a torque ramp has ended.
+    fn held(&self, h: HeldReference, state_ns: u64) -> Option<(f64, f64)> {
         match self.behaviour {
-            HoldBehaviour::KeepLastReference => (h.reference, 0.0),
+            HoldBehaviour::KeepLastReference => Some((h.reference, 0.0)),
             HoldBehaviour::RampToZero => {
                 let ramp = self.params.hold_ramp_time_s;
                 let left = 1.0 - age_s(state_ns, h.since_ns) / ramp;
                 if left > 0.0 {
-                    (h.reference * left, -h.reference / ramp)
+                    Some((h.reference * left, -h.reference / ramp))
                 } else {
-                    (0.0, 0.0)
+                    None
                 }
             }
         }
@@ -524,11 +540,14 @@ impl ReferenceGate {
                 reference: last,
             }
         });
-        let (reference, rate) = self.held(h, state_ns);
-        GateDecision::Hold {
-            reference,
-            rate,
-            reason,
+        match self.held(h, state_ns) {
+            Some((reference, rate)) => GateDecision::Hold {
+                reference,
+                rate,
+                reason,
+            },
+            // still holding (armed, resumes by itself), at the safe output
+            None => GateDecision::Safe(format!("hold, torque ramped to zero: {reason}")),
         }
     }
 
@@ -555,7 +574,7 @@ impl ReferenceGate {
             return if self.armed {
                 self.hold(state_ns, "reference from before the reset".into())
             } else {
-                GateDecision::Safe("waiting for a reference stamped after the reset".into())
+                GateDecision::Safe("reference from before the reset".into())
             };
         }
         let age = age_s(state_ns, reference_ns);
@@ -801,9 +820,17 @@ mod tests {
         );
         let (r, rate) = held(&mut g, 450);
         assert!((r - 10.0).abs() < 1e-9 && rate == -40.0, "{r} {rate}");
-        assert_eq!(held(&mut g, 700), (0.0, 0.0), "zero after hold_ramp_time_s");
-        assert_eq!(held(&mut g, 5000), (0.0, 0.0));
+        assert!(
+            is_safe(&g.decide(700 * MS, Some((0, 20.0)), 1.0)),
+            "the safe output once the ramp has ended"
+        );
+        assert!(is_safe(&g.decide(5000 * MS, Some((0, 20.0)), 0.0)));
         assert!(g.armed(), "a hold is not latched");
+        assert_eq!(g.state(), GateState::Holding { since_ns: 200 * MS });
+        assert_eq!(
+            g.decide(5001 * MS, Some((5001 * MS, 0.5)), 0.0),
+            GateDecision::Follow
+        );
     }
 
     #[test]

@@ -9,6 +9,7 @@
 
 mod beyond_cli;
 mod diagnostic_cli;
+mod ethercat_cli;
 mod replay;
 mod table;
 mod tune;
@@ -112,6 +113,9 @@ enum Command {
         #[arg(long)]
         nominal_only: bool,
     },
+    /// Emulated EtherCAT segment of the reference rig (the plant behind Beckhoff-terminal
+    /// SubDevices) on a raw socket: a dry run of joint_driver without hardware.
+    Ethercat(ethercat_cli::EthercatArgs),
     /// Run the plant open loop on a recorded valve input.
     Replay {
         /// parameter file with a plant_sim section
@@ -178,6 +182,7 @@ fn main() -> ExitCode {
             families,
             nominal_only,
         } => diagnostic_cmd(&params, &out, &set, &families, nominal_only),
+        Command::Ethercat(args) => ethercat_cli::run(args),
         Command::Replay {
             params,
             mechanics,
