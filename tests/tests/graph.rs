@@ -185,8 +185,8 @@ fn seha_graph(graph: &mut Graph, ns: &str, extra_plant: &[(&str, &str)]) {
 fn gain_in_use(probe: &Probe) -> f64 {
     let states = probe.torque_states();
     let s = states.last().expect("controller state");
-    assert!(s.error.abs() > 1e-6, "{s:?}");
-    s.p_term / s.error
+    assert!(s.torque_error_nm.abs() > 1e-6, "{s:?}");
+    s.p_term_v / s.torque_error_nm
 }
 
 #[test]

@@ -13,7 +13,7 @@ use limbact_control::{
 };
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
-    ControllerState, PositionReference, TorqueReference, ValveCommand,
+    PositionControllerState, PositionReference, TorqueReference, ValveCommand,
 };
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
@@ -137,7 +137,7 @@ fn run() -> Result<(), String> {
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
     let state = node
-        .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
+        .publisher::<PositionControllerState>(topics::CONTROLLER_STATE, stream_qos)
         .map_err(e)?;
     let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
@@ -244,7 +244,7 @@ fn run() -> Result<(), String> {
                             }
                         };
                         // published after the command: the loop waits for the command, only observers for the state
-                        pending_state = Some(convert::controller_state(&mode_name(&controller), &loop_state, stamp));
+                        pending_state = Some(convert::position_controller_state(&controller, &loop_state, stamp));
                         samples += 1;
                         let header = Header::new(stamp, "");
                         let sent = match cmd {
