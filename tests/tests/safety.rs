@@ -3,10 +3,10 @@
 //! state is u = 0 V applied by the plant's input stage (docs/decisions/0007-safe-state.md). Each
 //! test prints its measured figure.
 
-use limbact_node::TimeMode;
 use limbact_msgs::rcl_interfaces::{parameter_type, Parameter, ParameterValue};
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
+use limbact_node::TimeMode;
 use limbact_tests::graph::params_file;
 use limbact_tests::observers::{ObserverSpec, Observers};
 use limbact_tests::probe::{DiagnosticsReader, Reference};
@@ -192,6 +192,77 @@ fn a_killed_torque_controller_leaves_the_plant_in_the_safe_state_until_reset() {
         "did not re-arm after reset and a fresh reference\n{}",
         graph.logs()
     );
+}
+
+#[test]
+fn with_the_shipped_20_ms_command_timeout_a_killed_controller_leaves_the_plant_safe_within_it() {
+    let _serial = serial();
+    if !isolate(
+        "with_the_shipped_20_ms_command_timeout_a_killed_controller_leaves_the_plant_safe_within_it",
+    ) {
+        return;
+    }
+    // the plant's command timeout as shipped: the library default, not overridden by the file
+    let shipped_s = limbact_safety::GuardParams::default().command_timeout_s;
+    assert_eq!(shipped_s, 0.02);
+    let file = std::fs::read_to_string(params_file("plant_sim.yaml")).expect("plant_sim.yaml");
+    assert!(
+        !file.contains("command_timeout_s"),
+        "params/plant_sim.yaml overrides the command timeout: this test must read it from there"
+    );
+    let ns = "/t";
+    let mut graph = Graph::new("kill20");
+    let mut plant = plant_args(ns, "realtime", "seha", "blocked");
+    plant.truncate(plant.len() - 2); // drop "-p safety.command_timeout_s:=…": the shipped value
+    start(&mut graph, "plant_sim", &plant);
+    // (the controller's reference gate keeps the tests' 50 ms: only the plant's timeout is tested)
+    start(
+        &mut graph,
+        "torque_controller",
+        &controller_args("torque_controller.yaml", ns, "realtime", "seha_pi"),
+    );
+    let mut probe = Probe::new(ns, TimeMode::Realtime);
+    let diag = DiagnosticsReader::new(&mut probe);
+    probe.wait_for_plant(Duration::from_secs(30));
+    warm_up(&mut probe, |_, js| torque(js.effort[1]));
+    let (seen, before) = probe.follow(Duration::from_millis(800), ramp_in(10.0));
+    assert!(
+        seen.iter().rev().take(100).any(|s| s.applied_u_v != 0.0),
+        "the loop never ran with the shipped timeout\n{}",
+        graph.logs()
+    );
+    graph.kill(1);
+    let (seen, commands) = probe.follow(Duration::from_millis(400), |_, _| torque(10.0));
+    let last_command_ns = before
+        .iter()
+        .chain(&commands)
+        .map(|c| c.0)
+        .max()
+        .expect("commands seen");
+    let last_moving = seen.iter().rposition(|s| s.applied_u_v != 0.0);
+    let first_safe = &seen[last_moving.map_or(0, |i| i + 1).min(seen.len() - 1)];
+    assert_eq!(first_safe.applied_u_v, 0.0, "never reached the safe state");
+    let time_to_safe_s = first_safe.stamp_ns.saturating_sub(last_command_ns) as f64 * 1e-9;
+    eprintln!(
+        "FIGURE kill torque controller, shipped timeout: safe state {:.1} ms after its last command (timeout {} ms, period 1 ms)",
+        time_to_safe_s * 1e3,
+        shipped_s * 1e3
+    );
+    let period_s = PERIOD_NS as f64 * 1e-9;
+    // not before the timeout (the last command is held until then) …
+    assert!(
+        time_to_safe_s >= shipped_s - period_s,
+        "safe state after {time_to_safe_s} s, before the {shipped_s} s timeout"
+    );
+    // … and within it, plus one period and 20 ms of scheduling slack on this shared machine
+    assert!(
+        time_to_safe_s <= shipped_s + period_s + 0.020,
+        "safe state after {time_to_safe_s} s"
+    );
+    let d = diag.wait_for("plant_sim: actuator", Duration::from_secs(5), |kv| {
+        kv["last_fault"].contains("command timeout")
+    });
+    assert_eq!(d["lifecycle_state"], "inactive");
 }
 
 #[test]
@@ -458,21 +529,37 @@ fn a_thousand_bad_messages_and_a_thousand_bad_parameter_sets_change_nothing() {
         good[0].reason
     );
     graph.check_alive().expect("nodes stayed up");
+    // 2 N·m (inside the 5 N·m re-arm window) against the blocked SEHA at rest: every period has
+    // an error, so the P term shows the gain in use
     let rec = probe.drive(
         20,
         |_| Reference::Torque {
-            torque_nm: 0.0,
+            torque_nm: 2.0,
             rate_nm_s: 0.0,
         },
         Duration::from_secs(60),
     );
     assert_eq!(rec.valve_v.len(), 20, "the loop still runs");
     let states = probe.torque_states();
-    let s = states.iter().rev().find(|s| s.error.abs() > 1e-9);
-    if let Some(s) = s {
+    let with_error: Vec<_> = states.iter().filter(|s| s.error.abs() > 1e-3).collect();
+    eprintln!(
+        "FIGURE fuzz: {} controller states after the fuzz, {} with an error; p_term/error of the last {:?}",
+        states.len(),
+        with_error.len(),
+        with_error.last().map(|s| s.p_term / s.error)
+    );
+    assert!(
+        with_error.len() >= 10,
+        "too few states with an error to check seha_pi.p: {} of {}",
+        with_error.len(),
+        states.len()
+    );
+    for s in with_error {
         assert!(
             (s.p_term / s.error - 0.5).abs() < 1e-12,
-            "seha_pi.p changed"
+            "seha_pi.p changed: p_term {} for error {}",
+            s.p_term,
+            s.error
         );
     }
 }
