@@ -248,6 +248,11 @@ impl MbTrajectoryLoop {
         Ok(())
     }
 
+    /// Anti-windup across the cascade ([`crate::PositionController::hold_against_inner_saturation`]).
+    pub fn hold_integrator_against(&mut self, direction: f64) {
+        self.pid.hold_integrator_against(direction);
+    }
+
     /// Bumpless transfer: the next update's torque reference (feed-forward included) is
     /// `torque_nm`; the PID's integrator absorbs the difference.
     pub fn preset_output(&mut self, torque_nm: f64) {

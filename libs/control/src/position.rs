@@ -190,6 +190,27 @@ impl PositionController {
         self.last_command = None;
     }
 
+    /// Anti-windup across the cascade: the torque loop reports that it could not deliver the last
+    /// torque reference, saturated towards `direction` (> 0: it could not give more positive torque,
+    /// e.g. the valve at +u_max or the MB inverse at its flow limit; < 0 the other way; 0: not
+    /// saturated). In the cascade modes the position PID then takes back its last integrator step
+    /// if that step pushed further in `direction` ([`Pid::hold_integrator_against`], conditional
+    /// integration), so the i term (i = 500 in `mb_cascade`) does not wind up behind an inner loop
+    /// that cannot follow. Call it after [`Self::update`] with the torque loop's answer to that
+    /// update's command; in `seha_pi` (no inner loop) it does nothing.
+    pub fn hold_against_inner_saturation(&mut self, direction: f64) {
+        if direction == 0.0 || !direction.is_finite() {
+            return;
+        }
+        match self.params.mode {
+            PositionMode::SehaPi => {}
+            PositionMode::SehaCascade | PositionMode::MbCascade => {
+                self.pid.hold_integrator_against(direction)
+            }
+            PositionMode::MbTrajectory => self.trajectory.hold_integrator_against(direction),
+        }
+    }
+
     /// Bumpless transfer: the next output of the active loop is `command`, if it is the kind of
     /// command that loop gives (valve V for `seha_pi`, N·m otherwise); otherwise nothing changes.
     pub fn preset_output(&mut self, command: PositionCommand) {
