@@ -1078,7 +1078,7 @@ impl Observer {
     fn new(ns: &str, name: &str, readers: usize, insist_reliable: bool) -> Result<Self, String> {
         use limbact_msgs::diagnostic_msgs::DiagnosticArray as Diag;
         use limbact_msgs::lifecycle_msgs::TransitionEvent;
-        use limbact_msgs::limbact_interfaces::{ControllerState, HydraulicState};
+        use limbact_msgs::limbact_interfaces::{HydraulicState, TorqueControllerState};
         use limbact_msgs::rcl_interfaces::{Log, ParameterEvent};
         use limbact_msgs::sensor_msgs::FluidPressure;
         fn drain<M: RosMessage + 'static>(
@@ -1117,7 +1117,7 @@ impl Observer {
                 topics::VALVE_COMMAND => drain::<ValveCommand>(n, topic, *qos)?,
                 topics::TORQUE_REFERENCE => drain::<TorqueReference>(n, topic, *qos)?,
                 topics::POSITION_REFERENCE => drain::<PositionReference>(n, topic, *qos)?,
-                "torque_controller/state" => drain::<ControllerState>(n, topic, *qos)?,
+                "torque_controller/state" => drain::<TorqueControllerState>(n, topic, *qos)?,
                 "plant_sim/transition_event" => drain::<TransitionEvent>(n, topic, *qos)?,
                 "/diagnostics" => drain::<Diag>(n, topic, *qos)?,
                 "/rosout" => drain::<Log>(n, topic, *qos)?,
@@ -1519,15 +1519,31 @@ fn run(cfg: &Config) -> ExitCode {
             "part 2: realtime 1 kHz, plant + torque controller, {:.0} s",
             cfg.realtime.as_secs_f64()
         ));
-        match run_realtime(
+        // the machine's own limit, beside the loop in the same run: a bare 1 kHz SCHED_FIFO timer
+        // without DDS, for the loop's warm-up and measured window
+        let bare = limbact_tests::timer_baseline::spawn(
+            cfg.warmup + cfg.realtime,
+            cfg.priority.clamp(0, 99) as i32,
+        );
+        let realtime = run_realtime(
             "realtime",
             false,
             cfg.realtime,
             cfg.warmup,
             Layout::NONE,
             cfg.priority,
-        ) {
+        );
+        let bare = bare.join().unwrap_or_default();
+        match realtime {
             Ok(r) => {
+                rows.push(row(
+                    "2",
+                    "bare 1 kHz timer, no DDS (a thread sleeping to absolute 1 ms deadlines, beside the loop, same run)",
+                    bare.describe(),
+                    "the machine's own limit".to_string(),
+                    "baseline",
+                    "",
+                ));
                 let p50s = window_values(&r, |w| w.p50);
                 let p99s = window_values(&r, |w| w.p99);
                 let worst_p99 = p99s.iter().copied().fold(f64::NAN, f64::max);
@@ -1547,6 +1563,19 @@ fn run(cfg: &Config) -> ExitCode {
                     verdict(r.probe.p99 <= 2.0 * pp_p99),
                 ));
                 let missed_share = r.missed() as f64 / r.periods().max(1) as f64;
+                rows.push(row(
+                    "2",
+                    "realtime missed periods against the bare timer (ratio target of issue 11)",
+                    format!(
+                        "loop missed {:.3} % of periods; bare timer late (> 500 µs) {:.3} % of wake-ups; ratio {:.2}",
+                        missed_share * 100.0,
+                        bare.late_share() * 100.0,
+                        missed_share / bare.late_share().max(1e-9)
+                    ),
+                    format!("bare timer {}", bare.describe()),
+                    "missed share ≤ 2× bare timer late share",
+                    verdict(missed_share <= 2.0 * bare.late_share()),
+                ));
                 rows.push(row(
                     "2",
                     "realtime state-to-command latency (plant /diagnostics: state published → command taken; on-time answers only, 1-s windows)",

@@ -6,11 +6,13 @@
 //! `scripts/test.sh` does); a missing one fails the test with that instruction.
 
 pub mod deadline;
+pub mod diagnostics_log;
 pub mod graph;
 pub mod link;
 pub mod netns;
 pub mod observers;
 pub mod probe;
+pub mod timer_baseline;
 
 pub use graph::Graph;
 pub use netns::{isolate, isolate_process, Isolation};

@@ -541,12 +541,15 @@ fn a_thousand_bad_messages_and_a_thousand_bad_parameter_sets_change_nothing() {
     );
     assert_eq!(rec.valve_v.len(), 20, "the loop still runs");
     let states = probe.torque_states();
-    let with_error: Vec<_> = states.iter().filter(|s| s.error.abs() > 1e-3).collect();
+    let with_error: Vec<_> = states
+        .iter()
+        .filter(|s| s.torque_error_nm.abs() > 1e-3)
+        .collect();
     eprintln!(
         "FIGURE fuzz: {} controller states after the fuzz, {} with an error; p_term/error of the last {:?}",
         states.len(),
         with_error.len(),
-        with_error.last().map(|s| s.p_term / s.error)
+        with_error.last().map(|s| s.p_term_v / s.torque_error_nm)
     );
     assert!(
         with_error.len() >= 10,
@@ -556,10 +559,10 @@ fn a_thousand_bad_messages_and_a_thousand_bad_parameter_sets_change_nothing() {
     );
     for s in with_error {
         assert!(
-            (s.p_term / s.error - 0.5).abs() < 1e-12,
-            "seha_pi.p changed: p_term {} for error {}",
-            s.p_term,
-            s.error
+            (s.p_term_v / s.torque_error_nm - 0.5).abs() < 1e-12,
+            "seha_pi.p changed: p_term {} V for error {} N·m",
+            s.p_term_v,
+            s.torque_error_nm
         );
     }
 }

@@ -17,7 +17,7 @@
 //!   rpdo: ["0x1600 0x3001:0x01 int16 valve_command_v"]
 //!   signals: { valve_command_v: { factor: 3276.7 } }
 //! "#;
-//! let params: limbact_ethercat_layout::BusParams = serde_yaml::from_str(yaml).unwrap();
+//! let params: limbact_ethercat_layout::BusParams = serde_norway::from_str(yaml).unwrap();
 //! let bus = limbact_ethercat_layout::BusLayout::from_params(&params).unwrap();
 //! let (slot, entry) = bus.find_output("valve_command_v").unwrap();
 //! assert_eq!(slot, 0);
@@ -592,7 +592,7 @@ impl BusLayout {
             bus: BusParams,
         }
         let mapping = file.for_node(node);
-        let mut only_bus = serde_yaml::Mapping::new();
+        let mut only_bus = serde_norway::Mapping::new();
         if let Some(bus) = mapping.get("bus") {
             only_bus.insert("bus".into(), bus.clone());
         }
@@ -667,7 +667,7 @@ mod tests {
     }
 
     fn bus(yaml: &str) -> Result<BusLayout, LayoutError> {
-        let p: BusParams = serde_yaml::from_str(yaml).unwrap();
+        let p: BusParams = serde_norway::from_str(yaml).unwrap();
         BusLayout::from_params(&p)
     }
 
