@@ -25,7 +25,7 @@ use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
 use limbact_node::convert::{self, JointNames};
 use limbact_node::lifecycle;
-use limbact_node::spec::{doc, Change, Doc};
+use limbact_node::spec::FieldMeta;
 use limbact_node::stamps::ns_from_time;
 use limbact_node::topics;
 use limbact_params::ParamValue;
@@ -45,17 +45,6 @@ static STOP: AtomicBool = AtomicBool::new(false);
 extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
-
-const SAFETY_DOCS: &[Doc] = &[
-    doc("safety.command_timeout_s", "a command older than this (stamp against the driver clock) is not applied: timeout fault, safe state", Change::Live),
-    doc("safety.future_stamp_tolerance_s", "commands stamped further ahead than this are dropped", Change::Live),
-    doc("safety.valve_command_limit_v", "commands beyond ±this are dropped (out of range), not clamped", Change::Live),
-    doc("safety.torque_limit_nm", "|V_r·ΔP| limit: commands raising the torque further are replaced by the safe state", Change::Live),
-    doc("safety.position_min_rad", "soft limit of q_act and q_load", Change::Live),
-    doc("safety.position_max_rad", "soft limit of q_act and q_load", Change::Live),
-    doc("safety.velocity_limit_rad_s", "|q̇| beyond this latches a fault", Change::Live),
-    doc("safety.chamber_pressure_max_pa", "a chamber at this pressure is not filled further", Change::Live),
-];
 
 /// The `--params-file` arguments and the namespace, read before the node starts: the `bus` group's
 /// names depend on the rig, so they are declared from the file (read-only).
@@ -102,7 +91,9 @@ fn spec(bus_values: &[(String, ParamValue)]) -> Result<ParamSpecSet, String> {
         .param(ParamSpec::double("actuator.displacement_m3_per_rad", 1.0e-5).unit("m³/rad").range(1e-9, 1e-2).read_only().describe("V_r, for the actuator torque V_r·(p_A − p_B) (eq. 11)"))
         .param(ParamSpec::double("spring.stiffness_nm_per_rad", 250.0).unit("N·m/rad").range(0.0, 1e6).read_only().describe("k of the SEHA spring (eq. 14)"))
         .param(ParamSpec::bool("autostart", true).read_only().describe("configure and activate at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … configure/activate`"));
-    for s in limbact_node::spec::group_specs("safety", &GuardParams::default(), SAFETY_DOCS)? {
+    for s in
+        limbact_node::spec::group_specs("safety", &GuardParams::default(), &FieldMeta::default())?
+    {
         set = set.param(s);
     }
     for (name, value) in bus_values {
