@@ -327,6 +327,13 @@ fn write_svg(
             Box::new(|p: &StudyPoint| Some(-p.phase_deg)),
         ),
     ];
+    // plotters lays out text with a TrueType font, even for SVG: the report's font lookup
+    if !limbact_report::figures::register_font() {
+        return Err(
+            "study figure: no TrueType font found (apt-get install fonts-dejavu-core, or set LIMBACT_FONT=file.ttf)"
+                .into(),
+        );
+    }
     let root = SVGBackend::new(path, (720, 290)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
     let areas = root.split_evenly((1, 2));

@@ -50,7 +50,9 @@ fn study_writes_table_csv_and_svg_for_the_asked_grid() {
     // requirement dashed in red, axis titles
     let supply_line = svg
         .lines()
-        .filter(|l| l.starts_with("<polyline") && l.contains("stroke=\"#1B9E77\""))
+        .filter(|l| {
+            l.starts_with("<polyline") && l.contains("stroke=\"#1B9E77\" stroke-width=\"2\"")
+        })
         .count();
     assert_eq!(supply_line, 2, "{svg}");
     assert!(svg.contains("hose length (m)") && svg.contains("7 MPa"));
