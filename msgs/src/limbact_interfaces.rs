@@ -65,7 +65,7 @@ pub struct HydraulicState {
 /// `limbact_interfaces/msg/TorqueControllerState` (`torque_controller/state`): one step of the
 /// torque loop with the contribution of each term. Every field has one unit, named in it, in every
 /// mode; a field the running mode does not have is NaN (the SEHA PI has no pressure loop, the MB
-/// modes no volt-valued PI terms). Decision 0010 (docs/decisions).
+/// modes no volt-valued PI terms). Decision 0011 (docs/decisions).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TorqueControllerState {
     pub header: Header,

@@ -1,6 +1,6 @@
 # One step of the position loop (position_controller/state) with the contribution of each term.
 # Every field has one unit, named in it, in every mode; a field the running mode does not have is NaN
-# (the cascade modes send a torque reference, seha_pi a valve command). docs/decisions/0010.
+# (the cascade modes send a torque reference, seha_pi a valve command). docs/decisions/0011.
 std_msgs/Header header
 string mode                     # seha_pi, seha_cascade, mb_cascade, mb_trajectory
 float64 position_reference_rad  # rad, the reference tracked in this step (mb_trajectory: the trajectory point)

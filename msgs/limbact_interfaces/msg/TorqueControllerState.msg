@@ -1,6 +1,6 @@
 # One step of the torque loop (torque_controller/state) with the contribution of each term.
 # Every field has one unit, named in it, in every mode; a field the running mode does not have is NaN
-# (seha_pi has no pressure loop, the MB modes no volt-valued PI terms). docs/decisions/0010.
+# (seha_pi has no pressure loop, the MB modes no volt-valued PI terms). docs/decisions/0011.
 std_msgs/Header header
 string mode                              # seha_pi, mb, mb_feedforward
 float64 torque_reference_nm              # N·m, the reference tracked in this step (mb_feedforward: delayed)
