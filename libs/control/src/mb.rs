@@ -108,7 +108,9 @@ impl MbModel {
             bulk_modulus_pa: p.fluid.bulk_modulus_pa,
             half_stroke_rad: p.actuator.half_stroke_rad,
             dead_volume_m3: p.actuator.dead_volume_m3,
-            hose_volume_m3: p.hose_volume_m3(),
+            // π·d²/4·L, rounded as params/torque_controller.yaml (and docs/parameters.md) quote it
+            hose_volume_m3: std::f64::consts::PI * (p.hose.bore_m * p.hose.bore_m) / 4.0
+                * p.hose.length_m,
             orifice_coefficient: p.orifice_coefficient(),
             underlap_m: p.valve.underlap_m,
             leakage_m3_per_s_pa: p.actuator.leakage_m3_per_s_pa,

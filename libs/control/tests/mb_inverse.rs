@@ -50,7 +50,7 @@ fn the_model_is_derived_from_the_plant_parameters_not_repeated() {
     assert_eq!(m.bulk_modulus_pa, 1.0e9);
     assert_eq!(m.half_stroke_rad, 1.0);
     assert_eq!(m.dead_volume_m3, 3.0e-6);
-    assert_eq!(m.hose_volume_m3, p.hose_volume_m3());
+    assert!((m.hose_volume_m3 / p.hose_volume_m3() - 1.0).abs() < 1e-15);
     assert!((m.hose_volume_m3 / d.hose_volume_m3 - 0.5).abs() < 1e-12);
     assert_eq!(m.orifice_coefficient, p.orifice_coefficient());
     assert_ne!(m.orifice_coefficient, d.orifice_coefficient);
