@@ -26,11 +26,14 @@ def in_loopback_namespace() -> bool:
         return False
 
 
-def pytest_configure(config):
-    if not in_loopback_namespace():
+def pytest_collection_modifyitems(config, items):
+    """Tests marked `offline` start no DDS and run anywhere; any other selected test needs a
+    loopback-only network namespace."""
+    dds = [i for i in items if i.get_closest_marker("offline") is None]
+    if dds and not in_loopback_namespace():
         raise pytest.UsageError(
-            "refusing to start DDS outside a loopback-only network namespace; run: "
-            "scripts/netns_run.sh py -- .venv/bin/python -m pytest tests/python"
+            f"refusing to start DDS outside a loopback-only network namespace ({dds[0].nodeid} and "
+            f"{len(dds) - 1} more need it); run: scripts/netns_run.sh py -- .venv/bin/python -m pytest tests/python"
         )
 
 

@@ -129,6 +129,37 @@ def test_realtime_nodes_report_their_scheduling_and_the_kernel_agrees(elbow_grap
         print(f"FIGURE realtime scheduling refused here: {said}")
 
 
+def describe_text(node: str, name: str, d) -> str:
+    """`ros2 param describe NODE NAME` as the Jazzy CLI prints it."""
+    lines = [f"Parameter name: {name}", f"  Type: {d.type}", f"  Description: {d.description}", "  Constraints:"]
+    if d.read_only:
+        lines.append("    Read only: true")
+    for r in d.floating_point_range:
+        lines += [f"    Min value: {r.from_value}", f"    Max value: {r.to_value}"]
+    if d.additional_constraints:
+        lines.append(f"    {d.additional_constraints}")
+    return "\n".join(lines)
+
+
+def test_ros2_param_describe_shows_description_unit_range_and_choices(elbow_graph, graph):
+    """What the doc comment and #[param(unit, min, max)] of TorqueControllerParams.seha_pi / PidGains.p
+    and the serde names of TorqueMode say, as rmw_cyclonedds asks for it."""
+    p = ParamClient(graph, "/elbow/torque_controller", timeout_s=15.0)
+    gain, mode, period = p.describe("seha_pi.p", "mode", "period_s")
+    print("\n$ ros2 param describe /elbow/torque_controller seha_pi.p mode\n"
+          + describe_text("/elbow/torque_controller", "seha_pi.p", gain) + "\n"
+          + describe_text("/elbow/torque_controller", "mode", mode))
+    assert gain.type == DOUBLE
+    assert gain.description == "proportional gain [V/(N·m)]", gain.description
+    assert [(r.from_value, r.to_value) for r in gain.floating_point_range] == [(0.0, 10.0)]
+    assert not gain.read_only
+    assert "one of: seha_pi, mb, mb_feedforward" in mode.additional_constraints, mode.additional_constraints
+    assert "a switch resets the integrators" in mode.description and not mode.read_only
+    assert period.read_only and period.description == "controller period T [s]"
+    r = p.set(double("seha_pi.p", 11.0))
+    assert not r[0].successful and "outside [0.0, 10.0] V/(N·m)" in r[0].reason, r[0].reason
+
+
 def test_a_gain_is_changed_and_a_bad_value_refused(elbow_graph, graph):
     p = ParamClient(graph, "/elbow/torque_controller", timeout_s=15.0)
     names = set(p.list().names)

@@ -1,13 +1,14 @@
-"""docs/parameters.md is generated from the nodes' own parameter specs and kept current by this test.
+"""docs/parameters.md is generated offline from the nodes' own parameter specs and kept current by
+this test.
 
-Each node executable is started with no parameter file; what its parameter services answer
-(list_parameters, describe_parameters, get_parameters: name, type, unit, default, allowed values,
-read-only flag, description) is exactly its `ParamSpecSet`, so the tables cannot drift from the code.
-The test fails when the file differs from what the nodes serve. Regenerate it with
+Each node executable prints its section with `--print-params` (no DDS participant, no network
+namespace, no root): the table comes from the same `ParamSpecSet` that answers `ros2 param
+describe`, which is built from the doc comments and `#[param(...)]` attributes of the libraries'
+parameter structs. The test fails when the file differs from what the nodes print. Regenerate it
+with
 
-    LIMBACT_UPDATE_DOCS=1 scripts/netns_run.sh docs -- .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q
-
-(after `cargo build --release --workspace`; README "Running the node graph").
+    cargo build --release -p plant_sim -p torque_controller -p position_controller
+    LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q
 """
 
 from __future__ import annotations
@@ -15,22 +16,17 @@ from __future__ import annotations
 import difflib
 import os
 import pathlib
-import re
 import subprocess
-import time
 
 import pytest
 
-from conftest import DOMAIN_ID, REPO
-from ros2_harness import (BOOL, BOOL_ARRAY, DOUBLE, DOUBLE_ARRAY, INTEGER, INTEGER_ARRAY, STRING,
-                          STRING_ARRAY, ParamClient)
+from conftest import REPO
 
 DOC = REPO / "docs" / "parameters.md"
 NODES = ["plant_sim", "torque_controller", "position_controller"]
-NAMESPACE = "/paramdocs"
-TYPE_NAMES = {BOOL: "bool", INTEGER: "integer", DOUBLE: "double", STRING: "string",
-              BOOL_ARRAY: "bool array", INTEGER_ARRAY: "integer array", DOUBLE_ARRAY: "double array",
-              STRING_ARRAY: "string array"}
+pytestmark = pytest.mark.offline
+
+REGENERATE = "LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q"
 
 
 def node_binary(name: str) -> pathlib.Path:
@@ -45,107 +41,45 @@ def node_binary(name: str) -> pathlib.Path:
     raise pytest.UsageError(f"{name} not built; run: cargo build --release --workspace (looked in {', '.join(map(str, candidates))})")
 
 
-def value_text(v) -> str:
-    """A parameter value as ROS 2 YAML would spell it."""
-    if v.type == BOOL:
-        return "true" if v.bool_value else "false"
-    if v.type == INTEGER:
-        return str(v.integer_value)
-    if v.type == DOUBLE:
-        return repr(float(v.double_value))
-    if v.type == STRING:
-        return v.string_value
-    if v.type == DOUBLE_ARRAY:
-        return "[" + ", ".join(repr(float(x)) for x in v.double_array_value) + "]"
-    if v.type == INTEGER_ARRAY:
-        return "[" + ", ".join(str(x) for x in v.integer_array_value) + "]"
-    if v.type == BOOL_ARRAY:
-        return "[" + ", ".join("true" if x else "false" for x in v.bool_array_value) + "]"
-    if v.type == STRING_ARRAY:
-        return "[" + ", ".join(v.string_array_value) + "]"
-    return "(not set)"
+def print_params(node: str, fmt: str = "markdown") -> str:
+    """What `<node> --print-params=<fmt>` prints; it must neither fail nor start DDS."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "CYCLONEDDS"))}
+    r = subprocess.run([str(node_binary(node)), f"--print-params={fmt}"], capture_output=True, text=True,
+                       timeout=30, env=env)
+    assert r.returncode == 0, f"{node} --print-params={fmt}: exit {r.returncode}\n{r.stderr}"
+    return r.stdout
 
 
-def cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("<", "&lt;").replace("\n", " ") if text else "–"
-
-
-def node_table(client: ParamClient) -> str:
-    listed = client.list()
-    assert listed is not None, f"{client.node}: no answer to list_parameters"
-    names = list(listed.names)
-    descriptors = client.describe(*names)
-    values = client.get(*names)
-    assert descriptors is not None and values is not None, f"{client.node}: no answer to describe/get"
-    rows = ["| parameter | type | unit | default | allowed | changeable | description |",
-            "| --- | --- | --- | --- | --- | --- | --- |"]
-    for name, d, v in zip(names, descriptors, values):
-        description, unit = d.description, ""
-        m = re.fullmatch(r"(.*) \[([^\]]+)\]", description, flags=re.S)
-        if m:
-            description, unit = m.group(1), m.group(2)
-        rows.append(f"| `{name}` | {TYPE_NAMES.get(d.type, str(d.type))} | {cell(unit)} | `{value_text(v)}` "
-                    f"| {cell(d.additional_constraints)} | {'at start' if d.read_only else 'live'} "
-                    f"| {cell(description)} |")
-    return "\n".join(rows) + "\n"
-
-
-def render(tables: dict) -> str:
+def render(sections: dict) -> str:
     out = [
         "# Node parameters",
         "",
-        "<!-- generated by tests/python/test_parameter_docs.py from the running nodes' parameter services;",
-        "     do not edit: regenerate with",
-        "     LIMBACT_UPDATE_DOCS=1 scripts/netns_run.sh docs -- .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q -->",
+        "<!-- generated by tests/python/test_parameter_docs.py from each node's `--print-params`; do not edit:",
+        f"     regenerate with {REGENERATE} -->",
         "",
-        "Every parameter each node declares, as its parameter services answer `ros2 param list`,",
-        "`ros2 param describe` and `ros2 param get` with no parameter file: the default is the node's",
-        "built-in value; the files in `params/` override some of them. **live** parameters take effect at",
-        "the next sample (`ros2 param set`); **at start** ones are read-only while the node runs. A set",
-        "that breaks a range, a choice or the library's validation of the whole set is refused and",
-        "changes nothing.",
+        "Every parameter each node declares, as `ros2 param list`, `ros2 param describe` and",
+        "`ros2 param get` show it with no parameter file: the default is the node's built-in value; the",
+        "files in `params/` override some of them. **live** parameters take effect at the next sample",
+        "(`ros2 param set`); **at start** ones are read-only while the node runs. A set that breaks a",
+        "range, a choice or the library's validation of the whole set is refused and changes nothing.",
+        "Descriptions, units, ranges and changeability are written once, at the fields of the libraries'",
+        "parameter structs (`#[derive(ParamDoc)]`, docs/decisions/0010-parameters-described-at-their-fields.md).",
+        "`<node> --print-params` prints a node's section below, `<node> --print-params=yaml` a parameter",
+        "file with every default; neither starts DDS.",
         "",
         "The `scenario` node declares only `time_mode` (the same spec as below) and `use_sim_time`;",
         "its other options are command-line flags (`scenario --help`).",
         "",
     ]
     for node in NODES:
-        out += [f"## {node}", "", tables[node]]
+        out.append(sections[node])
     return "\n".join(out)
 
 
-class BareNode:
-    """One node executable with no parameter file, in its own namespace, for as long as `with` lasts."""
-
-    def __init__(self, name: str, logs: pathlib.Path):
-        self.name, self.log = name, logs / f"{name}.log"
-        env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
-        # stderr to a file, not a pipe nobody reads: a waiting lockstep plant keeps logging
-        with open(self.log, "w") as log:
-            self.proc = subprocess.Popen([str(node_binary(name)), "--ros-args", "-r", f"__ns:={NAMESPACE}"],
-                                         stdout=subprocess.DEVNULL, stderr=log, env=env)
-
-    def __enter__(self):
-        time.sleep(0.3)
-        assert self.proc.poll() is None, f"{self.name} exited: {self.log.read_text()}"
-        return self
-
-    def __exit__(self, *exc):
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait(timeout=5)
-
-
-def test_docs_parameters_md_is_generated_from_the_node_specs(graph, tmp_path):
-    tables = {}
-    for n in NODES:  # one at a time: each answers for itself only
-        with BareNode(n, tmp_path):
-            client = ParamClient(graph, f"{NAMESPACE}/{n}", timeout_s=20.0)
-            tables[n] = node_table(client)
-    text = render(tables)
+def test_docs_parameters_md_is_generated_offline_from_the_node_specs():
+    text = render({n: print_params(n) for n in NODES})
+    for n in NODES:
+        assert f"## {n}\n" in text
     if os.environ.get("LIMBACT_UPDATE_DOCS") == "1":
         DOC.write_text(text, encoding="utf-8")
         return
@@ -153,6 +87,23 @@ def test_docs_parameters_md_is_generated_from_the_node_specs(graph, tmp_path):
     if current != text:
         diff = "".join(difflib.unified_diff(current.splitlines(True), text.splitlines(True),
                                             "docs/parameters.md", "generated", n=1))
-        pytest.fail("docs/parameters.md is out of date with the nodes' parameter specs; regenerate with "
-                    "LIMBACT_UPDATE_DOCS=1 scripts/netns_run.sh docs -- .venv/bin/python -m pytest "
-                    f"tests/python/test_parameter_docs.py -q\n{diff[:6000]}")
+        pytest.fail(f"docs/parameters.md is out of date with the nodes' parameter specs; regenerate with {REGENERATE}\n{diff[:6000]}")
+
+
+def test_every_parameter_row_has_a_description_and_gains_have_units_and_ranges():
+    torque = print_params("torque_controller")
+    rows = [line for line in torque.splitlines() if line.startswith("| `")]
+    assert len(rows) > 40, torque
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert len(cells) == 7 and cells[6] not in ("", "–"), f"no description: {row}"
+    p = next(r for r in rows if r.startswith("| `seha_pi.p` |"))
+    assert "| V/(N·m) |" in p and "0.0 ≤ value ≤ 10.0 V/(N·m)" in p and "| live |" in p, p
+    mode = next(r for r in rows if r.startswith("| `mode` |"))
+    assert "one of: seha_pi, mb, mb_feedforward" in mode, mode
+
+
+def test_the_example_yaml_names_every_parameter_under_the_node():
+    yaml = print_params("plant_sim", "yaml")
+    assert yaml.startswith("/**/plant_sim:\n  ros__parameters:\n"), yaml[:200]
+    assert "    supply_pressure_pa: 7000000.0  # P_S, supply (accumulator) pressure, gauge [Pa]" in yaml, yaml

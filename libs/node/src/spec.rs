@@ -63,9 +63,34 @@ fn leaves(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
     }
 }
 
+/// Why a node's spec cannot be built from its library struct, or its values not read back into it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpecError {
+    #[error("parameter defaults cannot be written as values: {0}")]
+    Defaults(String),
+    #[error("parameter '{name}' is not described (derive ParamDoc on its struct)")]
+    Undescribed { name: String },
+    #[error("parameter '{name}' is described but is not a leaf of the struct's serde form")]
+    Stale { name: String },
+    #[error("parameter '{name}' has no description")]
+    NoDescription { name: String },
+    #[error("parameter '{name}': {reason}")]
+    Unsupported { name: String, reason: String },
+    /// the values do not make the struct (file, name and reason as the parameter reader says)
+    #[error("{0}")]
+    Values(String),
+}
+
+/// For the nodes' `Result<_, String>` and the rules (a rule says why in words).
+impl From<SpecError> for String {
+    fn from(e: SpecError) -> String {
+        e.to_string()
+    }
+}
+
 /// Dotted parameter names and defaults of a serde struct.
-pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Value)>, String> {
-    let v = serde_json::to_value(defaults).map_err(|e| e.to_string())?;
+pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Value)>, SpecError> {
+    let v = serde_json::to_value(defaults).map_err(|e| SpecError::Defaults(e.to_string()))?;
     let mut out = Vec::new();
     leaves("", &v, &mut out);
     Ok(out)
@@ -78,7 +103,7 @@ pub fn spec_for<T, F>(
     defaults: &T,
     extra: Vec<ParamSpec>,
     validate: F,
-) -> Result<ParamSpecSet, String>
+) -> Result<ParamSpecSet, SpecError>
 where
     T: Serialize + DeserializeOwned + ParamDoc + 'static,
     F: Fn(&T) -> Result<(), String> + Send + Sync + 'static,
@@ -88,7 +113,7 @@ where
     let library_names: Vec<String> = library.iter().map(|s| s.name.clone()).collect();
     for s in library.into_iter().chain(extra) {
         if s.description.trim().is_empty() {
-            return Err(format!("parameter '{}' has no description", s.name));
+            return Err(SpecError::NoDescription { name: s.name });
         }
         set = set.param(s);
     }
@@ -107,52 +132,56 @@ fn specs_of<T: Serialize>(
     defaults: &T,
     leaves: &[Leaf],
     group: &str,
-) -> Result<Vec<ParamSpec>, String> {
+) -> Result<Vec<ParamSpec>, SpecError> {
     let values = parameter_defaults(defaults)?;
     let mut out = Vec::new();
     for (name, value) in &values {
         let name = limbact_param_doc::join(group, name);
-        let leaf = leaves.iter().find(|l| l.name == name).ok_or_else(|| {
-            format!("parameter '{name}' is not described (derive ParamDoc on its struct)")
-        })?;
+        let leaf = leaves
+            .iter()
+            .find(|l| l.name == name)
+            .ok_or_else(|| SpecError::Undescribed { name: name.clone() })?;
         out.push(leaf_spec(leaf, value)?);
     }
     if let Some(stale) = leaves
         .iter()
         .find(|l| !out.iter().any(|s| s.name == l.name))
     {
-        return Err(format!(
-            "parameter '{}' is described but is not a leaf of the struct's serde form",
-            stale.name
-        ));
+        return Err(SpecError::Stale {
+            name: stale.name.clone(),
+        });
     }
     Ok(out)
 }
 
 /// One parameter from a leaf of a struct's serde form and its description.
-fn leaf_spec(leaf: &Leaf, value: &Value) -> Result<ParamSpec, String> {
+fn leaf_spec(leaf: &Leaf, value: &Value) -> Result<ParamSpec, SpecError> {
     let name = leaf.name.clone();
+    let unsupported = |reason: String| SpecError::Unsupported {
+        name: leaf.name.clone(),
+        reason,
+    };
     let spec = match value {
         Value::Bool(b) => ParamSpec::bool(name.clone(), *b),
         Value::Number(n) if n.is_i64() || n.is_u64() => ParamSpec::integer(
             name.clone(),
             n.as_i64()
-                .ok_or_else(|| format!("{name}: default {n} out of range"))?,
+                .ok_or_else(|| unsupported(format!("default {n} is out of the integer range")))?,
         ),
         Value::Number(n) => ParamSpec::double(name.clone(), n.as_f64().unwrap_or(f64::NAN)),
         Value::String(s) => ParamSpec::string(name.clone(), s.clone()),
         Value::Array(items) => {
             let numbers: Option<Vec<f64>> = items.iter().map(Value::as_f64).collect();
-            let numbers =
-                numbers.ok_or_else(|| format!("{name}: only arrays of numbers are supported"))?;
+            let numbers = numbers
+                .ok_or_else(|| unsupported("only arrays of numbers are supported".into()))?;
             ParamSpec::double_array(name.clone(), numbers.clone()).array_len(numbers.len())
         }
         Value::Null => {
-            return Err(format!(
-                "{name}: a default of null (infinite or NaN?) cannot be a parameter"
+            return Err(unsupported(
+                "a default of null (infinite or NaN?) cannot be a parameter".into(),
             ))
         }
-        Value::Object(_) => return Err(format!("{name}: not a leaf")),
+        Value::Object(_) => return Err(unsupported("not a leaf".into())),
     };
     let mut spec = spec
         .unit(leaf.unit.clone())
@@ -179,7 +208,7 @@ pub fn group_specs<T: Serialize + ParamDoc>(
     group: &str,
     defaults: &T,
     meta: &FieldMeta,
-) -> Result<Vec<ParamSpec>, String> {
+) -> Result<Vec<ParamSpec>, SpecError> {
     specs_of(
         defaults,
         &limbact_param_doc::leaves_under::<T>(group, meta),
@@ -191,7 +220,7 @@ pub fn group_specs<T: Serialize + ParamDoc>(
 pub fn library_values<T: DeserializeOwned>(
     values: &ParamValues,
     names: &[String],
-) -> Result<T, String> {
+) -> Result<T, SpecError> {
     let all = values.group_yaml("");
     let mut keep = serde_yaml::Mapping::new();
     let tops: std::collections::BTreeSet<&str> = names
@@ -203,14 +232,14 @@ pub fn library_values<T: DeserializeOwned>(
             keep.insert(k, v);
         }
     }
-    limbact_params::deserialize_mapping(keep)
+    limbact_params::deserialize_mapping(keep).map_err(SpecError::Values)
 }
 
 /// Same as [`library_values`], with the names taken from `T`'s defaults.
 pub fn values_as<T: Serialize + DeserializeOwned>(
     values: &ParamValues,
     defaults: &T,
-) -> Result<T, String> {
+) -> Result<T, SpecError> {
     let names: Vec<String> = parameter_defaults(defaults)?
         .into_iter()
         .map(|(n, _)| n)
@@ -359,6 +388,12 @@ mod tests {
             |_: &GateParams| Ok(()),
         )
         .unwrap_err();
-        assert_eq!(e, "parameter 'gain' has no description");
+        assert_eq!(
+            e,
+            SpecError::NoDescription {
+                name: "gain".into()
+            }
+        );
+        assert_eq!(e.to_string(), "parameter 'gain' has no description");
     }
 }

@@ -5,7 +5,7 @@
 //! ```no_run
 //! use limbact_ros::{RosNode, spec::{ParamSpec, ParamSpecSet}, qos::TopicQos};
 //! use limbact_msgs::limbact_interfaces::ValveCommand;
-//! let spec = ParamSpecSet::new().param(ParamSpec::double("kp_v_per_nm", 0.05).unit("V/(N·m)").live());
+//! let spec = ParamSpecSet::new().param(ParamSpec::double("kp_v_per_nm", 0.05).unit("V/(N·m)").live().describe("torque loop gain"));
 //! let (mut node, _own_args) = RosNode::from_command_line("torque_controller", "/", spec).expect("start");
 //! let cmd = node.publisher::<ValveCommand>("valve_command", TopicQos::CommandPublisher).expect("publisher");
 //! let changes = node.params().subscribe();
@@ -42,6 +42,10 @@ pub enum NodeError {
     Env(String),
     #[error("DDS: {0}")]
     Dds(String),
+    #[error(transparent)]
+    PrintFormat(#[from] crate::spec::docs::UnknownPrintFormat),
+    #[error("the parameter spec is broken: {0}")]
+    Spec(crate::spec::Refused),
 }
 
 /// Everything a node needs from ROS 2.
@@ -61,12 +65,27 @@ pub struct RosNode {
 impl RosNode {
     /// Reads `std::env::args()` and the ROS environment; returns the node and the program's own
     /// (non-ROS) arguments.
+    ///
+    /// With `--print-params[=markdown|yaml]` among the program's own arguments it prints the
+    /// node's parameter documentation (its section of docs/parameters.md, or an example parameter
+    /// file) and ends the process with status 0, like `--help`: no DDS participant is made, no
+    /// root is needed.
     pub fn from_command_line(
         default_name: &str,
         default_namespace: &str,
         spec: ParamSpecSet,
     ) -> Result<(Self, Vec<String>), NodeError> {
         let (args, own) = RosArgs::from_env()?;
+        if let Some(format) = crate::spec::PrintFormat::from_args(&own)? {
+            let spec = crate::params::with_use_sim_time(spec);
+            // a spec that cannot give its defaults (e.g. an undescribed parameter) is not printed
+            spec.defaults().map_err(NodeError::Spec)?;
+            print!(
+                "{}",
+                spec.print_params(&args.resolved_node_name(default_name), format)
+            );
+            std::process::exit(0);
+        }
         let env = DdsEnv::from_env().map_err(NodeError::Env)?;
         Ok((
             Self::new(default_name, default_namespace, spec, args, env)?,

@@ -57,6 +57,19 @@ pub enum DeclareError {
     Refused(#[from] Refused),
 }
 
+/// The spec with `use_sim_time` (live, false), which every node declares, added if missing.
+pub fn with_use_sim_time(spec: ParamSpecSet) -> ParamSpecSet {
+    if spec.get(USE_SIM_TIME).is_some() {
+        spec
+    } else {
+        spec.param(
+            ParamSpec::bool(USE_SIM_TIME, false)
+                .live()
+                .describe("use the /clock topic as time source instead of the wall clock"),
+        )
+    }
+}
+
 impl Params {
     /// Declares `spec` (plus `use_sim_time` if the spec lacks it) for node `fq_node`, then applies
     /// the parameter files (in order) and the `-p` overrides. A key in a section written for this
@@ -68,15 +81,7 @@ impl Params {
         files: &[ParamsFile],
         cli: &[ParamOverride],
     ) -> Result<Self, DeclareError> {
-        let spec = if spec.get(USE_SIM_TIME).is_some() {
-            spec
-        } else {
-            spec.param(
-                ParamSpec::bool(USE_SIM_TIME, false)
-                    .live()
-                    .describe("use the /clock topic as time source instead of the wall clock"),
-            )
-        };
+        let spec = with_use_sim_time(spec);
         let defaults = spec.defaults()?;
         let mut changes: Vec<(String, ParamValue, ValueSource)> = Vec::new();
         for file in files {
@@ -145,19 +150,19 @@ impl Params {
     pub fn get(&self, name: &str) -> Option<ParamValue> {
         self.lock_values().get(name).cloned()
     }
-    pub fn f64(&self, name: &str) -> Result<f64, String> {
+    pub fn f64(&self, name: &str) -> Result<f64, crate::spec::ValueError> {
         self.lock_values().f64(name)
     }
-    pub fn i64(&self, name: &str) -> Result<i64, String> {
+    pub fn i64(&self, name: &str) -> Result<i64, crate::spec::ValueError> {
         self.lock_values().i64(name)
     }
-    pub fn bool(&self, name: &str) -> Result<bool, String> {
+    pub fn bool(&self, name: &str) -> Result<bool, crate::spec::ValueError> {
         self.lock_values().bool(name)
     }
-    pub fn str(&self, name: &str) -> Result<String, String> {
+    pub fn str(&self, name: &str) -> Result<String, crate::spec::ValueError> {
         self.lock_values().str(name)
     }
-    pub fn f64_array(&self, name: &str) -> Result<Vec<f64>, String> {
+    pub fn f64_array(&self, name: &str) -> Result<Vec<f64>, crate::spec::ValueError> {
         self.lock_values().f64_array(name)
     }
 

@@ -25,9 +25,23 @@ fn spec() -> ParamSpecSet {
                 .live()
                 .describe("loop gain"),
         )
-        .param(ParamSpec::double("u_min_v", -10.0).unit("V").live())
-        .param(ParamSpec::double("u_max_v", 10.0).unit("V").live())
-        .param(ParamSpec::integer("rate_hz", 100).read_only())
+        .param(
+            ParamSpec::double("u_min_v", -10.0)
+                .unit("V")
+                .live()
+                .describe("lowest valve command"),
+        )
+        .param(
+            ParamSpec::double("u_max_v", 10.0)
+                .unit("V")
+                .live()
+                .describe("highest valve command"),
+        )
+        .param(
+            ParamSpec::integer("rate_hz", 100)
+                .read_only()
+                .describe("loop rate"),
+        )
         .rule("u_min_v < u_max_v", |v| {
             if v.f64("u_min_v")? < v.f64("u_max_v")? {
                 Ok(())

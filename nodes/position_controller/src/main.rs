@@ -188,7 +188,7 @@ fn run() -> Result<(), String> {
                     Ok(g) => gate.set_params(g),
                     Err(err) => logger.error(&format!("accepted safety parameters could not be applied: {err}")),
                 }
-                match values_as::<PositionControllerParams>(&change.values, &PositionControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
+                match values_as::<PositionControllerParams>(&change.values, &PositionControllerParams::default()).map_err(|e| e.to_string()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
                     Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
                     Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
                 }
