@@ -131,7 +131,8 @@ def test_realtime_nodes_report_their_scheduling_and_the_kernel_agrees(elbow_grap
 
 def describe_text(node: str, name: str, d) -> str:
     """`ros2 param describe NODE NAME` as the Jazzy CLI prints it."""
-    lines = [f"Parameter name: {name}", f"  Type: {d.type}", f"  Description: {d.description}", "  Constraints:"]
+    types = {1: "boolean", 2: "integer", 3: "double", 4: "string", 8: "double array"}
+    lines = [f"Parameter name: {name}", f"  Type: {types.get(d.type, d.type)}", f"  Description: {d.description}", "  Constraints:"]
     if d.read_only:
         lines.append("    Read only: true")
     for r in d.floating_point_range:
