@@ -17,7 +17,7 @@
 //!   rpdo: ["0x1600 0x3001:0x01 int16 valve_command_v"]
 //!   signals: { valve_command_v: { factor: 3276.7 } }
 //! "#;
-//! let params: limbact_ethercat_layout::BusParams = serde_yaml::from_str(yaml).unwrap();
+//! let params: limbact_ethercat_layout::BusParams = serde_norway::from_str(yaml).unwrap();
 //! let bus = limbact_ethercat_layout::BusLayout::from_params(&params).unwrap();
 //! let (slot, entry) = bus.find_output("valve_command_v").unwrap();
 //! assert_eq!(slot, 0);
@@ -255,6 +255,13 @@ impl Signal {
             return 0;
         }
         (raw as i128).clamp(lo, hi) as i64
+    }
+    /// The SI value an output raw value stands for (the inverse of `raw_from_si`).
+    pub fn si_from_output_raw(&self, data_type: DataType, raw: i64) -> f64 {
+        if data_type == DataType::Bool {
+            return raw as f64;
+        }
+        (raw as f64 - self.offset) / self.factor
     }
     /// The raw value an input must carry to read as `si` (the inverse of `si_from_raw`), saturated.
     pub fn raw_for_input(&self, data_type: DataType, si: f64) -> i64 {
@@ -585,7 +592,7 @@ impl BusLayout {
             bus: BusParams,
         }
         let mapping = file.for_node(node);
-        let mut only_bus = serde_yaml::Mapping::new();
+        let mut only_bus = serde_norway::Mapping::new();
         if let Some(bus) = mapping.get("bus") {
             only_bus.insert("bus".into(), bus.clone());
         }
@@ -660,7 +667,7 @@ mod tests {
     }
 
     fn bus(yaml: &str) -> Result<BusLayout, LayoutError> {
-        let p: BusParams = serde_yaml::from_str(yaml).unwrap();
+        let p: BusParams = serde_norway::from_str(yaml).unwrap();
         BusLayout::from_params(&p)
     }
 

@@ -13,7 +13,7 @@ use limbact_control::{
 };
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
-    ControllerState, PositionReference, TorqueReference, ValveCommand,
+    PositionControllerState, PositionReference, TorqueReference, ValveCommand,
 };
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
@@ -137,7 +137,7 @@ fn run() -> Result<(), String> {
         .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
         .map_err(e)?;
     let state = node
-        .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
+        .publisher::<PositionControllerState>(topics::CONTROLLER_STATE, stream_qos)
         .map_err(e)?;
     let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
     let changes = params.subscribe();
@@ -202,8 +202,9 @@ fn run() -> Result<(), String> {
             }
             let ready = match time_mode {
                 TimeMode::Lockstep => inbox.common_stamp(),
-                // every state is answered, with or without a (fresh) reference (decision 0009)
-                TimeMode::Realtime => if fresh_joints { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
+                // from the first reference after start or reset on, every state is answered, with
+                // its hold or safe output when the reference is late (decision 0010)
+                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
             };
             if let Some(stamp) = ready {
                 let mut pending_state = None;
@@ -243,7 +244,7 @@ fn run() -> Result<(), String> {
                             }
                         };
                         // published after the command: the loop waits for the command, only observers for the state
-                        pending_state = Some(convert::controller_state(&mode_name(&controller), &loop_state, stamp));
+                        pending_state = Some(convert::position_controller_state(&controller, &loop_state, stamp));
                         samples += 1;
                         let header = Header::new(stamp, "");
                         let sent = match cmd {

@@ -1,6 +1,7 @@
 //! `limbact-sim diagnostic`: the diagnostic measurement of issue 16 offline (transparent reach,
 //! perturbations, identification) for the three families under the three conditions, with the
-//! targets table. Method: `docs/diagnostic-measurement.md`.
+//! targets table, the figures (`figures/diag_*.svg`) and `report.md`. Method:
+//! `docs/diagnostic-measurement.md`.
 
 use limbact_control::{DiagnosticFamily, DiagnosticGains};
 use limbact_experiments::diagnostic::{run_family, Condition, FamilyResult, Protocol, TrialSample};
@@ -16,6 +17,8 @@ pub struct DiagnosticConfig {
     pub gains: DiagnosticGains,
     pub protocol: Protocol,
     pub arm: ArmParams,
+    /// the families' torque loops (from `--params`, section torque_controller)
+    pub torque: limbact_control::TorqueControllerParams,
 }
 
 /// Sets `path=value` (dotted, JSON value or number) in `config`.
@@ -162,10 +165,15 @@ pub fn run(
         gains: DiagnosticGains::default(),
         protocol: Protocol::default(),
         arm: setup.plant.arm.clone(),
+        torque: setup.torque.clone(),
     };
     for s in sets {
         apply_set(&mut config, s)?;
     }
+    let mut setup = setup.clone();
+    setup.torque = config.torque.clone();
+    setup.torque.validate().map_err(|e| e.to_string())?;
+    let setup = &setup;
     config.gains.validate().map_err(|e| e.to_string())?;
     config.arm.validate().map_err(|e| e.to_string())?;
     config.protocol.validate()?;
@@ -190,6 +198,16 @@ pub fn run(
     }
     let md = table(&results);
     println!("{md}");
+    let figures =
+        limbact_report::diagnostic::write_diagnostic_figures(&out.join("figures"), &results)?;
+    let mut report = format!("# Diagnostic measurement (issue 16)\n\n{md}\n");
+    for f in &figures {
+        report.push_str(&format!(
+            "## {}\n\n![{}](figures/{}.svg)\n\n",
+            f.title, f.title, f.stem
+        ));
+    }
+    std::fs::write(out.join("report.md"), report).map_err(|e| format!("{}: {e}", out.display()))?;
     std::fs::write(out.join("diagnostic.md"), &md)
         .map_err(|e| format!("{}: {e}", out.display()))?;
     let json = serde_json::json!({ "config": config, "results": results });
