@@ -264,7 +264,7 @@ impl MbModel {
     pub fn flow_sum_for_spool(&self, spool_m: f64, p_a_pa: f64, p_b_pa: f64) -> Option<f64> {
         let (weight_sum, underlap_term) = self.port_weights(p_a_pa, p_b_pa, spool_m);
         (weight_sum >= 1.0)
-            .then(|| self.orifice_coefficient * (spool_m * weight_sum - underlap_term))
+            .then_some(self.orifice_coefficient * (spool_m * weight_sum - underlap_term))
     }
 
     /// Spool position that delivers `flow_sum` = Q_A + Q_B at chamber pressures `p_a`, `p_b`, with the

@@ -195,8 +195,6 @@ fn rule_mentions(description: &str, name: &str) -> bool {
         .any(|w| w == name)
 }
 
-/// A typed, complete set of parameter values.
-
 #[cfg(test)]
 mod tests {
     use super::super::tests::example_spec;

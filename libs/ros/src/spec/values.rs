@@ -4,6 +4,7 @@
 pub use limbact_params::ParamValue;
 use std::collections::BTreeMap;
 
+/// A typed, complete set of parameter values.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ParamValues(pub(crate) BTreeMap<String, ParamValue>);
 
