@@ -63,7 +63,7 @@ def render(sections: dict) -> str:
         "(`ros2 param set`); **at start** ones are read-only while the node runs. A set that breaks a",
         "range, a choice or the library's validation of the whole set is refused and changes nothing.",
         "Descriptions, units, ranges and changeability are written once, at the fields of the libraries'",
-        "parameter structs (`#[derive(ParamDoc)]`, docs/decisions/0010-parameters-described-at-their-fields.md).",
+        "parameter structs (`#[derive(ParamDoc)]`, docs/decisions/0012-parameters-described-at-their-fields.md).",
         "`<node> --print-params` prints a node's section below, `<node> --print-params=yaml` a parameter",
         "file with every default; neither starts DDS.",
         "",
