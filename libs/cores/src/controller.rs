@@ -109,22 +109,26 @@ impl<L: Law> ControllerCore<L> {
         }
         let slot = L::slot(&input);
         self.inbox.put(slot, stamp_ns, input);
-        let ready = match self.pacing {
-            Pacing::Lockstep => self.inbox.common_stamp(),
-            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
-            Pacing::Realtime => None,
-        }?;
         if let Some((t, out)) = self.last_answer {
-            if t == ready {
+            if slot == L::JOINTS && t == stamp_ns {
                 // the plant re-published a period already answered: send the same again, once per
-                // re-published state
-                return (slot == L::JOINTS).then_some(Answer {
+                // re-published state, whatever else has arrived since (a reference sent ahead for
+                // the next period must not keep this one from being answered)
+                return Some(Answer {
                     stamp_ns: t,
                     output: out,
                     state: None,
                     mode: self.law.mode_name(),
                 });
             }
+        }
+        let ready = match self.pacing {
+            Pacing::Lockstep => self.inbox.common_stamp(),
+            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
+            Pacing::Realtime => None,
+        }?;
+        if self.last_answer.is_some_and(|(t, _)| t == ready) {
+            return None; // answered already (re-answers come with the re-published state)
         }
         let inputs = self.inbox.values()?;
         let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
@@ -213,6 +217,22 @@ fn finite(what: &str, v: f64) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!("{what} {v} dropped"))
+    }
+}
+
+/// The torque controller's reference gate by default (N·m).
+pub fn torque_gate_defaults() -> GateParams {
+    GateParams {
+        command_timeout_s: 0.02,
+        rearm_window: 5.0,
+    }
+}
+
+/// The position controller's reference gate by default (rad).
+pub fn position_gate_defaults() -> GateParams {
+    GateParams {
+        command_timeout_s: 0.02,
+        rearm_window: 0.02,
     }
 }
 
@@ -497,6 +517,28 @@ mod tests {
             "no new loop state: the integrator did not run twice"
         );
         assert_eq!(c.samples(), 1);
+    }
+
+    #[test]
+    fn a_reference_sent_ahead_does_not_block_the_re_answer() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let first = period(&mut c, 0, 0.0, 1.0).unwrap();
+        // period 1's reference arrives before period 1's state (sent ahead); then the plant
+        // re-publishes period 0
+        assert_eq!(c.input(MS, reference(1.0)), None);
+        let again = c.input(0, joints(0.0)).expect("period 0 is answered again");
+        assert_eq!(
+            (again.stamp_ns, again.output.to_bits()),
+            (0, first.output.to_bits())
+        );
+        // and period 1 is answered as soon as its state is in
+        c.input(MS, TorqueInput::PressureA(1e5));
+        c.input(MS, TorqueInput::PressureB(1e5));
+        let next = c
+            .input(MS, joints(0.0))
+            .expect("period 1 complete with its state");
+        assert_eq!(next.stamp_ns, MS);
+        assert!(next.state.is_some());
     }
 
     #[test]

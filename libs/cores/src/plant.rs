@@ -67,16 +67,17 @@ impl PlantSample {
         }
     }
 
-    /// What a controller reads from `joint_states` and the two chamber pressures of this sample.
-    pub fn feedback(&self) -> JointFeedback {
+    /// What a controller reads from this sample's `joint_states`: encoders and the load torque
+    /// (effort[load]); the chamber pressures come on their own topics and are 0 here.
+    pub fn joint_feedback(&self) -> JointFeedback {
         let m = &self.measured;
         JointFeedback {
             q_act_rad: m.q_act_rad,
             qd_act_rad_s: m.qd_act_rad_s,
             q_load_rad: m.q_load_rad,
             qd_load_rad_s: m.qd_load_rad_s,
-            chamber_pressure_a_pa: m.chamber_pressure_a_pa,
-            chamber_pressure_b_pa: m.chamber_pressure_b_pa,
+            chamber_pressure_a_pa: 0.0,
+            chamber_pressure_b_pa: 0.0,
             torque_spring_nm: self.load_torque_nm,
         }
     }

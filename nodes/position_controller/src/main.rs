@@ -8,28 +8,14 @@
 //! the torque controller) or, for the paper's direct SEHA PI (`mode: seha_pi`), `valve_command`,
 //! stamped with the state it answers, and its loop state on `~/state`. Gains are live parameters.
 
-use limbact_control::{
-    JointFeedback, PositionCommand, PositionController, PositionControllerParams,
-};
-use limbact_node::convert::{self, JointNames};
-use limbact_node::inbox::Inbox;
-use limbact_node::spec::{doc, spec_for, values_as, Change, Doc};
-use limbact_node::stamps::ns_from_time;
-use limbact_node::{time_mode_spec, topics, TimeMode};
-use limbact_msgs::builtin_interfaces::Time;
-use limbact_msgs::limbact_interfaces::{
-    ControllerState, PositionReference, TorqueReference, ValveCommand,
-};
-use limbact_msgs::sensor_msgs::JointState;
-use limbact_msgs::std_msgs::Bool;
-use limbact_msgs::std_msgs::Header;
-use limbact_ros::diagnostics::{Level, Status};
-use limbact_ros::qos::TopicQos;
+use limbact_control::PositionControllerParams;
+use limbact_cores::controller::{position_gate_defaults, PositionLaw};
+use limbact_node::runner;
+use limbact_node::spec::{doc, spec_for, Change, Doc};
+use limbact_node::time_mode_spec;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
-use limbact_ros::RosNode;
-use limbact_safety::{GateDecision, GateParams, ReferenceGate};
+use limbact_safety::GateParams;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
 
 const DOCS: &[Doc] = &[
     doc("mode", "seha_pi (the paper's PI to the valve), seha_cascade, mb_cascade (into the torque controller) or a mode beyond the paper (docs/); a switch resets the integrator", Change::Live),
@@ -43,13 +29,6 @@ const SAFETY_DOCS: &[Doc] = &[
     doc("safety.command_timeout_s", "a reference older than this (its stamp against the state's) is not followed: safe output, integrators cleared", Change::Live),
     doc("safety.rearm_window", "after start, reset, timeout or e-stop: the first reference followed must be within this of the measured value (rad)", Change::Live),
 ];
-
-fn gate_defaults() -> GateParams {
-    GateParams {
-        command_timeout_s: 0.02,
-        rearm_window: 0.02,
-    }
-}
 
 fn spec() -> Result<ParamSpecSet, String> {
     let aw: &[&str] = &["none", "conditional_integration", "back_calculation"];
@@ -71,7 +50,7 @@ fn spec() -> Result<ParamSpecSet, String> {
         .into_iter()
         .chain(limbact_node::spec::group_specs(
             "safety",
-            &gate_defaults(),
+            &position_gate_defaults(),
             SAFETY_DOCS,
         )?)
         .collect(),
@@ -83,216 +62,6 @@ fn spec() -> Result<ParamSpecSet, String> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("position_controller: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-const JOINTS: usize = 0;
-const REFERENCE: usize = 1;
-
-#[derive(Debug, Clone)]
-enum Input {
-    Joints(JointFeedback),
-    Reference(f64),
-}
-
-/// What was sent for a period, re-sent if the plant re-publishes that period.
-#[derive(Clone)]
-enum Sent {
-    Valve(ValveCommand),
-    Torque(TorqueReference),
-}
-
-fn mode_name(c: &PositionController) -> String {
-    serde_json::to_value(c.mode())
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
-}
-
-fn run() -> Result<(), String> {
-    let (mut node, own) = RosNode::from_command_line("position_controller", "/", spec()?)
-        .map_err(|e| e.to_string())?;
-    if let Some(a) = own.first() {
-        return Err(format!("unknown argument '{a}' (position_controller takes only ROS arguments after --ros-args)"));
-    }
-    let params = node.params().clone();
-    let time_mode: TimeMode = params.str("time_mode")?.parse()?;
-    let scheduling =
-        limbact_node::realtime::schedule_node(time_mode, params.i64("thread_priority")?, |m| {
-            node.logger().warn(m)
-        });
-    let names = JointNames::with_prefix(&params.str("joint_prefix")?);
-    let mut controller = PositionController::new(values_as(
-        &params.values(),
-        &PositionControllerParams::default(),
-    )?)
-    .map_err(|e| e.to_string())?;
-
-    let input_qos = time_mode.control_input_qos();
-    let stream_qos = time_mode.stream_publisher_qos();
-    let e = |e: limbact_ros::NodeError| e.to_string();
-    let joints = node
-        .subscription::<JointState>(topics::JOINT_STATES, input_qos)
-        .map_err(e)?;
-    let references = node
-        .subscription::<PositionReference>(topics::POSITION_REFERENCE, input_qos)
-        .map_err(e)?;
-    let torque_out = node
-        .publisher::<TorqueReference>(topics::TORQUE_REFERENCE, stream_qos)
-        .map_err(e)?;
-    let estop = node
-        .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
-        .map_err(e)?;
-    let mut gate = ReferenceGate::new(params.values().deserialize_group::<GateParams>("safety")?);
-    let valve_out = node
-        .publisher::<ValveCommand>(topics::VALVE_COMMAND, stream_qos)
-        .map_err(e)?;
-    let state = node
-        .publisher::<ControllerState>(topics::CONTROLLER_STATE, stream_qos)
-        .map_err(e)?;
-    let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
-    let changes = params.subscribe();
-    let diagnostics = node.diagnostics().map_err(e)?;
-    let logger = node.logger().clone();
-    logger.info(&format!(
-        "{} running, {:?}, mode {}",
-        node.fully_qualified_name(),
-        time_mode,
-        mode_name(&controller)
-    ));
-
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_time()
-        .build()
-        .map_err(|e| format!("tokio runtime: {e}"))?;
-    runtime.block_on(async move {
-        let mut inbox: Inbox<Input> = Inbox::new(2);
-        let mut last_answer: Option<(Time, Sent)> = None;
-        let (mut dropped, mut samples) = (0u64, 0u64);
-        let mut last_error = String::new();
-        let mut hold_reason = String::from("not armed yet");
-        let mut last_diagnostics = Instant::now();
-        loop {
-            let mut fresh_joints = false;
-            tokio::select! {
-                r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map(|fb| (m.header.stamp, fb))) {
-                    Ok((stamp, fb)) => { inbox.put(JOINTS, stamp, Input::Joints(fb)); fresh_joints = true; }
-                    Err(err) => { dropped += 1; last_error = format!("joint_states: {err}"); }
-                },
-                r = references.async_take() => match r {
-                    Ok((m, _)) if m.position_rad.is_finite() => inbox.put(REFERENCE, m.header.stamp, Input::Reference(m.position_rad)),
-                    Ok((m, _)) => { dropped += 1; last_error = format!("position_reference {} rad dropped", m.position_rad); }
-                    Err(err) => { dropped += 1; last_error = format!("position_reference: {err:?}"); }
-                },
-                r = estop.async_take() => match r {
-                    Ok((b, _)) => {
-                        gate.set_estop(b.data);
-                        if b.data { controller.reset(); logger.error("e-stop pressed: safe output until released, reset and a fresh reference"); }
-                    }
-                    Err(err) => { dropped += 1; last_error = format!("estop: {err:?}"); }
-                },
-                _ = tokio::time::sleep(Duration::from_millis(200)) => {}
-            }
-            // parameter changes and resets that arrived before this message act on it
-            while let Ok(change) = changes.try_recv() {
-                match change.values.deserialize_group::<GateParams>("safety") {
-                    Ok(g) => gate.set_params(g),
-                    Err(err) => logger.error(&format!("accepted safety parameters could not be applied: {err}")),
-                }
-                match values_as::<PositionControllerParams>(&change.values, &PositionControllerParams::default()).and_then(|p| controller.set_params(p).map_err(|e| e.to_string())) {
-                    Ok(()) => logger.info(&format!("parameters changed: {} (mode {})", change.changed.join(", "), mode_name(&controller))),
-                    Err(err) => logger.error(&format!("accepted parameters could not be applied: {err}")),
-                }
-            }
-            while let Ok(request) = resets.try_recv() {
-                controller.reset();
-                gate.reset(inbox.get(JOINTS).and_then(|(t, _)| ns_from_time(t)).unwrap_or(0));
-                inbox.clear();
-                last_answer = None;
-                request.done(true, "integrator and filters cleared");
-            }
-            let ready = match time_mode {
-                TimeMode::Lockstep => inbox.common_stamp(),
-                TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
-            };
-            if let Some(stamp) = ready {
-                let mut pending_state = None;
-                let sent = match &last_answer {
-                    Some((t, sent)) if *t == stamp => Some(sent.clone()),
-                    _ => {
-                        let (Some((_, Input::Joints(fb))), Some((reference_stamp, Input::Reference(position_rad)))) = (inbox.get(JOINTS).cloned(), inbox.get(REFERENCE).cloned()) else {
-                            continue;
-                        };
-                        let decision = match (ns_from_time(&stamp), ns_from_time(&reference_stamp)) {
-                            (Some(state_ns), Some(reference_ns)) => gate.decide(state_ns, reference_ns, position_rad, fb.q_load_rad),
-                            _ => GateDecision::Hold(format!("invalid stamp {stamp:?} / {reference_stamp:?}")),
-                        };
-                        let (cmd, loop_state) = match decision {
-                            GateDecision::Follow => controller.update(position_rad, &fb),
-                            GateDecision::Hold(reason) => {
-                                // the safe output (0 V to the valve, or 0 N·m to the torque loop), integrator cleared
-                                controller.reset();
-                                hold_reason = reason;
-                                let held = limbact_control::LoopState { reference: position_rad, feedback: fb.q_load_rad, error: position_rad - fb.q_load_rad, ..Default::default() };
-                                let cmd = match controller.mode() {
-                                    limbact_control::PositionMode::SehaPi => PositionCommand::Valve { u_v: 0.0 },
-                                    _ => PositionCommand::Torque { torque_nm: 0.0, rate_nm_s: 0.0 },
-                                };
-                                (cmd, held)
-                            }
-                        };
-                        // published after the command: the loop waits for the command, only observers for the state
-                        pending_state = Some(convert::controller_state(&mode_name(&controller), &loop_state, stamp));
-                        samples += 1;
-                        let header = Header::new(stamp, "");
-                        let sent = match cmd {
-                            PositionCommand::Valve { u_v } => Sent::Valve(ValveCommand { header, u_v }),
-                            PositionCommand::Torque { torque_nm, rate_nm_s } => Sent::Torque(TorqueReference { header, torque_nm, torque_rate_nm_s: rate_nm_s }),
-                        };
-                        last_answer = Some((stamp, sent.clone()));
-                        Some(sent)
-                    }
-                };
-                let result = match sent {
-                    Some(Sent::Valve(v)) => valve_out.publish(v).map_err(|e| format!("valve_command: {e:?}")),
-                    Some(Sent::Torque(t)) => torque_out.publish(t).map_err(|e| format!("torque_reference: {e:?}")),
-                    None => Ok(()),
-                };
-                if let Err(err) = result {
-                    last_error = err;
-                }
-                if let Some(msg) = pending_state.take() {
-                    if let Err(err) = state.publish(msg) {
-                        last_error = format!("state: {err:?}");
-                    }
-                }
-            }
-            if last_diagnostics.elapsed() >= Duration::from_secs(1) {
-                last_diagnostics = Instant::now();
-                let (level, message) = if !gate.armed() {
-                    (Level::Warn, format!("safe output: {hold_reason}"))
-                } else if dropped > 0 {
-                    (Level::Warn, format!("mode {}, {dropped} dropped messages", mode_name(&controller)))
-                } else {
-                    (Level::Ok, format!("mode {}, following", mode_name(&controller)))
-                };
-                let status = Status::new(level, "loop", message)
-                    .value("armed", gate.armed())
-                    .value("last_fault", &hold_reason)
-                    .value("samples", samples)
-                    .value("dropped_messages", dropped)
-                    .value("last_error", &last_error)
-                    .value("scheduling", scheduling.describe());
-                if let Err(err) = diagnostics.publish([status]) {
-                    logger.warn(&format!("cannot publish /diagnostics: {err}"));
-                }
-            }
-        }
-    })
+    let result = runner::run_controller::<PositionLaw>(spec());
+    runner::exit_code("position_controller", result)
 }
