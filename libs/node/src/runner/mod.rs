@@ -75,7 +75,7 @@ impl Shell {
         let params = node.params().clone();
         let time_mode: TimeMode = params
             .str("time_mode")
-            .and_then(|s| s.parse())
+            .and_then(|s| s.parse().map_err(|e| format!("{e}")))
             .map_err(RunnerError::Params)?;
         let priority = params.i64("thread_priority").map_err(RunnerError::Params)?;
         let scheduling =
