@@ -3,8 +3,7 @@
 
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
-    HydraulicState, PositionControllerState, PositionReference, TorqueControllerState,
-    TorqueReference, ValveCommand,
+    HydraulicState, PositionReference, TorqueControllerState, TorqueReference, ValveCommand,
 };
 use limbact_msgs::rcl_interfaces::{
     parameter_type, Parameter, ParameterValue, SetParametersRequest, SetParametersResponse,

@@ -457,7 +457,10 @@ fn run() -> Result<(), String> {
                         qd_load_rad_s: r.qd_load_rad_s,
                         torque_act_nm: torque_act,
                         torque_spring_nm: if rigid { 0.0 } else { load_torque },
-                        min_pressure_pa: f64::NAN,
+                        // what the transducers see: the lower chamber; below 0 gauge it cavitates
+                        // for certain (the driver does not know the tank line's pressure)
+                        min_pressure_pa: r.chamber_pressure_a_pa.min(r.chamber_pressure_b_pa),
+                        cavitation: r.chamber_pressure_a_pa.min(r.chamber_pressure_b_pa) < 0.0,
                         actuator_stuck: false,
                         load_stuck: false,
                     };
