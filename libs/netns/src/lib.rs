@@ -118,8 +118,10 @@ pub fn isolate(test_name: &str) -> bool {
 /// loopback-only namespace (e.g. under `scripts/netns_run.sh`) runs the body directly.
 pub fn isolate_with(test_name: &str, extra_setup: &[&[&str]]) -> bool {
     if std::env::var_os(INSIDE).is_some() {
+        // a namespace made with extra setup has the interfaces the test asked for (e.g. a veth
+        // pair that must stay silent); one made without must hold nothing but lo
         assert!(
-            in_loopback_namespace(),
+            !extra_setup.is_empty() || in_loopback_namespace(),
             "{INSIDE} is set but this namespace has interfaces other than lo"
         );
         std::env::set_var("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");

@@ -88,11 +88,9 @@ enum Sent {
     Torque(TorqueReference),
 }
 
-fn mode_name(c: &PositionController) -> String {
-    serde_json::to_value(c.mode())
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
+/// The mode's parameter spelling (a constant table, not a serialisation per call).
+fn mode_name(c: &PositionController) -> &'static str {
+    convert::position_mode_name(c.mode())
 }
 
 fn run() -> Result<(), String> {

@@ -75,12 +75,26 @@ struct Cli {
     /// whether the work tree had changes, for summary.json
     #[arg(long, default_value = "unknown")]
     git_dirty: String,
-    /// give up when the graph makes no progress for this long, s
-    #[arg(long, default_value_t = 30.0)]
+    /// give up when the graph makes no progress for this long, s (finite, > 0)
+    #[arg(long, default_value_t = 30.0, value_parser = positive_seconds)]
     stall_timeout_s: f64,
     /// no figures, report.md or index.html
     #[arg(long)]
     no_report: bool,
+}
+
+/// A duration option: a finite number of seconds above zero (`Duration::from_secs_f64` panics on
+/// anything else).
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    let s: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{text}' is not a number of seconds"))?;
+    if s.is_finite() && s > 0.0 && s <= 1.0e6 {
+        Ok(s)
+    } else {
+        Err(format!("{s} s: must be finite, above 0 and at most 1e6 s"))
+    }
 }
 
 fn main() -> ExitCode {

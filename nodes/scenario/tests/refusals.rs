@@ -54,3 +54,20 @@ fn unknown_ids_and_families_are_refused() {
     let (ok, err) = scenario(&["--controllers", "pid"]);
     assert!(!ok && err.contains("unknown controller family"), "{err}");
 }
+
+#[test]
+fn a_stall_timeout_that_is_not_a_positive_duration_is_refused_naming_the_option() {
+    for bad in [
+        "--stall-timeout-s=-1",
+        "--stall-timeout-s=nan",
+        "--stall-timeout-s=0",
+        "--stall-timeout-s=inf",
+    ] {
+        let (ok, err) = scenario(&[bad]);
+        assert!(!ok, "{bad} was accepted");
+        assert!(
+            err.contains("--stall-timeout-s") && !err.contains("panicked"),
+            "{bad}: {err}"
+        );
+    }
+}

@@ -85,11 +85,9 @@ enum Input {
 }
 
 /// The mode's parameter spelling (its serde name).
-fn mode_name(c: &TorqueController) -> String {
-    serde_json::to_value(c.mode())
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
+/// The mode's parameter spelling (a constant table, not a serialisation per call).
+fn mode_name(c: &TorqueController) -> &'static str {
+    convert::torque_mode_name(c.mode())
 }
 
 fn run() -> Result<(), String> {
