@@ -246,7 +246,9 @@ fn after_a_reset_the_same_lockstep_run_gives_the_same_numbers() {
     let mut probe = Probe::new("/t", TimeMode::Lockstep);
     probe.wait_for_plant(Duration::from_secs(30));
     let first = probe.drive(200, torque_step, DRIVE_TIMEOUT);
-    for node in ["/t/plant_sim", "/t/torque_controller"] {
+    // the documented order (decision 0007): the controller first, then the plant; a controller
+    // still armed would answer the plant's fresh state with its old reference
+    for node in ["/t/torque_controller", "/t/plant_sim"] {
         let r = probe.reset(node);
         assert!(r.success, "{node}: {}", r.message);
     }
