@@ -330,14 +330,67 @@ impl Probe {
 
     /// `ros2 service call NODE/reset std_srvs/srv/Trigger`.
     pub fn reset(&mut self, node: &str) -> TriggerResponse {
-        self.call(
-            &format!("{node}/reset"),
-            "std_srvs",
-            "Trigger",
-            TriggerRequest::default(),
-            Duration::from_secs(20),
-        )
-        .expect("reset answered")
+        let plant_in_lockstep = node.ends_with("plant_sim") && self.time_mode == TimeMode::Lockstep;
+        let floor = if plant_in_lockstep {
+            Some(self.newest_state_before_reset(Duration::from_secs(2)))
+        } else {
+            None
+        };
+        let response = self
+            .call(
+                &format!("{node}/reset"),
+                "std_srvs",
+                "Trigger",
+                TriggerRequest::default(),
+                Duration::from_secs(20),
+            )
+            .expect("reset answered");
+        if let (true, Some(floor)) = (response.success, floor) {
+            self.start_after_reset_from_the_fresh_state(floor, Duration::from_secs(20));
+        }
+        response
+    }
+
+    /// The newest state stamp the plant published before a reset: after a drive, the plant parks on
+    /// the period after the last one answered and re-publishes it while it waits, so this waits (up
+    /// to `timeout`) for a stamp beyond the last one driven.
+    fn newest_state_before_reset(&mut self, timeout: Duration) -> u64 {
+        let start = Instant::now();
+        let driven = self.last_stamp.map(|t| ns_of(&t));
+        let mut newest = driven.unwrap_or(0);
+        loop {
+            while let Ok(Some((js, _))) = self.joints.take() {
+                newest = newest.max(ns_of(&js.header.stamp));
+            }
+            if driven.is_none_or(|d| newest > d) || start.elapsed() >= timeout {
+                return newest;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// After a plant reset in lockstep the plant stamps its fresh state with a period it has never
+    /// published; a state from before the reset may still be in flight. The next drive starts from
+    /// the first state newer than `floor` and skips everything older.
+    fn start_after_reset_from_the_fresh_state(&mut self, floor: u64, timeout: Duration) {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            while let Ok(Some((js, _))) = self.joints.take() {
+                let ns = ns_of(&js.header.stamp);
+                if ns > floor {
+                    let before = ns - 1;
+                    self.last_stamp = Some(Time {
+                        sec: (before / 1_000_000_000) as i32,
+                        nanosec: (before % 1_000_000_000) as u32,
+                    });
+                    self.valve_seen.clear();
+                    self.hydraulic_seen.clear();
+                    return;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        panic!("no plant state newer than {floor} ns within {timeout:?} after the reset");
     }
 }
 
