@@ -362,7 +362,7 @@ impl Probe {
             while let Ok(Some((js, _))) = self.joints.take() {
                 newest = newest.max(ns_of(&js.header.stamp));
             }
-            if driven.is_none_or(|d| newest > d) || start.elapsed() >= timeout {
+            if driven.is_none_or(|d: u64| newest > d) || start.elapsed() >= timeout {
                 return newest;
             }
             std::thread::sleep(Duration::from_millis(1));
