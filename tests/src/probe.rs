@@ -336,7 +336,7 @@ impl Probe {
         } else {
             None
         };
-        let response = self
+        let response: TriggerResponse = self
             .call(
                 &format!("{node}/reset"),
                 "std_srvs",
