@@ -77,8 +77,8 @@ pub enum SpecError {
     #[error("parameter '{name}': {reason}")]
     Unsupported { name: String, reason: String },
     /// the values do not make the struct (file, name and reason as the parameter reader says)
-    #[error("{0}")]
-    Values(String),
+    #[error(transparent)]
+    Values(#[from] limbact_params::DeserializeError),
 }
 
 /// For the nodes' `Result<_, String>` and the rules (a rule says why in words).

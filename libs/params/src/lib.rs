@@ -23,7 +23,7 @@ use serde_norway::{Mapping, Value};
 use std::path::{Path, PathBuf};
 
 mod typed;
-pub use typed::{flatten, ParamValue};
+pub use typed::{flatten, ParamValue, ParamValueError};
 
 /// The key under a node name that holds its parameters.
 pub const ROS_PARAMETERS_KEY: &str = "ros__parameters";
@@ -42,13 +42,33 @@ pub enum ParamsError {
     },
     #[error("{path}: {what}")]
     Format { path: PathBuf, what: String },
-    #[error("{path}: parameters of node '{node}': {reason}")]
+    #[error("{path}: parameters of node '{node}': {source}")]
     Invalid {
         path: PathBuf,
         node: String,
-        reason: String,
+        source: DeserializeError,
     },
 }
+
+/// A merged parameter mapping that does not make the struct: the dotted parameter that was wrong
+/// (empty when the mapping as a whole was) and serde's reason.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DeserializeError {
+    pub parameter: String,
+    pub reason: String,
+}
+
+impl std::fmt::Display for DeserializeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.parameter.is_empty() {
+            f.write_str(&self.reason)
+        } else {
+            write!(f, "{}: {}", self.parameter, self.reason)
+        }
+    }
+}
+
+impl std::error::Error for DeserializeError {}
 
 /// One parsed parameter file.
 #[derive(Debug, Clone)]
@@ -155,22 +175,21 @@ impl ParamsFile {
 
     /// Deserializes the merged parameters of `fq_node` into `T` (missing keys take `T`'s serde defaults).
     pub fn deserialize_node<T: DeserializeOwned>(&self, fq_node: &str) -> Result<T, ParamsError> {
-        deserialize_mapping(self.for_node(fq_node)).map_err(|reason| ParamsError::Invalid {
+        deserialize_mapping(self.for_node(fq_node)).map_err(|source| ParamsError::Invalid {
             path: self.path.clone(),
             node: fq_node.to_string(),
-            reason,
+            source,
         })
     }
 }
 
 /// Deserializes a merged parameter mapping; the error names the dotted parameter that was wrong.
-pub fn deserialize_mapping<T: DeserializeOwned>(params: Mapping) -> Result<T, String> {
+pub fn deserialize_mapping<T: DeserializeOwned>(params: Mapping) -> Result<T, DeserializeError> {
     serde_path_to_error::deserialize(Value::Mapping(params)).map_err(|e| {
         let path = e.path().to_string();
-        if path == "." || path.is_empty() {
-            e.into_inner().to_string()
-        } else {
-            format!("{path}: {}", e.into_inner())
+        DeserializeError {
+            parameter: if path == "." { String::new() } else { path },
+            reason: e.into_inner().to_string(),
         }
     })
 }

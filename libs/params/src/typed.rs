@@ -3,6 +3,34 @@
 use crate::{node_pattern_matches, ParamsError, ParamsFile};
 use serde_norway::{Mapping, Value};
 
+/// A YAML value (or command-line text) that is no ROS 2 parameter value, with the reason.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamValueError {
+    #[error("empty value (null) has no parameter type")]
+    Null,
+    #[error("a mapping is a parameter group, not a value")]
+    Mapping,
+    #[error("{0} is not a number")]
+    NotANumber(String),
+    #[error("{0} does not fit a 64-bit signed integer")]
+    IntegerRange(String),
+    #[error("in a sequence: {0}")]
+    InSequence(Box<ParamValueError>),
+    #[error("sequence mixes types ({0} and others); arrays must have one element type")]
+    MixedSequence(&'static str),
+    #[error("nested sequences are not parameter values")]
+    NestedSequence,
+    /// `-p name:=TEXT` with TEXT that YAML cannot read.
+    #[error("'{text}' is not a YAML value: {reason}")]
+    NotYaml { text: String, reason: String },
+    /// `-p name:=TEXT` with a YAML value that has no parameter type.
+    #[error("'{text}': {source}")]
+    CommandLine {
+        text: String,
+        source: Box<ParamValueError>,
+    },
+}
+
 /// A typed parameter value, as ROS 2 types parameters (`rcl_interfaces/msg/ParameterType`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum ParamValue {
@@ -36,26 +64,34 @@ impl ParamValue {
     /// Types a YAML value as rcl does: `true` → bool, `1` → integer, `1.0`/`1e3` → double, text →
     /// string, and homogeneous sequences → arrays (an empty sequence is a string array). A
     /// mapping or a mixed sequence is refused with the reason.
-    pub fn from_yaml(value: &Value) -> Result<Self, String> {
+    pub fn from_yaml(value: &Value) -> Result<Self, ParamValueError> {
         match value {
             Value::Bool(b) => Ok(ParamValue::Bool(*b)),
             Value::Number(n) => number(n),
             Value::String(s) => Ok(ParamValue::String(s.clone())),
             Value::Sequence(items) => sequence(items),
-            Value::Null => Err("empty value (null) has no parameter type".into()),
-            Value::Mapping(_) => Err("a mapping is a parameter group, not a value".into()),
+            Value::Null => Err(ParamValueError::Null),
+            Value::Mapping(_) => Err(ParamValueError::Mapping),
             Value::Tagged(t) => ParamValue::from_yaml(&t.value),
         }
     }
 
     /// Parses a command-line value (`-p name:=VALUE`) as a YAML scalar or flow sequence.
-    pub fn parse_cli(text: &str) -> Result<Self, String> {
-        let value: Value = serde_norway::from_str(text)
-            .map_err(|e| format!("'{text}' is not a YAML value: {e}"))?;
+    pub fn parse_cli(text: &str) -> Result<Self, ParamValueError> {
+        let value: Value =
+            serde_norway::from_str(text).map_err(|e| ParamValueError::NotYaml {
+                text: text.to_string(),
+                reason: e.to_string(),
+            })?;
         match value {
             // rcl treats an empty value as an empty string
             Value::Null if text.trim().is_empty() => Ok(ParamValue::String(String::new())),
-            other => ParamValue::from_yaml(&other).map_err(|e| format!("'{text}': {e}")),
+            other => {
+                ParamValue::from_yaml(&other).map_err(|e| ParamValueError::CommandLine {
+                    text: text.to_string(),
+                    source: Box::new(e),
+                })
+            }
         }
     }
 
@@ -112,24 +148,24 @@ impl std::fmt::Display for ParamValue {
     }
 }
 
-fn number(n: &serde_norway::Number) -> Result<ParamValue, String> {
+fn number(n: &serde_norway::Number) -> Result<ParamValue, ParamValueError> {
     if let Some(i) = n.as_i64() {
         Ok(ParamValue::Integer(i))
     } else if n.is_f64() {
         n.as_f64()
             .map(ParamValue::Double)
-            .ok_or_else(|| format!("{n} is not a number"))
+            .ok_or_else(|| ParamValueError::NotANumber(n.to_string()))
     } else {
-        Err(format!("{n} does not fit a 64-bit signed integer"))
+        Err(ParamValueError::IntegerRange(n.to_string()))
     }
 }
 
-fn sequence(items: &[Value]) -> Result<ParamValue, String> {
+fn sequence(items: &[Value]) -> Result<ParamValue, ParamValueError> {
     let typed: Vec<ParamValue> = items
         .iter()
         .map(ParamValue::from_yaml)
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("in a sequence: {e}"))?;
+        .map_err(|e| ParamValueError::InSequence(Box::new(e)))?;
     let Some(first) = typed.first() else {
         return Ok(ParamValue::StringArray(Vec::new()));
     };
@@ -147,12 +183,7 @@ fn sequence(items: &[Value]) -> Result<ParamValue, String> {
                 .collect::<Option<Vec<_>>>()
         };
     }
-    let mixed = || {
-        format!(
-            "sequence mixes types ({} and others); arrays must have one element type",
-            first.type_name()
-        )
-    };
+    let mixed = || ParamValueError::MixedSequence(first.type_name());
     match first {
         ParamValue::Bool(_) => all!(Bool).map(ParamValue::BoolArray).ok_or_else(mixed),
         ParamValue::String(_) => all!(String).map(ParamValue::StringArray).ok_or_else(mixed),
@@ -172,7 +203,7 @@ fn sequence(items: &[Value]) -> Result<ParamValue, String> {
                 .map(ParamValue::DoubleArray)
                 .ok_or_else(mixed)
         }
-        _ => Err("nested sequences are not parameter values".into()),
+        _ => Err(ParamValueError::NestedSequence),
     }
 }
 
@@ -202,7 +233,7 @@ pub fn flatten(
             match v {
                 Value::Mapping(inner) => rec(&name, inner, out)?,
                 other => {
-                    let value = ParamValue::from_yaml(other).map_err(|e| (name.clone(), e))?;
+                    let value = ParamValue::from_yaml(other).map_err(|e| (name.clone(), e.to_string()))?;
                     out.insert(name, value);
                 }
             }
@@ -234,7 +265,10 @@ impl ParamsFile {
         flatten(&self.for_node(fq_node)).map_err(|(key, reason)| ParamsError::Invalid {
             path: self.path.clone(),
             node: fq_node.to_string(),
-            reason: format!("'{key}': {reason}"),
+            source: crate::DeserializeError {
+                parameter: format!("'{key}'"),
+                reason,
+            },
         })
     }
 }
@@ -272,9 +306,11 @@ plant_sim:
         assert_eq!(v(""), ParamValue::String(String::new()));
         assert!(ParamValue::parse_cli("[1, a]")
             .unwrap_err()
+            .to_string()
             .contains("mixes types"));
         assert!(ParamValue::parse_cli("{a: 1}")
             .unwrap_err()
+            .to_string()
             .contains("mapping"));
     }
 

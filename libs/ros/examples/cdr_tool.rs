@@ -9,21 +9,22 @@ use limbact_msgs::{
     limbact_interfaces as li, rcl_interfaces as rcl, rosgraph_msgs as rg, sensor_msgs as sm,
     std_msgs as stdm, std_srvs as ss, RosMessage,
 };
+use anyhow::{anyhow, Context};
 use std::io::BufRead;
 
-fn encode<T: RosMessage + Default>(value: &serde_json::Value) -> Result<String, String> {
-    let mut json = serde_json::to_value(T::default()).map_err(|e| e.to_string())?;
+fn encode<T: RosMessage + Default>(value: &serde_json::Value) -> anyhow::Result<String> {
+    let mut json = serde_json::to_value(T::default())?;
     merge(&mut json, value)?;
-    let msg: T = serde_json::from_value(json).map_err(|e| format!("{}: {e}", T::ROS_TYPE))?;
-    let bytes = cdr::to_bytes(&msg).map_err(|e| e.to_string())?;
+    let msg: T = serde_json::from_value(json).context(T::ROS_TYPE)?;
+    let bytes = cdr::to_bytes(&msg)?;
     Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
-fn merge(base: &mut serde_json::Value, over: &serde_json::Value) -> Result<(), String> {
+fn merge(base: &mut serde_json::Value, over: &serde_json::Value) -> anyhow::Result<()> {
     match (base, over) {
         (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
             for (k, v) in o {
-                let slot = b.get_mut(k).ok_or_else(|| format!("no field '{k}'"))?;
+                let slot = b.get_mut(k).with_context(|| format!("no field '{k}'"))?;
                 merge(slot, v)?;
             }
             Ok(())
@@ -39,10 +40,9 @@ fn main() {
     let stdin = std::io::stdin();
     let mut failed = false;
     for (n, line) in stdin.lock().lines().enumerate() {
-        let result = line.map_err(|e| e.to_string()).and_then(|line| {
-            let req: serde_json::Value =
-                serde_json::from_str(&line).map_err(|e| format!("not JSON: {e}"))?;
-            let ty = req["type"].as_str().ok_or("missing \"type\"")?;
+        let result = line.map_err(anyhow::Error::from).and_then(|line| {
+            let req: serde_json::Value = serde_json::from_str(&line).context("not JSON")?;
+            let ty = req["type"].as_str().context("missing \"type\"")?;
             let v = &req["value"];
             macro_rules! dispatch {
                 ($($t:ty),* $(,)?) => {
@@ -99,12 +99,12 @@ fn main() {
                 lc::GetAvailableStatesResponse,
                 lc::GetAvailableTransitionsResponse,
             );
-            Err(format!("unknown type '{ty}'"))
+            Err(anyhow!("unknown type '{ty}'"))
         });
         match result {
             Ok(hex) => println!("{hex}"),
             Err(e) => {
-                eprintln!("line {}: {e}", n + 1);
+                eprintln!("line {}: {e:#}", n + 1);
                 println!("ERROR");
                 failed = true;
             }

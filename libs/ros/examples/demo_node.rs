@@ -17,6 +17,7 @@
 //! advancing 1 ms per 1 ms); `--run-seconds S` stops after S seconds (default: run until killed);
 //! `--print-readme` prints the parameter table and example YAML and exits.
 
+use anyhow::Context;
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
 use limbact_msgs::rosgraph_msgs::Clock;
@@ -87,14 +88,14 @@ fn spec() -> ParamSpecSet {
 
 fn main() {
     if let Err(e) = run() {
-        eprintln!("demo_node: {e}");
+        eprintln!("demo_node: {e:#}");
         std::process::exit(1);
     }
 }
 
-fn run() -> Result<(), String> {
+fn run() -> anyhow::Result<()> {
     // own arguments first: --print-readme must not start DDS
-    let (ros_args, own) = limbact_ros::args::RosArgs::from_env().map_err(|e| e.to_string())?;
+    let (ros_args, own) = limbact_ros::args::RosArgs::from_env()?;
     let mut publish_clock = false;
     let mut run_for: Option<Duration> = None;
     let mut it = own.iter();
@@ -102,8 +103,12 @@ fn run() -> Result<(), String> {
         match a.as_str() {
             "--publish-clock" => publish_clock = true,
             "--run-seconds" => {
-                let s = it.next().ok_or("--run-seconds needs a value")?;
-                let s: f64 = s.parse().map_err(|_| format!("--run-seconds '{s}' is not a number"))?;
+                let s = it.next().context("--run-seconds needs a value")?;
+                let s: f64 = s
+                    .parse()
+                    .ok()
+                    .filter(|s: &f64| s.is_finite() && *s >= 0.0)
+                    .with_context(|| format!("--run-seconds '{s}' is not a number of seconds"))?;
                 run_for = Some(Duration::from_secs_f64(s));
             }
             "--print-readme" => {
@@ -113,32 +118,32 @@ fn run() -> Result<(), String> {
                 println!("{}", limbact_ros::qos::markdown_table());
                 return Ok(());
             }
-            other => return Err(format!("unknown argument '{other}' (known: --publish-clock, --run-seconds S, --print-readme)")),
+            other => anyhow::bail!("unknown argument '{other}' (known: --publish-clock, --run-seconds S, --print-readme)"),
         }
     }
     let env = limbact_ros::env::DdsEnv::from_env()?;
     let mut node =
-        RosNode::new("demo_node", "/", spec(), ros_args, env).map_err(|e| e.to_string())?;
+        RosNode::new("demo_node", "/", spec(), ros_args, env)?;
     let joints = node
         .publisher::<JointState>("joint_states", TopicQos::StatePublisher)
-        .map_err(|e| e.to_string())?;
+        ?;
     let hydraulic = node
         .publisher::<HydraulicState>("~/hydraulic_state", TopicQos::StatePublisher)
-        .map_err(|e| e.to_string())?;
+        ?;
     let commands = node
         .subscription::<ValveCommand>("valve_command", TopicQos::ControlSubscription)
-        .map_err(|e| e.to_string())?;
+        ?;
     let mut commanded_v: Option<f64> = None;
     let clock = if publish_clock {
-        Some(node.clock_publisher().map_err(|e| e.to_string())?)
+        Some(node.clock_publisher()?)
     } else {
         None
     };
-    let diagnostics = node.diagnostics().map_err(|e| e.to_string())?;
+    let diagnostics = node.diagnostics()?;
     // ~/reset (std_srvs/Trigger), served in both RMW styles like the parameter services
     let resets = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let resets_in_service = resets.clone();
-    let reset_name = node.resolve("~/reset").map_err(|e| e.to_string())?;
+    let reset_name = node.resolve("~/reset")?;
     let _reset_service = node
         .serve(vec![ServiceDef::new(
             reset_name,
@@ -150,7 +155,7 @@ fn run() -> Result<(), String> {
                 }
             },
         )])
-        .map_err(|e| e.to_string())?;
+        ?;
     let changes = node.params().subscribe();
     node.install_log_backend()?;
     let logger = node.logger().clone();
@@ -187,7 +192,7 @@ fn run() -> Result<(), String> {
         if let Some(c) = &clock {
             let sim = Time::from_nanos(start.elapsed().as_nanos() as i64);
             c.publish(Clock { clock: sim })
-                .map_err(|e| format!("/clock: {e:?}"))?;
+                .map_err(|e| anyhow::anyhow!("/clock: {e:?}"))?;
         }
         let values = params.values();
         let header = Header {
@@ -203,7 +208,7 @@ fn run() -> Result<(), String> {
                 velocity: vec![0.0],
                 effort: vec![0.0],
             })
-            .map_err(|e| format!("joint_states: {e:?}"))?;
+            .map_err(|e| anyhow::anyhow!("joint_states: {e:?}"))?;
         while let Ok(Some((cmd, _info))) = commands.take() {
             commanded_v = Some(cmd.u_v);
         }
@@ -219,7 +224,7 @@ fn run() -> Result<(), String> {
                 valve_command_v: u_v,
                 ..Default::default()
             })
-            .map_err(|e| format!("hydraulic_state: {e:?}"))?;
+            .map_err(|e| anyhow::anyhow!("hydraulic_state: {e:?}"))?;
         if step.is_multiple_of(10) {
             let level = if overruns == 0 {
                 Level::Ok
@@ -231,7 +236,7 @@ fn run() -> Result<(), String> {
                     .hardware_id("elbow")
                     .value("overruns", overruns)
                     .value("mode", values.str("mode")?)])
-                .map_err(|e| e.to_string())?;
+                ?;
         }
         step += 1;
         next += period;

@@ -198,11 +198,11 @@ impl RosArgs {
         }
         match from {
             "__ns" => {
-                crate::names::validate_namespace(to).map_err(|e| bad(&e))?;
+                crate::names::validate_namespace(to).map_err(|e| bad(&e.to_string()))?;
                 self.namespace.push((node, to.to_string()));
             }
             "__node" | "__name" => {
-                crate::names::validate_node_name(to).map_err(|e| bad(&e))?;
+                crate::names::validate_node_name(to).map_err(|e| bad(&e.to_string()))?;
                 self.node_name.push((node, to.to_string()));
             }
             _ if from.starts_with("__") => {
@@ -274,8 +274,8 @@ fn parse_param_rule(flag: &str, rule: &str) -> Result<ParamOverride, ArgsError> 
         .split_once(":=")
         .ok_or_else(|| bad("expected name:=value".into()))?;
     let (node, name) = split_node_prefix(lhs);
-    crate::names::validate_parameter_name(name).map_err(bad)?;
-    let value = ParamValue::parse_cli(value).map_err(bad)?;
+    crate::names::validate_parameter_name(name).map_err(|e| bad(e.to_string()))?;
+    let value = ParamValue::parse_cli(value).map_err(|e| bad(e.to_string()))?;
     Ok(ParamOverride {
         node,
         name: name.to_string(),

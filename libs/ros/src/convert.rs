@@ -25,8 +25,17 @@ pub fn to_msg(v: &ParamValue) -> Msg {
     m
 }
 
+/// A `rcl_interfaces/msg/ParameterValue` that is no value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ValueTypeError {
+    #[error("cannot be undeclared (value type NOT_SET)")]
+    NotSet,
+    #[error("has an unknown value type code {0}")]
+    Unknown(u8),
+}
+
 /// `Err` for `NOT_SET` (a request to undeclare) and unknown type codes, with the reason.
-pub fn from_msg(m: &Msg) -> Result<ParamValue, String> {
+pub fn from_msg(m: &Msg) -> Result<ParamValue, ValueTypeError> {
     Ok(match m.type_ {
         t::BOOL => ParamValue::Bool(m.bool_value),
         t::INTEGER => ParamValue::Integer(m.integer_value),
@@ -37,8 +46,8 @@ pub fn from_msg(m: &Msg) -> Result<ParamValue, String> {
         t::INTEGER_ARRAY => ParamValue::IntegerArray(m.integer_array_value.clone()),
         t::DOUBLE_ARRAY => ParamValue::DoubleArray(m.double_array_value.clone()),
         t::STRING_ARRAY => ParamValue::StringArray(m.string_array_value.clone()),
-        t::NOT_SET => return Err("cannot be undeclared (value type NOT_SET)".into()),
-        other => return Err(format!("has an unknown value type code {other}")),
+        t::NOT_SET => return Err(ValueTypeError::NotSet),
+        other => return Err(ValueTypeError::Unknown(other)),
     })
 }
 
@@ -61,6 +70,6 @@ mod tests {
         ] {
             assert_eq!(from_msg(&to_msg(&v)).unwrap(), v);
         }
-        assert!(from_msg(&Msg::default()).unwrap_err().contains("NOT_SET"));
+        assert!(from_msg(&Msg::default()).unwrap_err().to_string().contains("NOT_SET"));
     }
 }

@@ -55,6 +55,11 @@ impl Status {
     }
 }
 
+/// A `/diagnostics` sample that DDS did not take (the DDS library's reason).
+#[derive(Debug, thiserror::Error)]
+#[error("/diagnostics: {0}")]
+pub struct PublishError(String);
+
 pub struct Diagnostics {
     publisher: Publisher<DiagnosticArray>,
     node_name: String,
@@ -92,9 +97,9 @@ impl Diagnostics {
         }
     }
 
-    pub fn publish(&self, statuses: impl IntoIterator<Item = Status>) -> Result<(), String> {
+    pub fn publish(&self, statuses: impl IntoIterator<Item = Status>) -> Result<(), PublishError> {
         self.publisher
             .publish(self.message(statuses))
-            .map_err(|e| format!("/diagnostics: {e:?}"))
+            .map_err(|e| PublishError(format!("{e:?}")))
     }
 }

@@ -31,6 +31,19 @@ pub const REPUBLISH_EVERY: Duration = Duration::from_secs(2);
 
 type Writer = DataWriter<ParticipantEntitiesInfo, CDRSerializerAdapter<ParticipantEntitiesInfo>>;
 
+/// Why `ros_discovery_info` cannot be published.
+#[derive(Debug, thiserror::Error)]
+pub enum DiscoveryError {
+    #[error("ros_discovery_info {what}: {source}")]
+    Create {
+        what: &'static str,
+        #[source]
+        source: rustdds::dds::CreateError,
+    },
+    #[error("cannot start the ros_discovery_info thread: {0}")]
+    Thread(#[source] std::io::Error),
+}
+
 /// Publishes this participant's `ros_discovery_info` with the service endpoints of one node, until
 /// dropped.
 pub struct DiscoveryInfo {
@@ -41,7 +54,8 @@ pub struct DiscoveryInfo {
 
 impl DiscoveryInfo {
     /// Starts publishing for the node named `fully_qualified_name` (`/elbow/plant_sim`).
-    pub fn start(context: &Context, fully_qualified_name: &str) -> Result<Self, String> {
+    pub fn start(context: &Context, fully_qualified_name: &str) -> Result<Self, DiscoveryError> {
+        let create = |what: &'static str| move |source| DiscoveryError::Create { what, source };
         let participant = context.domain_participant();
         let topic = participant
             .create_topic(
@@ -50,12 +64,12 @@ impl DiscoveryInfo {
                 &ros_discovery::QOS_PUB,
                 TopicKind::NoKey,
             )
-            .map_err(|e| format!("ros_discovery_info topic: {e}"))?;
+            .map_err(create("topic"))?;
         let writer: Writer = participant
             .create_publisher(&ros_discovery::QOS_PUB)
-            .map_err(|e| format!("ros_discovery_info publisher: {e}"))?
+            .map_err(create("publisher"))?
             .create_datawriter_no_key(&topic, None)
-            .map_err(|e| format!("ros_discovery_info writer: {e}"))?;
+            .map_err(create("writer"))?;
         let services = Arc::new(Mutex::new(Vec::new()));
         let stop = Arc::new(AtomicBool::new(false));
         let (context, name, services2, stop2) = (
@@ -67,7 +81,7 @@ impl DiscoveryInfo {
         let thread = std::thread::Builder::new()
             .name("ros-discovery".into())
             .spawn(move || publish_loop(&context, &name, &services2, &writer, &stop2))
-            .map_err(|e| format!("cannot start the ros_discovery_info thread: {e}"))?;
+            .map_err(DiscoveryError::Thread)?;
         Ok(Self {
             services,
             stop,

@@ -9,6 +9,24 @@
 
 use std::net::{IpAddr, Ipv4Addr};
 
+/// A ROS environment variable with a value ROS 2 does not define, or a participant that cannot be
+/// made; each names the variable (and its value) or the domain.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error("ROS_DOMAIN_ID='{0}': must be an integer from 0 to 232")]
+    DomainId(String),
+    #[error("ROS_AUTOMATIC_DISCOVERY_RANGE='{0}': must be SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT")]
+    DiscoveryRange(String),
+    #[error("ROS_LOCALHOST_ONLY='{0}': must be 0 or 1")]
+    LocalhostOnly(String),
+    #[error("cannot create DDS participant on domain {domain_id}: {source}")]
+    Participant {
+        domain_id: u16,
+        #[source]
+        source: rustdds::dds::CreateError,
+    },
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DiscoveryRange {
     Subnet,
@@ -26,22 +44,18 @@ pub struct DdsEnv {
 
 impl DdsEnv {
     /// Reads the process environment.
-    pub fn from_env() -> Result<Self, String> {
+    pub fn from_env() -> Result<Self, EnvError> {
         Self::from_lookup(|k| std::env::var(k).ok())
     }
 
     /// Reads the variables through `get` (for tests and for other sources).
-    pub fn from_lookup(get: impl Fn(&str) -> Option<String>) -> Result<Self, String> {
+    pub fn from_lookup(get: impl Fn(&str) -> Option<String>) -> Result<Self, EnvError> {
         let domain_id = match get("ROS_DOMAIN_ID").map(|s| s.trim().to_string()) {
             None => 0,
             Some(s) if s.is_empty() => 0,
             Some(s) => match s.parse::<u16>() {
                 Ok(d) if d <= 232 => d,
-                _ => {
-                    return Err(format!(
-                        "ROS_DOMAIN_ID='{s}': must be an integer from 0 to 232"
-                    ))
-                }
+                _ => return Err(EnvError::DomainId(s)),
             },
         };
         let range = get("ROS_AUTOMATIC_DISCOVERY_RANGE")
@@ -51,11 +65,11 @@ impl DdsEnv {
             Some("LOCALHOST") => DiscoveryRange::Localhost,
             Some("OFF") => DiscoveryRange::Off,
             Some("SUBNET") | Some("SYSTEM_DEFAULT") => DiscoveryRange::Subnet,
-            Some(other) => return Err(format!("ROS_AUTOMATIC_DISCOVERY_RANGE='{other}': must be SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT")),
+            Some(other) => return Err(EnvError::DiscoveryRange(other.to_string())),
             None => match get("ROS_LOCALHOST_ONLY").map(|s| s.trim().to_string()).as_deref() {
                 Some("1") => DiscoveryRange::Localhost,
                 None | Some("") | Some("0") => DiscoveryRange::Subnet,
-                Some(other) => return Err(format!("ROS_LOCALHOST_ONLY='{other}': must be 0 or 1")),
+                Some(other) => return Err(EnvError::LocalhostOnly(other.to_string())),
             },
         };
         Ok(Self {
@@ -70,7 +84,7 @@ impl DdsEnv {
     }
 
     /// Builds the DDS participant these variables ask for.
-    pub fn build_participant(&self) -> Result<rustdds::DomainParticipant, String> {
+    pub fn build_participant(&self) -> Result<rustdds::DomainParticipant, EnvError> {
         let mut b = rustdds::DomainParticipantBuilder::new(self.domain_id);
         if self.localhost_only() {
             if self.discovery_range == DiscoveryRange::Off {
@@ -78,11 +92,9 @@ impl DdsEnv {
             }
             b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
         }
-        b.build().map_err(|e| {
-            format!(
-                "cannot create DDS participant on domain {}: {e}",
-                self.domain_id
-            )
+        b.build().map_err(|source| EnvError::Participant {
+            domain_id: self.domain_id,
+            source,
         })
     }
 }
@@ -91,7 +103,7 @@ impl DdsEnv {
 mod tests {
     use super::*;
 
-    fn env(vars: &[(&str, &str)]) -> Result<DdsEnv, String> {
+    fn env(vars: &[(&str, &str)]) -> Result<DdsEnv, EnvError> {
         let vars: Vec<(String, String)> = vars
             .iter()
             .map(|(k, v)| (k.to_string(), v.to_string()))
@@ -111,6 +123,7 @@ mod tests {
         assert_eq!(env(&[("ROS_DOMAIN_ID", "42")]).unwrap().domain_id, 42);
         assert!(env(&[("ROS_DOMAIN_ID", "300")])
             .unwrap_err()
+            .to_string()
             .contains("0 to 232"));
         assert!(env(&[("ROS_DOMAIN_ID", "x")]).is_err());
         assert!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")])
@@ -134,6 +147,7 @@ mod tests {
             .localhost_only());
         assert!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")])
             .unwrap_err()
+            .to_string()
             .contains("SUBNET, LOCALHOST"));
         assert!(env(&[("ROS_LOCALHOST_ONLY", "yes")]).is_err());
     }

@@ -7,6 +7,21 @@
 
 use crate::args::RemapRule;
 
+/// A name that ROS 2 would not accept; each variant quotes the name it refuses.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NameError {
+    #[error("node name '{0}' must be letters, digits and '_', not starting with a digit")]
+    Node(String),
+    #[error("namespace '{0}' must start with '/'")]
+    NamespaceNotAbsolute(String),
+    #[error("namespace '{0}' must be '/'-separated names of letters, digits and '_' (no empty part, no trailing '/')")]
+    Namespace(String),
+    #[error("'{0}' is not a valid topic name (tokens of letters, digits and '_' separated by '/', optional leading '/' or '~/')")]
+    Topic(String),
+    #[error("parameter name '{0}' must be '.'-separated names of letters, digits and '_'")]
+    Parameter(String),
+}
+
 fn valid_token(token: &str) -> bool {
     let mut chars = token.chars();
     matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
@@ -14,33 +29,31 @@ fn valid_token(token: &str) -> bool {
 }
 
 /// A node name: letters, digits and `_`, not starting with a digit.
-pub fn validate_node_name(name: &str) -> Result<(), String> {
+pub fn validate_node_name(name: &str) -> Result<(), NameError> {
     if valid_token(name) {
         Ok(())
     } else {
-        Err(format!(
-            "node name '{name}' must be letters, digits and '_', not starting with a digit"
-        ))
+        Err(NameError::Node(name.to_string()))
     }
 }
 
 /// A namespace: `/`, or `/`-separated valid tokens starting with `/` and not ending with it.
-pub fn validate_namespace(ns: &str) -> Result<(), String> {
+pub fn validate_namespace(ns: &str) -> Result<(), NameError> {
     if ns == "/" {
         return Ok(());
     }
     let Some(rest) = ns.strip_prefix('/') else {
-        return Err(format!("namespace '{ns}' must start with '/'"));
+        return Err(NameError::NamespaceNotAbsolute(ns.to_string()));
     };
     if rest.split('/').all(valid_token) {
         Ok(())
     } else {
-        Err(format!("namespace '{ns}' must be '/'-separated names of letters, digits and '_' (no empty part, no trailing '/')"))
+        Err(NameError::Namespace(ns.to_string()))
     }
 }
 
 /// A topic or service name before expansion: absolute, relative, `~` or `~/…`.
-pub fn validate_topic_name(name: &str) -> Result<(), String> {
+pub fn validate_topic_name(name: &str) -> Result<(), NameError> {
     let body = if name == "~" {
         return Ok(());
     } else if let Some(rest) = name.strip_prefix("~/") {
@@ -53,18 +66,16 @@ pub fn validate_topic_name(name: &str) -> Result<(), String> {
     if !body.is_empty() && body.split('/').all(valid_token) {
         Ok(())
     } else {
-        Err(format!("'{name}' is not a valid topic name (tokens of letters, digits and '_' separated by '/', optional leading '/' or '~/')"))
+        Err(NameError::Topic(name.to_string()))
     }
 }
 
 /// A parameter name: tokens of letters, digits and `_`, separated by `.`.
-pub fn validate_parameter_name(name: &str) -> Result<(), String> {
+pub fn validate_parameter_name(name: &str) -> Result<(), NameError> {
     if !name.is_empty() && name.split('.').all(valid_token) {
         Ok(())
     } else {
-        Err(format!(
-            "parameter name '{name}' must be '.'-separated names of letters, digits and '_'"
-        ))
+        Err(NameError::Parameter(name.to_string()))
     }
 }
 
@@ -78,7 +89,7 @@ pub fn fully_qualified_node_name(namespace: &str, node: &str) -> String {
 }
 
 /// Expands a topic/service name for a node (no remapping).
-pub fn expand_name(name: &str, namespace: &str, node: &str) -> Result<String, String> {
+pub fn expand_name(name: &str, namespace: &str, node: &str) -> Result<String, NameError> {
     validate_topic_name(name)?;
     let fq_node = fully_qualified_node_name(namespace, node);
     Ok(if name == "~" {
@@ -104,7 +115,7 @@ pub struct NameResolver {
 }
 
 impl NameResolver {
-    pub fn new(namespace: &str, node: &str, remaps: &[RemapRule]) -> Result<Self, String> {
+    pub fn new(namespace: &str, node: &str, remaps: &[RemapRule]) -> Result<Self, NameError> {
         validate_namespace(namespace)?;
         validate_node_name(node)?;
         let mut rules = Vec::new();
@@ -135,7 +146,7 @@ impl NameResolver {
     }
 
     /// Expands `name` and applies the first remap rule that matches it.
-    pub fn resolve(&self, name: &str) -> Result<String, String> {
+    pub fn resolve(&self, name: &str) -> Result<String, NameError> {
         let expanded = expand_name(name, &self.namespace, &self.node)?;
         Ok(self
             .rules

@@ -37,12 +37,27 @@ pub enum NodeError {
     Params(#[from] limbact_params::ParamsError),
     #[error(transparent)]
     Declare(#[from] DeclareError),
-    #[error("{0}")]
-    Name(String),
+    #[error(transparent)]
+    Name(#[from] crate::names::NameError),
+    /// ros2-client refuses the node's name.
+    #[error("node name {namespace}/{name}: {detail}")]
+    NodeName {
+        namespace: String,
+        name: String,
+        detail: String,
+    },
     #[error("environment: {0}")]
-    Env(String),
+    Env(#[source] crate::env::EnvError),
     #[error("DDS: {0}")]
-    Dds(String),
+    Participant(#[source] crate::env::EnvError),
+    /// A DDS entity (`what`: e.g. `publisher /elbow/valve_command`) cannot be made; `detail` is the
+    /// DDS library's reason.
+    #[error("DDS: {what}: {detail}")]
+    Dds { what: String, detail: String },
+    #[error("DDS: {0}")]
+    Services(#[from] crate::services::ServiceError),
+    #[error("DDS: {0}")]
+    Discovery(#[from] crate::discovery::DiscoveryError),
     #[error(transparent)]
     PrintFormat(#[from] crate::spec::docs::UnknownPrintFormat),
     #[error("the parameter spec is broken: {0}")]
@@ -78,14 +93,7 @@ impl RosNode {
         spec: ParamSpecSet,
     ) -> Result<(Self, Vec<String>), NodeError> {
         let (args, own) = RosArgs::from_env()?;
-        if let Some(format) = crate::spec::PrintFormat::from_args(&own)? {
-            let spec = crate::params::with_use_sim_time(spec);
-            // a spec that cannot give its defaults (e.g. an undescribed parameter) is not printed
-            spec.defaults().map_err(NodeError::Spec)?;
-            print!(
-                "{}",
-                spec.print_params(&args.resolved_node_name(default_name), format)
-            );
+        if Self::print_params_if_asked(default_name, &spec, &args, &own)? {
             std::process::exit(0);
         }
         let env = DdsEnv::from_env().map_err(NodeError::Env)?;
@@ -93,6 +101,29 @@ impl RosNode {
             Self::new(default_name, default_namespace, spec, args, env)?,
             own,
         ))
+    }
+
+    /// `--print-params[=markdown|yaml]` among `own` (the program's own arguments): prints the
+    /// node's parameter documentation (with `use_sim_time`) to stdout and returns `true`; without
+    /// it, `false`. No DDS participant is made. For programs that read their own options before
+    /// they start the node (`scenario`); [`Self::from_command_line`] calls it itself.
+    pub fn print_params_if_asked(
+        default_name: &str,
+        spec: &ParamSpecSet,
+        args: &RosArgs,
+        own: &[String],
+    ) -> Result<bool, NodeError> {
+        let Some(format) = crate::spec::PrintFormat::from_args(own)? else {
+            return Ok(false);
+        };
+        let spec = crate::params::with_use_sim_time(spec.clone());
+        // a spec that cannot give its defaults (e.g. an undescribed parameter) is not printed
+        spec.defaults().map_err(NodeError::Spec)?;
+        print!(
+            "{}",
+            spec.print_params(&args.resolved_node_name(default_name), format)
+        );
+        Ok(true)
     }
 
     pub fn new(
@@ -104,8 +135,7 @@ impl RosNode {
     ) -> Result<Self, NodeError> {
         let node_name = args.resolved_node_name(default_name);
         let namespace = args.resolved_namespace(default_name, default_namespace);
-        let names =
-            NameResolver::new(&namespace, &node_name, &args.remaps).map_err(NodeError::Name)?;
+        let names = NameResolver::new(&namespace, &node_name, &args.remaps)?;
         let fq = names.fully_qualified_node_name();
 
         let files = args
@@ -116,17 +146,21 @@ impl RosNode {
         let cli: Vec<_> = args.params_for(&node_name).cloned().collect();
         let params = Params::declare(spec, &fq, &files, &cli)?;
 
-        let participant = env.build_participant().map_err(NodeError::Dds)?;
+        let participant = env.build_participant().map_err(NodeError::Participant)?;
         let context = Context::from_domain_participant(participant.clone())
-            .map_err(|e| NodeError::Dds(format!("{e:?}")))?;
+            .map_err(|e| dds("context", format!("{e:?}")))?;
         let ros_name =
-            NodeName::new(&namespace, &node_name).map_err(|e| NodeError::Name(format!("{e}")))?;
+            NodeName::new(&namespace, &node_name).map_err(|e| NodeError::NodeName {
+                namespace: namespace.clone(),
+                name: node_name.clone(),
+                detail: e.to_string(),
+            })?;
         let options = NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false);
         let mut node = context
             .new_node(ros_name, options)
-            .map_err(|e| NodeError::Dds(format!("{e}")))?;
+            .map_err(|e| dds(&format!("node {fq}"), e.to_string()))?;
 
         let clock_sub =
             create_subscription::<Clock>(&context, &mut node, "/clock", TopicQos::Clock)?;
@@ -173,10 +207,9 @@ impl RosNode {
             }
         });
 
-        let services = ServiceServer::start(&participant, parameter_services(&fq, &params))
-            .map_err(NodeError::Dds)?;
+        let services = ServiceServer::start(&participant, parameter_services(&fq, &params))?;
         // `ros2 node info` finds the services in ros_discovery_info
-        let discovery = DiscoveryInfo::start(&context, &fq).map_err(NodeError::Dds)?;
+        let discovery = DiscoveryInfo::start(&context, &fq)?;
         discovery.add_services(services.endpoint_guids());
         Ok(Self {
             discovery,
@@ -201,7 +234,7 @@ impl RosNode {
 
     /// Routes the `log` crate's records (this glue's warnings, rustdds, ros2-client) through the
     /// node logger; honours `--enable-external-lib-logs`. Once per process.
-    pub fn install_log_backend(&self) -> Result<(), String> {
+    pub fn install_log_backend(&self) -> Result<(), log::SetLoggerError> {
         self.logger
             .install_as_log_backend(self.args.external_lib_logs.unwrap_or(false))
     }
@@ -232,7 +265,7 @@ impl RosNode {
 
     /// Resolves a topic or service name (relative, `~/`, remaps).
     pub fn resolve(&self, name: &str) -> Result<String, NodeError> {
-        self.names.resolve(name).map_err(NodeError::Name)
+        Ok(self.names.resolve(name)?)
     }
 
     /// A publisher on `topic` (resolved and remapped) with the QoS of `qos`.
@@ -277,8 +310,7 @@ impl RosNode {
 
     /// Serves more services (e.g. `std_srvs/Trigger` resets) in both RMW styles.
     pub fn serve(&mut self, defs: Vec<ServiceDef>) -> Result<ServiceServer, NodeError> {
-        let server = ServiceServer::start(&self.context.domain_participant(), defs)
-            .map_err(NodeError::Dds)?;
+        let server = ServiceServer::start(&self.context.domain_participant(), defs)?;
         self.discovery.add_services(server.endpoint_guids());
         Ok(server)
     }
@@ -301,7 +333,14 @@ fn topic<M: RosMessage>(
             MessageTypeName::new(pkg, name),
             &qos.profile(),
         )
-        .map_err(|e| NodeError::Dds(format!("topic {resolved}: {e}")))
+        .map_err(|e| dds(&format!("topic {resolved}"), e.to_string()))
+}
+
+fn dds(what: &str, detail: String) -> NodeError {
+    NodeError::Dds {
+        what: what.to_string(),
+        detail,
+    }
 }
 
 fn create_publisher<M: RosMessage>(
@@ -312,7 +351,7 @@ fn create_publisher<M: RosMessage>(
 ) -> Result<Publisher<M>, NodeError> {
     let t = topic::<M>(context, resolved, qos)?;
     node.create_publisher::<M>(&t, Some(qos.profile()))
-        .map_err(|e| NodeError::Dds(format!("publisher {resolved}: {e}")))
+        .map_err(|e| dds(&format!("publisher {resolved}"), e.to_string()))
 }
 
 fn create_subscription<M: RosMessage>(
@@ -323,7 +362,7 @@ fn create_subscription<M: RosMessage>(
 ) -> Result<Subscription<M>, NodeError> {
     let t = topic::<M>(context, resolved, qos)?;
     node.create_subscription::<M>(&t, Some(qos.profile()))
-        .map_err(|e| NodeError::Dds(format!("subscription {resolved}: {e}")))
+        .map_err(|e| dds(&format!("subscription {resolved}"), e.to_string()))
 }
 
 /// The six `rcl_interfaces` services of a node.

@@ -297,7 +297,7 @@ impl Params {
                     .map(|v| (p.name.clone(), v))
                     .map_err(|reason| Refused {
                         name: p.name.clone(),
-                        reason,
+                        reason: reason.to_string(),
                         source_: ValueSource::Service,
                     })
             })

@@ -145,8 +145,12 @@ fn from_log_level(l: log::Level) -> LogLevel {
 }
 
 impl Logger {
-    /// Makes this logger the process's `log` backend (once per process; `Err` if one is set).
-    pub fn install_as_log_backend(&self, external_lib_logs: bool) -> Result<(), String> {
+    /// Makes this logger the process's `log` backend (once per process; `Err` if one is set: its
+    /// text says a logger is already installed).
+    pub fn install_as_log_backend(
+        &self,
+        external_lib_logs: bool,
+    ) -> Result<(), log::SetLoggerError> {
         let max = if external_lib_logs || self.level == LogLevel::Debug {
             log::LevelFilter::Debug
         } else {
@@ -157,6 +161,5 @@ impl Logger {
             external: external_lib_logs,
         }))
         .map(|()| log::set_max_level(max))
-        .map_err(|e| format!("a log backend is already installed: {e}"))
     }
 }

@@ -44,17 +44,53 @@ pub enum RequestStyle {
     Cyclone,
 }
 
+/// Why a request was not answered, or why the service endpoints could not be made. Each names the
+/// service (or the request type) it concerns.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    /// The request body is not a CDR encoding of the request type.
+    #[error("{ros_type}: {source}")]
+    Request {
+        ros_type: &'static str,
+        #[source]
+        source: cdr::CdrError,
+    },
+    /// The response could not be encoded.
+    #[error("response: {0}")]
+    Response(#[source] cdr::CdrError),
+    /// A request too short for the Cyclone DDS request header.
+    #[error("{0} bytes, shorter than the 16-byte request header")]
+    ShortHeader(usize),
+    /// Neither request layout (plain, or with the Cyclone header) decodes.
+    #[error("neither layout decodes: as plain request: {plain}; with Cyclone header: {cyclone}")]
+    NeitherLayout {
+        plain: Box<ServiceError>,
+        cyclone: Box<ServiceError>,
+    },
+    /// A DDS entity of a service (`what`: e.g. `/n/get_parameters: request topic`) cannot be made.
+    #[error("{what}: {source}")]
+    Create {
+        what: String,
+        #[source]
+        source: rustdds::dds::CreateError,
+    },
+    #[error("cannot start service thread: {0}")]
+    Thread(#[source] std::io::Error),
+}
+
 /// Decodes a request body, runs the service, encodes the response body. `Err`: undecodable.
-pub type Handler = Box<dyn Fn(&[u8], bool) -> Result<Vec<u8>, String> + Send>;
+pub type Handler = Box<dyn Fn(&[u8], bool) -> Result<Vec<u8>, ServiceError> + Send>;
 
 /// Wraps a typed function as a [`Handler`].
 pub fn typed_handler<Req: RosMessage, Resp: RosMessage>(
     f: impl Fn(&Req) -> Resp + Send + 'static,
 ) -> Handler {
     Box::new(move |body, le| {
-        let (req, _) =
-            cdr::from_body::<Req>(body, le).map_err(|e| format!("{}: {e}", Req::ROS_TYPE))?;
-        cdr::to_body(&f(&req)).map_err(|e| e.to_string())
+        let (req, _) = cdr::from_body::<Req>(body, le).map_err(|source| ServiceError::Request {
+            ros_type: Req::ROS_TYPE,
+            source,
+        })?;
+        cdr::to_body(&f(&req)).map_err(ServiceError::Response)
     })
 }
 
@@ -131,14 +167,18 @@ pub fn service_qos() -> rustdds::QosPolicies {
 }
 
 impl ServiceServer {
-    pub fn start(participant: &DomainParticipant, defs: Vec<ServiceDef>) -> Result<Self, String> {
+    pub fn start(
+        participant: &DomainParticipant,
+        defs: Vec<ServiceDef>,
+    ) -> Result<Self, ServiceError> {
+        let create = |what: String| move |source| ServiceError::Create { what, source };
         let qos = service_qos();
         let publisher = participant
             .create_publisher(&qos)
-            .map_err(|e| format!("service publisher: {e}"))?;
+            .map_err(create("service publisher".into()))?;
         let subscriber = participant
             .create_subscriber(&qos)
-            .map_err(|e| format!("service subscriber: {e}"))?;
+            .map_err(create("service subscriber".into()))?;
         let mut endpoints = Vec::new();
         let mut endpoint_guids = Vec::new();
         for def in defs {
@@ -149,7 +189,7 @@ impl ServiceServer {
                     &qos,
                     TopicKind::NoKey,
                 )
-                .map_err(|e| format!("{}: request topic: {e}", def.name))?;
+                .map_err(create(format!("{}: request topic", def.name)))?;
             let rr = participant
                 .create_topic(
                     format!("rr{}Reply", def.name),
@@ -157,13 +197,13 @@ impl ServiceServer {
                     &qos,
                     TopicKind::NoKey,
                 )
-                .map_err(|e| format!("{}: reply topic: {e}", def.name))?;
+                .map_err(create(format!("{}: reply topic", def.name)))?;
             let reader = subscriber
                 .create_simple_datareader_no_key::<RawSample, RawAdapter>(&rq, Some(qos.clone()))
-                .map_err(|e| format!("{}: request reader: {e}", def.name))?;
+                .map_err(create(format!("{}: request reader", def.name)))?;
             let writer = publisher
                 .create_datawriter_no_key::<RawBody, RawAdapter>(&rr, Some(qos.clone()))
-                .map_err(|e| format!("{}: reply writer: {e}", def.name))?;
+                .map_err(create(format!("{}: reply writer", def.name)))?;
             endpoint_guids.push((reader.guid(), writer.guid()));
             endpoints.push(Endpoint {
                 def,
@@ -178,7 +218,7 @@ impl ServiceServer {
         let thread = std::thread::Builder::new()
             .name("ros-services".into())
             .spawn(move || serve(endpoints, &stop2, &stats2))
-            .map_err(|e| format!("cannot start service thread: {e}"))?;
+            .map_err(ServiceError::Thread)?;
         Ok(Self {
             stop,
             thread: Some(thread),
@@ -349,7 +389,7 @@ fn answer(
     related: Option<SampleIdentity>,
     writer: GUID,
     dds_seq: i64,
-) -> Result<(RequestStyle, Vec<u8>, Option<SampleIdentity>), String> {
+) -> Result<(RequestStyle, Vec<u8>, Option<SampleIdentity>), ServiceError> {
     let fast = |body: Vec<u8>| {
         // Fast DDS sends SEQUENCENUMBER_UNKNOWN in related_sample_identity: use the sample's own.
         let rsi = match related {
@@ -365,19 +405,20 @@ fn answer(
         };
         (RequestStyle::FastDds, body, Some(rsi))
     };
-    let cyclone = || -> Result<(RequestStyle, Vec<u8>, Option<SampleIdentity>), String> {
-        let header = raw.body.get(..CYCLONE_HEADER_LEN).ok_or_else(|| {
-            format!(
-                "{} bytes, shorter than the 16-byte request header",
-                raw.body.len()
-            )
-        })?;
+    let cyclone = || -> Result<(RequestStyle, Vec<u8>, Option<SampleIdentity>), ServiceError> {
+        let header: [u8; CYCLONE_HEADER_LEN] = raw
+            .body
+            .get(..CYCLONE_HEADER_LEN)
+            .and_then(|h| h.try_into().ok())
+            .ok_or(ServiceError::ShortHeader(raw.body.len()))?;
         let response = (def.handler)(&raw.body[CYCLONE_HEADER_LEN..], raw.little_endian)?;
         let mut body = header.to_vec();
         if !raw.little_endian {
             // our replies are little-endian: re-encode the echoed header fields
-            let client = u64::from_be_bytes(header[..8].try_into().map_err(|_| "header")?);
-            let seq = i64::from_be_bytes(header[8..16].try_into().map_err(|_| "header")?);
+            let (mut client, mut seq) = ([0u8; 8], [0u8; 8]);
+            client.copy_from_slice(&header[..8]);
+            seq.copy_from_slice(&header[8..]);
+            let (client, seq) = (u64::from_be_bytes(client), i64::from_be_bytes(seq));
             body = [client.to_le_bytes(), seq.to_le_bytes()].concat();
         }
         body.extend_from_slice(&response);
@@ -391,7 +432,10 @@ fn answer(
     }
     match (def.handler)(&raw.body, raw.little_endian) {
         Ok(body) => Ok(fast(body)),
-        Err(plain_err) => cyclone().map_err(|cyc_err| format!("neither layout decodes: as plain request: {plain_err}; with Cyclone header: {cyc_err}")),
+        Err(plain) => cyclone().map_err(|cyclone| ServiceError::NeitherLayout {
+            plain: Box::new(plain),
+            cyclone: Box::new(cyclone),
+        }),
     }
 }
 
@@ -516,6 +560,6 @@ mod tests {
             1,
         )
         .unwrap_err();
-        assert!(e.contains("neither layout decodes"), "{e}");
+        assert!(e.to_string().contains("neither layout decodes"), "{e}");
     }
 }

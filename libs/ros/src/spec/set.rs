@@ -116,7 +116,7 @@ impl ParamSpecSet {
             }
             crate::names::validate_parameter_name(&s.name).map_err(|reason| Refused {
                 name: s.name.clone(),
-                reason,
+                reason: reason.to_string(),
                 source_: ValueSource::Default,
             })?;
             let v = s.check(s.default.clone()).map_err(|reason| Refused {
