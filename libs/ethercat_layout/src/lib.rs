@@ -27,6 +27,63 @@
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
+/// A PDO entry text (`PDO INDEX:SUB TYPE [SIGNAL]`) or data type that does not parse; quotes the
+/// part that is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EntryError {
+    #[error("'{0}' is not bitN with N in 1..=64")]
+    NotBitN(String),
+    #[error("'{0}': a gap is 1 to 64 bits")]
+    GapBits(String),
+    #[error(
+        "unknown type '{0}' (bool, int8, uint8, int16, uint16, int32, uint32, int64, uint64, bitN)"
+    )]
+    UnknownType(String),
+    #[error("'{0}' is not a number (decimal or 0x hex)")]
+    NotANumber(String),
+    #[error("expected 'PDO INDEX:SUB TYPE [SIGNAL]'")]
+    Words,
+    #[error("PDO index {0:#x} exceeds 16 bits")]
+    PdoIndex(u64),
+    #[error("'{0}' is not INDEX:SUB")]
+    NotIndexSub(String),
+    #[error("entry index {0:#x} exceeds 16 bits")]
+    EntryIndex(u64),
+    #[error("subindex {0:#x} exceeds 8 bits")]
+    Subindex(u64),
+    #[error("a gap (bitN) cannot carry a signal")]
+    GapSignal,
+    #[error("signal '{0}' is used twice in this slot")]
+    SignalTwice(String),
+    #[error("PDO {0:#06x} continues after another PDO: list a PDO's entries together")]
+    PdoSplit(u16),
+}
+
+/// The `bus` group of a parameter file that does not make a layout: the file and node, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BusFileError {
+    #[error("{}: node {node}: {source}", path.display())]
+    Parameters {
+        path: std::path::PathBuf,
+        node: String,
+        #[source]
+        source: limbact_params::DeserializeError,
+    },
+    #[error("{}: {source}", path.display())]
+    Layout {
+        path: std::path::PathBuf,
+        #[source]
+        source: LayoutError,
+    },
+}
+
+/// For the nodes' `Result<_, String>` (until they carry typed errors).
+impl From<BusFileError> for String {
+    fn from(e: BusFileError) -> String {
+        e.to_string()
+    }
+}
+
 /// A wrong layout, naming where it is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LayoutError {
@@ -42,7 +99,8 @@ pub enum LayoutError {
         list: &'static str,
         item: usize,
         text: String,
-        reason: String,
+        #[source]
+        reason: EntryError,
     },
     #[error("bus.{slot}.signals.{signal}: {reason}")]
     Signal {
@@ -133,7 +191,7 @@ pub enum DataType {
 }
 
 impl DataType {
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, EntryError> {
         Ok(match text {
             "bool" => Self::Bool,
             "int8" => Self::Int8,
@@ -147,17 +205,13 @@ impl DataType {
             t if t.starts_with("bit") => {
                 let n: u8 = t[3..]
                     .parse()
-                    .map_err(|_| format!("'{t}' is not bitN with N in 1..=64"))?;
+                    .map_err(|_| EntryError::NotBitN(t.to_string()))?;
                 if !(1..=64).contains(&n) {
-                    return Err(format!("'{t}': a gap is 1 to 64 bits"));
+                    return Err(EntryError::GapBits(t.to_string()));
                 }
                 Self::Gap(n)
             }
-            t => {
-                return Err(format!(
-                "unknown type '{t}' (bool, int8, uint8, int16, uint16, int32, uint32, int64, uint64, bitN)"
-            ))
-            }
+            t => return Err(EntryError::UnknownType(t.to_string())),
         })
     }
 
@@ -375,34 +429,37 @@ pub struct BusLayout {
     pub slots: Vec<Slot>,
 }
 
-fn parse_u(text: &str) -> Result<u64, String> {
+fn parse_u(text: &str) -> Result<u64, EntryError> {
     let t = text.trim();
     let r = if let Some(h) = t.strip_prefix("0x").or_else(|| t.strip_prefix("0X")) {
         u64::from_str_radix(h, 16)
     } else {
         t.parse()
     };
-    r.map_err(|_| format!("'{t}' is not a number (decimal or 0x hex)"))
+    r.map_err(|_| EntryError::NotANumber(t.to_string()))
 }
 
-fn parse_entry_text(text: &str) -> Result<(u16, u16, u8, DataType, Option<String>), String> {
+/// A parsed PDO entry text: PDO index, entry index, subindex, type and signal name.
+type EntryText = (u16, u16, u8, DataType, Option<String>);
+
+fn parse_entry_text(text: &str) -> Result<EntryText, EntryError> {
     let words: Vec<&str> = text.split_whitespace().collect();
     if !(3..=4).contains(&words.len()) {
-        return Err("expected 'PDO INDEX:SUB TYPE [SIGNAL]'".into());
+        return Err(EntryError::Words);
     }
     let pdo = parse_u(words[0])?;
-    let pdo = u16::try_from(pdo).map_err(|_| format!("PDO index {pdo:#x} exceeds 16 bits"))?;
+    let pdo = u16::try_from(pdo).map_err(|_| EntryError::PdoIndex(pdo))?;
     let (idx, sub) = words[1]
         .split_once(':')
-        .ok_or_else(|| format!("'{}' is not INDEX:SUB", words[1]))?;
+        .ok_or_else(|| EntryError::NotIndexSub(words[1].to_string()))?;
     let idx = parse_u(idx)?;
-    let idx = u16::try_from(idx).map_err(|_| format!("entry index {idx:#x} exceeds 16 bits"))?;
+    let idx = u16::try_from(idx).map_err(|_| EntryError::EntryIndex(idx))?;
     let sub = parse_u(sub)?;
-    let sub = u8::try_from(sub).map_err(|_| format!("subindex {sub:#x} exceeds 8 bits"))?;
+    let sub = u8::try_from(sub).map_err(|_| EntryError::Subindex(sub))?;
     let data_type = DataType::parse(words[2])?;
     let signal = words.get(3).map(|s| s.to_string());
     if matches!(data_type, DataType::Gap(_)) && signal.is_some() {
-        return Err("a gap (bitN) cannot carry a signal".into());
+        return Err(EntryError::GapSignal);
     }
     Ok((pdo, idx, sub, data_type, signal))
 }
@@ -434,7 +491,7 @@ fn direction(
     let mut pdos: Vec<Pdo> = Vec::new();
     let mut bit = 0usize;
     for (item, text) in texts.iter().enumerate() {
-        let err = |reason: String| LayoutError::Entry {
+        let err = |reason: EntryError| LayoutError::Entry {
             slot: slot.into(),
             list,
             item,
@@ -457,7 +514,7 @@ fn direction(
                     });
                 }
                 if used.contains(&name) {
-                    return Err(err(format!("signal '{name}' is used twice in this slot")));
+                    return Err(err(EntryError::SignalTwice(name)));
                 }
                 used.push(name.clone());
                 Some(Signal {
@@ -479,9 +536,7 @@ fn direction(
             Some(p) if p.index == pdo => p.entries.push(entry),
             _ => {
                 if pdos.iter().any(|p| p.index == pdo) {
-                    return Err(err(format!(
-                        "PDO {pdo:#06x} continues after another PDO: list a PDO's entries together"
-                    )));
+                    return Err(err(EntryError::PdoSplit(pdo)));
                 }
                 pdos.push(Pdo {
                     index: pdo,
@@ -586,7 +641,10 @@ impl BusLayout {
     }
 
     /// Reads the `bus` group of `node` from a ROS 2 parameter file.
-    pub fn from_params_file(file: &limbact_params::ParamsFile, node: &str) -> Result<Self, String> {
+    pub fn from_params_file(
+        file: &limbact_params::ParamsFile,
+        node: &str,
+    ) -> Result<Self, BusFileError> {
         #[derive(Deserialize)]
         struct Node {
             bus: BusParams,
@@ -596,9 +654,17 @@ impl BusLayout {
         if let Some(bus) = mapping.get("bus") {
             only_bus.insert("bus".into(), bus.clone());
         }
-        let n: Node = limbact_params::deserialize_mapping(only_bus)
-            .map_err(|e| format!("{}: node {node}: {e}", file.path().display()))?;
-        Self::from_params(&n.bus).map_err(|e| format!("{}: {e}", file.path().display()))
+        let n: Node = limbact_params::deserialize_mapping(only_bus).map_err(|source| {
+            BusFileError::Parameters {
+                path: file.path().to_path_buf(),
+                node: node.to_string(),
+                source,
+            }
+        })?;
+        Self::from_params(&n.bus).map_err(|source| BusFileError::Layout {
+            path: file.path().to_path_buf(),
+            source,
+        })
     }
 
     /// The slot index and entry of an output signal.

@@ -57,13 +57,26 @@ impl Default for Protocol {
     }
 }
 
+/// A `protocol.*` setting of the diagnostic measurement that is refused; names the setting.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProtocolError {
+    #[error("protocol.{name} must be finite and > 0, got {value}")]
+    NotPositive { name: &'static str, value: f64 },
+    #[error("protocol.amplitude_rad must be within ±0.2 rad, got {0}")]
+    Amplitude(f64),
+    #[error("protocol.onset_window_s must be 0 ≤ a ≤ b, got [{0}, {1}]")]
+    OnsetWindow(f64, f64),
+    #[error("protocol.repetitions and protocol.baselines must be ≥ 1")]
+    Counts,
+}
+
 impl Protocol {
-    pub fn validate(&self) -> Result<(), String> {
-        let pos = |n: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+    pub fn validate(&self) -> Result<(), ProtocolError> {
+        let pos = |name: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
                 Ok(())
             } else {
-                Err(format!("protocol.{n} must be finite and > 0, got {v}"))
+                Err(ProtocolError::NotPositive { name, value })
             }
         };
         pos("trial_s", self.trial_s)?;
@@ -76,19 +89,14 @@ impl Protocol {
         pos("window_before_s", self.window_before_s)?;
         pos("window_after_s", self.window_after_s)?;
         if !(self.amplitude_rad.is_finite() && self.amplitude_rad.abs() <= 0.2) {
-            return Err(format!(
-                "protocol.amplitude_rad must be within ±0.2 rad, got {}",
-                self.amplitude_rad
-            ));
+            return Err(ProtocolError::Amplitude(self.amplitude_rad));
         }
         let [a, b] = self.onset_window_s;
         if !(a.is_finite() && b.is_finite() && 0.0 <= a && a <= b) {
-            return Err(format!(
-                "protocol.onset_window_s must be 0 ≤ a ≤ b, got [{a}, {b}]"
-            ));
+            return Err(ProtocolError::OnsetWindow(a, b));
         }
         if self.repetitions == 0 || self.baselines == 0 {
-            return Err("protocol.repetitions and protocol.baselines must be ≥ 1".into());
+            return Err(ProtocolError::Counts);
         }
         Ok(())
     }
@@ -407,7 +415,7 @@ pub fn run_family(
     condition: &Condition,
     protocol: &Protocol,
 ) -> Result<FamilyResult, LoopError> {
-    protocol.validate().map_err(LoopError::Setup)?;
+    protocol.validate()?;
     let arm = &condition.arm;
     let seed0 = arm.torque_sensor_seed;
     let reach = run_trial(

@@ -15,27 +15,79 @@ use std::process::{Command, Stdio};
 /// Set in the child: "you are inside the namespace the parent made".
 pub const INSIDE: &str = "LIMBACT_IN_TEST_NETNS";
 
-fn ip(args: &[&str]) -> Result<(), String> {
-    let out = Command::new("ip").args(args).output().map_err(|e| {
-        format!(
-            "cannot run 'ip {}': {e} (needs iproute2 and root)",
-            args.join(" ")
-        )
-    })?;
+/// What went wrong making the namespace or running the test in it; names the command, the
+/// namespace and the test.
+#[derive(Debug, thiserror::Error)]
+pub enum NetnsError {
+    #[error("cannot run 'ip {command}': {source} (needs iproute2 and root)")]
+    IpNotRun {
+        command: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("'ip {command}' failed: {stderr}")]
+    IpFailed { command: String, stderr: String },
+    /// The child's output does not show exactly one passed test named `test`.
+    #[error("{0}")]
+    NotOneTest(String),
+    #[error("test {test} inside namespace {namespace}: {source}")]
+    Child {
+        test: String,
+        namespace: String,
+        #[source]
+        source: Box<NetnsError>,
+    },
+    #[error("test {test} failed inside namespace {namespace} ({status})")]
+    ChildFailed {
+        test: String,
+        namespace: String,
+        status: std::process::ExitStatus,
+    },
+    /// Starting, reading or waiting for the child process (`what` says which).
+    #[error("{what}: {source}")]
+    Process {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{INSIDE} is set but this namespace has interfaces other than lo")]
+    NotLoopbackOnly,
+}
+
+/// For the test programs' `Result<_, String>`.
+impl From<NetnsError> for String {
+    fn from(e: NetnsError) -> String {
+        e.to_string()
+    }
+}
+
+fn process(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> NetnsError {
+    let what = what.into();
+    move |source| NetnsError::Process { what, source }
+}
+
+fn ip(args: &[&str]) -> Result<(), NetnsError> {
+    let command = args.join(" ");
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|source| NetnsError::IpNotRun {
+            command: command.clone(),
+            source,
+        })?;
     if out.status.success() {
         Ok(())
     } else {
-        Err(format!(
-            "'ip {}' failed: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
+        Err(NetnsError::IpFailed {
+            command,
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        })
     }
 }
 
 /// Creates namespace `ns` with only loopback (lo up, multicast on, 224.0.0.0/4 routed to lo), then
 /// runs each of `extra_setup` (full `ip` argv, e.g. a veth pair) inside it.
-fn setup_namespace(ns: &str, extra_setup: &[&[&str]]) -> Result<(), String> {
+fn setup_namespace(ns: &str, extra_setup: &[&[&str]]) -> Result<(), NetnsError> {
     ip(&["netns", "add", ns])?;
     ip(&["netns", "exec", ns, "ip", "link", "set", "lo", "up"])?;
     ip(&[
@@ -77,22 +129,22 @@ pub fn in_loopback_namespace() -> bool {
 
 /// Checks a libtest run of `--exact test_name`: exactly one test ran, it is `test_name`, and it
 /// passed. `stdout` is the child's whole standard output (the test's own prints may be mixed in).
-pub fn check_single_test_passed(stdout: &str, test_name: &str) -> Result<(), String> {
+pub fn check_single_test_passed(stdout: &str, test_name: &str) -> Result<(), NetnsError> {
     let lines: Vec<&str> = stdout.lines().map(str::trim_end).collect();
     let running: Vec<&&str> = lines.iter().filter(|l| l.starts_with("running ")).collect();
     if running.len() != 1 || *running[0] != "running 1 test" {
-        return Err(format!(
+        return Err(NetnsError::NotOneTest(format!(
             "expected libtest to run exactly 1 test named '{test_name}', it reported {:?} (a renamed test or a typo in the name?)",
             running
-        ));
+        )));
     }
     // with --nocapture the test's own prints may follow "test NAME ... " on the same line and
     // push the "ok" further down, so the name is checked here and the verdict in the summary
     let started = format!("test {test_name} ... ");
     if !lines.iter().any(|l| l.starts_with(&started)) {
-        return Err(format!(
+        return Err(NetnsError::NotOneTest(format!(
             "no line starting with '{started}' in the child's output: another test ran"
-        ));
+        )));
     }
     let summary: Vec<&&str> = lines
         .iter()
@@ -100,9 +152,9 @@ pub fn check_single_test_passed(stdout: &str, test_name: &str) -> Result<(), Str
         .collect();
     match summary.as_slice() {
         [s] if s.starts_with("test result: ok. 1 passed; 0 failed; 0 ignored;") => Ok(()),
-        other => Err(format!(
+        other => Err(NetnsError::NotOneTest(format!(
             "expected 'test result: ok. 1 passed; 0 failed; 0 ignored; …', got {other:?}"
-        )),
+        ))),
     }
 }
 
@@ -150,8 +202,8 @@ pub fn isolate_with(test_name: &str, extra_setup: &[&[&str]]) -> bool {
 
 /// Runs `--exact test_name` of this test binary in `ns`, echoing its output as it comes, and
 /// checks it.
-fn run_child(ns: &str, test_name: &str) -> Result<(), String> {
-    let exe = std::env::current_exe().map_err(|e| format!("test binary path: {e}"))?;
+fn run_child(ns: &str, test_name: &str) -> Result<(), NetnsError> {
+    let exe = std::env::current_exe().map_err(process("test binary path"))?;
     let mut child = Command::new("ip")
         .args(["netns", "exec", ns])
         .arg(exe)
@@ -160,26 +212,29 @@ fn run_child(ns: &str, test_name: &str) -> Result<(), String> {
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .stdout(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("cannot run the test in namespace {ns}: {e}"))?;
+        .map_err(process(format!("cannot run the test in namespace {ns}")))?;
     let mut stdout = String::new();
     if let Some(out) = child.stdout.take() {
         for line in BufReader::new(out).lines() {
-            let line = line.map_err(|e| format!("reading the child's output: {e}"))?;
+            let line = line.map_err(process("reading the child's output"))?;
             println!("{line}");
             stdout.push_str(&line);
             stdout.push('\n');
         }
     }
-    let status = child
-        .wait()
-        .map_err(|e| format!("waiting for the child: {e}"))?;
+    let status = child.wait().map_err(process("waiting for the child"))?;
     if !status.success() {
-        return Err(format!(
-            "test {test_name} failed inside namespace {ns} ({status})"
-        ));
+        return Err(NetnsError::ChildFailed {
+            test: test_name.to_string(),
+            namespace: ns.to_string(),
+            status,
+        });
     }
-    check_single_test_passed(&stdout, test_name)
-        .map_err(|e| format!("test {test_name} inside namespace {ns}: {e}"))
+    check_single_test_passed(&stdout, test_name).map_err(|e| NetnsError::Child {
+        test: test_name.to_string(),
+        namespace: ns.to_string(),
+        source: Box::new(e),
+    })
 }
 
 /// Where [`isolate_process`] left the caller.
@@ -197,12 +252,10 @@ pub enum Isolation {
 /// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`), deletes the namespace and returns the child's exit
 /// status; inside one (marked by the harness) it returns [`Isolation::Inside`]. Child processes the
 /// program starts inherit the namespace.
-pub fn isolate_process(label: &str) -> Result<Isolation, String> {
+pub fn isolate_process(label: &str) -> Result<Isolation, NetnsError> {
     if std::env::var_os(INSIDE).is_some() {
         if !in_loopback_namespace() {
-            return Err(format!(
-                "{INSIDE} is set but this namespace has interfaces other than lo"
-            ));
+            return Err(NetnsError::NotLoopbackOnly);
         }
         std::env::set_var("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
         return Ok(Isolation::Inside);
@@ -214,7 +267,7 @@ pub fn isolate_process(label: &str) -> Result<Isolation, String> {
         .collect();
     let ns = format!("lp-{}-{short}", std::process::id());
     let result = setup_namespace(&ns, &[]).and_then(|()| {
-        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+        let exe = std::env::current_exe().map_err(process("program path"))?;
         Command::new("ip")
             .args(["netns", "exec", &ns])
             .arg(exe)
@@ -222,7 +275,7 @@ pub fn isolate_process(label: &str) -> Result<Isolation, String> {
             .env(INSIDE, "1")
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
             .status()
-            .map_err(|e| e.to_string())
+            .map_err(process(format!("cannot run the program in namespace {ns}")))
     });
     let _ = ip(&["netns", "del", &ns]);
     result.map(Isolation::RanInChild)
@@ -242,7 +295,9 @@ mod tests {
     #[test]
     fn zero_tests_an_ignored_test_another_name_or_two_tests_are_refused() {
         let zero = "\nrunning 0 tests\n\ntest result: ok. 0 passed; 0 failed; 0 ignored; 0 measured; 8 filtered out; finished in 0.00s\n";
-        let e = check_single_test_passed(zero, "a::b").unwrap_err();
+        let e = check_single_test_passed(zero, "a::b")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("typo"), "{e}");
         let ignored = "\nrunning 1 test\ntest a::b ... ignored\n\ntest result: ok. 0 passed; 0 failed; 1 ignored; 0 measured; 7 filtered out; finished in 0.00s\n";
         assert!(check_single_test_passed(ignored, "a::b").is_err());

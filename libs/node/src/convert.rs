@@ -229,34 +229,62 @@ pub fn position_controller_state(
     }
 }
 
-fn finite(what: &str, v: f64) -> Result<f64, String> {
+/// A received message the controllers cannot use; each names the topic and field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConvertError {
+    #[error("joint_states must carry 2 joints with position, velocity and effort; got {names} names, {positions}/{velocities}/{efforts} values")]
+    JointCount {
+        names: usize,
+        positions: usize,
+        velocities: usize,
+        efforts: usize,
+    },
+    #[error("joint_states names {got:?}, expected {expected:?}")]
+    JointNames {
+        got: Vec<String>,
+        expected: Vec<String>,
+    },
+    #[error("{what} is {value}")]
+    NotFinite { what: String, value: f64 },
+}
+
+/// For the nodes' `Result<_, String>` (until they carry typed errors).
+impl From<ConvertError> for String {
+    fn from(e: ConvertError) -> String {
+        e.to_string()
+    }
+}
+
+fn finite(what: &str, v: f64) -> Result<f64, ConvertError> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("{what} is {v}"))
+        Err(ConvertError::NotFinite {
+            what: what.to_string(),
+            value: v,
+        })
     }
 }
 
 /// The joint part of the controllers' feedback from a `joint_states` message.
-pub fn joint_feedback(js: &JointState, names: &JointNames) -> Result<JointFeedback, String> {
+pub fn joint_feedback(js: &JointState, names: &JointNames) -> Result<JointFeedback, ConvertError> {
     if js.name.len() != 2
         || js.position.len() != 2
         || js.velocity.len() != 2
         || js.effort.len() != 2
     {
-        return Err(format!(
-            "joint_states must carry 2 joints with position, velocity and effort; got {} names, {}/{}/{} values",
-            js.name.len(),
-            js.position.len(),
-            js.velocity.len(),
-            js.effort.len()
-        ));
+        return Err(ConvertError::JointCount {
+            names: js.name.len(),
+            positions: js.position.len(),
+            velocities: js.velocity.len(),
+            efforts: js.effort.len(),
+        });
     }
     if js.name[..] != names.0[..] {
-        return Err(format!(
-            "joint_states names {:?}, expected {:?}",
-            js.name, names.0
-        ));
+        return Err(ConvertError::JointNames {
+            got: js.name.clone(),
+            expected: names.0.to_vec(),
+        });
     }
     Ok(JointFeedback {
         q_act_rad: finite("joint_states position[actuator]", js.position[0])?,
@@ -270,7 +298,7 @@ pub fn joint_feedback(js: &JointState, names: &JointNames) -> Result<JointFeedba
 }
 
 /// A pressure reading, checked.
-pub fn pressure_pa(p: &FluidPressure, what: &str) -> Result<f64, String> {
+pub fn pressure_pa(p: &FluidPressure, what: &str) -> Result<f64, ConvertError> {
     finite(what, p.fluid_pressure)
 }
 
@@ -305,12 +333,14 @@ mod tests {
         bad.position[1] = f64::NAN;
         assert!(joint_feedback(&bad, &names)
             .unwrap_err()
+            .to_string()
             .contains("position[load]"));
         let mut bad = js.clone();
         bad.effort.pop();
         assert!(joint_feedback(&bad, &names).is_err());
         assert!(joint_feedback(&js, &JointNames::with_prefix("shoulder_"))
             .unwrap_err()
+            .to_string()
             .contains("names"));
     }
 

@@ -8,7 +8,7 @@
 
 use limbact_msgs::lifecycle_msgs::*;
 use limbact_ros::services::{ServiceDef, ServiceServer};
-use limbact_ros::RosNode;
+use limbact_ros::{NodeError, RosNode};
 use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::Duration;
@@ -126,14 +126,11 @@ impl SharedState {
 /// channel of change requests for the node loop.
 pub fn serve(
     node: &mut RosNode,
-) -> Result<(ServiceServer, SharedState, mpsc::Receiver<ChangeRequest>), String> {
+) -> Result<(ServiceServer, SharedState, mpsc::Receiver<ChangeRequest>), NodeError> {
     let shared = SharedState(Arc::new(AtomicU8::new(UNCONFIGURED)));
     let (tx, rx) = mpsc::channel::<ChangeRequest>();
     let tx = Mutex::new(tx);
-    let name = |leaf: &str| {
-        node.resolve(&format!("~/{leaf}"))
-            .map_err(|e| e.to_string())
-    };
+    let name = |leaf: &str| node.resolve(&format!("~/{leaf}"));
     let s = shared.clone();
     let change = ServiceDef::new(name("change_state")?, move |req: &ChangeStateRequest| {
         let Some((transition_id, label, goal)) = resolve(s.get(), &req.transition) else {
@@ -189,9 +186,7 @@ pub fn serve(
                 .collect(),
         },
     );
-    let server = node
-        .serve(vec![change, get, states, transitions])
-        .map_err(|e| e.to_string())?;
+    let server = node.serve(vec![change, get, states, transitions])?;
     Ok((server, shared, rx))
 }
 

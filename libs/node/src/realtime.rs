@@ -47,13 +47,38 @@ impl Scheduling {
     }
 }
 
+/// A `/proc` file that cannot be read or does not say what it should; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcError {
+    #[error("cannot list /proc/self/task: {0}")]
+    ListThreads(#[source] std::io::Error),
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{0}: no command name")]
+    NoCommandName(String),
+    #[error("{path}: no field {field}")]
+    NoField { path: String, field: usize },
+    #[error("{path}: scheduling policy '{text}' is not a number")]
+    Policy { path: String, text: String },
+}
+
+/// For the nodes' `Result<_, String>` (until they carry typed errors).
+impl From<ProcError> for String {
+    fn from(e: ProcError) -> String {
+        e.to_string()
+    }
+}
+
 /// The ids of the threads of this process.
-pub fn thread_ids() -> Result<Vec<i32>, String> {
-    let dir = std::fs::read_dir("/proc/self/task")
-        .map_err(|e| format!("cannot list /proc/self/task: {e}"))?;
+pub fn thread_ids() -> Result<Vec<i32>, ProcError> {
+    let dir = std::fs::read_dir("/proc/self/task").map_err(ProcError::ListThreads)?;
     let mut ids = Vec::new();
     for entry in dir {
-        let entry = entry.map_err(|e| format!("cannot list /proc/self/task: {e}"))?;
+        let entry = entry.map_err(ProcError::ListThreads)?;
         if let Some(id) = entry
             .file_name()
             .to_str()
@@ -68,27 +93,34 @@ pub fn thread_ids() -> Result<Vec<i32>, String> {
 
 /// Field `n` (1-based, as in proc(5)) of a `/proc/…/stat` file. The command name (field 2) may
 /// hold spaces and parentheses, so the fields after it are counted from its last ')'.
-pub fn proc_stat_field(path: &str, n: usize) -> Result<String, String> {
-    let stat = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+pub fn proc_stat_field(path: &str, n: usize) -> Result<String, ProcError> {
+    let stat = std::fs::read_to_string(path).map_err(|source| ProcError::Read {
+        path: path.to_string(),
+        source,
+    })?;
     let rest = stat
         .rsplit_once(')')
         .map(|(_, r)| r)
-        .ok_or_else(|| format!("{path}: no command name"))?;
+        .ok_or_else(|| ProcError::NoCommandName(path.to_string()))?;
     // after ')' come fields 3, 4, …
     n.checked_sub(3)
         .and_then(|i| rest.split_whitespace().nth(i))
         .map(str::to_string)
-        .ok_or_else(|| format!("{path}: no field {n}"))
+        .ok_or_else(|| ProcError::NoField {
+            path: path.to_string(),
+            field: n,
+        })
 }
 
 /// The scheduling policy of thread `tid` of process `pid` as the kernel reports it
 /// (`/proc/PID/task/TID/stat`, field 41): 0 = SCHED_OTHER, 1 = SCHED_FIFO, 2 = SCHED_RR, …
-pub fn policy_of(pid: u32, tid: i32) -> Result<u32, String> {
+pub fn policy_of(pid: u32, tid: i32) -> Result<u32, ProcError> {
     let path = format!("/proc/{pid}/task/{tid}/stat");
     let policy = proc_stat_field(&path, 41)?;
-    policy
-        .parse()
-        .map_err(|_| format!("{path}: scheduling policy '{policy}' is not a number"))
+    policy.parse().map_err(|_| ProcError::Policy {
+        text: policy.clone(),
+        path,
+    })
 }
 
 /// Sets `threads` to `SCHED_FIFO` at `priority` (1–99), or back to the normal scheduler for 0.
@@ -104,7 +136,7 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
         };
     }
     // a thread that has ended is not a refusal
-    let set = |tid: i32, policy: libc::c_int, prio: i64| -> Result<(), String> {
+    let set = |tid: i32, policy: libc::c_int, prio: i64| -> Result<(), std::io::Error> {
         let param = libc::sched_param {
             sched_priority: prio as libc::c_int,
         };
@@ -118,14 +150,14 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
         if err.raw_os_error() == Some(libc::ESRCH) {
             Ok(())
         } else {
-            Err(format!("thread {tid}: {err}"))
+            Err(err)
         }
     };
     if priority == 0 {
         let mut first_refusal = None;
         for &tid in threads {
-            if let Err(reason) = set(tid, libc::SCHED_OTHER, 0) {
-                first_refusal.get_or_insert(reason);
+            if let Err(err) = set(tid, libc::SCHED_OTHER, 0) {
+                first_refusal.get_or_insert(format!("thread {tid}: {err}"));
             }
         }
         return match first_refusal {
@@ -134,7 +166,8 @@ pub fn set_thread_priority(threads: &[i32], priority: i64) -> Scheduling {
         };
     }
     for (i, &tid) in threads.iter().enumerate() {
-        if let Err(reason) = set(tid, libc::SCHED_FIFO, priority) {
+        if let Err(err) = set(tid, libc::SCHED_FIFO, priority) {
+            let reason = format!("thread {tid}: {err}");
             for &back in &threads[..i] {
                 let _ = set(back, libc::SCHED_OTHER, 0);
             }
@@ -158,7 +191,10 @@ pub fn set_process_priority(priority: i64) -> Scheduling {
                 if priority > 0 {
                     let _ = set_thread_priority(&done, 0);
                 }
-                return Scheduling::Refused { priority, reason };
+                return Scheduling::Refused {
+                    priority,
+                    reason: reason.to_string(),
+                };
             }
         };
         let new: Vec<i32> = ids.into_iter().filter(|t| !done.contains(t)).collect();

@@ -4,7 +4,7 @@
 
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_ros::services::{ServiceDef, ServiceServer};
-use limbact_ros::RosNode;
+use limbact_ros::{NodeError, RosNode};
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -29,10 +29,8 @@ pub const RESET_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
 /// Starts `~/reset`; the receiver yields the requests for the node loop to handle.
 pub fn serve_reset(
     node: &mut RosNode,
-) -> Result<(ServiceServer, mpsc::Receiver<ResetRequest>), String> {
-    let name = node
-        .resolve(crate::topics::RESET)
-        .map_err(|e| e.to_string())?;
+) -> Result<(ServiceServer, mpsc::Receiver<ResetRequest>), NodeError> {
+    let name = node.resolve(crate::topics::RESET)?;
     let (tx, rx) = mpsc::channel::<ResetRequest>();
     let tx = std::sync::Mutex::new(tx);
     let def = ServiceDef::new(name, move |_req: &TriggerRequest| {
@@ -54,6 +52,6 @@ pub fn serve_reset(
                 message: "node loop did not answer within 2 s".into(),
             })
     });
-    let server = node.serve(vec![def]).map_err(|e| e.to_string())?;
+    let server = node.serve(vec![def])?;
     Ok((server, rx))
 }

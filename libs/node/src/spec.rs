@@ -99,14 +99,15 @@ pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Val
 /// The spec of a node whose library parameters are `T` (defaults `defaults`), plus node-level
 /// parameters `extra` (which `T` does not know; they are left out when deserializing `T`).
 /// Every parameter must have a description.
-pub fn spec_for<T, F>(
+pub fn spec_for<T, F, E>(
     defaults: &T,
     extra: Vec<ParamSpec>,
     validate: F,
 ) -> Result<ParamSpecSet, SpecError>
 where
     T: Serialize + DeserializeOwned + ParamDoc + 'static,
-    F: Fn(&T) -> Result<(), String> + Send + Sync + 'static,
+    F: Fn(&T) -> Result<(), E> + Send + Sync + 'static,
+    E: std::fmt::Display,
 {
     let mut set = ParamSpecSet::new();
     let library = specs_of(defaults, &limbact_param_doc::leaves_of::<T>(), "")?;
@@ -121,7 +122,7 @@ where
         "the library's own validation of the whole set",
         move |values| {
             let parsed: T = library_values(values, &library_names)?;
-            validate(&parsed)
+            validate(&parsed).map_err(|e| e.to_string())
         },
     ))
 }
@@ -347,10 +348,7 @@ mod tests {
 
     #[test]
     fn the_plant_struct_becomes_a_spec_that_validates_with_the_library() {
-        let spec = spec_for(&PlantParams::default(), vec![], |p: &PlantParams| {
-            p.validate().map_err(|e| e.to_string())
-        })
-        .unwrap();
+        let spec = spec_for(&PlantParams::default(), vec![], PlantParams::validate).unwrap();
         let s = spec.get("valve.underlap_m").unwrap();
         assert_eq!(s.unit, "m");
         assert!(spec.get("hose.segments").is_some());

@@ -3,16 +3,30 @@
 
 use limbact_msgs::builtin_interfaces::Time;
 
+/// A controller period the stamps cannot be computed from (the value of `period_s`).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PeriodError {
+    #[error("period_s must be in (0, 1] s, got {0}")]
+    OutOfRange(f64),
+    #[error("period_s {0} is not a whole number of nanoseconds")]
+    NotWholeNanoseconds(f64),
+}
+
+/// For the nodes' `Result<_, String>` (until they carry typed errors).
+impl From<PeriodError> for String {
+    fn from(e: PeriodError) -> String {
+        e.to_string()
+    }
+}
+
 /// T in whole nanoseconds; refuses periods that are not a whole number of ns or out of range.
-pub fn period_ns(period_s: f64) -> Result<u64, String> {
+pub fn period_ns(period_s: f64) -> Result<u64, PeriodError> {
     if !(period_s.is_finite() && period_s > 0.0 && period_s <= 1.0) {
-        return Err(format!("period_s must be in (0, 1] s, got {period_s}"));
+        return Err(PeriodError::OutOfRange(period_s));
     }
     let ns = (period_s * 1e9).round();
     if (ns - period_s * 1e9).abs() > 1e-3 {
-        return Err(format!(
-            "period_s {period_s} is not a whole number of nanoseconds"
-        ));
+        return Err(PeriodError::NotWholeNanoseconds(period_s));
     }
     Ok(ns as u64)
 }

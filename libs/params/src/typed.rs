@@ -78,20 +78,17 @@ impl ParamValue {
 
     /// Parses a command-line value (`-p name:=VALUE`) as a YAML scalar or flow sequence.
     pub fn parse_cli(text: &str) -> Result<Self, ParamValueError> {
-        let value: Value =
-            serde_norway::from_str(text).map_err(|e| ParamValueError::NotYaml {
-                text: text.to_string(),
-                reason: e.to_string(),
-            })?;
+        let value: Value = serde_norway::from_str(text).map_err(|e| ParamValueError::NotYaml {
+            text: text.to_string(),
+            reason: e.to_string(),
+        })?;
         match value {
             // rcl treats an empty value as an empty string
             Value::Null if text.trim().is_empty() => Ok(ParamValue::String(String::new())),
-            other => {
-                ParamValue::from_yaml(&other).map_err(|e| ParamValueError::CommandLine {
-                    text: text.to_string(),
-                    source: Box::new(e),
-                })
-            }
+            other => ParamValue::from_yaml(&other).map_err(|e| ParamValueError::CommandLine {
+                text: text.to_string(),
+                source: Box::new(e),
+            }),
         }
     }
 
@@ -233,7 +230,8 @@ pub fn flatten(
             match v {
                 Value::Mapping(inner) => rec(&name, inner, out)?,
                 other => {
-                    let value = ParamValue::from_yaml(other).map_err(|e| (name.clone(), e.to_string()))?;
+                    let value =
+                        ParamValue::from_yaml(other).map_err(|e| (name.clone(), e.to_string()))?;
                     out.insert(name, value);
                 }
             }

@@ -4,6 +4,7 @@
 //! chunk indexes, statistics, summary offsets, and CRCs of the data and summary sections.
 
 use crate::schemas;
+use crate::RecordingError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -156,13 +157,25 @@ fn write_options() -> mcap::WriteOptions {
 }
 
 /// Writes `dir/metadata.yaml` and `dir/<name>_0.mcap`; topics with no messages are still listed.
-pub fn write_bag(dir: &Path, name: &str, topics: &[TopicMessages]) -> Result<BagInfo, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+pub fn write_bag(
+    dir: &Path,
+    name: &str,
+    topics: &[TopicMessages],
+) -> Result<BagInfo, RecordingError> {
+    std::fs::create_dir_all(dir).map_err(|source| RecordingError::Create {
+        path: dir.to_path_buf(),
+        source,
+    })?;
     let file_name = format!("{name}_0.mcap");
     let mcap_path = dir.join(&file_name);
-    let file = std::fs::File::create(&mcap_path)
-        .map_err(|e| format!("cannot create {}: {e}", mcap_path.display()))?;
-    let err = |e: mcap::McapError| format!("writing {}: {e}", mcap_path.display());
+    let file = std::fs::File::create(&mcap_path).map_err(|source| RecordingError::Create {
+        path: mcap_path.clone(),
+        source,
+    })?;
+    let err = |source: mcap::McapError| RecordingError::Mcap {
+        path: mcap_path.clone(),
+        source,
+    };
     let mut w = write_options().create(BufWriter::new(file)).map_err(err)?;
     let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
     let mut channel_ids = Vec::new();
@@ -172,7 +185,7 @@ pub fn write_bag(dir: &Path, name: &str, topics: &[TopicMessages]) -> Result<Bag
             Some(id) => *id,
             None => {
                 let text = schemas::ros2msg(&t.ros_type)
-                    .ok_or_else(|| format!("no ros2msg definition for {}", t.ros_type))?;
+                    .ok_or_else(|| RecordingError::NoSchema(t.ros_type.clone()))?;
                 let id = w
                     .add_schema(&t.ros_type, "ros2msg", text.as_bytes())
                     .map_err(err)?;
@@ -212,10 +225,15 @@ pub fn write_bag(dir: &Path, name: &str, topics: &[TopicMessages]) -> Result<Bag
     let start = all.first().map_or(0, |m| m.0);
     let end = all.last().map_or(0, |m| m.0);
     let metadata = BagMetadataFile::new(&file_name, topics, count, start, end);
-    let yaml = serde_norway::to_string(&metadata)
-        .map_err(|e| format!("cannot write the bag metadata of {name}: {e}"))?;
+    let yaml = serde_norway::to_string(&metadata).map_err(|source| RecordingError::Metadata {
+        name: name.to_string(),
+        source,
+    })?;
     let meta = dir.join("metadata.yaml");
-    std::fs::write(&meta, yaml).map_err(|e| format!("cannot write {}: {e}", meta.display()))?;
+    std::fs::write(&meta, yaml).map_err(|source| RecordingError::Write {
+        path: meta.clone(),
+        source,
+    })?;
     Ok(BagInfo {
         dir: dir.to_path_buf(),
         mcap: mcap_path,

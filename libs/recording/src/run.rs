@@ -2,6 +2,7 @@
 //! copy of each stamp; re-publications of a period are not new samples), its checks, CSV and bag.
 
 use crate::bag::TopicMessages;
+use crate::RecordingError;
 use limbact_control::LoopState;
 use limbact_experiments::{judged_output, ExperimentSpec, Sample};
 use limbact_hydraulics::{Measurement, PlantOutputs};
@@ -45,12 +46,15 @@ impl<M: RosMessage + Serialize> Topic<M> {
             .filter(|s| self.by_stamp.contains_key(s))
             .count()
     }
-    fn messages(&self, stamps: &[u64]) -> Result<TopicMessages, String> {
+    fn messages(&self, stamps: &[u64]) -> Result<TopicMessages, RecordingError> {
         let mut messages = Vec::new();
         for s in stamps {
             if let Some(m) = self.by_stamp.get(s) {
                 let bytes =
-                    limbact_msgs::cdr::to_bytes(m).map_err(|e| format!("{}: {e}", self.name))?;
+                    limbact_msgs::cdr::to_bytes(m).map_err(|source| RecordingError::Encode {
+                        topic: self.name.clone(),
+                        source,
+                    })?;
                 messages.push((*s, bytes));
             }
         }
@@ -167,11 +171,28 @@ impl RunRecording {
         .all(|c| *c == n)
     }
 
+    /// Messages recorded in this run's periods, over every topic.
+    pub fn samples_recorded(&self) -> usize {
+        self.counts().iter().map(|c| c.count).sum()
+    }
+
+    /// Samples missing from this run's periods: on every topic that [`Self::check_complete`]
+    /// requires (a topic with messages must have one per period; `/clock` is not required), the
+    /// periods without one.
+    pub fn samples_lost(&self) -> usize {
+        let n = self.periods();
+        self.counts()
+            .iter()
+            .filter(|c| c.topic != self.clock.name && c.count != 0)
+            .map(|c| n.saturating_sub(c.count))
+            .sum()
+    }
+
     /// Refuses a run that lost samples: every reliable topic that carried a message in this run must
     /// carry exactly one per controller period; plant state, valve command and reference are always
     /// required. `/clock` is best effort by ROS convention (rclcpp's ClockQoS), so a reliable reader
     /// cannot match it and a lost sample is possible: its count is recorded but not required.
-    pub fn check_complete(&self) -> Result<(), String> {
+    pub fn check_complete(&self) -> Result<(), RecordingError> {
         let n = self.periods();
         let mut problems = Vec::new();
         if !self.has_core_samples() {
@@ -190,11 +211,10 @@ impl RunRecording {
         if problems.is_empty() {
             Ok(())
         } else {
-            Err(format!(
-                "{}: samples lost: {}",
-                self.spec.id,
-                problems.join("; ")
-            ))
+            Err(RecordingError::SamplesLost {
+                id: self.spec.id.clone(),
+                problems,
+            })
         }
     }
 
@@ -317,7 +337,7 @@ impl RunRecording {
     }
 
     /// Every topic as CDR bytes for the bag.
-    pub fn topic_messages(&self) -> Result<Vec<TopicMessages>, String> {
+    pub fn topic_messages(&self) -> Result<Vec<TopicMessages>, RecordingError> {
         let s = self.stamps();
         Ok(vec![
             self.clock.messages(&s)?,
@@ -533,8 +553,9 @@ mod tests {
                 u_v: 0.5,
             },
         );
-        let err = rec.check_complete().unwrap_err();
+        let err = rec.check_complete().unwrap_err().to_string();
         assert!(err.contains("/elbow/valve_command: 1 of 3"), "{err}");
+        assert_eq!(rec.samples_lost(), 2, "valve_command lacks 2 of 3 periods");
         for s in &stamps[1..] {
             rec.valve.insert(
                 *s,
@@ -545,6 +566,7 @@ mod tests {
             );
         }
         rec.check_complete().unwrap();
+        assert_eq!(rec.samples_lost(), 0);
         let (t, r, y) = rec.signals();
         assert_eq!(t, [0.0, 0.001, 0.002]);
         assert_eq!(r, [1.0; 3]);

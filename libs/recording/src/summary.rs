@@ -141,8 +141,12 @@ pub fn aggregates(results: &[ExperimentResult]) -> Value {
 }
 
 /// The whole file.
-pub fn summary(git: Value, params: Value, results: &[ExperimentResult]) -> Result<Value, String> {
-    let experiments = serde_json::to_value(results).map_err(|e| format!("experiments: {e}"))?;
+pub fn summary(
+    git: Value,
+    params: Value,
+    results: &[ExperimentResult],
+) -> Result<Value, crate::RecordingError> {
+    let experiments = serde_json::to_value(results).map_err(crate::RecordingError::Summary)?;
     Ok(json!({
         "git": git,
         "params": params,

@@ -6,6 +6,7 @@
 //! - `diag_estimates`: estimate / truth of J, B, K, G_v and τ_d per family and condition, ± sd.
 
 use crate::figures::{register_font, Figure};
+use crate::ReportError;
 use limbact_experiments::diagnostic::FamilyResult;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -18,8 +19,8 @@ const COLOURS: [RGBColor; 3] = [
     RGBColor(20, 150, 60),
 ];
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("{e:?}")
+fn err<E: std::fmt::Debug>(e: E) -> ReportError {
+    ReportError::Draw(format!("{e:?}"))
 }
 
 /// One line: label, colour index, dashed (reference), points.
@@ -53,7 +54,7 @@ fn draw_panels<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
     panels: &[Panel],
-) -> Result<(), String>
+) -> Result<(), ReportError>
 where
     DB::ErrorType: 'static,
 {
@@ -109,7 +110,7 @@ fn write_panels(
     title: &str,
     panels: &[Panel],
     png: bool,
-) -> Result<(), String> {
+) -> Result<(), ReportError> {
     let size = (1200, 60 + 300 * panels.len() as u32);
     let svg = dir.join(format!("{stem}.svg"));
     draw_panels(
@@ -133,8 +134,11 @@ fn write_panels(
 pub fn write_diagnostic_figures(
     dir: &Path,
     results: &[FamilyResult],
-) -> Result<Vec<Figure>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+) -> Result<Vec<Figure>, ReportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::Create {
+        path: dir.to_path_buf(),
+        source,
+    })?;
     let png = register_font();
     let Some(first) = results.first() else {
         return Ok(Vec::new());
@@ -264,7 +268,7 @@ pub fn write_diagnostic_figures(
         }
         v
     });
-    let draw = |root: &DrawingArea<SVGBackend, Shift>| -> Result<(), String> {
+    let draw = |root: &DrawingArea<SVGBackend, Shift>| -> Result<(), ReportError> {
         estimates_chart(root, results, &conditions)
     };
     let size = (1200, 60 + 280 * conditions.len() as u32);
@@ -290,7 +294,7 @@ fn estimates_chart<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     results: &[FamilyResult],
     conditions: &[String],
-) -> Result<(), String>
+) -> Result<(), ReportError>
 where
     DB::ErrorType: 'static,
 {

@@ -5,6 +5,7 @@
 //!   (like Fig. 9);
 //! - `bode_<A>Nm`: gain and phase against frequency, one line per controller, at one amplitude.
 
+use crate::ReportError;
 use crate::RunTrace;
 use limbact_experiments::{ExperimentResult, LoopKind, ResultMetrics};
 use plotters::prelude::*;
@@ -50,8 +51,8 @@ pub fn register_font() -> bool {
     })
 }
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("{e:?}")
+fn err<E: std::fmt::Debug>(e: E) -> ReportError {
+    ReportError::Draw(format!("{e:?}"))
 }
 
 /// Draws with `draw_svg`/`draw_png` (the same plotting code instantiated for both backends).
@@ -71,7 +72,7 @@ macro_rules! both {
             $body
             $root.present().map_err(err)?;
         }
-        Ok::<(), String>(())
+        Ok::<(), ReportError>(())
     }};
 }
 
@@ -107,8 +108,11 @@ pub fn write_all(
     dir: &Path,
     traces: &[RunTrace],
     results: &[ExperimentResult],
-) -> Result<Vec<Figure>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+) -> Result<Vec<Figure>, ReportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::Create {
+        path: dir.to_path_buf(),
+        source,
+    })?;
     let png = register_font();
     let mut figures = Vec::new();
 

@@ -8,7 +8,27 @@ pub mod figures;
 use figures::{trim, Figure};
 use limbact_experiments::{ExperimentResult, ExperimentSpec, LoopKind, ResultMetrics};
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Writing the figures or the report: the file, or what plotters said while drawing.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("cannot create {}: {source}", path.display())]
+    Create {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// plotters' drawing error (its debug text: the backend error types carry no `Display`).
+    #[error("drawing a figure: {0}")]
+    Draw(String),
+}
 
 /// One run's signals for the figures: time from the run's start (s), reference and judged output
 /// (N·m for torque runs, rad for steps).
@@ -460,7 +480,11 @@ pub fn write_report(
     summary: &Value,
     results: &[ExperimentResult],
     traces: &[RunTrace],
-) -> Result<Vec<Figure>, String> {
+) -> Result<Vec<Figure>, ReportError> {
+    let write = |name: &str, text: String| {
+        let path = out.join(name);
+        std::fs::write(&path, text).map_err(|source| ReportError::Write { path, source })
+    };
     let figs = figures::write_all(&out.join("figures"), traces, results)?;
     let torque = torque_table(results);
     let position = position_table(results);
@@ -498,8 +522,7 @@ pub fn write_report(
     if figs.iter().any(|f| !f.png) {
         md.push_str("PNG figures were not drawn: no TrueType font found (install `fonts-dejavu-core` or set `LIMBACT_FONT`).\n");
     }
-    std::fs::write(out.join("report.md"), md)
-        .map_err(|e| format!("cannot write report.md: {e}"))?;
+    write("report.md", md)?;
 
     let mut html = String::new();
     html.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>limbact experiments</title>\n<style>\nbody{font-family:sans-serif;max-width:1250px;margin:auto;padding:1em}\ntable{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}\nth{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:4px 0}\n</style>\n</head>\n<body>\n");
@@ -531,7 +554,6 @@ pub fn write_report(
         "<script>\nwindow.addEventListener('load', function () {\n  var imgs = Array.prototype.slice.call(document.querySelectorAll('img.figure'));\n  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; });\n  var bad = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); }).map(function (i) { return i.getAttribute('src'); });\n  document.getElementById('figure-check').textContent = 'figures loaded: ' + ok.length + ' of ' + imgs.length + (bad.length ? ' (failed: ' + bad.join(', ') + ')' : '');\n});\n</script>\n",
     );
     html.push_str("</body>\n</html>\n");
-    std::fs::write(out.join("index.html"), html)
-        .map_err(|e| format!("cannot write index.html: {e}"))?;
+    write("index.html", html)?;
     Ok(figs)
 }

@@ -4,12 +4,12 @@
 //! Fields left out take their defaults. Used by the interop harness to compare with `rosbags`.
 //! No DDS is started.
 
+use anyhow::{anyhow, Context};
 use limbact_msgs::{
     builtin_interfaces as bi, cdr, diagnostic_msgs as dm, lifecycle_msgs as lc,
     limbact_interfaces as li, rcl_interfaces as rcl, rosgraph_msgs as rg, sensor_msgs as sm,
     std_msgs as stdm, std_srvs as ss, RosMessage,
 };
-use anyhow::{anyhow, Context};
 use std::io::BufRead;
 
 fn encode<T: RosMessage + Default>(value: &serde_json::Value) -> anyhow::Result<String> {

@@ -122,17 +122,12 @@ fn run() -> anyhow::Result<()> {
         }
     }
     let env = limbact_ros::env::DdsEnv::from_env()?;
-    let mut node =
-        RosNode::new("demo_node", "/", spec(), ros_args, env)?;
-    let joints = node
-        .publisher::<JointState>("joint_states", TopicQos::StatePublisher)
-        ?;
-    let hydraulic = node
-        .publisher::<HydraulicState>("~/hydraulic_state", TopicQos::StatePublisher)
-        ?;
-    let commands = node
-        .subscription::<ValveCommand>("valve_command", TopicQos::ControlSubscription)
-        ?;
+    let mut node = RosNode::new("demo_node", "/", spec(), ros_args, env)?;
+    let joints = node.publisher::<JointState>("joint_states", TopicQos::StatePublisher)?;
+    let hydraulic =
+        node.publisher::<HydraulicState>("~/hydraulic_state", TopicQos::StatePublisher)?;
+    let commands =
+        node.subscription::<ValveCommand>("valve_command", TopicQos::ControlSubscription)?;
     let mut commanded_v: Option<f64> = None;
     let clock = if publish_clock {
         Some(node.clock_publisher()?)
@@ -144,18 +139,16 @@ fn run() -> anyhow::Result<()> {
     let resets = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let resets_in_service = resets.clone();
     let reset_name = node.resolve("~/reset")?;
-    let _reset_service = node
-        .serve(vec![ServiceDef::new(
-            reset_name,
-            move |_: &TriggerRequest| {
-                let n = resets_in_service.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                TriggerResponse {
-                    success: true,
-                    message: format!("reset #{n}"),
-                }
-            },
-        )])
-        ?;
+    let _reset_service = node.serve(vec![ServiceDef::new(
+        reset_name,
+        move |_: &TriggerRequest| {
+            let n = resets_in_service.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            TriggerResponse {
+                success: true,
+                message: format!("reset #{n}"),
+            }
+        },
+    )])?;
     let changes = node.params().subscribe();
     node.install_log_backend()?;
     let logger = node.logger().clone();
@@ -231,12 +224,10 @@ fn run() -> anyhow::Result<()> {
             } else {
                 Level::Warn
             };
-            diagnostics
-                .publish([Status::new(level, "loop", format!("{overruns} overruns"))
-                    .hardware_id("elbow")
-                    .value("overruns", overruns)
-                    .value("mode", values.str("mode")?)])
-                ?;
+            diagnostics.publish([Status::new(level, "loop", format!("{overruns} overruns"))
+                .hardware_id("elbow")
+                .value("overruns", overruns)
+                .value("mode", values.str("mode")?)])?;
         }
         step += 1;
         next += period;

@@ -70,6 +70,9 @@ mod tests {
         ] {
             assert_eq!(from_msg(&to_msg(&v)).unwrap(), v);
         }
-        assert!(from_msg(&Msg::default()).unwrap_err().to_string().contains("NOT_SET"));
+        assert!(from_msg(&Msg::default())
+            .unwrap_err()
+            .to_string()
+            .contains("NOT_SET"));
     }
 }

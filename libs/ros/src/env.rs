@@ -15,7 +15,9 @@ use std::net::{IpAddr, Ipv4Addr};
 pub enum EnvError {
     #[error("ROS_DOMAIN_ID='{0}': must be an integer from 0 to 232")]
     DomainId(String),
-    #[error("ROS_AUTOMATIC_DISCOVERY_RANGE='{0}': must be SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT")]
+    #[error(
+        "ROS_AUTOMATIC_DISCOVERY_RANGE='{0}': must be SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT"
+    )]
     DiscoveryRange(String),
     #[error("ROS_LOCALHOST_ONLY='{0}': must be 0 or 1")]
     LocalhostOnly(String),
@@ -66,7 +68,10 @@ impl DdsEnv {
             Some("OFF") => DiscoveryRange::Off,
             Some("SUBNET") | Some("SYSTEM_DEFAULT") => DiscoveryRange::Subnet,
             Some(other) => return Err(EnvError::DiscoveryRange(other.to_string())),
-            None => match get("ROS_LOCALHOST_ONLY").map(|s| s.trim().to_string()).as_deref() {
+            None => match get("ROS_LOCALHOST_ONLY")
+                .map(|s| s.trim().to_string())
+                .as_deref()
+            {
                 Some("1") => DiscoveryRange::Localhost,
                 None | Some("") | Some("0") => DiscoveryRange::Subnet,
                 Some(other) => return Err(EnvError::LocalhostOnly(other.to_string())),

@@ -64,6 +64,13 @@ pub enum NodeError {
     Spec(crate::spec::Refused),
 }
 
+/// For the nodes' `Result<_, String>` (until they carry typed errors or `anyhow`).
+impl From<NodeError> for String {
+    fn from(e: NodeError) -> String {
+        e.to_string()
+    }
+}
+
 /// Everything a node needs from ROS 2.
 pub struct RosNode {
     // field order = drop order: the service thread stops before the node and the context go
@@ -149,12 +156,11 @@ impl RosNode {
         let participant = env.build_participant().map_err(NodeError::Participant)?;
         let context = Context::from_domain_participant(participant.clone())
             .map_err(|e| dds("context", format!("{e:?}")))?;
-        let ros_name =
-            NodeName::new(&namespace, &node_name).map_err(|e| NodeError::NodeName {
-                namespace: namespace.clone(),
-                name: node_name.clone(),
-                detail: e.to_string(),
-            })?;
+        let ros_name = NodeName::new(&namespace, &node_name).map_err(|e| NodeError::NodeName {
+            namespace: namespace.clone(),
+            name: node_name.clone(),
+            detail: e.to_string(),
+        })?;
         let options = NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false);

@@ -61,13 +61,22 @@ impl Default for GuardParams {
     }
 }
 
+/// A `safety.*` parameter set the guard or the gate refuses; names the parameter(s).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SafetyParamError {
+    #[error("safety.{name} must be finite and > 0, got {value}")]
+    NotPositive { name: &'static str, value: f64 },
+    #[error("safety.position_min_rad ({min}) must be below safety.position_max_rad ({max})")]
+    PositionLimits { min: f64, max: f64 },
+}
+
 impl GuardParams {
-    pub fn validate(&self) -> Result<(), String> {
-        let pos = |n: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+    pub fn validate(&self) -> Result<(), SafetyParamError> {
+        let pos = |name: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
                 Ok(())
             } else {
-                Err(format!("safety.{n} must be finite and > 0, got {v}"))
+                Err(SafetyParamError::NotPositive { name, value })
             }
         };
         pos("command_timeout_s", self.command_timeout_s)?;
@@ -80,10 +89,10 @@ impl GuardParams {
             && self.position_max_rad.is_finite()
             && self.position_min_rad < self.position_max_rad)
         {
-            return Err(format!(
-                "safety.position_min_rad ({}) must be below safety.position_max_rad ({})",
-                self.position_min_rad, self.position_max_rad
-            ));
+            return Err(SafetyParamError::PositionLimits {
+                min: self.position_min_rad,
+                max: self.position_max_rad,
+            });
         }
         Ok(())
     }
@@ -388,14 +397,14 @@ impl Default for GateParams {
 }
 
 impl GateParams {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SafetyParamError> {
         for (name, v) in [
             ("command_timeout_s", self.command_timeout_s),
             ("rearm_window", self.rearm_window),
             ("hold_ramp_time_s", self.hold_ramp_time_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("safety.{name} must be finite and > 0, got {v}"));
+                return Err(SafetyParamError::NotPositive { name, value: v });
             }
         }
         Ok(())
@@ -874,6 +883,10 @@ mod tests {
             hold_ramp_time_s: f64::NAN,
             ..Default::default()
         };
-        assert!(bad.validate().unwrap_err().contains("hold_ramp_time_s"));
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("hold_ramp_time_s"));
     }
 }

@@ -104,7 +104,9 @@ fn spec(bus_values: &[(String, ParamValue)]) -> Result<ParamSpecSet, String> {
         );
     }
     Ok(set.rule("safety limits consistent", |v| {
-        v.deserialize_group::<GuardParams>("safety")?.validate()
+        v.deserialize_group::<GuardParams>("safety")?
+            .validate()
+            .map_err(|e| e.to_string())
     }))
 }
 

@@ -65,7 +65,9 @@ fn spec() -> Result<ParamSpecSet, String> {
         |p: &PlantParams| p.validate().map_err(|e| e.to_string()),
     )?;
     Ok(set.rule("safety limits consistent", |v| {
-        v.deserialize_group::<GuardParams>("safety")?.validate()
+        v.deserialize_group::<GuardParams>("safety")?
+            .validate()
+            .map_err(|e| e.to_string())
     }))
 }
 

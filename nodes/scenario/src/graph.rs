@@ -2,6 +2,7 @@
 //! services (`rcl_interfaces/srv/SetParameters`), resets them (`std_srvs/srv/Trigger` on `~/reset`),
 //! publishes the reference of each controller period and records every topic of the run.
 
+use anyhow::{anyhow, Context};
 use limbact_experiments::{ExperimentSpec, LoopKind};
 use limbact_msgs::limbact_interfaces::{
     HydraulicState, PositionControllerState, PositionReference, TorqueControllerState,
@@ -109,37 +110,24 @@ impl Graph {
         time_mode: TimeMode,
         period_ns: u64,
         stall_timeout: Duration,
-    ) -> Result<Self, String> {
+    ) -> anyhow::Result<Self> {
         let rec = time_mode.recorder_qos();
-        let e = |e: limbact_ros::NodeError| e.to_string();
         let subs = Subs {
-            joints: node.subscription(topics::JOINT_STATES, rec).map_err(e)?,
-            chamber_a: node
-                .subscription(topics::CHAMBER_A_PRESSURE, rec)
-                .map_err(e)?,
-            chamber_b: node
-                .subscription(topics::CHAMBER_B_PRESSURE, rec)
-                .map_err(e)?,
-            supply: node.subscription(topics::SUPPLY_PRESSURE, rec).map_err(e)?,
-            hydraulic: node.subscription(topics::HYDRAULIC_STATE, rec).map_err(e)?,
-            valve: node.subscription(topics::VALVE_COMMAND, rec).map_err(e)?,
-            torque_reference: node
-                .subscription(topics::TORQUE_REFERENCE, rec)
-                .map_err(e)?,
-            torque_state: node
-                .subscription("torque_controller/state", rec)
-                .map_err(e)?,
-            position_state: node
-                .subscription("position_controller/state", rec)
-                .map_err(e)?,
-            clock: node.subscription("/clock", TopicQos::Clock).map_err(e)?,
+            joints: node.subscription(topics::JOINT_STATES, rec)?,
+            chamber_a: node.subscription(topics::CHAMBER_A_PRESSURE, rec)?,
+            chamber_b: node.subscription(topics::CHAMBER_B_PRESSURE, rec)?,
+            supply: node.subscription(topics::SUPPLY_PRESSURE, rec)?,
+            hydraulic: node.subscription(topics::HYDRAULIC_STATE, rec)?,
+            valve: node.subscription(topics::VALVE_COMMAND, rec)?,
+            torque_reference: node.subscription(topics::TORQUE_REFERENCE, rec)?,
+            torque_state: node.subscription("torque_controller/state", rec)?,
+            position_state: node.subscription("position_controller/state", rec)?,
+            clock: node.subscription("/clock", TopicQos::Clock)?,
         };
-        let torque_out = node
-            .publisher(topics::TORQUE_REFERENCE, time_mode.stream_publisher_qos())
-            .map_err(e)?;
-        let position_out = node
-            .publisher(topics::POSITION_REFERENCE, time_mode.stream_publisher_qos())
-            .map_err(e)?;
+        let torque_out =
+            node.publisher(topics::TORQUE_REFERENCE, time_mode.stream_publisher_qos())?;
+        let position_out =
+            node.publisher(topics::POSITION_REFERENCE, time_mode.stream_publisher_qos())?;
         let ns = node.namespace().trim_end_matches('/').to_string();
         Ok(Self {
             node,
@@ -175,7 +163,7 @@ impl Graph {
     }
 
     /// Waits for the plant's first `joint_states`.
-    pub fn wait_for_plant(&mut self, timeout: Duration) -> Result<(), String> {
+    pub fn wait_for_plant(&mut self, timeout: Duration) -> anyhow::Result<()> {
         let start = Instant::now();
         while start.elapsed() < timeout {
             if let Ok(Some((js, _))) = self.subs.joints.take() {
@@ -184,7 +172,7 @@ impl Graph {
             }
             std::thread::sleep(Duration::from_millis(5));
         }
-        Err(format!("no joint_states from {}/plant_sim within {timeout:?}: is plant_sim running in this namespace and network?", self.ns))
+        Err(anyhow!("no joint_states from {}/plant_sim within {timeout:?}: is plant_sim running in this namespace and network?", self.ns))
     }
 
     fn client<Req: RosMessage, Resp: RosMessage>(
@@ -192,56 +180,56 @@ impl Graph {
         service: &str,
         pkg: &str,
         ty: &str,
-    ) -> Result<Client<Req, Resp>, String> {
+    ) -> anyhow::Result<Client<Req, Resp>> {
         let (base, leaf) = service
             .rsplit_once('/')
-            .ok_or_else(|| format!("service name {service} needs a namespace"))?;
+            .ok_or_else(|| anyhow!("service name {service} needs a namespace"))?;
         let base = if base.is_empty() { "/" } else { base };
         let qos = TopicQos::StatePublisher.profile();
         node.ros2_client_node()
             .create_client::<Req, Resp>(
                 ServiceMapping::Enhanced,
-                &Name::new(base, leaf).map_err(|e| format!("{e:?}"))?,
+                &Name::new(base, leaf).map_err(|e| anyhow!("{e:?}"))?,
                 &ServiceTypeName::new(pkg, ty),
                 qos.clone(),
                 qos,
             )
-            .map_err(|e| format!("cannot create a client for {service}: {e:?}"))
+            .map_err(|e| anyhow!("cannot create a client for {service}: {e:?}"))
     }
 
     fn call<Req: RosMessage, Resp: RosMessage>(
         client: &Client<Req, Resp>,
         service: &str,
         req: Req,
-    ) -> Result<Resp, String> {
+    ) -> anyhow::Result<Resp> {
         let start = Instant::now();
         while start.elapsed() < SERVICE_TIMEOUT {
             let id = client
                 .send_request(req.clone())
-                .map_err(|e| format!("{service}: {e:?}"))?;
+                .map_err(|e| anyhow!("{service}: {e:?}"))?;
             let sent = Instant::now();
             while sent.elapsed() < SERVICE_RESEND {
                 match client.receive_response() {
                     Ok(Some((rid, resp))) if rid == id => return Ok(resp),
                     Ok(_) => std::thread::sleep(Duration::from_millis(1)),
-                    Err(e) => return Err(format!("{service}: bad response: {e:?}")),
+                    Err(e) => return Err(anyhow!("{service}: bad response: {e:?}")),
                 }
             }
         }
-        Err(format!(
+        Err(anyhow!(
             "no answer from {service} within {SERVICE_TIMEOUT:?}: is the node running?"
         ))
     }
 
     /// `ros2 param set` of string parameters on one node, all in one request; refuses on the first
     /// parameter the node refused, with its reason.
-    pub fn set_strings(&mut self, node: &str, values: &[(&str, &str)]) -> Result<(), String> {
+    pub fn set_strings(&mut self, node: &str, values: &[(&str, &str)]) -> anyhow::Result<()> {
         let service = format!("{}/set_parameters", self.node_path(node));
         if !self.set_clients.contains_key(&service) {
             let c = Self::client(&mut self.node, &service, "rcl_interfaces", "SetParameters")?;
             self.set_clients.insert(service.clone(), c);
         }
-        let client = self.set_clients.get(&service).ok_or("client vanished")?;
+        let client = self.set_clients.get(&service).context("client vanished")?;
         let req = SetParametersRequest {
             parameters: values
                 .iter()
@@ -258,7 +246,7 @@ impl Graph {
         let resp = Self::call(client, &service, req)?;
         for ((name, value), r) in values.iter().zip(&resp.results) {
             if !r.successful {
-                return Err(format!(
+                return Err(anyhow!(
                     "{}: setting {name} to '{value}' was refused: {}",
                     self.node_path(node),
                     r.reason
@@ -266,7 +254,7 @@ impl Graph {
             }
         }
         if resp.results.len() != values.len() {
-            return Err(format!(
+            return Err(anyhow!(
                 "{service}: {} results for {} parameters",
                 resp.results.len(),
                 values.len()
@@ -276,25 +264,28 @@ impl Graph {
     }
 
     /// Calls `node/reset`; fails when the node says it did not reset.
-    pub fn reset(&mut self, node: &str) -> Result<String, String> {
+    pub fn reset(&mut self, node: &str) -> anyhow::Result<String> {
         let service = format!("{}/reset", self.node_path(node));
         if !self.reset_clients.contains_key(&service) {
             let c = Self::client(&mut self.node, &service, "std_srvs", "Trigger")?;
             self.reset_clients.insert(service.clone(), c);
         }
-        let client = self.reset_clients.get(&service).ok_or("client vanished")?;
+        let client = self
+            .reset_clients
+            .get(&service)
+            .context("client vanished")?;
         let r = Self::call(client, &service, TriggerRequest::default())?;
         if r.success {
             Ok(r.message)
         } else {
-            Err(format!("{service} refused: {}", r.message))
+            Err(anyhow!("{service} refused: {}", r.message))
         }
     }
 
     /// Sets the plant and the controllers for an experiment and resets them (controllers first, so
     /// that none answers the fresh state with an old integrator); returns when the fresh state is the
     /// only one in flight.
-    pub fn prepare(&mut self, settings: &NodeSettings) -> Result<(), String> {
+    pub fn prepare(&mut self, settings: &NodeSettings) -> anyhow::Result<()> {
         self.set_strings(
             "plant_sim",
             &[("mechanics", &settings.mechanics), ("load", &settings.load)],
@@ -451,7 +442,7 @@ impl Graph {
         k: usize,
         stamp: u64,
         rec: &mut RunRecording,
-    ) -> Result<(), String> {
+    ) -> anyhow::Result<()> {
         let t = k as f64 * self.period_ns as f64 * 1e-9;
         let header = Header::new(time_from_ns(stamp), "");
         match spec.loop_kind {
@@ -464,7 +455,7 @@ impl Graph {
                 rec.torque_reference.insert(stamp, m.clone());
                 self.torque_out
                     .publish(m)
-                    .map_err(|e| format!("publishing torque_reference: {e:?}"))
+                    .map_err(|e| anyhow!("publishing torque_reference: {e:?}"))
             }
             LoopKind::Position => {
                 let m = PositionReference {
@@ -476,7 +467,7 @@ impl Graph {
                 rec.position_reference.insert(stamp, m.clone());
                 self.position_out
                     .publish(m)
-                    .map_err(|e| format!("publishing position_reference: {e:?}"))
+                    .map_err(|e| anyhow!("publishing position_reference: {e:?}"))
             }
         }
     }
@@ -511,7 +502,7 @@ impl Graph {
         spec: &ExperimentSpec,
         periods: usize,
         mut progress: impl FnMut(usize),
-    ) -> Result<RunRecording, String> {
+    ) -> anyhow::Result<RunRecording> {
         let mut rec = RunRecording::new(spec.clone(), self.namespace(), Vec::new());
         // lockstep: the stamp of period k is first + k·T; realtime: whatever the plant stamps
         let mut first: Option<u64> = None;
@@ -537,7 +528,7 @@ impl Graph {
                     TimeMode::Lockstep => {
                         let d = stamp - first_stamp;
                         if !d.is_multiple_of(self.period_ns) {
-                            return Err(format!("joint_states stamp {stamp} ns is not on the period grid of the run (T = {} ns)", self.period_ns));
+                            return Err(anyhow!("joint_states stamp {stamp} ns is not on the period grid of the run (T = {} ns)", self.period_ns));
                         }
                         (d / self.period_ns) as usize
                     }
@@ -568,7 +559,7 @@ impl Graph {
                     // the plant re-published a period: its reference may have been lost
                     self.send_reference(spec, k, stamp, &mut rec)?;
                 } else {
-                    return Err(format!("{}: the plant skipped from period {} to {k}: is another reference source running?", spec.id, answered.len()));
+                    return Err(anyhow!("{}: the plant skipped from period {} to {k}: is another reference source running?", spec.id, answered.len()));
                 }
             }
             if self.collect_side_topics(&mut rec) > 0 {
@@ -604,7 +595,7 @@ impl Graph {
                     // no sample may be lost: a reliable sample lost on the wire comes back with the
                     // writer's next heartbeat (up to 1 s in rustdds); wait for it
                     TimeMode::Lockstep if at.elapsed() > self.stall_timeout => {
-                        return Err(format!("{}: samples of the last periods still missing {:?} after the run ended: {}", spec.id, self.stall_timeout, self.explain_lost(&rec)));
+                        return Err(anyhow!("{}: samples of the last periods still missing {:?} after the run ended: {}", spec.id, self.stall_timeout, self.explain_lost(&rec)));
                     }
                     TimeMode::Lockstep
                         if late_report.is_none() && at.elapsed() > LOCKSTEP_REPAIR_NOTE =>
@@ -615,7 +606,7 @@ impl Graph {
                 }
             }
             if last_progress.elapsed() > self.stall_timeout {
-                return Err(format!(
+                return Err(anyhow!(
                     "{}: the graph stalled at period {} of {periods} (no new plant period for {:?}); are plant_sim, torque_controller and position_controller running with time_mode {:?}?",
                     spec.id,
                     answered.len(),

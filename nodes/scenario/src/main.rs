@@ -11,9 +11,18 @@
 //! the period, again when the plant re-publishes it), records every topic and checks that no
 //! sample was lost. It writes per run a rosbag2 folder (MCAP) and a CSV, then `summary.json`,
 //! figures, `report.md` and `index.html` (see the README's "Results folder").
+//!
+//! On `/diagnostics` it publishes, about once a second and at every change, the status
+//! `scenario: experiment <id>` of the experiment running (index in the matrix, periods done, samples
+//! recorded and lost, result and metrics when it is done) and `scenario: matrix` (experiments done
+//! of the whole matrix).
+//!
+//! `scenario --print-params[=yaml]` prints its ROS parameters (docs/parameters.md) without DDS.
 
 mod graph;
+mod status;
 
+use anyhow::{anyhow, bail, Context};
 use clap::Parser;
 use graph::{Graph, NodeSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -86,6 +95,7 @@ struct Cli {
 /// A duration option: a finite number of seconds above zero (`Duration::from_secs_f64` panics on
 /// anything else).
 fn positive_seconds(text: &str) -> Result<f64, String> {
+    // (clap's value parser: the String is its error text, clap names the option)
     let s: f64 = text
         .trim()
         .parse()
@@ -101,13 +111,18 @@ fn main() -> ExitCode {
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("scenario: {e}");
+            eprintln!("scenario: {e:#}");
             ExitCode::FAILURE
         }
     }
 }
 
-fn matrix_config(cli: &Cli) -> Result<MatrixConfig, String> {
+/// The scenario's ROS parameters (besides `use_sim_time`).
+fn param_spec() -> ParamSpecSet {
+    ParamSpecSet::new().param(time_mode_spec())
+}
+
+fn matrix_config(cli: &Cli) -> anyhow::Result<MatrixConfig> {
     let mut m = MatrixConfig::default();
     if cli.quick {
         m.chirp_amplitudes_nm = vec![5.0, 50.0];
@@ -121,7 +136,7 @@ fn matrix_config(cli: &Cli) -> Result<MatrixConfig, String> {
             .iter()
             .map(|c| {
                 serde_json::from_value::<ControllerFamily>(json!(c.to_lowercase()))
-                    .map_err(|_| format!("unknown controller family '{c}'"))
+                    .map_err(|_| anyhow!("--controllers: unknown controller family '{c}'"))
             })
             .collect::<Result<_, _>>()?;
     }
@@ -144,14 +159,14 @@ fn matrix_config(cli: &Cli) -> Result<MatrixConfig, String> {
 }
 
 /// The serde spelling of an enum value (the parameter value the nodes take).
-fn spelling<T: serde::Serialize>(v: &T) -> Result<String, String> {
+fn spelling<T: serde::Serialize + std::fmt::Debug>(v: &T) -> anyhow::Result<String> {
     serde_json::to_value(v)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))
-        .ok_or_else(|| "a setting has no string spelling".to_string())
+        .with_context(|| format!("the setting {v:?} has no string spelling"))
 }
 
-fn settings_for(setup: &Setup) -> Result<NodeSettings, String> {
+fn settings_for(setup: &Setup) -> anyhow::Result<NodeSettings> {
     Ok(NodeSettings {
         mechanics: spelling(&setup.plant.mechanics)?,
         load: spelling(&setup.plant.load)?,
@@ -160,12 +175,15 @@ fn settings_for(setup: &Setup) -> Result<NodeSettings, String> {
     })
 }
 
-fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), String> {
-    std::fs::write(path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> anyhow::Result<()> {
+    std::fs::write(path, contents).with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn run() -> Result<(), String> {
-    let (_, own) = RosArgs::from_env().map_err(|e| e.to_string())?;
+fn run() -> anyhow::Result<()> {
+    let (ros_args, own) = RosArgs::from_env()?;
+    if RosNode::print_params_if_asked("scenario", &param_spec(), &ros_args, &own)? {
+        return Ok(());
+    }
     let cli = match Cli::try_parse_from(std::iter::once("scenario".to_string()).chain(own)) {
         Ok(c) => c,
         Err(e)
@@ -177,41 +195,44 @@ fn run() -> Result<(), String> {
             print!("{e}");
             return Ok(());
         }
-        Err(e) => return Err(e.to_string()),
+        Err(e) => bail!("{e}"),
     };
     let files: Vec<limbact_params::ParamsFile> = cli
         .params
         .iter()
-        .map(|p| limbact_params::ParamsFile::load(p).map_err(|e| format!("{}: {e}", p.display())))
+        .map(limbact_params::ParamsFile::load)
         .collect::<Result<_, _>>()?;
-    let setup = Setup::load(&files).map_err(|e| e.to_string())?;
+    let setup = Setup::load(&files)?;
     let matrix = matrix_config(&cli)?;
     let mut experiments = matrix.experiments();
     if !cli.only.is_empty() {
         for id in &cli.only {
             if !experiments.iter().any(|e| &e.id == id) {
                 let known: Vec<String> = experiments.iter().map(|e| e.id.clone()).collect();
-                return Err(format!(
-                    "unknown experiment id '{id}' (this matrix has {})",
+                bail!(
+                    "--only: unknown experiment id '{id}' (this matrix has {})",
                     known.join(", ")
-                ));
+                );
             }
         }
         experiments.retain(|e| cli.only.contains(&e.id));
     }
     if experiments.is_empty() {
-        return Err("the matrix is empty".into());
+        bail!("the matrix is empty");
     }
     for e in &experiments {
-        check_experiment(e, &setup).map_err(|why| format!("refused: {why}"))?;
+        check_experiment(e, &setup).context("refused")?;
     }
 
-    let (node, _) =
-        RosNode::from_command_line("scenario", "/", ParamSpecSet::new().param(time_mode_spec()))
-            .map_err(|e| e.to_string())?;
-    let time_mode: TimeMode = node.params().str("time_mode")?.parse()?;
+    let (mut node, _) = RosNode::from_command_line("scenario", "/", param_spec())?;
+    let time_mode: TimeMode = node
+        .params()
+        .str("time_mode")?
+        .parse()
+        .context("time_mode")?;
     let period_s = setup.torque.period_s;
-    let period = period_ns(period_s)?;
+    let period = period_ns(period_s).context("torque_controller")?;
+    let diagnostics = node.diagnostics()?;
     let mut graph = Graph::new(
         node,
         time_mode,
@@ -228,7 +249,7 @@ fn run() -> Result<(), String> {
 
     let runs_dir = cli.out.join("runs");
     std::fs::create_dir_all(&runs_dir)
-        .map_err(|e| format!("cannot create {}: {e}", runs_dir.display()))?;
+        .with_context(|| format!("cannot create {}", runs_dir.display()))?;
     let counts: Vec<usize> = experiments
         .iter()
         .map(|e| period_count(e, period_s))
@@ -239,7 +260,7 @@ fn run() -> Result<(), String> {
         ProgressStyle::with_template(
             "{spinner} [{bar:40}] {percent:>3}% {pos}/{len} periods {msg} ({elapsed})",
         )
-        .map_err(|e| e.to_string())?
+        .context("progress bar template")?
         .progress_chars("=> "),
     );
     let started = Instant::now();
@@ -247,37 +268,54 @@ fn run() -> Result<(), String> {
     let mut results: Vec<ExperimentResult> = Vec::new();
     let mut traces: Vec<RunTrace> = Vec::new();
     let mut lost: Vec<String> = Vec::new();
+    let mut status = status::MatrixStatus::new(&diagnostics, graph.namespace(), experiments.len());
     for (i, spec) in experiments.iter().enumerate() {
         let n = counts[i];
         bar.set_message(format!("[{}/{}] {}", i + 1, experiments.len(), spec.id));
+        status.start(i, &spec.id, n);
         let run_setup = setup.for_experiment(spec);
-        graph
-            .prepare(&settings_for(&run_setup)?)
-            .map_err(|e| format!("{}: {e}", spec.id))?;
-        let run_start = Instant::now();
-        let rec = graph.run(spec, n, |k| bar.set_position(done + k as u64))?;
+        let rec = match settings_for(&run_setup)
+            .and_then(|settings| graph.prepare(&settings))
+            .with_context(|| spec.id.clone())
+            .and_then(|()| {
+                graph.run(spec, n, |k| {
+                    bar.set_position(done + k as u64);
+                    status.progress(k);
+                })
+            }) {
+            Ok(rec) => rec,
+            Err(e) => {
+                status.failed(&format!("{e:#}"));
+                return Err(e);
+            }
+        };
+        let run_start = status.started_at();
         done += n as u64;
         bar.set_position(done);
         if let Err(e) = rec.check_complete() {
             match time_mode {
-                TimeMode::Lockstep => return Err(format!("{e} [{}]", graph.explain_lost(&rec))),
+                TimeMode::Lockstep => {
+                    let why = format!("{e} [{}]", graph.explain_lost(&rec));
+                    status.samples_lost(&rec, &why);
+                    bail!(why);
+                }
                 // the wall clock does not wait: missed periods are reported, not fatal
-                TimeMode::Realtime => lost.push(e),
+                TimeMode::Realtime => lost.push(e.to_string()),
             }
         }
         let (t, r, y) = rec.signals();
         let result = evaluate(spec, &t, &r, &y);
         let dir = runs_dir.join(&spec.id);
         std::fs::create_dir_all(&dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            .with_context(|| format!("cannot create {}", dir.display()))?;
         let mut csv = Vec::new();
-        rec.write_csv(&mut csv).map_err(|e| e.to_string())?;
+        rec.write_csv(&mut csv).context("signals.csv")?;
         write_file(&dir.join("signals.csv"), csv)?;
         let bag = write_bag(&dir.join("bag"), &spec.id, &rec.topic_messages()?)?;
         let counts_json = json!({"id": spec.id, "periods": rec.periods(), "topics": rec.counts()});
         write_file(
             &dir.join("messages.json"),
-            serde_json::to_string_pretty(&counts_json).map_err(|e| e.to_string())? + "\n",
+            serde_json::to_string_pretty(&counts_json)? + "\n",
         )?;
         let line = format!(
             "[{:>2}/{}] {:<12} {:>6} periods, {:>7} messages recorded, {:.1} s",
@@ -299,6 +337,7 @@ fn run() -> Result<(), String> {
             reference: r,
             output: y,
         });
+        status.done(&rec, &result);
         results.push(result);
     }
     bar.finish_and_clear();
@@ -317,7 +356,7 @@ fn run() -> Result<(), String> {
     let summary_path = cli.out.join("summary.json");
     write_file(
         &summary_path,
-        serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n",
+        serde_json::to_string_pretty(&summary)? + "\n",
     )?;
     if !cli.no_report {
         limbact_report::write_report(&cli.out, &summary, &results, &traces)?;
