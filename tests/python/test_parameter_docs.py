@@ -7,7 +7,7 @@ describe`, which is built from the doc comments and `#[param(...)]` attributes o
 parameter structs. The test fails when the file differs from what the nodes print. Regenerate it
 with
 
-    cargo build --release -p plant_sim -p torque_controller -p position_controller
+    cargo build --release -p plant_sim -p torque_controller -p position_controller -p scenario
     LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q
 """
 
@@ -23,7 +23,7 @@ import pytest
 from conftest import REPO
 
 DOC = REPO / "docs" / "parameters.md"
-NODES = ["plant_sim", "torque_controller", "position_controller"]
+NODES = ["plant_sim", "torque_controller", "position_controller", "scenario"]
 pytestmark = pytest.mark.offline
 
 REGENERATE = "LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q"
@@ -67,7 +67,7 @@ def render(sections: dict) -> str:
         "`<node> --print-params` prints a node's section below, `<node> --print-params=yaml` a parameter",
         "file with every default; neither starts DDS.",
         "",
-        "The `scenario` node declares only `time_mode` (the same spec as below) and `use_sim_time`;",
+        "The `scenario` node declares only `time_mode` and `use_sim_time` (its section is the last);",
         "its other options are command-line flags (`scenario --help`).",
         "",
     ]
@@ -101,6 +101,16 @@ def test_every_parameter_row_has_a_description_and_gains_have_units_and_ranges()
     assert "| V/(N·m) |" in p and "0.0 ≤ value ≤ 10.0 V/(N·m)" in p and "| live |" in p, p
     mode = next(r for r in rows if r.startswith("| `mode` |"))
     assert "one of: seha_pi, mb, mb_feedforward" in mode, mode
+
+
+def test_scenario_prints_its_parameters_offline_like_the_other_nodes():
+    scenario = print_params("scenario")
+    assert scenario.startswith("## scenario\n"), scenario[:200]
+    rows = [line for line in scenario.splitlines() if line.startswith("| `")]
+    assert [r.split("|")[1].strip() for r in rows] == ["`time_mode`", "`use_sim_time`"], scenario
+    assert "one of: lockstep, realtime" in rows[0], rows[0]
+    yaml = print_params("scenario", "yaml")
+    assert yaml.startswith("/**/scenario:\n  ros__parameters:\n"), yaml[:200]
 
 
 def test_the_example_yaml_names_every_parameter_under_the_node():

@@ -316,8 +316,8 @@ pub struct MbParams {
         leaf("p", unit = "1/s", min = 0.0, max = 10000.0),
         leaf("i", unit = "1/s²", min = 0.0, max = 1000000.0),
         leaf("d", min = 0.0, max = 1.0),
-        leaf("u_clamp_max", unit = "Pa/s"),
-        leaf("u_clamp_min", unit = "Pa/s")
+        leaf("u_clamp_max", unit = "Pa/s", min = -1.0e11, max = 1.0e11),
+        leaf("u_clamp_min", unit = "Pa/s", min = -1.0e11, max = 1.0e11)
     )]
     pub pressure_pi: PidGains,
     /// weight of the reference rate ΔṖ_r added to the PI's ΔṖ demand (0 = the paper, 1 = all of it)

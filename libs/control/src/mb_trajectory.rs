@@ -47,8 +47,8 @@ pub struct MbTrajectoryParams {
         leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
         leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
         leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
-        leaf("u_clamp_max", unit = "N·m"),
-        leaf("u_clamp_min", unit = "N·m")
+        leaf("u_clamp_max", unit = "N·m", min = -500.0, max = 500.0),
+        leaf("u_clamp_min", unit = "N·m", min = -500.0, max = 500.0)
     )]
     pub pid: PidGains,
     /// limits of the minimum-jerk segment per set-point change

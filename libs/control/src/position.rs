@@ -43,8 +43,8 @@ pub struct PositionControllerParams {
         leaf("p", unit = "V/rad", min = 0.0, max = 1000.0),
         leaf("i", unit = "V/(rad·s)", min = 0.0, max = 10000.0),
         leaf("d", unit = "V·s/rad", min = 0.0, max = 100.0),
-        leaf("u_clamp_max", unit = "V"),
-        leaf("u_clamp_min", unit = "V")
+        leaf("u_clamp_max", unit = "V", min = -10.0, max = 10.0),
+        leaf("u_clamp_min", unit = "V", min = -10.0, max = 10.0)
     )]
     pub seha_pi: PidGains,
     /// PID giving the torque reference of the SEHA torque PI
@@ -52,8 +52,8 @@ pub struct PositionControllerParams {
         leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
         leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
         leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
-        leaf("u_clamp_max", unit = "N·m"),
-        leaf("u_clamp_min", unit = "N·m")
+        leaf("u_clamp_max", unit = "N·m", min = -500.0, max = 500.0),
+        leaf("u_clamp_min", unit = "N·m", min = -500.0, max = 500.0)
     )]
     pub seha_cascade: PidGains,
     /// PI (+ D on the measurement) giving the torque reference of the MB torque loop (Fig. 7)
@@ -61,8 +61,8 @@ pub struct PositionControllerParams {
         leaf("p", unit = "N·m/rad", min = 0.0, max = 10000.0),
         leaf("i", unit = "N·m/(rad·s)", min = 0.0, max = 100000.0),
         leaf("d", unit = "N·m·s/rad", min = 0.0, max = 1000.0),
-        leaf("u_clamp_max", unit = "N·m"),
-        leaf("u_clamp_min", unit = "N·m")
+        leaf("u_clamp_max", unit = "N·m", min = -500.0, max = 500.0),
+        leaf("u_clamp_min", unit = "N·m", min = -500.0, max = 500.0)
     )]
     pub mb_cascade: PidGains,
     /// beyond the paper: minimum-jerk trajectory with inverse-model feed-forward into mb_feedforward

@@ -35,8 +35,8 @@ pub struct TorqueControllerParams {
         leaf("p", unit = "V/(N·m)", min = 0.0, max = 10.0),
         leaf("i", unit = "V/(N·m·s)", min = 0.0, max = 1000.0),
         leaf("d", unit = "V·s/(N·m)", min = 0.0, max = 1.0),
-        leaf("u_clamp_max", unit = "V"),
-        leaf("u_clamp_min", unit = "V")
+        leaf("u_clamp_max", unit = "V", min = -10.0, max = 10.0),
+        leaf("u_clamp_min", unit = "V", min = -10.0, max = 10.0)
     )]
     pub seha_pi: PidGains,
     /// MB: the model-based controller of eqs. 17–19

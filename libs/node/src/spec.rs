@@ -346,6 +346,80 @@ mod tests {
         );
     }
 
+    /// Every value of the shipped `params/*.yaml` lies in the range or choices its field declares,
+    /// and nonsense gains and clamps are refused by the same ranges.
+    #[test]
+    fn the_shipped_parameter_files_fit_the_declared_ranges_and_nonsense_does_not() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let specs = [
+            (
+                "plant_sim",
+                spec_for(&PlantParams::default(), vec![], PlantParams::validate).unwrap(),
+            ),
+            (
+                "torque_controller",
+                spec_for(
+                    &TorqueControllerParams::default(),
+                    vec![],
+                    TorqueControllerParams::validate,
+                )
+                .unwrap(),
+            ),
+            (
+                "position_controller",
+                spec_for(
+                    &PositionControllerParams::default(),
+                    vec![],
+                    PositionControllerParams::validate,
+                )
+                .unwrap(),
+            ),
+        ];
+        let mut checked = 0;
+        for (node, spec) in &specs {
+            let file = limbact_params::ParamsFile::load(dir.join(format!("{node}.yaml"))).unwrap();
+            let values = file.typed_for_node(&format!("/elbow/{node}")).unwrap();
+            assert!(values.len() > 10, "{node}: {values:?}");
+            for (name, value) in values {
+                // node-level parameters (safety.*, period_s, …) are declared by the node itself
+                let Some(s) = spec.get(&name) else { continue };
+                s.check(value.clone()).unwrap_or_else(|e| {
+                    panic!("params/{node}.yaml: {name} = {value} is refused: {e}")
+                });
+                checked += 1;
+            }
+        }
+        assert!(checked > 100, "only {checked} shipped values checked");
+        let torque = &specs[1].1;
+        for (name, nonsense) in [
+            ("seha_pi.p", 1.0e3),
+            ("seha_pi.p", -0.5),
+            ("seha_pi.u_clamp_max", 1.0e4),
+            ("mb.pressure_pi.p", 1.0e6),
+            ("mb.pressure_pi.u_clamp_min", -1.0e15),
+        ] {
+            let s = torque.get(name).unwrap();
+            assert!(
+                s.check(limbact_params::ParamValue::Double(nonsense))
+                    .is_err(),
+                "torque_controller {name} = {nonsense} accepted"
+            );
+        }
+        let position = &specs[2].1;
+        for (name, nonsense) in [
+            ("mb_cascade.p", 1.0e7),
+            ("mb_cascade.u_clamp_max", 1.0e6),
+            ("seha_pi.u_clamp_min", -1.0e3),
+        ] {
+            let s = position.get(name).unwrap();
+            assert!(
+                s.check(limbact_params::ParamValue::Double(nonsense))
+                    .is_err(),
+                "position_controller {name} = {nonsense} accepted"
+            );
+        }
+    }
+
     #[test]
     fn the_plant_struct_becomes_a_spec_that_validates_with_the_library() {
         let spec = spec_for(&PlantParams::default(), vec![], PlantParams::validate).unwrap();

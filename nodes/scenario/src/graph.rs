@@ -189,7 +189,7 @@ impl Graph {
         node.ros2_client_node()
             .create_client::<Req, Resp>(
                 ServiceMapping::Enhanced,
-                &Name::new(base, leaf).map_err(|e| anyhow!("{e:?}"))?,
+                &Name::new(base, leaf).map_err(|e| anyhow!("service name {service}: {e:?}"))?,
                 &ServiceTypeName::new(pkg, ty),
                 qos.clone(),
                 qos,

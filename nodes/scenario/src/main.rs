@@ -365,6 +365,7 @@ fn run() -> anyhow::Result<()> {
     for l in &lost {
         eprintln!("scenario: warning (realtime): {l}");
     }
+    status.finish(&cli.out.display().to_string());
     eprintln!(
         "scenario: {} runs, {total} controller periods in {:.1} s wall time; results in {}",
         results.len(),

@@ -10,6 +10,9 @@ use std::time::{Duration, Instant};
 
 /// How often a running experiment's progress is published.
 const PROGRESS_EVERY: Duration = Duration::from_secs(1);
+/// After the last status: time for reliable readers to receive it before the process ends (the
+/// DDS writer has no wait for acknowledgements).
+const LINGER: Duration = Duration::from_millis(500);
 
 /// The experiment being run and how far the matrix is.
 pub struct MatrixStatus<'a> {
@@ -158,6 +161,7 @@ impl<'a> MatrixStatus<'a> {
             .value("samples_lost", rec.samples_lost())
             .value("result", "samples lost");
         self.publish(Level::Error, s);
+        std::thread::sleep(LINGER);
     }
 
     /// The current experiment could not be set up or run: `why`.
@@ -166,5 +170,26 @@ impl<'a> MatrixStatus<'a> {
             .experiment(Level::Error, "failed", why.to_string(), 0)
             .value("result", format!("failed: {why}"));
         self.publish(Level::Error, s);
+        std::thread::sleep(LINGER);
+    }
+
+    /// Every experiment is done and the results are written (`out`): the last matrix status.
+    pub fn finish(&mut self, out: &str) {
+        let matrix = Status::new(
+            Level::Ok,
+            "matrix",
+            format!(
+                "all {} experiments done; results in {out}",
+                self.experiments
+            ),
+        )
+        .hardware_id(&self.hardware_id)
+        .value("experiments_done", self.finished)
+        .value("experiments", self.experiments)
+        .value("current", "");
+        if let Err(e) = self.diagnostics.publish([matrix]) {
+            eprintln!("scenario: cannot publish /diagnostics: {e}");
+        }
+        std::thread::sleep(LINGER);
     }
 }

@@ -1,6 +1,8 @@
 //! `limbact-sim robustness` and `limbact-sim study`: issue 7 items 3 and 4 for the controller
 //! beyond the paper (MBFF), written as markdown, CSV and (study) an SVG plot drawn with plotters.
 
+#[allow(unused_imports)]
+use anyhow::{anyhow, Context};
 use limbact_experiments::beyond::{
     adapt_to_hardware, family_figures, robustness_variations, FamilyFigures,
 };
@@ -13,8 +15,8 @@ fn ms(v: Option<f64>) -> String {
     v.map_or("-".into(), |s| format!("{:.1}", s * 1e3))
 }
 
-fn write(path: &Path, text: &str) -> Result<(), String> {
-    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+fn write(path: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(path, text).with_context(|| format!("{}", path.display()))
 }
 
 const FIGURE_HEADER: [&str; 12] = [
@@ -117,8 +119,8 @@ fn csv_table(first: &str, rows: &[(String, Vec<String>)], header: &[&str]) -> St
 }
 
 /// Issue 7 item 3 (and the comparison on the reference plant).
-pub fn robustness(setup: &Setup, out: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+pub fn robustness(setup: &Setup, out: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let matrix = MatrixConfig::default();
     let mut compare = Vec::new();
     for family in [
@@ -126,13 +128,13 @@ pub fn robustness(setup: &Setup, out: &Path) -> Result<(), String> {
         ControllerFamily::Mb,
         ControllerFamily::Mbff,
     ] {
-        let f = family_figures(setup, family, &matrix).map_err(|e| e.to_string())?;
+        let f = family_figures(setup, family, &matrix)?;
         compare.push((family.tag().to_string(), figure_cells(&f)));
     }
     let mut rows = Vec::new();
     for v in robustness_variations(setup) {
         let f = family_figures(&v.setup, ControllerFamily::Mbff, &matrix)
-            .map_err(|e| format!("{}: {e}", v.name))?;
+            .with_context(|| format!("{}", v.name))?;
         rows.push((v.name, figure_cells(&f)));
     }
     let md = format!(
@@ -176,15 +178,15 @@ struct StudyPoint {
 }
 
 /// Issue 7 item 4: rise time and 5 Hz tracking of MBFF against hose length and supply pressure.
-pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let matrix = MatrixConfig::default();
     let step = matrix
         .find("P-MBFF-50")
-        .ok_or("the matrix has no P-MBFF-50")?;
+        .context("the matrix has no P-MBFF-50")?;
     let chirp = matrix
         .find("T-MBFF-50")
-        .ok_or("the matrix has no T-MBFF-50")?;
+        .context("the matrix has no T-MBFF-50")?;
     let mut points = Vec::new();
     for &hose_m in hoses {
         for &supply_pa in supplies {
@@ -193,9 +195,9 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> Resu
             s.plant.supply_pressure_pa = supply_pa;
             let s = adapt_to_hardware(&s);
             let where_ = format!("hose {hose_m} m, P_S {} MPa", supply_pa / 1e6);
-            let r = run_experiment(&step, &s, |_, _| {}).map_err(|e| format!("{where_}: {e}"))?;
+            let r = run_experiment(&step, &s, |_, _| {}).with_context(|| format!("{where_}"))?;
             let ResultMetrics::Position(m) = r.result.metrics else {
-                return Err(format!("{where_}: P-MBFF-50 is not a step"));
+                return Err(anyhow!("{where_}: P-MBFF-50 is not a step"));
             };
             // the hardware's own limit: the shortest trajectory the same gains still follow
             let meets = |m: &limbact_experiments::metrics::StepMetrics| {
@@ -206,7 +208,7 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> Resu
                 let mut st = s.clone();
                 st.position.mb_trajectory.trajectory.min_duration_s = t_min;
                 let r =
-                    run_experiment(&step, &st, |_, _| {}).map_err(|e| format!("{where_}: {e}"))?;
+                    run_experiment(&step, &st, |_, _| {}).with_context(|| format!("{where_}"))?;
                 if let ResultMetrics::Position(mt) = r.result.metrics {
                     if let (true, Some(rise)) = (meets(&mt), mt.rise_time_s) {
                         if best.is_none_or(|(_, b)| rise < b) {
@@ -215,15 +217,15 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> Resu
                     }
                 }
             }
-            let c = run_experiment(&chirp, &s, |_, _| {}).map_err(|e| format!("{where_}: {e}"))?;
+            let c = run_experiment(&chirp, &s, |_, _| {}).with_context(|| format!("{where_}"))?;
             let ResultMetrics::Torque { bode, .. } = c.result.metrics else {
-                return Err(format!("{where_}: T-MBFF-50 is not a chirp"));
+                return Err(anyhow!("{where_}: T-MBFF-50 is not a chirp"));
             };
             let b = bode
                 .iter()
                 .find(|p| (p.freq_hz - 5.0).abs() < 1e-9)
                 .copied()
-                .ok_or_else(|| format!("{where_}: no 5 Hz point"))?;
+                .ok_or_else(|| anyhow!("{where_}: no 5 Hz point"))?;
             points.push(StudyPoint {
                 hose_m,
                 supply_pa,
@@ -296,8 +298,8 @@ const COLOURS: [RGBColor; 6] = [
     RGBColor(0xe6, 0xab, 0x02),
 ];
 
-fn plot_err<E: std::fmt::Debug>(e: E) -> String {
-    format!("study figure: {e:?}")
+fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("study figure: {e:?}")
 }
 
 /// Two panels drawn with plotters (as the report's figures): 50 mrad rise time and 5 Hz phase lag
@@ -307,7 +309,7 @@ fn write_svg(
     points: &[StudyPoint],
     hoses: &[f64],
     supplies: &[f64],
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let x_lo = hoses.iter().cloned().fold(f64::INFINITY, f64::min);
     let x_hi = hoses.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let x_hi = if x_hi > x_lo { x_hi } else { x_lo + 1.0 };
@@ -329,10 +331,9 @@ fn write_svg(
     ];
     // plotters lays out text with a TrueType font, even for SVG: the report's font lookup
     if !limbact_report::figures::register_font() {
-        return Err(
+        return Err(anyhow!(
             "study figure: no TrueType font found (apt-get install fonts-dejavu-core, or set LIMBACT_FONT=file.ttf)"
-                .into(),
-        );
+        ));
     }
     let root = SVGBackend::new(path, (720, 290)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
@@ -383,5 +384,6 @@ fn write_svg(
             .draw()
             .map_err(plot_err)?;
     }
-    root.present().map_err(plot_err)
+    root.present().map_err(plot_err)?;
+    Ok(())
 }

@@ -3,6 +3,8 @@
 //! targets table, the figures (`figures/diag_*.svg`) and `report.md`. Method:
 //! `docs/diagnostic-measurement.md`.
 
+#[allow(unused_imports)]
+use anyhow::{anyhow, Context};
 use limbact_control::{DiagnosticFamily, DiagnosticGains};
 use limbact_experiments::diagnostic::{run_family, Condition, FamilyResult, Protocol, TrialSample};
 use limbact_experiments::Setup;
@@ -22,20 +24,20 @@ pub struct DiagnosticConfig {
 }
 
 /// Sets `path=value` (dotted, JSON value or number) in `config`.
-pub fn apply_set(config: &mut DiagnosticConfig, set: &str) -> Result<(), String> {
+pub fn apply_set(config: &mut DiagnosticConfig, set: &str) -> anyhow::Result<()> {
     let (path, value) = set
         .split_once('=')
-        .ok_or_else(|| format!("--set '{set}': expected NAME=VALUE"))?;
-    let mut root = serde_json::to_value(&*config).map_err(|e| e.to_string())?;
+        .ok_or_else(|| anyhow!("--set '{set}': expected NAME=VALUE"))?;
+    let mut root = serde_json::to_value(&*config)?;
     let mut node = &mut root;
     for part in path.split('.') {
         node = node
             .get_mut(part)
-            .ok_or_else(|| format!("--set '{set}': no field '{part}' in '{path}'"))?;
+            .ok_or_else(|| anyhow!("--set '{set}': no field '{part}' in '{path}'"))?;
     }
     *node = serde_json::from_str(value)
-        .map_err(|e| format!("--set '{set}': value '{value}' is not a number/JSON: {e}"))?;
-    *config = serde_json::from_value(root).map_err(|e| format!("--set '{set}': {e}"))?;
+        .with_context(|| format!("--set '{set}': value '{value}' is not a number/JSON"))?;
+    *config = serde_json::from_value(root).with_context(|| format!("--set '{set}'"))?;
     Ok(())
 }
 
@@ -116,7 +118,7 @@ pub fn table(results: &[FamilyResult]) -> String {
     s
 }
 
-fn write_trial(path: &Path, samples: &[TrialSample]) -> Result<(), String> {
+fn write_trial(path: &Path, samples: &[TrialSample]) -> anyhow::Result<()> {
     let mut s = String::from("t_s,q_measured_rad,torque_interaction_measured_nm,q_rad,torque_interaction_nm,equilibrium_rad,q_reference_rad,tracking,torque_reference_nm,u_v\n");
     for x in samples {
         let _ = writeln!(
@@ -134,7 +136,7 @@ fn write_trial(path: &Path, samples: &[TrialSample]) -> Result<(), String> {
             x.u_v
         );
     }
-    std::fs::write(path, s).map_err(|e| format!("{}: {e}", path.display()))
+    std::fs::write(path, s).with_context(|| format!("{}", path.display()))
 }
 
 fn slug(s: &str) -> String {
@@ -160,7 +162,7 @@ pub fn run(
     sets: &[String],
     families: &[DiagnosticFamily],
     nominal_only: bool,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let mut config = DiagnosticConfig {
         gains: DiagnosticGains::default(),
         protocol: Protocol::default(),
@@ -172,24 +174,24 @@ pub fn run(
     }
     let mut setup = setup.clone();
     setup.torque = config.torque.clone();
-    setup.torque.validate().map_err(|e| e.to_string())?;
+    setup.torque.validate()?;
     let setup = &setup;
-    config.gains.validate().map_err(|e| e.to_string())?;
-    config.arm.validate().map_err(|e| e.to_string())?;
+    config.gains.validate()?;
+    config.arm.validate()?;
     config.protocol.validate()?;
     let mut conditions = Condition::study(&config.arm);
     if nominal_only {
         conditions.truncate(1);
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("{}", out.display()))?;
     let mut results = Vec::new();
     for c in &conditions {
         for &f in families {
             eprintln!("diagnostic: {} / {}", c.name, f.label());
             let r = run_family(setup, &config.gains, f, c, &config.protocol)
-                .map_err(|e| format!("{} / {}: {e}", c.name, f.label()))?;
+                .with_context(|| format!("{} / {}", c.name, f.label()))?;
             let dir = out.join(slug(&c.name)).join(f.label().to_lowercase());
-            std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
             write_trial(&dir.join("reach.csv"), &r.reach)?;
             write_trial(&dir.join("perturbed.csv"), &r.perturbed)?;
             write_trial(&dir.join("baseline.csv"), &r.baseline)?;
@@ -207,14 +209,13 @@ pub fn run(
             f.title, f.title, f.stem
         ));
     }
-    std::fs::write(out.join("report.md"), report).map_err(|e| format!("{}: {e}", out.display()))?;
-    std::fs::write(out.join("diagnostic.md"), &md)
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::write(out.join("report.md"), report).with_context(|| format!("{}", out.display()))?;
+    std::fs::write(out.join("diagnostic.md"), &md).with_context(|| format!("{}", out.display()))?;
     let json = serde_json::json!({ "config": config, "results": results });
     std::fs::write(
         out.join("diagnostic.json"),
-        serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?,
+        serde_json::to_string_pretty(&json)?,
     )
-    .map_err(|e| format!("{}: {e}", out.display()))?;
+    .with_context(|| format!("{}", out.display()))?;
     Ok(())
 }

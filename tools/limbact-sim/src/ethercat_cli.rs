@@ -2,6 +2,8 @@
 //! (libs/ethercat_sim). Commands on stdin inject faults (`drop N`, `drop-every N`, `silent`,
 //! `answer`, `leave-op SLOT`, `corrupt-wkc N`, `reset`, `status`, `quit`); events go to stdout.
 
+#[allow(unused_imports)]
+use anyhow::{anyhow, Context};
 use limbact_ethercat_layout::BusLayout;
 use limbact_ethercat_sim::{segment::Faults, Control, EmulatorConfig};
 use limbact_hydraulics::{LoadCondition, Mechanics, PlantParams};
@@ -37,7 +39,7 @@ fn repo_file(name: &str) -> PathBuf {
         .join(name)
 }
 
-pub fn run(args: EthercatArgs) -> Result<(), String> {
+pub fn run(args: EthercatArgs) -> anyhow::Result<()> {
     let paths = if args.params.is_empty() {
         vec![repo_file("joint_driver.yaml"), repo_file("plant_sim.yaml")]
     } else {
@@ -46,19 +48,16 @@ pub fn run(args: EthercatArgs) -> Result<(), String> {
     let files = paths
         .iter()
         .map(limbact_params::ParamsFile::load)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| e.to_string())?;
+        .collect::<Result<Vec<_>, _>>()?;
     let bus_file = files
         .iter()
         .rev()
         .find(|f| f.applies_to("/joint_driver") && f.for_node("/joint_driver").contains_key("bus"))
-        .ok_or("no parameter file has a bus group for node joint_driver")?;
+        .context("no parameter file has a bus group for node joint_driver")?;
     let bus = BusLayout::from_params_file(bus_file, "/joint_driver")?;
     let mut plant = PlantParams::default();
     for f in files.iter().filter(|f| f.applies_to("/plant_sim")) {
-        plant = f
-            .deserialize_node("/plant_sim")
-            .map_err(|e| e.to_string())?;
+        plant = f.deserialize_node("/plant_sim")?;
     }
     if let Some(m) = args.mechanics {
         plant.mechanics = m;
@@ -94,7 +93,7 @@ pub fn run(args: EthercatArgs) -> Result<(), String> {
         },
     };
     let mut out = std::io::stdout();
-    limbact_ethercat_sim::run(cfg, rx, &mut LineFlush(&mut out))
+    limbact_ethercat_sim::run(cfg, rx, &mut LineFlush(&mut out)).map_err(|e| anyhow!("{e}"))
 }
 
 /// Flushes after every line so a test reading the pipe sees events when they happen.

@@ -7,6 +7,8 @@
 //!                    --input IN.csv --output OUT.csv [--compare MEASURED.csv]
 //! ```
 
+#[allow(unused_imports)]
+use anyhow::{anyhow, Context};
 mod beyond_cli;
 mod diagnostic_cli;
 mod ethercat_cli;
@@ -202,7 +204,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("limbact-sim: error: {e}");
+            eprintln!("limbact-sim: error: {e:#}");
             ExitCode::FAILURE
         }
     }
@@ -214,7 +216,7 @@ fn diagnostic_cmd(
     set: &[String],
     families: &[String],
     nominal_only: bool,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let setup = load_setup(params)?;
     let families = families
         .iter()
@@ -222,19 +224,18 @@ fn diagnostic_cmd(
             "seha" => Ok(limbact_control::DiagnosticFamily::Seha),
             "mb" => Ok(limbact_control::DiagnosticFamily::Mb),
             "mbff" => Ok(limbact_control::DiagnosticFamily::Mbff),
-            _ => Err(format!("--families: '{f}' is not seha, mb or mbff")),
+            _ => Err(anyhow!("--families: '{f}' is not seha, mb or mbff")),
         })
         .collect::<Result<Vec<_>, _>>()?;
     diagnostic_cli::run(&setup, out, set, &families, nominal_only)
 }
 
-pub fn load_setup(params: &[PathBuf]) -> Result<Setup, String> {
+pub fn load_setup(params: &[PathBuf]) -> anyhow::Result<Setup> {
     let files = params
         .iter()
         .map(limbact_params::ParamsFile::load)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| e.to_string())?;
-    Setup::load(&files).map_err(|e| e.to_string())
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Setup::load(&files)?)
 }
 
 fn tune_cmd(
@@ -242,13 +243,13 @@ fn tune_cmd(
     params: &[PathBuf],
     set: &[String],
     max_overshoot: f64,
-    matrix: Result<MatrixConfig, String>,
-) -> Result<(), String> {
+    matrix: anyhow::Result<MatrixConfig>,
+) -> anyhow::Result<()> {
     let setup = load_setup(params)?;
     let matrix = matrix?;
     let spec = matrix
         .find(id)
-        .ok_or_else(|| format!("unknown experiment id '{id}'"))?;
+        .ok_or_else(|| anyhow!("unknown experiment id '{id}'"))?;
     let axes = set
         .iter()
         .map(|s| tune::parse_axis(s))
@@ -262,7 +263,7 @@ fn study_cmd(
     out: &Path,
     hose_lengths: Option<Vec<f64>>,
     supply_mpa: Option<Vec<f64>>,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let setup = load_setup(params)?;
     let hoses = hose_lengths.unwrap_or_else(|| beyond_cli::STUDY_HOSE_LENGTHS_M.to_vec());
     let supplies: Vec<f64> = match supply_mpa {
@@ -270,10 +271,10 @@ fn study_cmd(
         None => beyond_cli::STUDY_SUPPLY_PRESSURES_PA.to_vec(),
     };
     if hoses.is_empty() || hoses.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
-        return Err("--hose-lengths must be positive numbers of metres".into());
+        return Err(anyhow!("--hose-lengths must be positive numbers of metres"));
     }
     if supplies.is_empty() || supplies.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
-        return Err("--supply-mpa must be positive numbers of MPa".into());
+        return Err(anyhow!("--supply-mpa must be positive numbers of MPa"));
     }
     beyond_cli::study(&setup, out, &hoses, &supplies)
 }
@@ -281,12 +282,14 @@ fn study_cmd(
 fn matrix_config(
     chirp_duration: Option<f64>,
     seha_position_mode: limbact_control::PositionMode,
-) -> Result<MatrixConfig, String> {
+) -> anyhow::Result<MatrixConfig> {
     if matches!(
         seha_position_mode,
         limbact_control::PositionMode::MbCascade | limbact_control::PositionMode::MbTrajectory
     ) {
-        return Err("--seha-position-mode must be seha_pi or seha_cascade".into());
+        return Err(anyhow!(
+            "--seha-position-mode must be seha_pi or seha_cascade"
+        ));
     }
     let mut matrix = MatrixConfig {
         seha_position_mode,
@@ -294,7 +297,7 @@ fn matrix_config(
     };
     if let Some(d) = chirp_duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(format!("--chirp-duration must be > 0 s, got {d}"));
+            return Err(anyhow!("--chirp-duration must be > 0 s, got {d}"));
         }
         matrix.chirp_duration_s = d;
     }
@@ -305,8 +308,8 @@ fn experiment(
     id: &str,
     params: &[PathBuf],
     out: &Path,
-    matrix: Result<MatrixConfig, String>,
-) -> Result<(), String> {
+    matrix: anyhow::Result<MatrixConfig>,
+) -> anyhow::Result<()> {
     let setup = load_setup(params)?;
     let matrix = matrix?;
     let specs = if id == "all" {
@@ -314,21 +317,20 @@ fn experiment(
     } else {
         let ids: Vec<String> = matrix.experiments().into_iter().map(|e| e.id).collect();
         vec![matrix.find(id).ok_or_else(|| {
-            format!(
+            anyhow!(
                 "unknown experiment id '{id}'; known: all, {}",
                 ids.join(", ")
             )
         })?]
     };
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let total_periods: u64 = specs
         .iter()
         .map(|s| (s.duration_s / setup.torque.period_s).round() as u64)
         .sum();
     let bar = ProgressBar::new(total_periods);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{bar:40}] {percent:>3}% {msg} ({elapsed})")
-            .map_err(|e| e.to_string())?
+        ProgressStyle::with_template("{spinner} [{bar:40}] {percent:>3}% {msg} ({elapsed})")?
             .progress_chars("=> "),
     );
     let mut results = Vec::new();
@@ -338,31 +340,28 @@ fn experiment(
         let run = run_experiment(spec, &setup, |done, _| {
             bar.set_position(done_before + done as u64)
         })
-        .map_err(|e| format!("{}: {e}", spec.id))?;
+        .with_context(|| format!("{}", spec.id))?;
         done_before += run.samples.len() as u64;
         bar.set_position(done_before);
         let dir = out.join(&spec.id);
-        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
         let csv_path = dir.join("signals.csv");
         let mut f = std::io::BufWriter::new(
-            std::fs::File::create(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?,
+            std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?,
         );
         limbact_experiments::record::write_csv(&run, &mut f)
-            .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+            .with_context(|| format!("{}", csv_path.display()))?;
         let metrics_path = dir.join("metrics.json");
-        let json = serde_json::to_string_pretty(&run.result).map_err(|e| e.to_string())?;
+        let json = serde_json::to_string_pretty(&run.result)?;
         std::fs::write(&metrics_path, json + "\n")
-            .map_err(|e| format!("{}: {e}", metrics_path.display()))?;
+            .with_context(|| format!("{}", metrics_path.display()))?;
         results.push(run.result);
     }
     bar.finish_and_clear();
     let all = serde_json::json!({ "params": setup, "experiments": results });
     let path = out.join("metrics.json");
-    std::fs::write(
-        &path,
-        serde_json::to_string_pretty(&all).map_err(|e| e.to_string())? + "\n",
-    )
-    .map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::write(&path, serde_json::to_string_pretty(&all)? + "\n")
+        .with_context(|| format!("{}", path.display()))?;
     print!("{}", table::render(&results));
     println!("results in {}", out.display());
     Ok(())

@@ -1,5 +1,7 @@
 //! `limbact-sim replay`: the plant open loop on a recorded valve input.
 
+#[allow(unused_imports)]
+use anyhow::{anyhow, Context};
 use limbact_hydraulics::{LoadCondition, Mechanics, Plant, PlantOutputs, PlantParams};
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
@@ -42,20 +44,20 @@ pub struct Table {
     pub lines: Vec<usize>,
 }
 
-pub fn read_csv(path: &Path) -> Result<Table, String> {
+pub fn read_csv(path: &Path) -> anyhow::Result<Table> {
     let f =
-        std::fs::File::open(path).map_err(|e| format!("{}: cannot open: {e}", path.display()))?;
+        std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
     let mut lines = BufReader::new(f).lines().enumerate();
     let header = loop {
         match lines.next() {
             None => {
-                return Err(format!(
+                return Err(anyhow!(
                     "{}: empty file, expected a header line",
                     path.display()
                 ))
             }
             Some((i, line)) => {
-                let line = line.map_err(|e| format!("{}:{}: {e}", path.display(), i + 1))?;
+                let line = line.with_context(|| format!("{}:{}", path.display(), i + 1))?;
                 if !line.trim().is_empty() {
                     break line;
                 }
@@ -67,13 +69,13 @@ pub fn read_csv(path: &Path) -> Result<Table, String> {
     let mut numbers = Vec::new();
     for (i, line) in lines {
         let line_no = i + 1;
-        let line = line.map_err(|e| format!("{}:{line_no}: {e}", path.display()))?;
+        let line = line.with_context(|| format!("{}:{line_no}", path.display()))?;
         if line.trim().is_empty() {
             continue;
         }
         let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != columns.len() {
-            return Err(format!(
+            return Err(anyhow!(
                 "{}:{line_no}: {} cells, the header has {}",
                 path.display(),
                 cells.len(),
@@ -83,7 +85,7 @@ pub fn read_csv(path: &Path) -> Result<Table, String> {
         let mut row = Vec::with_capacity(cells.len());
         for (c, cell) in cells.iter().enumerate() {
             let v: f64 = cell.trim().parse().map_err(|_| {
-                format!(
+                anyhow!(
                     "{}:{line_no}: column '{}': '{}' is not a number",
                     path.display(),
                     columns[c],
@@ -91,7 +93,7 @@ pub fn read_csv(path: &Path) -> Result<Table, String> {
                 )
             })?;
             if !v.is_finite() {
-                return Err(format!(
+                return Err(anyhow!(
                     "{}:{line_no}: column '{}': {v} is not finite",
                     path.display(),
                     columns[c]
@@ -120,32 +122,32 @@ pub fn replay(
     params: PlantParams,
     input: &Table,
     input_name: &str,
-) -> Result<Vec<[f64; 11]>, String> {
+) -> anyhow::Result<Vec<[f64; 11]>> {
     let (Some(ct), Some(cu)) = (input.column("t"), input.column("u")) else {
-        return Err(format!(
+        return Err(anyhow!(
             "{input_name}: header must have columns 't' and 'u', found: {}",
             input.columns.join(",")
         ));
     };
-    let mut plant = Plant::new(params).map_err(|e| e.to_string())?;
+    let mut plant = Plant::new(params)?;
     let mut out = Vec::with_capacity(input.rows.len());
     let mut previous: Option<(f64, f64)> = None;
     for (row, line) in input.rows.iter().zip(&input.lines) {
         let (t, u) = (row[ct], row[cu]);
         if let Some((t_prev, u_prev)) = previous {
             if t < t_prev {
-                return Err(format!(
+                return Err(anyhow!(
                     "{input_name}:{line}: time goes backwards ({t} s after {t_prev} s)"
                 ));
             }
             plant
                 .advance(u_prev, t - t_prev)
-                .map_err(|e| format!("{input_name}:{line}: {e}"))?;
+                .with_context(|| format!("{input_name}:{line}"))?;
         }
         // the plant's state at t, with u applied from t on
         plant
             .advance(u, 0.0)
-            .map_err(|e| format!("{input_name}:{line}: {e}"))?;
+            .with_context(|| format!("{input_name}:{line}"))?;
         out.push(output_row(t, u, &plant.outputs()));
         previous = Some((t, u));
     }
@@ -159,19 +161,18 @@ pub fn run(
     input: &Path,
     output: &Path,
     compare: Option<&Path>,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let mut plant_params = match params {
         None => PlantParams::default(),
         Some(p) => {
-            let file = limbact_params::ParamsFile::load(p).map_err(|e| e.to_string())?;
+            let file = limbact_params::ParamsFile::load(p)?;
             if !file.applies_to("/plant_sim") {
-                return Err(format!(
+                return Err(anyhow!(
                     "{}: no section applies to node /plant_sim",
                     p.display()
                 ));
             }
-            file.deserialize_node("/plant_sim")
-                .map_err(|e| e.to_string())?
+            file.deserialize_node("/plant_sim")?
         }
     };
     plant_params.mechanics = mechanics;
@@ -180,9 +181,9 @@ pub fn run(
     let rows = replay(plant_params, &table, &input.display().to_string())?;
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(output)
-            .map_err(|e| format!("{}: cannot create: {e}", output.display()))?,
+            .with_context(|| format!("{}: cannot create", output.display()))?,
     );
-    let io = |e: std::io::Error| format!("{}: {e}", output.display());
+    let io = |e: std::io::Error| anyhow::Error::new(e).context(output.display().to_string());
     writeln!(f, "{}", OUTPUT_COLUMNS.join(",")).map_err(io)?;
     for r in &rows {
         let cells: Vec<String> = r.iter().map(|v| format!("{v}")).collect();
@@ -200,9 +201,9 @@ pub fn run(
 }
 
 /// Per-signal RMS error and variance accounted for of the simulation against a measurement.
-pub fn compare_with(sim: &[[f64; 11]], measured: &Table, name: &str) -> Result<String, String> {
+pub fn compare_with(sim: &[[f64; 11]], measured: &Table, name: &str) -> anyhow::Result<String> {
     if measured.rows.len() != sim.len() {
-        return Err(format!(
+        return Err(anyhow!(
             "{name}: {} rows, the replay has {} (one per input row)",
             measured.rows.len(),
             sim.len()
@@ -210,7 +211,7 @@ pub fn compare_with(sim: &[[f64; 11]], measured: &Table, name: &str) -> Result<S
     }
     for c in &measured.columns {
         if !OUTPUT_COLUMNS.contains(&c.as_str()) {
-            return Err(format!(
+            return Err(anyhow!(
                 "{name}: unknown column '{c}'; expected a subset of {}",
                 OUTPUT_COLUMNS.join(",")
             ));
@@ -219,9 +220,10 @@ pub fn compare_with(sim: &[[f64; 11]], measured: &Table, name: &str) -> Result<S
     if let Some(ct) = measured.column("t") {
         for (i, (row, line)) in measured.rows.iter().zip(&measured.lines).enumerate() {
             if (row[ct] - sim[i][0]).abs() > 1e-9 * sim[i][0].abs().max(1.0) {
-                return Err(format!(
+                return Err(anyhow!(
                     "{name}:{line}: t = {} but the input row has t = {}",
-                    row[ct], sim[i][0]
+                    row[ct],
+                    sim[i][0]
                 ));
             }
         }

@@ -5,22 +5,24 @@
 //! combination and prints them ranked by the RMS tracking error of the judged output (for steps,
 //! candidates with an overshoot ratio above `--max-overshoot` or that never settle are ranked last).
 
+#[allow(unused_imports)]
+use anyhow::{anyhow, Context};
 use limbact_experiments::{run_experiment, ExperimentResult, ExperimentSpec, ResultMetrics, Setup};
 
 /// Sets one dotted field (`torque.mb.pressure_pi.p`) of the setup, through its serde form.
-pub fn set_field(setup: &Setup, path: &str, value: f64) -> Result<Setup, String> {
-    let mut v = serde_json::to_value(setup).map_err(|e| e.to_string())?;
+pub fn set_field(setup: &Setup, path: &str, value: f64) -> anyhow::Result<Setup> {
+    let mut v = serde_json::to_value(setup)?;
     let mut node = &mut v;
     for part in path.split('.') {
         node = node
             .get_mut(part)
-            .ok_or_else(|| format!("--set {path}: no parameter '{part}' here"))?;
+            .ok_or_else(|| anyhow!("--set {path}: no parameter '{part}' here"))?;
     }
     if !node.is_number() {
-        return Err(format!("--set {path}: not a numeric parameter"));
+        return Err(anyhow!("--set {path}: not a numeric parameter"));
     }
     *node = serde_json::json!(value);
-    serde_json::from_value(v).map_err(|e| format!("--set {path}={value}: {e}"))
+    serde_json::from_value(v).with_context(|| format!("--set {path}={value}"))
 }
 
 pub struct Axis {
@@ -28,20 +30,20 @@ pub struct Axis {
     pub values: Vec<f64>,
 }
 
-pub fn parse_axis(s: &str) -> Result<Axis, String> {
+pub fn parse_axis(s: &str) -> anyhow::Result<Axis> {
     let (path, list) = s
         .split_once('=')
-        .ok_or_else(|| format!("--set '{s}': expected NAME=V1,V2,…"))?;
+        .ok_or_else(|| anyhow!("--set '{s}': expected NAME=V1,V2,…"))?;
     let values = list
         .split(',')
         .map(|x| {
             x.trim()
                 .parse::<f64>()
-                .map_err(|_| format!("--set '{s}': '{x}' is not a number"))
+                .map_err(|_| anyhow!("--set '{s}': '{x}' is not a number"))
         })
         .collect::<Result<Vec<_>, _>>()?;
     if values.is_empty() {
-        return Err(format!("--set '{s}': no values"));
+        return Err(anyhow!("--set '{s}': no values"));
     }
     Ok(Axis {
         path: path.to_string(),
@@ -67,7 +69,7 @@ pub fn run(
     base: &Setup,
     axes: &[Axis],
     max_overshoot: f64,
-) -> Result<String, String> {
+) -> anyhow::Result<String> {
     let mut combos: Vec<Vec<f64>> = vec![vec![]];
     for a in axes {
         combos = combos
@@ -86,9 +88,9 @@ pub fn run(
             .validate()
             .and_then(|_| setup.position.validate())
         {
-            return Err(format!("{combo:?}: {e}"));
+            return Err(anyhow!("{combo:?}: {e}"));
         }
-        let run = run_experiment(spec, &setup, |_, _| {}).map_err(|e| e.to_string())?;
+        let run = run_experiment(spec, &setup, |_, _| {})?;
         let reference: Vec<f64> = run.samples.iter().map(|s| s.reference).collect();
         let output: Vec<f64> = run
             .samples
