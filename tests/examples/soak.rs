@@ -198,9 +198,16 @@ fn soak(cli: &Cli) -> Result<bool, String> {
         missed_share / bare.late_share().max(1e-9)
     );
     println!(
-        "  plant: dropped commands {}, stale {}, publish errors {}, latency p99 {} µs (last 1-s window), scheduling {}",
+        "  missed periods by cause: command late {}, no command {}, timer skipped {} (since start)",
+        value(&end, "missed_late_command"),
+        value(&end, "missed_no_command"),
+        value(&end, "skipped_ticks")
+    );
+    println!(
+        "  plant: dropped commands {}, stale {}, own stalls excused from the command age {}, publish errors {}, latency p99 {} µs (last 1-s window), scheduling {}",
         value(&end, "dropped_commands"),
         value(&end, "dropped_stale"),
+        value(&end, "own_stalls_excused"),
         value(&end, "publish_errors"),
         value(&end, "latency_p99_us"),
         value(&end, "scheduling")

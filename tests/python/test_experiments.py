@@ -26,7 +26,7 @@ from conftest import REPO
 
 SCRIPT = REPO / "scripts" / "run_experiments.sh"
 JOB_TIMEOUT_S = 900
-SUMMARY_KEYS = {"git", "params", "experiments", "paper", "aggregates"}
+SUMMARY_KEYS = {"git", "params", "experiments", "paper", "aggregates", "diagnostic"}
 
 
 def run_job(out: pathlib.Path, *extra: str) -> subprocess.CompletedProcess:
@@ -176,6 +176,35 @@ def test_figures_report_and_index_are_written(quick_run):
         assert f"figures/{f.name}" in index and f"figures/{f.stem}.png" in index
 
 
+def test_the_diagnostic_experiments_are_in_the_summary_and_the_report(quick_run):
+    # issue 16: D-* in the main job (--quick: the relaxed arm, the three families)
+    d = load_summary(quick_run)["diagnostic"]
+    ids = [e["id"] for e in d["experiments"]]
+    assert ids == ["D-RELAXED-SEHA", "D-RELAXED-MB", "D-RELAXED-MBFF"]
+    assert d["targets"]["transparent_rms_nm"] == 0.5
+    for e in d["experiments"]:
+        truth, ident = e["truth"], e["identification"]
+        # the identification against the simulated arm's true values, within the issue's targets
+        assert abs(ident["stiffness_nm_per_rad"]["mean"] / truth["stiffness_nm_per_rad"] - 1) <= 0.10, e["id"]
+        assert abs(ident["damping_nm_s_per_rad"]["mean"] / truth["damping_nm_s_per_rad"] - 1) <= 0.10, e["id"]
+        assert abs(ident["inertia_kg_m2"]["mean"] / truth["inertia_kg_m2"] - 1) <= 0.20, e["id"]
+        assert abs(ident["reflex_delay_s"]["mean"] - truth["reflex_delay_s"]) <= 0.005, e["id"]
+        assert e["targets_met"]["stiffness_and_damping"] and e["targets_met"]["delay"], e
+        assert 0.0 < e["transparency"]["rms_nm"] <= e["transparency"]["peak_nm"]
+    # the best family meets the transparency target on the relaxed arm
+    assert min(e["transparency"]["rms_nm"] for e in d["experiments"]) <= 0.5
+    report = (quick_run / "report.md").read_text()
+    assert "## Diagnostic measurement (D-*)" in report and "D-RELAXED-MBFF" in report
+    index = (quick_run / "index.html").read_text()
+    for stem in ("diag_reach", "diag_perturbation", "diag_estimates"):
+        svg = quick_run / "diagnostic" / "figures" / f"{stem}.svg"
+        assert "<svg" in svg.read_text()[:500], svg
+        assert f"diagnostic/figures/{stem}.svg" in index
+    for family in ("seha", "mb", "mbff"):
+        rows = read_csv(quick_run / "diagnostic" / "relaxed" / family / "perturbed.csv")
+        assert len(rows) > 1000 and {"q_rad", "torque_interaction_measured_nm"} <= set(rows[0])
+
+
 def chromium() -> str | None:
     for name in ("chromium", "chromium-browser"):
         if shutil.which(name):
@@ -189,7 +218,9 @@ def test_index_html_shows_every_figure_in_headless_chromium(quick_run, tmp_path)
         if os.environ.get("CI"):
             pytest.fail("chromium is not installed (.ci/run installs Debian's chromium)")
         pytest.skip("chromium not installed (apt-get install chromium)")
-    figures = len(list((quick_run / "figures").glob("*.svg"))) * 2
+    # every matrix figure as SVG and PNG, the diagnostic figures as SVG
+    figures = len(list((quick_run / "figures").glob("*.svg"))) * 2 \
+        + len(list((quick_run / "diagnostic" / "figures").glob("*.svg")))
     r = subprocess.run(
         [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}",

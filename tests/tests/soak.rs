@@ -7,9 +7,6 @@ use limbact_tests::graph::bin_dir;
 use std::process::Command;
 
 #[test]
-#[ignore = "misses its target on this shared VM: a scheduling stall longer than the plant's 20 ms \
-            command timeout latches Stop 0 (issue 11, closing note); run: scripts/soak.sh --duration-s 60 \
-            or cargo test --release -p limbact_tests --test soak -- --ignored"]
 fn a_60_s_soak_ends_with_no_fault_and_the_plant_active() {
     let exe = bin_dir().join("examples").join("soak");
     assert!(

@@ -126,6 +126,8 @@ fn mj_full(t: f64, duration: f64, amplitude: f64) -> (f64, f64, f64) {
 /// A condition of the study: the arm and the sensor as the plant simulates them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Condition {
+    /// short upper-case tag for experiment ids (`D-<ID>-<FAMILY>`, e.g. `D-RELAXED-MB`)
+    pub id: String,
     pub name: String,
     pub arm: ArmParams,
 }
@@ -139,14 +141,17 @@ impl Condition {
         noisy.torque_sensor_noise_sd_nm *= 2.0;
         vec![
             Condition {
+                id: "RELAXED".into(),
                 name: "relaxed".into(),
                 arm: arm.clone(),
             },
             Condition {
+                id: "COCONTRACTED".into(),
                 name: "co-contracted (K ×4)".into(),
                 arm: stiff,
             },
             Condition {
+                id: "NOISE2".into(),
                 name: "sensor noise ×2".into(),
                 arm: noisy,
             },
@@ -528,4 +533,140 @@ pub fn run_family(
         perturbed: first_perturbed,
         baseline: baselines.swap_remove(0),
     })
+}
+
+/// The targets of issue 16 (the best family must meet them; the table shows all three).
+pub struct Targets;
+
+impl Targets {
+    /// transparent-mode RMS interaction torque during the reach, N·m
+    pub const TRANSPARENT_RMS_NM: f64 = 0.5;
+    /// relative error of the identified stiffness and damping
+    pub const STIFFNESS_DAMPING_ERROR: f64 = 0.10;
+    /// relative error of the identified inertia
+    pub const INERTIA_ERROR: f64 = 0.20;
+    /// error of the identified reflex delay, s
+    pub const DELAY_ERROR_S: f64 = 0.005;
+}
+
+/// Which targets one family meets under one condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TargetsMet {
+    pub transparent_rms: bool,
+    pub stiffness_and_damping: bool,
+    pub inertia: bool,
+    pub delay: bool,
+}
+
+impl FamilyResult {
+    /// `D-<condition id>-<family>`, the experiment id in the main job's matrix
+    pub fn experiment_id(&self, condition_id: &str) -> String {
+        format!("D-{condition_id}-{}", self.family.label().to_uppercase())
+    }
+    pub fn targets_met(&self) -> TargetsMet {
+        let i = &self.identification;
+        TargetsMet {
+            transparent_rms: self.transparency.rms_nm <= Targets::TRANSPARENT_RMS_NM,
+            stiffness_and_damping: i.stiffness_error.abs() <= Targets::STIFFNESS_DAMPING_ERROR
+                && i.damping_error.abs() <= Targets::STIFFNESS_DAMPING_ERROR,
+            inertia: i.inertia_error.abs() <= Targets::INERTIA_ERROR,
+            delay: i.delay_error_s.abs() <= Targets::DELAY_ERROR_S,
+        }
+    }
+}
+
+/// Everything the study's `--set` options can change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyConfig {
+    pub gains: DiagnosticGains,
+    pub protocol: Protocol,
+    pub arm: ArmParams,
+    /// the families' torque loops (from the torque controller's parameters)
+    pub torque: limbact_control::TorqueControllerParams,
+}
+
+impl StudyConfig {
+    /// The defaults, with the arm and the torque loops of `setup`.
+    pub fn from_setup(setup: &Setup) -> Self {
+        Self {
+            gains: DiagnosticGains::default(),
+            protocol: Protocol::default(),
+            arm: setup.plant.arm.clone(),
+            torque: setup.torque.clone(),
+        }
+    }
+
+    /// Sets `NAME=VALUE` (dotted path, a number or JSON value), e.g.
+    /// `gains.seha.transparent.interaction_p=2` or `arm.stiffness_nm_per_rad=20`.
+    pub fn apply_set(&mut self, set: &str) -> Result<(), String> {
+        let (path, value) = set
+            .split_once('=')
+            .ok_or_else(|| format!("--set '{set}': expected NAME=VALUE"))?;
+        let mut root = serde_json::to_value(&*self).map_err(|e| format!("--set '{set}': {e}"))?;
+        let mut node = &mut root;
+        for part in path.split('.') {
+            node = node
+                .get_mut(part)
+                .ok_or_else(|| format!("--set '{set}': no field '{part}' in '{path}'"))?;
+        }
+        *node = serde_json::from_str(value)
+            .map_err(|e| format!("--set '{set}': value '{value}' is not a number/JSON: {e}"))?;
+        *self = serde_json::from_value(root).map_err(|e| format!("--set '{set}': {e}"))?;
+        Ok(())
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        self.torque
+            .validate()
+            .map_err(|e| format!("torque_controller: {e}"))?;
+        self.gains.validate().map_err(|e| format!("gains: {e}"))?;
+        self.arm.validate().map_err(|e| format!("arm: {e}"))?;
+        self.protocol
+            .validate()
+            .map_err(|e| format!("protocol: {e}"))
+    }
+}
+
+/// One family under one condition of a study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyRun {
+    pub condition: Condition,
+    pub result: FamilyResult,
+}
+
+impl StudyRun {
+    pub fn experiment_id(&self) -> String {
+        self.result.experiment_id(&self.condition.id)
+    }
+}
+
+/// Runs the study: every family under every condition (the relaxed arm only with
+/// `nominal_only`), in that order; `progress` is called before each run.
+pub fn run_study(
+    setup: &Setup,
+    config: &StudyConfig,
+    families: &[DiagnosticFamily],
+    nominal_only: bool,
+    mut progress: impl FnMut(&Condition, DiagnosticFamily),
+) -> Result<Vec<StudyRun>, String> {
+    config.validate()?;
+    let mut setup = setup.clone();
+    setup.torque = config.torque.clone();
+    let mut conditions = Condition::study(&config.arm);
+    if nominal_only {
+        conditions.truncate(1);
+    }
+    let mut runs = Vec::new();
+    for c in conditions {
+        for &f in families {
+            progress(&c, f);
+            let result = run_family(&setup, &config.gains, f, &c, &config.protocol)
+                .map_err(|e| format!("{} / {}: {e}", c.name, f.label()))?;
+            runs.push(StudyRun {
+                condition: c.clone(),
+                result,
+            });
+        }
+    }
+    Ok(runs)
 }

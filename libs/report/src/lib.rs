@@ -3,6 +3,7 @@
 //! checks in the browser that every figure loaded). No DDS.
 
 pub mod diagnostic;
+pub mod diagnostic_study;
 pub mod figures;
 
 use figures::{trim, Figure};

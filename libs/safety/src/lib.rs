@@ -18,8 +18,9 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 #[param(live)]
 pub struct GuardParams {
-    /// a command older than this (by its stamp, against the plant's clock) is not applied; the
-    /// guard latches a timeout fault (safe state)
+    /// a command older than this (by its stamp, against the plant's clock, not counting the time
+    /// the plant/driver itself was stalled) is not applied; the guard latches a timeout fault
+    /// (safe state)
     #[param(unit = "s")]
     pub command_timeout_s: f64,
     /// a command stamped further than this in the future is dropped
@@ -132,6 +133,8 @@ pub struct GuardCounters {
     pub position_limit_hits: u64,
     pub pressure_limit_hits: u64,
     pub faults: u64,
+    /// stalls of the actuator side itself (its loop ran late), excused from the command age
+    pub own_stalls: u64,
 }
 
 impl GuardCounters {
@@ -178,7 +181,13 @@ pub struct ActuatorGuard {
     armed_at_ns: Option<u64>,
     command: Option<(u64, f64)>,
     counters: GuardCounters,
+    /// recent intervals `[from, to)` (ns) in which the actuator side itself did not run
+    own_stalls: std::collections::VecDeque<(u64, u64)>,
 }
+
+/// How many of the actuator side's own stalls the guard remembers (older ones are forgotten: a
+/// command from before them is then judged by its full age, which is the safe direction).
+const OWN_STALLS_KEPT: usize = 64;
 
 fn age_s(now_ns: u64, stamp_ns: u64) -> f64 {
     (now_ns as f64 - stamp_ns as f64) * 1e-9
@@ -195,7 +204,37 @@ impl ActuatorGuard {
             armed_at_ns: None,
             command: None,
             counters: GuardCounters::default(),
+            own_stalls: std::collections::VecDeque::new(),
         }
+    }
+
+    /// The actuator side itself did not run from `from_ns` to `to_ns` (its loop or its timer woke
+    /// up late: the machine stalled the plant/driver, not only the controller). No state was
+    /// published in that interval, so no controller could answer one: the interval does not count
+    /// towards a command's age (decision 0010, "own stalls"). A controller that is really gone is
+    /// still caught after `command_timeout_s` of the actuator side's *running* time.
+    pub fn own_stall(&mut self, from_ns: u64, to_ns: u64) {
+        if to_ns <= from_ns {
+            return;
+        }
+        self.counters.own_stalls += 1;
+        if self.own_stalls.len() == OWN_STALLS_KEPT {
+            self.own_stalls.pop_front();
+        }
+        self.own_stalls.push_back((from_ns, to_ns));
+    }
+
+    /// Age (s) of a command stamped `stamp_ns` at `now_ns`, without the actuator side's own stalls.
+    fn command_age_s(&self, now_ns: u64, stamp_ns: u64) -> f64 {
+        let excused_ns: u64 = self
+            .own_stalls
+            .iter()
+            .map(|&(from, to)| {
+                let (a, b) = (from.max(stamp_ns), to.min(now_ns));
+                b.saturating_sub(a)
+            })
+            .sum();
+        age_s(now_ns, stamp_ns) - excused_ns as f64 * 1e-9
     }
 
     pub fn params(&self) -> &GuardParams {
@@ -277,7 +316,7 @@ impl ActuatorGuard {
         } else if stamp_ns as f64 > now_ns as f64 + self.params.future_stamp_tolerance_s * 1e9 {
             Some(Dropped::Future)
         } else if self.armed_at_ns.is_some_and(|a| stamp_ns < a)
-            || age_s(now_ns, stamp_ns) > self.params.command_timeout_s
+            || self.command_age_s(now_ns, stamp_ns) > self.params.command_timeout_s
         {
             Some(Dropped::Stale)
         } else {
@@ -322,7 +361,8 @@ impl ActuatorGuard {
             return safe(None);
         };
         let age = age_s(now_ns, stamp);
-        if age > p.command_timeout_s {
+        let running_age = self.command_age_s(now_ns, stamp);
+        if running_age > p.command_timeout_s {
             self.latch(Fault::CommandTimeout { age_s: age });
             return safe(Some(age));
         }
@@ -648,6 +688,45 @@ mod tests {
         assert_eq!(g.offer(32 * MS, 31 * MS, 1.0), Err(Dropped::Stale));
         g.offer(33 * MS, 33 * MS, 1.0).unwrap();
         assert_eq!(g.applied(33 * MS, &GuardInputs::default()).u_v, 1.0);
+    }
+
+    #[test]
+    fn the_actuator_sides_own_stall_does_not_age_a_command_but_a_dead_controller_still_latches() {
+        // the plant ran at 1..2 ms, then stalled itself until 72 ms (the VM froze it, as seen in a
+        // soak: 71.6 ms): the controller had no state to answer in that time
+        let mut g = armed();
+        g.offer(2 * MS, 2 * MS, 2.0).unwrap();
+        assert_eq!(g.applied(2 * MS, &GuardInputs::default()).u_v, 2.0);
+        g.own_stall(3 * MS, 72 * MS);
+        let a = g.applied(72 * MS, &GuardInputs::default());
+        assert_eq!((a.u_v, g.latched()), (2.0, None), "own stall excused");
+        assert_eq!(
+            a.command_age_s.map(|s| (s * 1e3).round()),
+            Some(70.0),
+            "raw age kept"
+        );
+        // the late answer to the pre-stall state is accepted, not dropped as stale
+        assert_eq!(g.offer(73 * MS, 2 * MS, 2.0), Ok(()));
+        assert_eq!(g.counters().own_stalls, 1);
+        // but nothing fresh for more than the timeout of running time: latched
+        assert_eq!(g.applied(80 * MS, &GuardInputs::default()).u_v, 2.0);
+        let a = g.applied(93 * MS, &GuardInputs::default());
+        assert!(
+            a.safe_state,
+            "22 ms of running time without a command: {a:?}"
+        );
+        assert!(matches!(g.latched(), Some(Fault::CommandTimeout { .. })));
+    }
+
+    #[test]
+    fn without_an_own_stall_the_same_gap_latches() {
+        let mut g = armed();
+        g.offer(2 * MS, 2 * MS, 2.0).unwrap();
+        g.applied(2 * MS, &GuardInputs::default());
+        // a stall that ended before the command does not excuse anything either
+        g.own_stall(0, MS);
+        assert!(g.applied(72 * MS, &GuardInputs::default()).safe_state);
+        assert!(matches!(g.latched(), Some(Fault::CommandTimeout { .. })));
     }
 
     #[test]

@@ -219,6 +219,24 @@ fn spawn_ticker(period: Duration) -> Result<(Arc<TickHandoff>, Arc<tokio::sync::
     Ok((handoff, notify))
 }
 
+/// Realtime: an advance at `now_ns` that comes more than 1.5 periods after the previous one means
+/// the plant itself did not run (its loop or its timer was stalled, as a VM does to every process
+/// at once): the time past the scheduled tick is excused from the command age, since no state was
+/// published that a controller could have answered (decision 0010, "own stalls").
+fn excuse_own_stall(
+    guard: &mut ActuatorGuard,
+    last_advance_ns: &mut Option<u64>,
+    now_ns: u64,
+    period_ns: u64,
+) {
+    if let Some(prev) = last_advance_ns.replace(now_ns) {
+        let scheduled = prev + period_ns;
+        if now_ns > scheduled + period_ns / 2 {
+            guard.own_stall(scheduled, now_ns);
+        }
+    }
+}
+
 /// The guard's view of the measured state of a period.
 fn guard_inputs(s: &Sample) -> GuardInputs {
     let j = &s.joints;
@@ -408,6 +426,9 @@ fn run() -> Result<(), String> {
         stats.published(outputs.publish(&current));
         let mut answered = false;
         let mut last_command_age_s = f64::NAN;
+        // wall clock (ns) of the last advance in realtime: a later one that comes more than a period
+        // late is the plant's own stall
+        let mut last_advance_ns: Option<u64> = None;
         loop {
             let republish = Duration::from_secs_f64(params.f64("lockstep_republish_s").unwrap_or(0.05));
             let mut advance = false;
@@ -461,6 +482,9 @@ fn run() -> Result<(), String> {
             }
             if advance {
                 let now = match time_mode { TimeMode::Lockstep => ns_from_time(&current.stamp).unwrap_or(0), TimeMode::Realtime => now_ns(period_index) };
+                if time_mode == TimeMode::Realtime {
+                    excuse_own_stall(&mut guard, &mut last_advance_ns, now, period);
+                }
                 let applied = guard.applied(now, &guard_inputs(&current));
                 last_command_age_s = applied.command_age_s.unwrap_or(f64::NAN);
                 life.follow_guard(&guard, now);
@@ -552,6 +576,7 @@ fn run() -> Result<(), String> {
                     .value("dropped_not_finite", c.dropped_not_finite)
                     .value("dropped_out_of_range", c.dropped_out_of_range)
                     .value("dropped_stale", c.dropped_stale)
+                    .value("own_stalls_excused", c.own_stalls)
                     .value("dropped_future", c.dropped_future)
                     .value("limit_hits", c.limit_hits())
                     .value("torque_limit_hits", c.torque_limit_hits)

@@ -12,6 +12,7 @@
 //! sample was lost. It writes per run a rosbag2 folder (MCAP) and a CSV, then `summary.json`,
 //! figures, `report.md` and `index.html` (see the README's "Results folder").
 
+mod diagnostic;
 mod graph;
 
 use clap::Parser;
@@ -81,6 +82,10 @@ struct Cli {
     /// no figures, report.md or index.html
     #[arg(long)]
     no_report: bool,
+    /// skip the diagnostic experiments D-* (issue 16: transparent reach, perturbations and
+    /// identification of the arm's impedance, in-process; the relaxed arm only with --quick)
+    #[arg(long)]
+    no_diagnostic: bool,
 }
 
 /// A duration option: a finite number of seconds above zero (`Duration::from_secs_f64` panics on
@@ -313,7 +318,14 @@ fn run() -> Result<(), String> {
         "params_files": cli.params.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default()).collect::<Vec<_>>(),
     });
     let git = json!({"commit": cli.git_commit, "dirty": cli.git_dirty});
-    let summary = limbact_recording::summary::summary(git, params, &results)?;
+    let mut summary = limbact_recording::summary::summary(git, params, &results)?;
+    let diagnostic = if cli.no_diagnostic {
+        None
+    } else {
+        let d = diagnostic::run(&setup, &cli.out.join("diagnostic"), cli.quick)?;
+        summary["diagnostic"] = d.summary.clone();
+        Some(d)
+    };
     let summary_path = cli.out.join("summary.json");
     write_file(
         &summary_path,
@@ -321,8 +333,14 @@ fn run() -> Result<(), String> {
     )?;
     if !cli.no_report {
         limbact_report::write_report(&cli.out, &summary, &results, &traces)?;
+        if let Some(d) = &diagnostic {
+            limbact_report::diagnostic_study::add_to_report(&cli.out, "diagnostic", &d.files)?;
+        }
     }
     println!("{}", limbact_report::metrics_table(&results));
+    if let Some(d) = &diagnostic {
+        println!("\n## Diagnostic measurement (D-*)\n\n{}", d.files.table);
+    }
     for l in &lost {
         eprintln!("scenario: warning (realtime): {l}");
     }
