@@ -34,6 +34,48 @@ struct Cli {
     /// seconds between joining participants
     #[arg(long, default_value_t = 5.0)]
     join_every_s: f64,
+    /// CPU the loop's processes (plant, both controllers) are pinned to: `last` (the last CPU),
+    /// `none` (no pinning) or an index
+    #[arg(long, default_value = "last")]
+    loop_cpu: LoopCpu,
+}
+
+/// `--loop-cpu`.
+#[derive(Debug, Clone)]
+struct LoopCpu(String);
+
+impl std::str::FromStr for LoopCpu {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "last" | "none" => Ok(Self(s.into())),
+            _ => s
+                .parse::<usize>()
+                .map(|_| Self(s.into()))
+                .map_err(|_| format!("'{s}' is not a CPU index, 'last' or 'none'")),
+        }
+    }
+}
+
+impl LoopCpu {
+    fn resolve(&self) -> Result<Option<usize>, String> {
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        match self.0.as_str() {
+            "none" => Ok(None),
+            "last" => Ok(Some(cpus - 1)),
+            n => {
+                let i: usize = n.parse().map_err(|_| format!("--loop-cpu {n}"))?;
+                if i < cpus {
+                    Ok(Some(i))
+                } else {
+                    Err(format!(
+                        "--loop-cpu {i}: this process may use {cpus} CPUs (0..{})",
+                        cpus - 1
+                    ))
+                }
+            }
+        }
+    }
 }
 
 const NS: &str = "/elbow";
@@ -82,7 +124,9 @@ fn soak(cli: &Cli) -> Result<bool, String> {
         }
     }
     let mut graph = Graph::new("soak");
+    let loop_cpu = cli.loop_cpu.resolve()?;
     graph
+        .pin_to_cpu(loop_cpu)
         .start_node(
             "plant_sim",
             NS,
@@ -180,7 +224,7 @@ fn soak(cli: &Cli) -> Result<bool, String> {
     let missed = num(&end, "missed_periods").saturating_sub(num(&start_plant, "missed_periods"));
     let missed_share = missed as f64 / periods.max(1) as f64;
     let faults = num(&end, "faults");
-    println!("soak: {:.0} s realtime cascade, external 100 Hz position reference (separate process, stamps = now), 2 observer processes, {joined} participants joined and left", cli.duration_s);
+    println!("soak: {:.0} s realtime cascade, external 100 Hz position reference (separate process, stamps = now), 2 observer processes, {joined} participants joined and left; loop processes pinned to {}", cli.duration_s, loop_cpu.map_or("no CPU (--loop-cpu none)".to_string(), |c| format!("CPU {c}")));
     println!(
         "  latched faults: {faults} (target 0); last fault '{}'",
         value(&end, "last_fault")

@@ -35,6 +35,21 @@ pub fn params_file(name: &str) -> String {
 pub struct Graph {
     children: Vec<(String, Child, PathBuf)>,
     log_dir: PathBuf,
+    /// CPU the processes started from now on are pinned to (all their threads)
+    cpu: Option<usize>,
+}
+
+/// Pins the calling process (and every thread it starts later) to `cpu`.
+fn pin_self_to(cpu: usize) -> std::io::Result<()> {
+    // SAFETY: cpu_set_t is plain data; CPU_SET and sched_setaffinity only read/write it
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+    }
+    Ok(())
 }
 
 impl Graph {
@@ -46,7 +61,17 @@ impl Graph {
         Self {
             children: Vec::new(),
             log_dir,
+            cpu: None,
         }
+    }
+
+    /// Pins the processes started from now on to one CPU (`None`: no pinning). A serial loop
+    /// (plant → controller → plant) on one core is frozen as a whole when the VM stalls that core,
+    /// which the plant excuses as its own stall; spread over cores, one frozen core looks like a
+    /// dead controller to the others.
+    pub fn pin_to_cpu(&mut self, cpu: Option<usize>) -> &mut Self {
+        self.cpu = cpu;
+        self
     }
 
     /// Starts `exe --ros-args ARGS…`.
@@ -54,11 +79,20 @@ impl Graph {
         let tag = format!("{}-{}", self.children.len(), exe);
         let log = self.log_dir.join(format!("{tag}.log"));
         let file = std::fs::File::create(&log).expect("log file");
-        let child = Command::new(node_exe(exe))
+        let mut command = Command::new(node_exe(exe));
+        command
             .arg("--ros-args")
             .args(ros_args)
             .stdout(Stdio::null())
-            .stderr(Stdio::from(file))
+            .stderr(Stdio::from(file));
+        if let Some(cpu) = self.cpu {
+            use std::os::unix::process::CommandExt;
+            // SAFETY: between fork and exec only the async-signal-safe sched_setaffinity runs
+            unsafe {
+                command.pre_exec(move || pin_self_to(cpu));
+            }
+        }
+        let child = command
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
         self.children.push((tag, child, log));
