@@ -3,6 +3,7 @@
 //! checks in the browser that every figure loaded). No DDS.
 
 pub mod diagnostic;
+pub mod diagnostic_study;
 pub mod figures;
 
 use figures::{trim, Figure};
@@ -25,6 +26,16 @@ pub enum ReportError {
         #[source]
         source: std::io::Error,
     },
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: no <script> or </body> to insert at", .0.display())]
+    NoInsertionPoint(PathBuf),
+    #[error("diagnostic.json: {0}")]
+    Json(#[source] serde_json::Error),
     /// plotters' drawing error (its debug text: the backend error types carry no `Display`).
     #[error("drawing a figure: {0}")]
     Draw(String),
