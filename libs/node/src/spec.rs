@@ -99,15 +99,14 @@ pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Val
 /// The spec of a node whose library parameters are `T` (defaults `defaults`), plus node-level
 /// parameters `extra` (which `T` does not know; they are left out when deserializing `T`).
 /// Every parameter must have a description.
-pub fn spec_for<T, F, E>(
+pub fn spec_for<T, F>(
     defaults: &T,
     extra: Vec<ParamSpec>,
     validate: F,
 ) -> Result<ParamSpecSet, SpecError>
 where
     T: Serialize + DeserializeOwned + ParamDoc + 'static,
-    F: Fn(&T) -> Result<(), E> + Send + Sync + 'static,
-    E: std::fmt::Display,
+    F: Fn(&T) -> Result<(), String> + Send + Sync + 'static,
 {
     let mut set = ParamSpecSet::new();
     let library = specs_of(defaults, &limbact_param_doc::leaves_of::<T>(), "")?;
@@ -122,7 +121,7 @@ where
         "the library's own validation of the whole set",
         move |values| {
             let parsed: T = library_values(values, &library_names)?;
-            validate(&parsed).map_err(|e| e.to_string())
+            validate(&parsed)
         },
     ))
 }
@@ -354,14 +353,17 @@ mod tests {
         let specs = [
             (
                 "plant_sim",
-                spec_for(&PlantParams::default(), vec![], PlantParams::validate).unwrap(),
+                spec_for(&PlantParams::default(), vec![], |p: &PlantParams| {
+                    p.validate().map_err(|e| e.to_string())
+                })
+                .unwrap(),
             ),
             (
                 "torque_controller",
                 spec_for(
                     &TorqueControllerParams::default(),
                     vec![],
-                    TorqueControllerParams::validate,
+                    |p: &TorqueControllerParams| p.validate().map_err(|e| e.to_string()),
                 )
                 .unwrap(),
             ),
@@ -370,7 +372,7 @@ mod tests {
                 spec_for(
                     &PositionControllerParams::default(),
                     vec![],
-                    PositionControllerParams::validate,
+                    |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
                 )
                 .unwrap(),
             ),
@@ -422,7 +424,10 @@ mod tests {
 
     #[test]
     fn the_plant_struct_becomes_a_spec_that_validates_with_the_library() {
-        let spec = spec_for(&PlantParams::default(), vec![], PlantParams::validate).unwrap();
+        let spec = spec_for(&PlantParams::default(), vec![], |p: &PlantParams| {
+            p.validate().map_err(|e| e.to_string())
+        })
+        .unwrap();
         let s = spec.get("valve.underlap_m").unwrap();
         assert_eq!(s.unit, "m");
         assert!(spec.get("hose.segments").is_some());

@@ -164,7 +164,7 @@ fn run() -> Result<(), String> {
         loop {
             let mut fresh_joints = false;
             tokio::select! {
-                r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map(|fb| (m.header.stamp, fb))) {
+                r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map_err(String::from).map(|fb| (m.header.stamp, fb))) {
                     Ok((stamp, fb)) => { inbox.put(JOINTS, stamp, Input::Joints(fb)); fresh_joints = true; }
                     Err(err) => { dropped += 1; last_error = format!("joint_states: {err}"); }
                 },

@@ -167,15 +167,15 @@ fn run() -> Result<(), String> {
         loop {
             let mut fresh_joints = false;
             tokio::select! {
-                r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map(|fb| (m.header.stamp, fb))) {
+                r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map_err(String::from).map(|fb| (m.header.stamp, fb))) {
                     Ok((stamp, fb)) => { inbox.put(JOINTS, stamp, Input::Joints(fb)); fresh_joints = true; }
                     Err(err) => { dropped += 1; last_error = format!("joint_states: {err}"); }
                 },
-                r = pressure_a.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::pressure_pa(&m, "chamber_a/pressure").map(|p| (m.header.stamp, p))) {
+                r = pressure_a.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::pressure_pa(&m, "chamber_a/pressure").map_err(String::from).map(|p| (m.header.stamp, p))) {
                     Ok((stamp, p)) => inbox.put(PRESSURE_A, stamp, Input::Pressure(p)),
                     Err(err) => { dropped += 1; last_error = err; }
                 },
-                r = pressure_b.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::pressure_pa(&m, "chamber_b/pressure").map(|p| (m.header.stamp, p))) {
+                r = pressure_b.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::pressure_pa(&m, "chamber_b/pressure").map_err(String::from).map(|p| (m.header.stamp, p))) {
                     Ok((stamp, p)) => inbox.put(PRESSURE_B, stamp, Input::Pressure(p)),
                     Err(err) => { dropped += 1; last_error = err; }
                 },
