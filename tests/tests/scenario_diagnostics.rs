@@ -100,7 +100,9 @@ fn scenario_publishes_a_diagnostic_status_per_experiment() {
     let p = diag.statuses["scenario: experiment P-MB-10"]
         .last()
         .unwrap();
-    assert!(value(p, "rise_time_s").parse::<f64>().is_ok(), "{p:?}");
+    // (a 10 mrad step of 0.2 s need not rise through stiction: its rise time may be null)
+    assert!(value(p, "steady_state_error").parse::<f64>().is_ok(), "{p:?}");
+    assert!(p.contains_key("rise_time_s"), "{p:?}");
     let matrix = diag.statuses["scenario: matrix"].last().unwrap();
     assert_eq!(value(matrix, "experiments_done"), "2", "{matrix:?}");
     assert_eq!(value(matrix, "experiments"), "2", "{matrix:?}");
