@@ -7,6 +7,7 @@
 
 pub mod deadline;
 pub mod diagnostics_log;
+pub mod ethercat;
 pub mod graph;
 pub mod link;
 pub mod netns;

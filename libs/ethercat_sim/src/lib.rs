@@ -101,6 +101,9 @@ pub fn run(
     let mut buf = vec![0u8; 2048];
     let mut was_enabled = false;
     let mut was_nonzero = false;
+    let mut left_op: Option<String> = None;
+    // the enable output as the last frame left it (the plant reads it at its next period)
+    let mut frame_enable = false;
     let _ = writeln!(
         log,
         "t=0.000000 emulating {} SubDevices on {}: {}",
@@ -167,7 +170,12 @@ pub fn run(
         loop {
             match control.try_recv() {
                 Ok(Control::Quit) => return Ok(()),
-                Ok(c) => apply(&mut seg, &mut rig, &c, now, lagged, log),
+                Ok(c) => {
+                    if let Control::LeaveOp(slot) = &c {
+                        left_op = Some(slot.clone());
+                    }
+                    apply(&mut seg, &mut rig, &c, now, lagged, log)
+                }
                 Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => break,
             }
         }
@@ -180,7 +188,40 @@ pub fn run(
                 if kind == net::PACKET_OUTGOING {
                     continue;
                 }
-                if let Ok(reply) = seg.handle_frame(&buf[..n], start.elapsed()) {
+                let dropped = seg.stats.dropped;
+                let corrupt = seg.faults.corrupt_wkc_next;
+                let answer = seg.handle_frame(&buf[..n], start.elapsed());
+                // the frames a fault hits, on the emulator's clock (the tests time the driver's
+                // answer from these)
+                let t = start.elapsed().as_secs_f64();
+                if seg.stats.dropped > dropped {
+                    let _ = writeln!(log, "t={t:.6} frame {} dropped", seg.stats.frames);
+                }
+                if seg.faults.corrupt_wkc_next < corrupt {
+                    let _ = writeln!(
+                        log,
+                        "t={t:.6} frame {}: working counter corrupted",
+                        seg.stats.frames
+                    );
+                }
+                if let (Ok(_), Some(slot)) = (&answer, left_op.take()) {
+                    let _ = writeln!(
+                        log,
+                        "t={t:.6} frame {}: first frame answered since {slot} left OP",
+                        seg.stats.frames
+                    );
+                }
+                let (_, enabled) = rig.outputs(&seg);
+                if enabled != frame_enable {
+                    frame_enable = enabled;
+                    let _ = writeln!(
+                        log,
+                        "t={t:.6} frame {}: outputs enable {}",
+                        seg.stats.frames,
+                        if enabled { "on" } else { "off" }
+                    );
+                }
+                if let Ok(reply) = answer {
                     sock.send(&reply)
                         .map_err(|e| format!("sending on {}: {e}", cfg.interface))?;
                 }

@@ -33,7 +33,7 @@ fn main() {
     let mut rtt = Vec::new();
     let mut bad = 0;
     for _ in 0..cycles {
-        match b.exchange() {
+        match b.exchange(Duration::from_millis(100)) {
             Ok(x) => {
                 rtt.push(x.round_trip.as_secs_f64() * 1e6);
                 if x.working_counter != b.expected_wkc || !x.all_op {

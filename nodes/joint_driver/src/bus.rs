@@ -1,14 +1,16 @@
 //! The EtherCAT side of the driver: open the interface, scan, compare every SubDevice's identity
 //! with the bus layout, bring the group to OP, and exchange process data (ethercrab MainDevice).
 
-use ethercrab::std::{ethercat_now, tx_rx_task};
+use crate::socket::{spawn_tx_rx, TxRxStats};
+use ethercrab::std::ethercat_now;
 use ethercrab::subdevice_group::Op;
 use ethercrab::{
     DefaultLock, MainDevice, MainDeviceConfig, PduStorage, RetryBehaviour, SubDeviceGroup,
     SubDeviceState, Timeouts,
 };
 use limbact_ethercat_layout::{BusLayout, Identity};
-use std::sync::OnceLock;
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 pub const MAX_SUBDEVICES: usize = 16;
@@ -17,96 +19,70 @@ const MAX_FRAMES: usize = 16;
 const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
 
 static PDU_STORAGE: PduStorage<MAX_FRAMES, MAX_PDU_DATA> = PduStorage::new();
-static MAIN_DEVICE: OnceLock<(String, &'static MainDevice<'static>)> = OnceLock::new();
+type Shared = (String, &'static MainDevice<'static>, Arc<TxRxStats>);
+static MAIN_DEVICE: OnceLock<Shared> = OnceLock::new();
 
 pub type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI, DefaultLock, Op>;
 
 /// What a configure refused, or what the bus did wrong.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BusError {
+    #[error("opening the interface: {0}")]
     Open(String),
+    #[error("scanning the bus: {0}")]
     Scan(String),
-    Count {
-        expected: usize,
-        found: usize,
-    },
+    #[error("the parameters list {expected} SubDevices, the bus has {found}")]
+    Count { expected: usize, found: usize },
+    #[error("slot {position} ({slot}): expected {expected}, found {found}")]
     Identity {
         position: u16,
         slot: String,
         expected: Identity,
         found: Identity,
     },
+    #[error("slot {slot}: {what} image is {found} bytes on the bus, the layout says {expected}")]
     ImageSize {
         slot: String,
         what: &'static str,
         expected: usize,
         found: usize,
     },
+    #[error("bringing the bus to OP: {0}")]
     ToOp(String),
+    #[error("leaving OP: {0}")]
+    Release(String),
 }
 
-impl std::fmt::Display for BusError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Open(e) => write!(f, "opening the interface: {e}"),
-            Self::Scan(e) => write!(f, "scanning the bus: {e}"),
-            Self::Count { expected, found } => write!(
-                f,
-                "the parameters list {expected} SubDevices, the bus has {found}"
-            ),
-            Self::Identity {
-                position,
-                slot,
-                expected,
-                found,
-            } => write!(
-                f,
-                "slot {position} ({slot}): expected {expected}, found {found}"
-            ),
-            Self::ImageSize {
-                slot,
-                what,
-                expected,
-                found,
-            } => write!(
-                f,
-                "slot {slot}: {what} image is {found} bytes on the bus, the layout says {expected}"
-            ),
-            Self::ToOp(e) => write!(f, "bringing the bus to OP: {e}"),
-        }
-    }
+/// Why one process-data exchange has no answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExchangeError {
+    /// nothing came back within the cycle's deadline
+    #[error("no reply within the {deadline_ms:.2} ms frame deadline{}", if cause.is_empty() { String::new() } else { format!(" ({cause})") })]
+    Deadline { deadline_ms: f64, cause: String },
+    /// ethercrab refused or failed the exchange
+    #[error("{0}")]
+    Bus(String),
 }
-
-impl std::error::Error for BusError {}
 
 /// The MainDevice of this process on `interface` (one per process: ethercrab's frame storage is
 /// split once; a second configure reuses it).
 fn main_device(
     interface: &str,
     frame_timeout: Duration,
-) -> Result<&'static MainDevice<'static>, BusError> {
-    if let Some((iface, md)) = MAIN_DEVICE.get() {
+) -> Result<(&'static MainDevice<'static>, Arc<TxRxStats>), BusError> {
+    if let Some((iface, md, stats)) = MAIN_DEVICE.get() {
         if iface != interface {
             return Err(BusError::Open(format!(
                 "this process already drives {iface}; restart the node to change the interface"
             )));
         }
-        return Ok(md);
+        return Ok((md, stats.clone()));
     }
     let (tx, rx, pdu_loop) = PDU_STORAGE
         .try_split()
         .map_err(|_| BusError::Open("frame storage already in use".into()))?;
-    let task =
-        tx_rx_task(interface, tx, rx).map_err(|e| BusError::Open(format!("{interface}: {e}")))?;
-    std::thread::Builder::new()
-        .name("ethercat-txrx".into())
-        .spawn(move || {
-            let r = futures_lite::future::block_on(task);
-            if let Err(e) = r {
-                eprintln!("joint_driver: EtherCAT TX/RX task ended: {e:?}");
-            }
-        })
-        .map_err(|e| BusError::Open(e.to_string()))?;
+    let stats =
+        spawn_tx_rx(interface, tx, rx).map_err(|e| BusError::Open(format!("{interface}: {e}")))?;
     let md = Box::leak(Box::new(MainDevice::new(
         pdu_loop,
         Timeouts {
@@ -118,15 +94,14 @@ fn main_device(
         },
         MainDeviceConfig {
             dc_static_sync_iterations: 0,
-            // no resend: ethercrab ends its TX/RX task on a reply to a frame it no longer waits
-            // for, so a resent frame whose first copy comes back late would kill the bus. The
-            // cycle judges a late frame as lost by its round trip (joint_driver's
-            // frame_deadline_s); `frame_timeout` only bounds how long a lost frame is waited for.
+            // no resend: a frame is sent once; the cyclic exchange judges a frame not back
+            // within its deadline (joint_driver's frame_deadline_s) as lost, and
+            // `frame_timeout` bounds how long a frame of the scan and configure is waited for
             retry_behaviour: RetryBehaviour::None,
         },
     )));
-    let _ = MAIN_DEVICE.set((interface.to_string(), md));
-    Ok(md)
+    let _ = MAIN_DEVICE.set((interface.to_string(), md, stats.clone()));
+    Ok((md, stats))
 }
 
 /// Counts of the process-data exchange.
@@ -143,6 +118,8 @@ pub struct Exchange {
 pub struct Bus {
     pub md: &'static MainDevice<'static>,
     pub group: OpGroup,
+    /// what the TX/RX thread counted (sent, received, stray replies, send errors)
+    pub tx_rx: Arc<TxRxStats>,
     pub layout: BusLayout,
     pub expected_wkc: u16,
     /// (inputs, outputs) image per slot, as the layout lays them out
@@ -165,7 +142,7 @@ pub fn configure(
     layout: &BusLayout,
     frame_timeout: Duration,
 ) -> Result<Bus, BusError> {
-    let md = main_device(interface, frame_timeout)?;
+    let (md, tx_rx) = main_device(interface, frame_timeout)?;
     futures_lite::future::block_on(async {
         let group = md
             .init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now)
@@ -227,6 +204,7 @@ pub fn configure(
         Ok(Bus {
             md,
             group,
+            tx_rx,
             inputs: layout
                 .slots
                 .iter()
@@ -245,14 +223,37 @@ pub fn configure(
 
 impl Bus {
     /// One process-data exchange: `self.outputs` out, `self.inputs` in. An error = the frame did not
-    /// come back (timeout) or could not be sent.
-    pub fn exchange(&mut self) -> Result<Exchange, String> {
+    /// come back within `deadline` (it is then abandoned; a reply after that is counted as stray
+    /// by the TX/RX thread) or the exchange failed.
+    pub fn exchange(&mut self, deadline: Duration) -> Result<Exchange, ExchangeError> {
         for (sd, out) in self.group.iter(self.md).zip(&self.outputs) {
             sd.outputs_raw_mut().copy_from_slice(out);
         }
         let t0 = Instant::now();
-        let r = futures_lite::future::block_on(self.group.tx_rx(self.md))
-            .map_err(|e| format!("{e:?}"))?;
+        let send_errors = self.tx_rx.send_errors.load(Ordering::Relaxed);
+        // the reply is looked at before the timer: a reply that is in when this thread wakes
+        // late (its own stall) counts as in time
+        let r = futures_lite::future::block_on(futures_lite::future::or(
+            async { Some(self.group.tx_rx(self.md).await) },
+            async {
+                async_io::Timer::after(deadline).await;
+                None
+            },
+        ));
+        let r = match r {
+            Some(r) => r.map_err(|e| ExchangeError::Bus(format!("{e:?}")))?,
+            None => {
+                let cause = if self.tx_rx.send_errors.load(Ordering::Relaxed) != send_errors {
+                    format!("sending failed: {}", self.tx_rx.last_send_error())
+                } else {
+                    String::new()
+                };
+                return Err(ExchangeError::Deadline {
+                    deadline_ms: deadline.as_secs_f64() * 1e3,
+                    cause,
+                });
+            }
+        };
         let round_trip = t0.elapsed();
         for (sd, inp) in self.group.iter(self.md).zip(self.inputs.iter_mut()) {
             let io = sd.inputs_raw();
@@ -274,23 +275,20 @@ impl Bus {
         })
     }
 
-    /// Outputs to zero (0 V, enable off) and one exchange, then the group back to INIT.
-    pub fn shutdown(self) -> Result<(), String> {
+    /// Outputs to zero (0 V, enable off) and two exchanges, then the group back to INIT.
+    pub fn shutdown(self, deadline: Duration) -> Result<(), BusError> {
         let mut s = self;
         for o in &mut s.outputs {
             o.fill(0);
         }
-        let _ = s.exchange();
-        let _ = s.exchange();
+        let _ = s.exchange(deadline);
+        let _ = s.exchange(deadline);
+        let e = |e: ethercrab::error::Error| BusError::Release(format!("{e:?}"));
         futures_lite::future::block_on(async {
-            let g = s
-                .group
-                .into_safe_op(s.md)
-                .await
-                .map_err(|e| format!("{e:?}"))?;
-            let g = g.into_pre_op(s.md).await.map_err(|e| format!("{e:?}"))?;
-            g.into_init(s.md).await.map_err(|e| format!("{e:?}"))?;
-            Ok::<(), String>(())
+            let g = s.group.into_safe_op(s.md).await.map_err(e)?;
+            let g = g.into_pre_op(s.md).await.map_err(e)?;
+            g.into_init(s.md).await.map_err(e)?;
+            Ok(())
         })
     }
 }

@@ -3,8 +3,8 @@
 //! fault), run the valve command through the `ActuatorGuard`, encode the outputs (0 V and enable
 //! off whenever the guard or a bus fault says safe).
 
-use crate::bus::Exchange;
-use limbact_ethercat_layout::{joint, BusLayout, Entry};
+use crate::bus::{Exchange, ExchangeError};
+use limbact_ethercat_layout::{joint, BusLayout, Entry, LayoutError};
 use limbact_safety::{ActuatorGuard, GuardInputs, GuardParams};
 
 #[derive(Debug, Clone)]
@@ -47,10 +47,8 @@ pub struct Signals {
 }
 
 impl Signals {
-    pub fn new(layout: &BusLayout) -> Result<Self, String> {
-        layout
-            .require(joint::OUTPUTS, joint::INPUTS)
-            .map_err(|e| e.to_string())?;
+    pub fn new(layout: &BusLayout) -> Result<Self, LayoutError> {
+        layout.require(joint::OUTPUTS, joint::INPUTS)?;
         let out = |n: &str| {
             let (slot, e) = layout.find_output(n).expect("checked by require");
             Bound {
@@ -92,23 +90,14 @@ pub struct Reading {
 }
 
 /// Why the bus is in its safe state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BusFault {
+    #[error("working counter {got}, expected {expected}")]
     WorkingCounter { expected: u16, got: u16 },
-    LostFrame(String),
+    #[error("process-data frame lost: {0}")]
+    LostFrame(ExchangeError),
+    #[error("SubDevice {slot} left OP ({state})")]
     NotOp { slot: String, state: String },
-}
-
-impl std::fmt::Display for BusFault {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::WorkingCounter { expected, got } => {
-                write!(f, "working counter {got}, expected {expected}")
-            }
-            Self::LostFrame(e) => write!(f, "process-data frame lost: {e}"),
-            Self::NotOp { slot, state } => write!(f, "SubDevice {slot} left OP ({state})"),
-        }
-    }
 }
 
 /// Counters for `/diagnostics`.
@@ -152,7 +141,7 @@ impl DriverCore {
         guard: GuardParams,
         velocity_cutoff_hz: f64,
         displacement_m3_per_rad: f64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, LayoutError> {
         Ok(Self {
             guard: ActuatorGuard::new(guard),
             signals: Signals::new(layout)?,
@@ -201,7 +190,7 @@ impl DriverCore {
     }
 
     /// Judges one exchange; a fault latches until `reset_bus`.
-    pub fn judge(&mut self, exchange: &Result<Exchange, String>) -> bool {
+    pub fn judge(&mut self, exchange: &Result<Exchange, ExchangeError>) -> bool {
         self.counters.cycles += 1;
         let fault = match exchange {
             Err(e) => {
@@ -286,7 +275,7 @@ impl DriverCore {
     /// One cycle as a test sees it: judge the exchange, decode, then the outputs of the next frame.
     pub fn cycle(
         &mut self,
-        exchange: &Result<Exchange, String>,
+        exchange: &Result<Exchange, ExchangeError>,
         inputs: &[Vec<u8>],
         outputs: &mut [Vec<u8>],
         now_ns: u64,
@@ -321,7 +310,7 @@ mod tests {
         BusLayout::from_params_file(&f, "/joint_driver").unwrap()
     }
 
-    fn ok(wkc: u16) -> Result<Exchange, String> {
+    fn ok(wkc: u16) -> Result<Exchange, ExchangeError> {
         Ok(Exchange {
             working_counter: wkc,
             round_trip: Duration::from_micros(300),
@@ -369,7 +358,13 @@ mod tests {
     fn bus_faults_latch_the_safe_state_in_the_same_cycle_and_count() {
         for (bad, what) in [
             (ok(6), "wkc"),
-            (Err("timeout".to_string()), "lost"),
+            (
+                Err(ExchangeError::Deadline {
+                    deadline_ms: 0.9,
+                    cause: String::new(),
+                }),
+                "lost",
+            ),
             (
                 Ok(Exchange {
                     working_counter: 7,
