@@ -15,11 +15,40 @@ pub mod rig;
 pub mod segment;
 pub mod sii;
 
-use limbact_ethercat_layout::BusLayout;
-use limbact_hydraulics::PlantParams;
+use limbact_ethercat_layout::{BusLayout, LayoutError};
+use limbact_hydraulics::{PlantError, PlantParams};
 use std::io::Write;
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::{Duration, Instant};
+
+/// What stops the emulator, naming where.
+#[derive(Debug, thiserror::Error)]
+pub enum EmulatorError {
+    #[error("opening a raw socket on {interface}: {source}")]
+    Socket {
+        interface: String,
+        source: std::io::Error,
+    },
+    #[error("sending on {interface}: {source}")]
+    Send {
+        interface: String,
+        source: std::io::Error,
+    },
+    #[error("bus layout: {0}")]
+    Layout(#[from] LayoutError),
+    #[error("the rig needs signal {0}")]
+    MissingSignal(&'static str),
+    #[error("plant: {0}")]
+    Plant(#[from] PlantError),
+}
+
+/// A fault command the emulator does not understand.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("'{line}': {problem} (drop N, drop-every N, silent, answer, leave-op SLOT, corrupt-wkc N, reset, status, quit)")]
+pub struct ControlError {
+    pub line: String,
+    pub problem: &'static str,
+}
 
 /// A command to the running emulator (one line on its stdin).
 #[derive(Debug, Clone, PartialEq)]
@@ -42,33 +71,31 @@ pub enum Control {
 }
 
 impl Control {
-    pub fn parse(line: &str) -> Result<Self, String> {
+    pub fn parse(line: &str) -> Result<Self, ControlError> {
         let w: Vec<&str> = line.split_whitespace().collect();
-        let n = |i: usize| -> Result<u64, String> {
+        let err = |problem| ControlError {
+            line: line.to_string(),
+            problem,
+        };
+        let n = |i: usize| -> Result<u64, ControlError> {
             w.get(i)
-                .ok_or_else(|| format!("'{line}': a number is missing"))?
+                .ok_or_else(|| err("a number is missing"))?
                 .parse()
-                .map_err(|_| format!("'{line}': not a number"))
+                .map_err(|_| err("not a number"))
         };
         Ok(match w.first().copied() {
             Some("drop") => Self::Drop(n(1)?),
             Some("drop-every") => Self::DropEvery(n(1)?),
             Some("silent") => Self::Silent(true),
             Some("answer") => Self::Silent(false),
-            Some("leave-op") => Self::LeaveOp(
-                w.get(1)
-                    .ok_or_else(|| format!("'{line}': which slot?"))?
-                    .to_string(),
-            ),
+            Some("leave-op") => {
+                Self::LeaveOp(w.get(1).ok_or_else(|| err("which slot?"))?.to_string())
+            }
             Some("corrupt-wkc") => Self::CorruptWkc(n(1)?),
             Some("reset") => Self::Reset,
             Some("status") => Self::Status,
             Some("quit") => Self::Quit,
-            _ => {
-                return Err(format!(
-                "unknown command '{line}' (drop N, drop-every N, silent, answer, leave-op SLOT, corrupt-wkc N, reset, status, quit)"
-            ))
-            }
+            _ => return Err(err("unknown command")),
         })
     }
 }
@@ -88,9 +115,11 @@ pub fn run(
     cfg: EmulatorConfig,
     control: Receiver<Control>,
     log: &mut dyn Write,
-) -> Result<(), String> {
-    let sock = net::RawSocket::open(&cfg.interface)
-        .map_err(|e| format!("opening a raw socket on {}: {e}", cfg.interface))?;
+) -> Result<(), EmulatorError> {
+    let sock = net::RawSocket::open(&cfg.interface).map_err(|source| EmulatorError::Socket {
+        interface: cfg.interface.clone(),
+        source,
+    })?;
     let mut seg = segment::Segment::new(&cfg.bus);
     seg.faults = cfg.faults.clone();
     let mut rig = rig::Rig::new(&cfg.bus, cfg.plant.clone(), cfg.period_s)?;
@@ -222,8 +251,10 @@ pub fn run(
                     );
                 }
                 if let Ok(reply) = answer {
-                    sock.send(&reply)
-                        .map_err(|e| format!("sending on {}: {e}", cfg.interface))?;
+                    sock.send(&reply).map_err(|source| EmulatorError::Send {
+                        interface: cfg.interface.clone(),
+                        source,
+                    })?;
                 }
             }
             Ok(None) => {}

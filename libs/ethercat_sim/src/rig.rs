@@ -4,7 +4,8 @@
 //! the emulator's clock.
 
 use crate::segment::Segment;
-use limbact_ethercat_layout::{joint, BusLayout, Entry, LayoutError};
+use crate::EmulatorError;
+use limbact_ethercat_layout::{joint, BusLayout, Entry};
 use limbact_hydraulics::{Plant, PlantParams};
 
 #[derive(Debug, Clone)]
@@ -57,13 +58,13 @@ fn bind(bus: &BusLayout, name: &str, output: bool) -> Option<Binding> {
 }
 
 impl Rig {
-    pub fn new(bus: &BusLayout, params: PlantParams, period_s: f64) -> Result<Self, String> {
-        bus.require(joint::OUTPUTS, joint::INPUTS)
-            .map_err(|e: LayoutError| e.to_string())?;
-        let plant = Plant::new(params).map_err(|e| format!("plant: {e}"))?;
-        let missing = |n: &str| format!("signal {n} missing");
-        let valve = bind(bus, joint::VALVE_COMMAND_V, true).ok_or_else(|| missing("valve"))?;
-        let enable = bind(bus, joint::VALVE_ENABLE, true).ok_or_else(|| missing("enable"))?;
+    pub fn new(bus: &BusLayout, params: PlantParams, period_s: f64) -> Result<Self, EmulatorError> {
+        bus.require(joint::OUTPUTS, joint::INPUTS)?;
+        let plant = Plant::new(params)?;
+        let valve = bind(bus, joint::VALVE_COMMAND_V, true)
+            .ok_or(EmulatorError::MissingSignal(joint::VALVE_COMMAND_V))?;
+        let enable = bind(bus, joint::VALVE_ENABLE, true)
+            .ok_or(EmulatorError::MissingSignal(joint::VALVE_ENABLE))?;
         let mut inputs = Vec::new();
         for (name, src) in [
             (joint::CHAMBER_A_PA, Source::ChamberA),
@@ -136,12 +137,10 @@ impl Rig {
     }
 
     /// One plant period with the outputs as they are now, then new inputs.
-    pub fn step(&mut self, seg: &mut Segment) -> Result<(), String> {
+    pub fn step(&mut self, seg: &mut Segment) -> Result<(), EmulatorError> {
         let (u, en) = self.outputs(seg);
         let valve_v = if en && u.is_finite() { u } else { 0.0 };
-        self.plant
-            .advance(valve_v, self.period_s)
-            .map_err(|e| format!("plant: {e}"))?;
+        self.plant.advance(valve_v, self.period_s)?;
         let truth = self.plant.outputs();
         self.last = RigSample {
             commanded_v: u,

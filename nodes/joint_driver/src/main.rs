@@ -18,7 +18,7 @@ use anyhow::{anyhow, Context as _};
 use joint_driver::bus::{self, Bus, BusError};
 use joint_driver::core::{DriverCore, Reading};
 use limbact_ethercat_layout::BusLayout;
-use limbact_hydraulics::{Measurement, PlantOutputs};
+use limbact_hydraulics::{Measurement, Mechanics, PlantOutputs};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::lifecycle_msgs::{Transition as T, TransitionEvent};
 use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
@@ -29,6 +29,8 @@ use limbact_node::lifecycle;
 use limbact_node::spec::FieldMeta;
 use limbact_node::stamps::ns_from_time;
 use limbact_node::topics;
+use limbact_node::TimeMode;
+use limbact_param_doc::ParamChoice;
 use limbact_params::ParamValue;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
@@ -108,16 +110,20 @@ fn bus_from_args(
 }
 
 fn spec(bus_values: &[(String, ParamValue)]) -> anyhow::Result<ParamSpecSet> {
+    // the spellings come from the enums (their ParamDoc/serde names), not typed here again
+    let realtime = TimeMode::Realtime.serde_name();
+    let mechanics = Mechanics::choices();
+    let mechanics: Vec<&str> = mechanics.iter().map(String::as_str).collect();
     let mut set = ParamSpecSet::new()
         .param(ParamSpec::string("interface", "eth0").read_only().describe("network interface of the EtherCAT segment (raw socket: CAP_NET_RAW)"))
-        .param(ParamSpec::string("time_mode", "realtime").choices(&["realtime"]).read_only().describe("realtime only: the driver runs on the wall clock (the parameter exists so that a launch file passing time_mode works unchanged)"))
+        .param(ParamSpec::string("time_mode", realtime.clone()).choices(&[realtime.as_str()]).read_only().describe("realtime only: the driver runs on the wall clock (the parameter exists so that a launch file passing time_mode works unchanged)"))
         .param(limbact_node::realtime::thread_priority_spec())
         .param(ParamSpec::double("period_s", 1.0e-3).unit("s").range(2.5e-4, 0.01).read_only().describe("process-data cycle"))
         .param(ParamSpec::double("frame_deadline_s", 1.5e-3).unit("s").range(1e-4, 1.0).read_only().describe("a process-data frame not back within this is a lost frame: bus fault"))
         .param(ParamSpec::double("frame_timeout_s", 0.1).unit("s").range(1e-3, 5.0).read_only().describe("how long any frame is waited for (scan, configure; a lost cyclic frame is judged by frame_deadline_s)"))
         .param(ParamSpec::double("velocity_filter_hz", 250.0).unit("Hz").range(0.0, 5000.0).read_only().describe("velocities: backward difference of the encoder angles, then a first-order low-pass at this cutoff (0 = none)"))
         .param(ParamSpec::string("joint_prefix", "elbow_").read_only().describe("joint names in joint_states are <prefix>actuator and <prefix>load"))
-        .param(ParamSpec::string("mechanics", "seha").choices(&["seha", "rigid"]).read_only().describe("seha: load torque k·(q_act − q_load); rigid: load torque = V_r·(p_A − p_B)"))
+        .param(ParamSpec::string("mechanics", Mechanics::Seha.serde_name()).choices(&mechanics).read_only().describe("seha: load torque k·(q_act − q_load); rigid: load torque = V_r·(p_A − p_B)"))
         .param(ParamSpec::double("actuator.displacement_m3_per_rad", 1.0e-5).unit("m³/rad").range(1e-9, 1e-2).read_only().describe("V_r, for the actuator torque V_r·(p_A − p_B) (eq. 11)"))
         .param(ParamSpec::double("spring.stiffness_nm_per_rad", 250.0).unit("N·m/rad").range(0.0, 1e6).read_only().describe("k of the SEHA spring (eq. 14)"))
         .param(ParamSpec::bool("autostart", true).read_only().describe("configure and activate at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … configure/activate`"));
@@ -295,7 +301,7 @@ fn run() -> anyhow::Result<()> {
     let deadline = Duration::from_secs_f64(params.f64("frame_deadline_s").or_msg()?);
     let frame_timeout = Duration::from_secs_f64(params.f64("frame_timeout_s").or_msg()?);
     let names = JointNames::with_prefix(&params.str("joint_prefix").or_msg()?);
-    let rigid = params.str("mechanics").or_msg()? == "rigid";
+    let rigid = Mechanics::from_serde_name(&params.str("mechanics").or_msg()?)? == Mechanics::Rigid;
     let vr = params.f64("actuator.displacement_m3_per_rad").or_msg()?;
     let k_spring = params.f64("spring.stiffness_nm_per_rad").or_msg()?;
     let autostart = params.bool("autostart").or_msg()?;
@@ -314,7 +320,7 @@ fn run() -> anyhow::Result<()> {
         libc::signal(libc::SIGTERM, on_signal as *const () as usize);
     }
 
-    let qos = limbact_node::TimeMode::Realtime.stream_publisher_qos();
+    let qos = TimeMode::Realtime.stream_publisher_qos();
     let outputs = Outputs {
         joints: node.publisher(topics::JOINT_STATES, qos).or_msg()?,
         chamber_a: node.publisher(topics::CHAMBER_A_PRESSURE, qos).or_msg()?,
@@ -325,7 +331,7 @@ fn run() -> anyhow::Result<()> {
     let commands = node
         .subscription::<ValveCommand>(
             topics::VALVE_COMMAND,
-            limbact_node::TimeMode::Realtime.control_input_qos(),
+            TimeMode::Realtime.control_input_qos(),
         )
         .or_msg()?;
     let estop = node
@@ -409,7 +415,7 @@ fn run() -> anyhow::Result<()> {
     spawn_cycle(shared.clone(), period, deadline, tx)?;
     // after the cycle and EtherCAT TX/RX threads exist: every thread of the process at SCHED_FIFO
     let scheduling = limbact_node::realtime::schedule_node(
-        limbact_node::TimeMode::Realtime,
+        TimeMode::Realtime,
         params.i64("thread_priority").or_msg()?,
         |m| logger.warn(m),
     );

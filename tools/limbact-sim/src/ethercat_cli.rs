@@ -94,7 +94,7 @@ pub fn run(args: EthercatArgs) -> Result<(), String> {
         },
     };
     let mut out = std::io::stdout();
-    limbact_ethercat_sim::run(cfg, rx, &mut LineFlush(&mut out))
+    limbact_ethercat_sim::run(cfg, rx, &mut LineFlush(&mut out)).map_err(|e| e.to_string())
 }
 
 /// Flushes after every line so a test reading the pipe sees events when they happen.
