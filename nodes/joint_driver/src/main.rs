@@ -216,6 +216,8 @@ fn spawn_cycle(
             let mut next = Instant::now() + period;
             let mut last_start: Option<Instant> = None;
             let mut reading = Reading::default();
+            let period_ns = period.as_nanos() as u64;
+            let mut last_command_ns: Option<u64> = None;
             loop {
                 let now = Instant::now();
                 if next > now {
@@ -237,8 +239,20 @@ fn spawn_cycle(
                     }
                 }
                 last_start = Some(start);
-                let Some(bus) = sh.bus.as_mut() else { continue };
+                let Some(bus) = sh.bus.as_mut() else {
+                    last_command_ns = None;
+                    continue;
+                };
                 let t_ns = now_ns();
+                // a cycle more than 1.5 periods after the previous one: the driver itself did not
+                // run (a stall of the host), so no state went out that a controller could have
+                // answered; that time does not age the command (decision 0010, "own stalls")
+                if let Some(prev) = last_command_ns.replace(t_ns) {
+                    let scheduled = prev + period_ns;
+                    if t_ns > scheduled + period_ns / 2 {
+                        sh.core.guard.own_stall(scheduled, t_ns);
+                    }
+                }
                 let out = sh.core.command(&reading, &mut bus.outputs, t_ns);
                 let x = bus.exchange(deadline);
                 if let Ok(e) = &x {
@@ -574,6 +588,8 @@ fn run() -> anyhow::Result<()> {
                     .value("round_trip_p50_us", format!("{:.1}", percentile(&mut rtt, 0.5)))
                     .value("round_trip_p99_us", format!("{:.1}", percentile(&mut rtt, 0.99)))
                     .value("lost_frames", c.lost_frames)
+                    .value("stray_replies", sh.bus.as_ref().map_or(0, |b| b.tx_rx.stray.load(Ordering::Relaxed)))
+                    .value("send_errors", sh.bus.as_ref().map_or(0, |b| b.tx_rx.send_errors.load(Ordering::Relaxed)))
                     .value("working_counter_errors", c.working_counter_errors)
                     .value("not_op_cycles", c.not_op_cycles)
                     .value("bus_faults", c.bus_faults)
@@ -582,6 +598,7 @@ fn run() -> anyhow::Result<()> {
                     .value("loop_overruns", sh.stats.overruns)
                     .value("last_fault", sh.core.guard.latched().map(|f| f.to_string()).unwrap_or_default())
                     .value("dropped_commands", g.dropped() + undecodable)
+                    .value("own_stalls_excused", g.own_stalls)
                     .value("limit_hits", g.limit_hits())
                     .value("faults", g.faults)
                     .value("valve_command_v", last_sample.as_ref().map_or(f64::NAN, |s| s.u_v))
