@@ -7,6 +7,12 @@ For users with ROS 2 installed and the packages built by colcon (README "Running
     ros2 launch scripts/limbact.launch.py namespace:=/shoulder params_dir:=/path/to/shoulder/params
     ros2 launch scripts/limbact.launch.py time_mode:=realtime torque_mode:=seha_pi position_mode:=seha_cascade
     ros2 launch scripts/limbact.launch.py scenario:=true scenario_out:=/tmp/limbact-results scenario_args:=--quick
+    ros2 launch scripts/limbact.launch.py actuator:=joint_driver interface:=enp3s0 time_mode:=realtime
+
+actuator:=joint_driver starts the EtherCAT hardware driver (params/joint_driver.yaml, the bus on the
+network interface `interface`) instead of plant_sim, with the same topics and services, so the
+controllers and the scenario run unchanged; the driver runs in realtime only, so it needs
+time_mode:=realtime (the launch refuses lockstep with it). README "Running on the real joint".
 
 Each node reads its file params/<node>.yaml (keys `/**/<node>`, so any namespace matches); the
 launch arguments time_mode, torque_mode and position_mode override the files' values. Topics are
@@ -31,6 +37,7 @@ DEFAULT_PARAMS_DIR = os.path.normpath(
     os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'params'))
 
 TIME_MODES = ['lockstep', 'realtime']
+ACTUATORS = ['plant_sim', 'joint_driver']
 TORQUE_MODES = ['seha_pi', 'mb', 'mb_feedforward']
 POSITION_MODES = ['seha_pi', 'seha_cascade', 'mb_cascade', 'mb_trajectory']
 
@@ -54,6 +61,26 @@ def scenario_node(context):
         on_exit=Shutdown(reason='scenario finished'))]
 
 
+def actuator_node(context):
+    """plant_sim, or joint_driver on the EtherCAT segment (realtime only)."""
+    namespace = LaunchConfiguration('namespace')
+    time_mode = LaunchConfiguration('time_mode')
+    if LaunchConfiguration('actuator').perform(context) == 'joint_driver':
+        if time_mode.perform(context) != 'realtime':
+            raise RuntimeError('actuator:=joint_driver runs in realtime only: add time_mode:=realtime')
+        return [Node(
+            package='joint_driver', executable='joint_driver', name='joint_driver',
+            namespace=namespace, output='screen',
+            # launch_ros passes the file as --params-file: joint_driver reads its bus layout (the
+            # read-only bus.* group) from it before the node starts
+            parameters=[params_file('joint_driver'),
+                        {'interface': LaunchConfiguration('interface')}])]
+    return [Node(
+        package='plant_sim', executable='plant_sim', name='plant_sim',
+        namespace=namespace, output='screen',
+        parameters=[params_file('plant_sim'), {'time_mode': time_mode}])]
+
+
 def generate_launch_description():
     namespace = LaunchConfiguration('namespace')
     time_mode = LaunchConfiguration('time_mode')
@@ -68,6 +95,13 @@ def generate_launch_description():
             'time_mode', default_value='lockstep', choices=TIME_MODES,
             description='lockstep: the plant steps the graph, publishes /clock, deterministic; '
                         'realtime: the plant ticks on the wall clock at 1/period_s'),
+        DeclareLaunchArgument(
+            'actuator', default_value='plant_sim', choices=ACTUATORS,
+            description='plant_sim (the simulated elbow) or joint_driver (the real elbow over '
+                        'EtherCAT; needs time_mode:=realtime, CAP_NET_RAW and the interface)'),
+        DeclareLaunchArgument(
+            'interface', default_value='eth0',
+            description='actuator:=joint_driver: the network interface of the EtherCAT segment'),
         DeclareLaunchArgument(
             'torque_mode', default_value='mb', choices=TORQUE_MODES,
             description='torque_controller mode (the value in params/torque_controller.yaml)'),
@@ -85,10 +119,7 @@ def generate_launch_description():
             description='further scenario options, e.g. "--quick" or "--only T-MB-50,P-MB-50" '
                         '(empty: the whole matrix)'),
 
-        Node(
-            package='plant_sim', executable='plant_sim', name='plant_sim',
-            namespace=namespace, output='screen',
-            parameters=[params_file('plant_sim'), {'time_mode': time_mode}]),
+        OpaqueFunction(function=actuator_node),
         Node(
             package='torque_controller', executable='torque_controller', name='torque_controller',
             namespace=namespace, output='screen',

@@ -5,7 +5,16 @@ SubDevice to OP and exchanges process data: a valve command written by SOEM reac
 valve, and the pressures and encoder counts it reads are the plant's.
 
 The SOEM side runs in a child process inside the namespace (`ip netns exec`), so this process never
-opens a raw socket itself. Needs root (ip netns)."""
+opens a raw socket itself. Needs root (ip netns).
+
+SOEM's own expected working counter (`expected_wkc`) is 5 here while every LRW comes back with 7,
+which is right: an ESC adds 2 to an LRW's counter when any of its FMMUs is written and 1 when any is
+read, so the two output terminals give 4 and the three input terminals 3. The SOEM in pysoem 1.1.13
+counts an output SubDevice only when its outputs advance the logical byte address; the EL2004's
+4 output bits share the byte after the EL4132's image (no byte alignment of sub-byte SubDevices in
+that version), so it is not counted (2·1 + 3 = 5). Checked: with the EL2004 given 8 output bits
+(a 4-bit gap) SOEM expects 7. Newer SOEM aligns sub-byte SubDevices to a byte and counts 7. The
+emulator is not changed; SOEM's figure is printed."""
 
 from __future__ import annotations
 

@@ -136,7 +136,7 @@ def test_the_launch_file_imports_only_launch_and_the_standard_library(tree):
 def test_every_package_and_executable_exists(tree):
     nodes = launched_nodes(tree)
     packages = {p for p, _, _, _ in nodes}
-    expected = {"plant_sim", "torque_controller", "position_controller"}
+    expected = {"plant_sim", "torque_controller", "position_controller", "joint_driver"}
     if (REPO / "nodes" / "scenario" / "package.xml").exists():
         expected.add("scenario")
     assert packages == expected, f"launched {packages}, node packages {expected}"
@@ -176,6 +176,8 @@ def test_every_parameter_name_is_declared_by_its_node(tree):
             declared = {"time_mode", "use_sim_time"}
         else:
             file_names = set(node_parameters(REPO / "params" / f"{name}.yaml", name))
+            if name == "joint_driver":  # the bus.* group is declared from the file itself
+                file_names = {n for n in file_names if not n.startswith("bus.")}
             if name in docs:  # the node's own spec
                 declared = set(docs[name])
                 assert file_names <= declared, f"params/{name}.yaml sets undeclared {file_names - declared}"
@@ -197,6 +199,8 @@ def test_launch_arguments_are_declared_and_match_the_nodes(tree):
         allowed = docs[node]["time_mode"]
         assert allowed == "one of: " + ", ".join(args[arg][1]), (node, allowed, args[arg][1])
     assert args["time_mode"][0] == "lockstep"
+    assert args["actuator"] == ("plant_sim", ["plant_sim", "joint_driver"])
+    assert args["interface"][0] == node_parameters(REPO / "params" / "joint_driver.yaml", "joint_driver")["interface"]
     for node, arg, file, enum in [("torque_controller", "torque_mode", "torque.rs", "TorqueMode"),
                                   ("position_controller", "position_mode", "position.rs", "PositionMode")]:
         default, choices = args[arg]

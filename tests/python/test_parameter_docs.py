@@ -7,7 +7,7 @@ describe`, which is built from the doc comments and `#[param(...)]` attributes o
 parameter structs. The test fails when the file differs from what the nodes print. Regenerate it
 with
 
-    cargo build --release -p plant_sim -p torque_controller -p position_controller
+    cargo build --release -p plant_sim -p torque_controller -p position_controller -p joint_driver
     LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q
 """
 
@@ -23,7 +23,7 @@ import pytest
 from conftest import REPO
 
 DOC = REPO / "docs" / "parameters.md"
-NODES = ["plant_sim", "torque_controller", "position_controller"]
+NODES = ["plant_sim", "torque_controller", "position_controller", "joint_driver"]
 pytestmark = pytest.mark.offline
 
 REGENERATE = "LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q"
@@ -69,6 +69,10 @@ def render(sections: dict) -> str:
         "",
         "The `scenario` node declares only `time_mode` (the same spec as below) and `use_sim_time`;",
         "its other options are command-line flags (`scenario --help`).",
+        "",
+        "`joint_driver` also declares, read-only, the `bus.*` group of its parameter file (the EtherCAT",
+        "bus layout, docs/decisions/0009-ethercat-joint-driver.md; `params/joint_driver.yaml` is the",
+        "reference rig's); those names depend on the rig and are not listed here.",
         "",
     ]
     for node in NODES:

@@ -601,7 +601,7 @@ fn a_killed_driver_leaves_the_valve_to_the_terminals_sm_watchdog() {
         expired.text
     );
     assert!(
-        wall_ms >= 90.0 && wall_ms <= 100.0 + 150.0,
+        (90.0..=100.0 + 150.0).contains(&wall_ms),
         "{wall_ms} ms\n{}",
         rig.emulator.text()
     );

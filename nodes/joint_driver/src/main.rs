@@ -69,12 +69,13 @@ enum ArmError {
     Guard(String),
 }
 
+/// The `bus.*` parameters of the file, declared read-only as they are.
+type BusValues = Vec<(String, ParamValue)>;
+
 /// The `--params-file` arguments and the namespace, read before the node starts: the `bus` group's
 /// names depend on the rig, so they are declared from the file (read-only). `None` when no file
 /// has a bus group and the node only prints its parameters (`--print-params`).
-fn bus_from_args(
-    args: &[String],
-) -> anyhow::Result<Option<(BusLayout, Vec<(String, ParamValue)>)>> {
+fn bus_from_args(args: &[String]) -> anyhow::Result<Option<(BusLayout, BusValues)>> {
     let mut files = Vec::new();
     let mut ns = "/".to_string();
     let mut it = args.iter();
