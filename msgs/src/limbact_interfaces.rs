@@ -93,6 +93,11 @@ pub struct TorqueControllerState {
     pub valve_command_v: f64,
     /// True when the output was clamped in this step.
     pub saturated: bool,
+    /// Which torque the loop could not deliver in this step: +1 more positive torque (valve command
+    /// or ΔṖ demand at its upper limit, or the MB inverse flow-limited towards +), −1 more negative,
+    /// 0 not saturated. The position controller holds its integrator against it (anti-windup across
+    /// the cascade, decision 0013). Dimensionless.
+    pub saturation_direction: f64,
 }
 
 /// `limbact_interfaces/msg/PositionControllerState` (`position_controller/state`): one step of the

@@ -171,6 +171,66 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
     );
 }
 
+/// Anti-windup across the cascade on the graph (decision 0013): a 1 rad step saturates the MB torque
+/// loop; the position controller must hold its integrator on the torque controller's
+/// `saturation_direction` exactly as the in-process loop does, so the lockstep run stays
+/// bit-identical to the in-process loop *with* the rule, which differs from the loop without it.
+#[test]
+fn lockstep_position_controller_holds_its_integrator_on_the_torque_loops_saturation() {
+    let _serial = serial();
+    if !isolate("lockstep_position_controller_holds_its_integrator_on_the_torque_loops_saturation")
+    {
+        return;
+    }
+    let ns = "/t";
+    let mut graph = Graph::new("windup");
+    graph
+        .start_node(
+            "plant_sim",
+            "/t",
+            &[("mechanics", "rigid"), ("load", "free")],
+        )
+        .start_node("torque_controller", "/t", &[("mode", "mb")])
+        .start_node("position_controller", "/t", &[("mode", "mb_cascade")]);
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
+    probe.wait_for_plant(Duration::from_secs(30));
+    let step = |k: usize| Reference::Position {
+        position_rad: if k >= 5 { 1.0 } else { 0.0 },
+    };
+    let periods = 600;
+    let rec = probe.drive(periods, step, DRIVE_TIMEOUT);
+    graph.check_alive().unwrap();
+    let mut setup = reference_setup();
+    setup.plant.mechanics = Mechanics::Rigid;
+    setup.plant.load = LoadCondition::Free;
+    setup.torque.mode = limbact_control::TorqueMode::Mb;
+    setup.position.mode = limbact_control::PositionMode::MbCascade;
+    let expected = in_process(&setup, LoopKind::Position, periods, step);
+    // the rule matters in this run: the torque loop saturates, and without the rule the in-process
+    // loop takes another path
+    let (mut with, mut without) = (
+        ClosedLoop::new(&setup, LoopKind::Position).unwrap(),
+        ClosedLoop::new(&setup, LoopKind::Position).unwrap(),
+    );
+    without.cascade_antiwindup = false;
+    let mut saturated = 0;
+    let mut first_difference = None;
+    for k in 0..periods {
+        let r = if k >= 5 { 1.0 } else { 0.0 };
+        let (a, b) = (with.step(r, 0.0).unwrap(), without.step(r, 0.0).unwrap());
+        saturated += (a.torque_loop.saturation_direction != 0.0) as usize;
+        if first_difference.is_none() && a.u_v.to_bits() != b.u_v.to_bits() {
+            first_difference = Some(k);
+        }
+    }
+    eprintln!(
+        "FIGURE 1 rad lockstep step: torque loop saturated in {saturated} of {periods} periods; without the rule the valve command departs at period {first_difference:?}"
+    );
+    assert!(saturated >= 20, "saturated samples: {saturated}");
+    assert!(first_difference.is_some());
+    assert_bit_identical(&rec, &expected, &graph);
+}
+
 fn seha_graph(graph: &mut Graph, ns: &str, extra_plant: &[(&str, &str)]) {
     let mut plant = vec![("mechanics", "seha"), ("load", "blocked")];
     plant.extend_from_slice(extra_plant);

@@ -28,6 +28,11 @@ pub struct LoopState {
     /// what the loop sends on (valve command V, or torque reference N·m)
     pub output: f64,
     pub saturated: bool,
+    /// Which way the loop is saturated: +1 when it could not deliver more positive output (for a
+    /// torque loop: more positive torque; its valve command or its ΔṖ demand at the upper limit, or
+    /// the MB inverse flow-limited), −1 the other way, 0 when not saturated. Read by the outer loop
+    /// for anti-windup across the cascade (decision 0013).
+    pub saturation_direction: f64,
 }
 
 impl LoopState {
@@ -42,6 +47,7 @@ impl LoopState {
             feedforward: t.feedforward,
             output: t.output,
             saturated: t.saturated,
+            saturation_direction: t.saturation_direction(),
         }
     }
 }

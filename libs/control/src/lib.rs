@@ -3,6 +3,7 @@
 //! controller of eqs. 17–19 ([`torque`], [`mb`]), and the position loops ([`position`]). Every loop
 //! exposes its internal terms ([`LoopState`]) for recording.
 
+pub mod cascade;
 pub mod diagnostic;
 pub mod feedback;
 pub mod mb;
@@ -13,6 +14,7 @@ pub mod position;
 pub mod torque;
 pub mod trajectory;
 
+pub use cascade::InnerLoopReports;
 pub use diagnostic::{
     DiagnosticCommand, DiagnosticController, DiagnosticFamily, DiagnosticGains, FamilyGains,
 };

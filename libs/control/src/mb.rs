@@ -457,6 +457,11 @@ impl MbTorqueController {
         let mut state = LoopState::from_terms(dp_ref, dp, &terms);
         state.output = u;
         state.saturated = terms.saturated || inverse.saturation != 0.0;
+        // a flow-limited valve decides the direction (ΔṖ > 0, i.e. more torque, needs Q_A + Q_B > 0);
+        // otherwise the clamp of the ΔṖ demand
+        if inverse.saturation != 0.0 {
+            state.saturation_direction = inverse.saturation;
+        }
         (u, state)
     }
 }

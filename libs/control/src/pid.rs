@@ -127,6 +127,23 @@ pub struct PidTerms {
     pub saturated: bool,
 }
 
+impl PidTerms {
+    /// +1 when the output was clamped at its upper limit, −1 at its lower limit, 0 otherwise.
+    pub fn saturation_direction(&self) -> f64 {
+        if !self.saturated {
+            return 0.0;
+        }
+        let unclamped = self.p_term + self.i_term + self.d_term + self.feedforward;
+        if unclamped > self.output {
+            1.0
+        } else if unclamped < self.output {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Pid {
     gains: PidGains,

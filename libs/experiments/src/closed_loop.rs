@@ -139,6 +139,11 @@ pub struct ClosedLoop {
     pub plant: Plant,
     pub torque: TorqueController,
     pub position: Option<PositionController>,
+    /// Anti-windup across the cascade (decision 0013): after the torque loop's update the position
+    /// loop holds its integrator against the torque loop's saturation, as the graph's position
+    /// controller does with `torque_controller/state`. On by default; off only to measure what it
+    /// does.
+    pub cascade_antiwindup: bool,
     period_s: f64,
     periods: u64,
 }
@@ -158,6 +163,7 @@ impl ClosedLoop {
                 LoopKind::Torque => None,
                 LoopKind::Position => Some(PositionController::new(setup.position.clone())?),
             },
+            cascade_antiwindup: true,
             period_s: setup.torque.period_s,
             periods: 0,
         })
@@ -187,6 +193,9 @@ impl ClosedLoop {
                         rate_nm_s,
                     } => {
                         let (u, st) = self.torque.update(torque_nm, rate_nm_s, &fb);
+                        if self.cascade_antiwindup {
+                            pos.hold_against_inner_saturation(st.saturation_direction);
+                        }
                         (u, torque_nm, st, Some(pst))
                     }
                 }

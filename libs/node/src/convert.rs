@@ -144,6 +144,7 @@ pub fn torque_controller_state(
         mode: torque_mode_name(c.mode()).to_string(),
         valve_command_v: s.output,
         saturated: s.saturated,
+        saturation_direction: s.saturation_direction,
         ..Default::default()
     };
     match c.mode() {

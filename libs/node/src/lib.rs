@@ -24,6 +24,9 @@ pub mod topics {
     pub const ESTOP: &str = "estop";
     /// private: `/elbow/torque_controller/state`
     pub const CONTROLLER_STATE: &str = "~/state";
+    /// the torque controller's state as the position controller reads it (anti-windup across the
+    /// cascade, decision 0013): `/elbow/torque_controller/state`
+    pub const TORQUE_CONTROLLER_STATE: &str = "torque_controller/state";
     /// private reset service (`std_srvs/srv/Trigger`)
     pub const RESET: &str = "~/reset";
     /// joint names in `joint_states`

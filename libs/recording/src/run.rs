@@ -407,6 +407,7 @@ fn torque_loop_state(c: &TorqueControllerState) -> LoopState {
         feedforward: pick(c.feedforward_pa_s, 0.0),
         output: c.valve_command_v,
         saturated: c.saturated,
+        saturation_direction: c.saturation_direction,
     }
 }
 
@@ -425,6 +426,9 @@ fn position_loop_state(c: &PositionControllerState) -> LoopState {
         feedforward: pick(0.0, c.feedforward_nm),
         output: pick(c.valve_command_v, c.torque_reference_nm),
         saturated: c.saturated,
+        // not on the position stream: no loop outside reads the outer loop's direction (and the
+        // CSV records only `saturated`)
+        ..LoopState::default()
     }
 }
 

@@ -16,3 +16,4 @@ float64 p_term_v                         # V, seha_pi: terms of the PI on the sp
 float64 i_term_v                         # V
 float64 valve_command_v                  # V, the command sent, after saturation
 bool saturated                           # true when the output was clamped in this step
+float64 saturation_direction             # 1: could not deliver more positive torque this step, -1: more negative, 0: not saturated (decision 0013)

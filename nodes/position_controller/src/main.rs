@@ -7,13 +7,16 @@
 //! Takes `joint_states` and `position_reference`; publishes `torque_reference` (cascade modes, into
 //! the torque controller) or, for the paper's direct SEHA PI (`mode: seha_pi`), `valve_command`,
 //! stamped with the state it answers, and its loop state on `~/state`. Gains are live parameters.
+//! Reads `torque_controller/state` for the torque loop's saturation (anti-windup across the
+//! cascade, decision 0013).
 
 use limbact_control::{
-    JointFeedback, PositionCommand, PositionController, PositionControllerParams,
+    InnerLoopReports, JointFeedback, PositionCommand, PositionController, PositionControllerParams,
 };
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
-    PositionControllerState, PositionReference, TorqueReference, ValveCommand,
+    PositionControllerState, PositionReference, TorqueControllerState, TorqueReference,
+    ValveCommand,
 };
 use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Bool;
@@ -127,6 +130,10 @@ fn run() -> Result<(), String> {
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
         .map_err(e)?;
+    // the torque loop's answers: its saturation holds the position integrator (decision 0013)
+    let inner_states = node
+        .subscription::<TorqueControllerState>(topics::TORQUE_CONTROLLER_STATE, input_qos)
+        .map_err(e)?;
     let mut gate = ReferenceGate::new(
         params.values().deserialize_group::<GateParams>("safety")?,
         HoldBehaviour::KeepLastReference,
@@ -155,6 +162,7 @@ fn run() -> Result<(), String> {
     runtime.block_on(async move {
         let mut inbox: Inbox<Input> = Inbox::new(2);
         let mut last_answer: Option<(Time, Sent)> = None;
+        let mut inner = InnerLoopReports::new();
         let (mut dropped, mut samples) = (0u64, 0u64);
         let mut last_error = String::new();
         let mut hold_reason = String::from("not armed yet");
@@ -163,13 +171,25 @@ fn run() -> Result<(), String> {
             let mut fresh_joints = false;
             tokio::select! {
                 r = joints.async_take() => match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| convert::joint_feedback(&m, &names).map(|fb| (m.header.stamp, fb))) {
-                    Ok((stamp, fb)) => { inbox.put(JOINTS, stamp, Input::Joints(fb)); fresh_joints = true; }
+                    Ok((stamp, fb)) => {
+                        if let Some(ns) = ns_from_time(&stamp) {
+                            if inner.state_received(ns) { logger.warn("lockstep: the torque loop's answer to the previous period did not come; answering without it"); }
+                        }
+                        inbox.put(JOINTS, stamp, Input::Joints(fb)); fresh_joints = true;
+                    }
                     Err(err) => { dropped += 1; last_error = format!("joint_states: {err}"); }
                 },
                 r = references.async_take() => match r {
                     Ok((m, _)) if m.position_rad.is_finite() => inbox.put(REFERENCE, m.header.stamp, Input::Reference(m.position_rad)),
                     Ok((m, _)) => { dropped += 1; last_error = format!("position_reference {} rad dropped", m.position_rad); }
                     Err(err) => { dropped += 1; last_error = format!("position_reference: {err:?}"); }
+                },
+                r = inner_states.async_take() => match r {
+                    Ok((m, _)) => match ns_from_time(&m.header.stamp) {
+                        Some(ns) => { inner.answer(ns, m.saturation_direction, &mut controller); }
+                        None => { dropped += 1; last_error = format!("torque_controller/state: invalid stamp {:?}", m.header.stamp); }
+                    },
+                    Err(err) => { dropped += 1; last_error = format!("torque_controller/state: {err:?}"); }
                 },
                 r = estop.async_take() => match r {
                     Ok((b, _)) => {
@@ -195,11 +215,13 @@ fn run() -> Result<(), String> {
                 controller.reset();
                 gate.reset(inbox.get(JOINTS).and_then(|(t, _)| ns_from_time(t)).unwrap_or(0));
                 inbox.clear();
+                inner.reset();
                 last_answer = None;
                 request.done(true, "integrator and filters cleared");
             }
             let ready = match time_mode {
-                TimeMode::Lockstep => inbox.common_stamp(),
+                // and, after a torque reference, once the torque loop's answer to it is in (decision 0013)
+                TimeMode::Lockstep => inbox.common_stamp().filter(|t| ns_from_time(t).is_none_or(|ns| inner.may_answer(ns))),
                 // from the first reference after start or reset on, every state is answered, with
                 // its hold or safe output when the reference is late (decision 0010)
                 TimeMode::Realtime => if fresh_joints && inbox.complete() { inbox.get(JOINTS).map(|(t, _)| *t) } else { None },
@@ -249,6 +271,9 @@ fn run() -> Result<(), String> {
                             PositionCommand::Valve { u_v } => Sent::Valve(ValveCommand { header, u_v }),
                             PositionCommand::Torque { torque_nm, rate_nm_s } => Sent::Torque(TorqueReference { header, torque_nm, torque_rate_nm_s: rate_nm_s }),
                         };
+                        if let Some(ns) = ns_from_time(&stamp) {
+                            inner.sent(ns, &cmd);
+                        }
                         last_answer = Some((stamp, sent.clone()));
                         Some(sent)
                     }
@@ -285,6 +310,7 @@ fn run() -> Result<(), String> {
                     .value("last_fault", &hold_reason)
                     .value("samples", samples)
                     .value("dropped_messages", dropped)
+                    .value("inner_saturation_answers", { let (a, i, m) = inner.counts(); format!("{a} applied, {i} late or unasked, {m} missed") })
                     .value("last_error", &last_error)
                     .value("scheduling", scheduling.describe());
                 if let Err(err) = diagnostics.publish([status]) {
