@@ -1,10 +1,15 @@
 //! Stribeck friction (eq. 13) with real stiction.
 //!
-//! Switched stick/slip model, decided once per integration step (never inside an RK4 stage):
+//! Switched stick/slip model, decided at the start of an integration step and at a velocity
+//! reversal inside it (never inside an RK4 stage):
 //! - a **stuck** body has zero velocity and acceleration; it breaks away at the start of a step when
 //!   the magnitude of the net driving torque (everything but friction) exceeds T_s;
-//! - a **sliding** body feels eq. 13; when its velocity reaches zero or reverses within a step and the
-//!   net driving torque is then at most T_s, it sticks (velocity set to exactly 0).
+//! - a **sliding** body feels eq. 13; when its velocity reverses within a step, the plant locates
+//!   the reversal, stops the body there and decides ([`StickSlip::stopped`]): it sticks (velocity
+//!   exactly 0) when the net driving torque is then at most T_s, otherwise it slides the other way
+//!   for the rest of the step, so the Coulomb part never points along the motion (friction never
+//!   does positive work); a velocity that just reaches zero at the end of a step is judged the
+//!   same way ([`StickSlip::after_step`]).
 //!
 //! Because the sign of the velocity is never used at v = 0 (a breakaway uses the direction of the
 //! driving torque), the model does not chatter: a body held by friction stays at exactly zero velocity.
@@ -13,10 +18,9 @@ use crate::params::FrictionParams;
 
 /// Stribeck friction torque opposing motion (eq. 13) for a body sliding in `direction` (±1).
 ///
-/// The sign of the Coulomb/Stribeck part is the slide direction decided at the start of the step,
-/// not the sign of the RK4 stage velocity: a stage velocity that dips through zero inside a step
-/// would otherwise flip the friction and pump the body (sign chatter). The end-of-step check in
-/// [`StickSlip::after_step`] then decides between sticking and reversing.
+/// The sign of the Coulomb/Stribeck part is the slide direction decided at the start of the step
+/// (or at a reversal located inside it), not the sign of the RK4 stage velocity: a stage velocity
+/// that dips through zero would otherwise flip the friction and pump the body (sign chatter).
 #[inline]
 pub fn stribeck_torque_nm(f: &FrictionParams, velocity_rad_s: f64, direction: f64) -> f64 {
     let s = direction;
@@ -53,6 +57,17 @@ impl StickSlip {
             self.stuck = false;
             self.direction = driving_torque_nm.signum();
             self.breakaways += 1;
+        }
+    }
+
+    /// A sliding body stopped at a velocity reversal inside a step (its velocity set to exactly
+    /// 0): it sticks when friction can hold it, |driving torque| ≤ T_s, otherwise it slides on in
+    /// the direction of the driving torque. Not a breakaway (it never stuck).
+    pub fn stopped(&mut self, driving_torque_nm: f64, breakaway_torque_nm: f64) {
+        if driving_torque_nm.abs() <= breakaway_torque_nm {
+            self.stuck = true;
+        } else {
+            self.direction = driving_torque_nm.signum();
         }
     }
 

@@ -216,7 +216,8 @@ impl Model {
     }
 
     /// dy/dt at time `t_s` for valve command `u_v` (already clamped) with the stick/slip modes and
-    /// the arm's reflex torque frozen.
+    /// the arm's reflex torque frozen. Returns the power the friction torques deliver to the bodies
+    /// at this state, W (≤ 0 where friction opposes the motion, as it must).
     fn derivatives(
         &self,
         t_s: f64,
@@ -225,7 +226,7 @@ impl Model {
         friction: &[StickSlip; 2],
         reflex_nm: f64,
         dy: &mut [f64],
-    ) {
+    ) -> f64 {
         let l = self.layout;
         let n = l.n;
         let p = &self.p;
@@ -282,6 +283,14 @@ impl Model {
                 (drive - friction_nm) / inertia
             }
         };
+        // power of a friction torque on a sliding body (a stuck body does not move)
+        let power = |stuck: bool, friction_nm: f64, velocity: f64| {
+            if stuck {
+                0.0
+            } else {
+                -friction_nm * velocity
+            }
+        };
         dy[l.q_act()] = 0.0;
         dy[l.qd_act()] = 0.0;
         dy[l.q_load()] = 0.0;
@@ -289,29 +298,25 @@ impl Model {
         match self.bodies() {
             Bodies::TwoBody => {
                 let qd_load = y[l.qd_load()];
+                let friction_act = stribeck_torque_nm(fa, qd_act, friction[0].direction);
+                let friction_load = stribeck_torque_nm(fl, qd_load, friction[1].direction);
                 dy[l.q_act()] = qd_act;
-                dy[l.qd_act()] = accel(
-                    friction[0].stuck,
-                    drive[0],
-                    stribeck_torque_nm(fa, qd_act, friction[0].direction),
-                    a.inertia_kg_m2,
-                );
+                dy[l.qd_act()] = accel(friction[0].stuck, drive[0], friction_act, a.inertia_kg_m2);
                 dy[l.q_load()] = qd_load;
                 dy[l.qd_load()] = accel(
                     friction[1].stuck,
                     drive[1],
-                    stribeck_torque_nm(fl, qd_load, friction[1].direction),
+                    friction_load,
                     p.load_body.inertia_kg_m2 + self.arm_inertia(),
                 );
+                power(friction[0].stuck, friction_act, qd_act)
+                    + power(friction[1].stuck, friction_load, qd_load)
             }
             Bodies::ActuatorOnly => {
+                let friction_act = stribeck_torque_nm(fa, qd_act, friction[0].direction);
                 dy[l.q_act()] = qd_act;
-                dy[l.qd_act()] = accel(
-                    friction[0].stuck,
-                    drive[0],
-                    stribeck_torque_nm(fa, qd_act, friction[0].direction),
-                    a.inertia_kg_m2,
-                );
+                dy[l.qd_act()] = accel(friction[0].stuck, drive[0], friction_act, a.inertia_kg_m2);
+                power(friction[0].stuck, friction_act, qd_act)
             }
             Bodies::Rigid => {
                 let dir = friction[0].direction;
@@ -327,8 +332,9 @@ impl Model {
                 dy[l.qd_act()] = acc;
                 dy[l.q_load()] = qd_act;
                 dy[l.qd_load()] = acc;
+                power(friction[0].stuck, friction_nm, qd_act)
             }
-            Bodies::None => {}
+            Bodies::None => 0.0,
         }
     }
 
@@ -372,6 +378,44 @@ impl Model {
     }
 }
 
+/// One classical RK4 step of `h` from `y` (in place) with the friction modes frozen; returns the
+/// work the friction torques did on the bodies over the step, J (the same quadrature of the power).
+#[allow(clippy::too_many_arguments)]
+fn rk4_step(
+    model: &Model,
+    rk: &mut Rk4,
+    y: &mut [f64],
+    fr: &[StickSlip; 2],
+    reflex: f64,
+    u: f64,
+    h: f64,
+    t: f64,
+) -> f64 {
+    fn stage(out: &mut [f64], y: &[f64], k: &[f64], factor: f64) {
+        for ((o, y), k) in out.iter_mut().zip(y).zip(k) {
+            *o = y + factor * k;
+        }
+    }
+    let p1 = model.derivatives(t, y, u, fr, reflex, &mut rk.k1);
+    stage(&mut rk.stage, y, &rk.k1, 0.5 * h);
+    let p2 = model.derivatives(t + 0.5 * h, &rk.stage, u, fr, reflex, &mut rk.k2);
+    stage(&mut rk.stage, y, &rk.k2, 0.5 * h);
+    let p3 = model.derivatives(t + 0.5 * h, &rk.stage, u, fr, reflex, &mut rk.k3);
+    stage(&mut rk.stage, y, &rk.k3, h);
+    let p4 = model.derivatives(t + h, &rk.stage, u, fr, reflex, &mut rk.k4);
+    let sixth = h / 6.0;
+    for ((((y, k1), k2), k3), k4) in y.iter_mut().zip(&rk.k1).zip(&rk.k2).zip(&rk.k3).zip(&rk.k4) {
+        *y += sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    sixth * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
+}
+
+/// A step is split at most this often at velocity reversals (a last reversal inside the step is
+/// left to the end-of-step stick/slip check).
+const MAX_SEGMENTS_PER_STEP: usize = 4;
+/// Bisections locating a reversal: to h/2²⁴ (6 ps at the reference step of 0.1 ms).
+const REVERSAL_BISECTIONS: usize = 24;
+
 /// Scratch buffers of the RK4 step.
 #[derive(Debug, Clone)]
 struct Rk4 {
@@ -380,6 +424,8 @@ struct Rk4 {
     k3: Vec<f64>,
     k4: Vec<f64>,
     stage: Vec<f64>,
+    /// the state at the start of a segment, while a reversal is located
+    saved: Vec<f64>,
 }
 
 impl Rk4 {
@@ -390,6 +436,7 @@ impl Rk4 {
             k3: vec![0.0; len],
             k4: vec![0.0; len],
             stage: vec![0.0; len],
+            saved: vec![0.0; len],
         }
     }
 }
@@ -448,6 +495,10 @@ pub struct Plant {
     arm_sensor_rng: SplitMix64,
     /// the vane is resting against an end stop (an impact is counted on arrival only)
     at_end_stop: bool,
+    /// work of the friction torques on the bodies since the start, and over the last integration
+    /// step, J (≤ 0: friction only dissipates)
+    friction_work_j: f64,
+    last_step_friction_work_j: f64,
 }
 
 impl Plant {
@@ -473,6 +524,8 @@ impl Plant {
             reflex_nm: 0.0,
             arm_sensor_rng: SplitMix64::new(model.p.arm.torque_sensor_seed),
             at_end_stop: false,
+            friction_work_j: 0.0,
+            last_step_friction_work_j: 0.0,
             model,
         })
     }
@@ -494,6 +547,8 @@ impl Plant {
         self.reflex_nm = 0.0;
         self.arm_sensor_rng = SplitMix64::new(self.model.p.arm.torque_sensor_seed);
         self.at_end_stop = false;
+        self.friction_work_j = 0.0;
+        self.last_step_friction_work_j = 0.0;
     }
 
     pub fn time_s(&self) -> f64 {
@@ -571,32 +626,101 @@ impl Plant {
             self.friction[b].before_step(drive[b], breakaway[b]);
         }
 
-        // classical RK4 with the friction modes frozen for the whole step
-        let rk = &mut self.rk4;
-        let y = &mut self.state;
-        fn stage(out: &mut [f64], y: &[f64], k: &[f64], factor: f64) {
-            for ((o, y), k) in out.iter_mut().zip(y).zip(k) {
-                *o = y + factor * k;
+        // classical RK4 with the friction modes frozen. A sliding body whose velocity reverses
+        // inside the step would feel the Coulomb/Stribeck part the old way after the reversal,
+        // pushing along its motion (friction doing positive work): the reversal is located by
+        // bisection, the step is integrated up to it, the body is stopped there and sticks or
+        // slides the other way (decided by the driving torque at that instant), and the rest of
+        // the step is integrated in the new mode.
+        // (a body without Coulomb/Stribeck friction, T_s = 0, has nothing to point the wrong way)
+        let velocity_index = [l.qd_act(), l.qd_load()];
+        let reversed = |y: &[f64], fr: &[StickSlip; 2]| {
+            let mut r = [false; 2];
+            for &b in moving {
+                r[b] = breakaway[b] > 0.0
+                    && !fr[b].stuck
+                    && y[velocity_index[b]] * fr[b].direction < 0.0;
             }
+            r
+        };
+        let (mut t0, mut remaining, mut work) = (t, h, 0.0);
+        for segment in 0..MAX_SEGMENTS_PER_STEP {
+            let rk = &mut self.rk4;
+            rk.saved.copy_from_slice(&self.state);
+            let w = rk4_step(
+                model,
+                rk,
+                &mut self.state,
+                &self.friction,
+                reflex,
+                u,
+                remaining,
+                t0,
+            );
+            let mut reversing = reversed(&self.state, &self.friction);
+            if !reversing.contains(&true) || segment + 1 == MAX_SEGMENTS_PER_STEP {
+                work += w;
+                break;
+            }
+            // lo: no body reversed yet; hi: one has (`reversing`: which)
+            let (mut lo, mut hi) = (0.0, remaining);
+            for _ in 0..REVERSAL_BISECTIONS {
+                let mid = 0.5 * (lo + hi);
+                self.state.copy_from_slice(&rk.saved);
+                rk4_step(
+                    model,
+                    rk,
+                    &mut self.state,
+                    &self.friction,
+                    reflex,
+                    u,
+                    mid,
+                    t0,
+                );
+                let r = reversed(&self.state, &self.friction);
+                if r.contains(&true) {
+                    (hi, reversing) = (mid, r);
+                } else {
+                    lo = mid;
+                }
+            }
+            self.state.copy_from_slice(&rk.saved);
+            if lo > 0.0 {
+                work += rk4_step(
+                    model,
+                    rk,
+                    &mut self.state,
+                    &self.friction,
+                    reflex,
+                    u,
+                    lo,
+                    t0,
+                );
+            }
+            let y = &mut self.state;
+            for &b in moving {
+                if reversing[b] {
+                    y[velocity_index[b]] = 0.0;
+                    if bodies == Bodies::Rigid {
+                        y[l.qd_load()] = 0.0;
+                    }
+                }
+            }
+            let drive = model.driving_torques(y, model.muscle_torque(t0 + lo, y, reflex));
+            for &b in moving {
+                if reversing[b] {
+                    self.friction[b].stopped(drive[b], breakaway[b]);
+                }
+            }
+            t0 += lo;
+            remaining -= lo;
         }
-        let fr = &self.friction;
-        model.derivatives(t, y, u, fr, reflex, &mut rk.k1);
-        stage(&mut rk.stage, y, &rk.k1, 0.5 * h);
-        model.derivatives(t + 0.5 * h, &rk.stage, u, fr, reflex, &mut rk.k2);
-        stage(&mut rk.stage, y, &rk.k2, 0.5 * h);
-        model.derivatives(t + 0.5 * h, &rk.stage, u, fr, reflex, &mut rk.k3);
-        stage(&mut rk.stage, y, &rk.k3, h);
-        model.derivatives(t + h, &rk.stage, u, fr, reflex, &mut rk.k4);
-        let sixth = h / 6.0;
-        for ((((y, k1), k2), k3), k4) in
-            y.iter_mut().zip(&rk.k1).zip(&rk.k2).zip(&rk.k3).zip(&rk.k4)
-        {
-            *y += sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
+        self.friction_work_j += work;
+        self.last_step_friction_work_j = work;
+        let y = &mut self.state;
 
         // slip → stick where the velocity reached zero and friction can hold the body
         let drive = model.driving_torques(y, model.muscle_torque(t + h, y, reflex));
-        let velocity_index = [l.qd_act(), l.qd_load()];
         for &b in moving {
             if self.friction[b].after_step(y[velocity_index[b]], drive[b], breakaway[b]) {
                 y[velocity_index[b]] = 0.0;
@@ -743,6 +867,18 @@ impl Plant {
         [self.friction[0].breakaways, self.friction[1].breakaways]
     }
 
+    /// Work the friction torques did on the bodies since the start (or reset), J: never positive,
+    /// friction only dissipates. [`Self::last_step_friction_work_j`] is the last integration
+    /// step's share.
+    pub fn friction_work_j(&self) -> f64 {
+        self.friction_work_j
+    }
+
+    /// Work of the friction torques over the last integration step, J (≤ 0).
+    pub fn last_step_friction_work_j(&self) -> f64 {
+        self.last_step_friction_work_j
+    }
+
     /// Number of arrivals at a vane end stop (impacts) since the start; resting against a stop counts
     /// once.
     pub fn end_stop_hits(&self) -> u64 {
@@ -778,7 +914,10 @@ mod tests {
     use crate::params::{LoadCondition, Mechanics};
 
     /// SEHA with a light vane (J_act = 1e-5 kg·m²) near the end stop, driven for 0.1 s; `step_s`
-    /// is forced past validation. Returns the largest |chamber pressure| seen.
+    /// is forced past validation. Returns the largest |chamber pressure| seen. The vane has no
+    /// Coulomb/Stribeck friction: a reversal inside a step is then not located and split (which
+    /// integrates the oscillating vane in shorter pieces and can hide the instability), so the
+    /// step size alone decides.
     fn light_vane_near_the_stop(step_s: f64) -> f64 {
         let mut p = PlantParams {
             mechanics: Mechanics::Seha,
@@ -786,6 +925,8 @@ mod tests {
             ..PlantParams::default()
         };
         p.actuator.inertia_kg_m2 = 1.0e-5;
+        p.actuator.friction.static_torque_nm = 0.0;
+        p.actuator.friction.coulomb_torque_nm = 0.0;
         p.integration.step_s = 2.0e-5;
         let mut plant = Plant::new(p).unwrap();
         plant.model.p.integration.step_s = step_s;
