@@ -84,9 +84,10 @@ pub fn main() -> ExitCode {
     }
     let config = match Config::read() {
         Ok(c) => c,
+        // --help prints the help and succeeds; a bad option prints clap's message and fails with 2
         Err(e) => {
-            eprintln!("graph bench: {e}");
-            return ExitCode::from(2);
+            let _ = e.print();
+            return ExitCode::from(e.exit_code() as u8);
         }
     };
     match isolate_process("bench") {
@@ -128,101 +129,99 @@ struct Config {
     priority: i64,
 }
 
+/// A positive, finite number of seconds.
+fn positive_secs(v: &str) -> Result<f64, String> {
+    v.parse::<f64>()
+        .ok()
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .ok_or_else(|| format!("'{v}' is not a positive number of seconds"))
+}
+
+/// The command line (every option also as an environment variable, for `cargo bench`, which
+/// passes `--bench` and nothing else of ours).
+#[derive(clap::Parser, Debug)]
+#[command(
+    name = "graph_bench",
+    about = "Benchmarks of the limbact node graph: ping-pong baseline, lockstep rate, realtime latency and missed periods with the bare-timer baseline, scaling, memory (docs/benchmarks.md)"
+)]
+struct Cli {
+    /// short runs (CI smoke test); LIMBACT_BENCH_QUICK=1 (0 or empty: off)
+    #[arg(long, env = "LIMBACT_BENCH_QUICK", value_parser = clap::builder::FalseyValueParser::new())]
+    quick: bool,
+    /// seconds of each realtime run (default 60, quick 3)
+    #[arg(long, env = "LIMBACT_BENCH_REALTIME_S", value_parser = positive_secs, allow_negative_numbers = true)]
+    realtime_secs: Option<f64>,
+    /// seconds of the memory run (default 60, quick 3)
+    #[arg(long, env = "LIMBACT_BENCH_MEMORY_S", value_parser = positive_secs, allow_negative_numbers = true)]
+    memory_secs: Option<f64>,
+    /// seconds of the lockstep run (default 20, quick 3)
+    #[arg(long, env = "LIMBACT_BENCH_LOCKSTEP_S", value_parser = positive_secs, allow_negative_numbers = true)]
+    lockstep_secs: Option<f64>,
+    /// seconds per scaling step (default 10, quick 2)
+    #[arg(long, env = "LIMBACT_BENCH_SCALING_S", value_parser = positive_secs, allow_negative_numbers = true)]
+    scaling_secs: Option<f64>,
+    /// seconds per ping-pong variant (default 10, quick 1.5)
+    #[arg(long, env = "LIMBACT_BENCH_PINGPONG_S", value_parser = positive_secs, allow_negative_numbers = true)]
+    pingpong_secs: Option<f64>,
+    /// the parts to run, e.g. 1,2 (default all: 1,2,3,4,5)
+    #[arg(
+        long,
+        env = "LIMBACT_BENCH_PARTS",
+        value_delimiter = ',',
+        value_parser = clap::value_parser!(u32).range(1..=5)
+    )]
+    parts: Vec<u32>,
+    /// part 5: independent graph starts per figure, 1 to 50 (default 5, quick 1)
+    #[arg(long, env = "LIMBACT_BENCH_REPEATS", value_parser = clap::value_parser!(u64).range(1..=50))]
+    repeats: Option<u64>,
+    /// thread_priority of the realtime nodes and the probe, 0 (normal scheduler) to 99
+    #[arg(
+        long,
+        env = "LIMBACT_BENCH_PRIORITY",
+        default_value_t = DEFAULT_PRIORITY,
+        value_parser = clap::value_parser!(i64).range(0..=limbact_node::realtime::MAX_PRIORITY)
+    )]
+    priority: i64,
+    /// passed by `cargo bench`; ignored
+    #[arg(long, hide = true)]
+    bench: bool,
+}
+
 impl Config {
-    fn read() -> Result<Self, String> {
-        let mut args: Vec<String> = std::env::args().skip(1).collect();
-        // cargo bench passes --bench; the libtest-style filter words are not ours either
-        args.retain(|a| a != "--bench");
-        let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-        let mut quick = env("LIMBACT_BENCH_QUICK").is_some_and(|v| v != "0");
-        let mut named: Vec<(String, String)> = Vec::new();
-        let mut it = args.into_iter();
-        while let Some(a) = it.next() {
-            match a.as_str() {
-                "--quick" => quick = true,
-                "--realtime-secs" | "--memory-secs" | "--lockstep-secs" | "--scaling-secs"
-                | "--pingpong-secs" | "--parts" | "--repeats" | "--priority" => {
-                    let v = it.next().ok_or_else(|| format!("{a} needs a value"))?;
-                    named.push((a, v));
+    /// The command line, or clap's message (with `--help`, the help) and exit code.
+    fn read() -> Result<Self, clap::Error> {
+        use clap::{CommandFactory, Parser};
+        // an empty variable means "not set", as before clap (clap would refuse the empty value);
+        // main runs this before any thread starts
+        for arg in Cli::command().get_arguments() {
+            if let Some(var) = arg.get_env() {
+                if std::env::var_os(var).is_some_and(|v| v.is_empty()) {
+                    std::env::remove_var(var);
                 }
-                "--help" | "-h" => {
-                    return Err("options: --quick --realtime-secs S --memory-secs S --lockstep-secs S \
-                         --scaling-secs S --pingpong-secs S --parts 1,2,3,4,5 --repeats N --priority P (or LIMBACT_BENCH_QUICK, \
-                         LIMBACT_BENCH_REALTIME_S, _MEMORY_S, _LOCKSTEP_S, _SCALING_S, _PINGPONG_S, _PARTS, _REPEATS, _PRIORITY)"
-                        .into())
-                }
-                other => return Err(format!("unknown argument '{other}' (try --help)")),
             }
         }
-        let get = |flag: &str, var: &str| -> Option<String> {
-            named
-                .iter()
-                .rev()
-                .find(|(f, _)| f == flag)
-                .map(|(_, v)| v.clone())
-                .or_else(|| env(var))
-        };
-        let secs = |flag: &str, var: &str, full: f64, short: f64| -> Result<Duration, String> {
-            match get(flag, var) {
-                Some(v) => v
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|s| s.is_finite() && *s > 0.0)
-                    .map(Duration::from_secs_f64)
-                    .ok_or_else(|| {
-                        format!("{flag} / {var}: '{v}' is not a positive number of seconds")
-                    }),
-                None => Ok(Duration::from_secs_f64(if quick { short } else { full })),
-            }
-        };
-        let parts = match get("--parts", "LIMBACT_BENCH_PARTS") {
-            Some(v) => v
-                .split(',')
-                .map(|p| {
-                    p.trim()
-                        .parse::<u32>()
-                        .ok()
-                        .filter(|n| (1..=5).contains(n))
-                        .ok_or_else(|| format!("--parts: '{p}' is not one of 1, 2, 3, 4, 5"))
-                })
-                .collect::<Result<Vec<_>, _>>()?,
-            None => vec![1, 2, 3, 4, 5],
+        let cli = Cli::try_parse()?;
+        let quick = cli.quick;
+        let secs = |given: Option<f64>, full: f64, short: f64| {
+            Duration::from_secs_f64(given.unwrap_or(if quick { short } else { full }))
         };
         Ok(Self {
             quick,
-            pingpong: secs("--pingpong-secs", "LIMBACT_BENCH_PINGPONG_S", 10.0, 1.5)?,
-            lockstep: secs("--lockstep-secs", "LIMBACT_BENCH_LOCKSTEP_S", 20.0, 3.0)?,
-            realtime: secs("--realtime-secs", "LIMBACT_BENCH_REALTIME_S", 60.0, 3.0)?,
-            scaling: secs("--scaling-secs", "LIMBACT_BENCH_SCALING_S", 10.0, 2.0)?,
-            memory: secs("--memory-secs", "LIMBACT_BENCH_MEMORY_S", 60.0, 3.0)?,
+            pingpong: secs(cli.pingpong_secs, 10.0, 1.5),
+            lockstep: secs(cli.lockstep_secs, 20.0, 3.0),
+            realtime: secs(cli.realtime_secs, 60.0, 3.0),
+            scaling: secs(cli.scaling_secs, 10.0, 2.0),
+            memory: secs(cli.memory_secs, 60.0, 3.0),
             warmup: Duration::from_secs_f64(if quick { 1.0 } else { 3.0 }),
-            parts,
-            repeats: match get("--repeats", "LIMBACT_BENCH_REPEATS") {
-                Some(v) => v
-                    .parse::<usize>()
-                    .ok()
-                    .filter(|n| (1..=50).contains(n))
-                    .ok_or_else(|| {
-                        format!("--repeats / LIMBACT_BENCH_REPEATS: '{v}' is not 1 to 50")
-                    })?,
-                None => {
-                    if quick {
-                        1
-                    } else {
-                        5
-                    }
-                }
+            parts: if cli.parts.is_empty() {
+                vec![1, 2, 3, 4, 5]
+            } else {
+                cli.parts
             },
-            priority: match get("--priority", "LIMBACT_BENCH_PRIORITY") {
-                Some(v) => v
-                    .parse::<i64>()
-                    .ok()
-                    .filter(|p| (0..=limbact_node::realtime::MAX_PRIORITY).contains(p))
-                    .ok_or_else(|| {
-                        format!("--priority / LIMBACT_BENCH_PRIORITY: '{v}' is not 0 to 99")
-                    })?,
-                None => DEFAULT_PRIORITY,
-            },
+            repeats: cli
+                .repeats
+                .map_or(if quick { 1 } else { 5 }, |n| n as usize),
+            priority: cli.priority,
         })
     }
 }
@@ -296,15 +295,8 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
-/// One row of the final table.
-struct Row {
-    part: &'static str,
-    figure: String,
-    measured: String,
-    baseline: String,
-    target: String,
-    verdict: String,
-}
+/// One row of the final table: part, figure, measured, baseline (same run), target, verdict.
+type Row = Vec<String>;
 
 fn row(
     part: &'static str,
@@ -314,25 +306,32 @@ fn row(
     target: impl Into<String>,
     verdict: impl Into<String>,
 ) -> Row {
-    Row {
-        part,
-        figure: figure.into(),
-        measured: measured.into(),
-        baseline: baseline.into(),
-        target: target.into(),
-        verdict: verdict.into(),
-    }
+    vec![
+        part.to_string(),
+        figure.into(),
+        measured.into(),
+        baseline.into(),
+        target.into(),
+        verdict.into(),
+    ]
 }
 
+/// The final table, through the project's one table printer.
 fn print_table(rows: &[Row]) {
-    println!("| part | figure | measured | baseline (same run) | target | |");
-    println!("| --- | --- | --- | --- | --- | --- |");
-    for r in rows {
-        println!(
-            "| {} | {} | {} | {} | {} | {} |",
-            r.part, r.figure, r.measured, r.baseline, r.target, r.verdict
-        );
-    }
+    let table = limbact_table::Table {
+        header: [
+            "part",
+            "figure",
+            "measured",
+            "baseline (same run)",
+            "target",
+            "",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: rows.to_vec(),
+    };
+    print!("{}", table.markdown());
 }
 
 fn progress(msg: &str) {

@@ -20,46 +20,8 @@ pub struct RunTrace {
     pub output: Vec<f64>,
 }
 
-/// A table: header and rows of cells.
-pub struct Table {
-    pub header: Vec<String>,
-    pub rows: Vec<Vec<String>>,
-}
-
-impl Table {
-    pub fn markdown(&self) -> String {
-        let mut s = format!(
-            "| {} |\n|{}\n",
-            self.header.join(" | "),
-            " --- |".repeat(self.header.len())
-        );
-        for r in &self.rows {
-            s.push_str(&format!("| {} |\n", r.join(" | ")));
-        }
-        s
-    }
-    pub fn html(&self) -> String {
-        let esc = |s: &str| {
-            s.replace('&', "&amp;")
-                .replace('<', "&lt;")
-                .replace('>', "&gt;")
-        };
-        let mut s = String::from("<table>\n<tr>");
-        for h in &self.header {
-            s.push_str(&format!("<th>{}</th>", esc(h)));
-        }
-        s.push_str("</tr>\n");
-        for r in &self.rows {
-            s.push_str("<tr>");
-            for c in r {
-                s.push_str(&format!("<td>{}</td>", esc(c)));
-            }
-            s.push_str("</tr>\n");
-        }
-        s.push_str("</table>\n");
-        s
-    }
-}
+/// The project's one table printer (Markdown for `report.md`, HTML for `index.html`).
+pub use limbact_table::Table;
 
 fn ms(v: Option<f64>) -> String {
     v.map_or("–".into(), |s| format!("{:.1}", s * 1e3))

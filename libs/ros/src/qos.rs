@@ -131,26 +131,33 @@ impl TopicQos {
 
 /// The QoS table as Markdown, for the README.
 pub fn markdown_table() -> String {
-    let mut t = String::from("| topics | reliability | durability | history | lifespan |\n| --- | --- | --- | --- | --- |\n");
+    let mut t =
+        limbact_table::Table::new(["topics", "reliability", "durability", "history", "lifespan"]);
     for q in TopicQos::ALL {
         let (reliable, transient, depth, lifespan) = q.row();
-        t.push_str(&format!(
-            "| {} | {} | {} | keep last {} | {} |\n",
-            q.describe(),
-            if reliable { "reliable" } else { "best effort" },
+        t.row([
+            q.describe().to_string(),
+            if reliable { "reliable" } else { "best effort" }.to_string(),
             if transient {
                 "transient local"
             } else {
                 "volatile"
-            },
-            depth,
+            }
+            .to_string(),
+            format!("keep last {depth}"),
             lifespan
                 .map(|s| format!("{s} s"))
-                .unwrap_or_else(|| "∞".into())
-        ));
+                .unwrap_or_else(|| "∞".into()),
+        ]);
     }
-    t.push_str("| services (parameters, triggers) | reliable | volatile | keep last 10 | ∞ |\n");
-    t
+    t.row([
+        "services (parameters, triggers)",
+        "reliable",
+        "volatile",
+        "keep last 10",
+        "∞",
+    ]);
+    t.markdown()
 }
 
 #[cfg(test)]

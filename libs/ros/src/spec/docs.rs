@@ -104,32 +104,39 @@ impl ParamSpecSet {
 
     /// A Markdown table of the parameters, for a node's README.
     pub fn markdown_table(&self) -> String {
-        let mut t = String::from("| parameter | type | unit | default | allowed | changeable | description |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+        let mut table = limbact_table::Table::new([
+            "parameter",
+            "type",
+            "unit",
+            "default",
+            "allowed",
+            "changeable",
+            "description",
+        ]);
         for s in self.specs() {
-            let _ = writeln!(
-                t,
-                "| `{}` | {} | {} | `{}` | {} | {} | {} |",
-                s.name,
-                s.ty.name(),
-                if s.unit.is_empty() {
+            let or_dash = |text: String| {
+                if text.is_empty() {
                     "–".to_string()
                 } else {
-                    s.unit.clone()
-                },
-                s.default,
-                if s.constraint_text().is_empty() {
-                    "–".to_string()
-                } else {
-                    s.constraint_text()
-                },
+                    text
+                }
+            };
+            table.row([
+                format!("`{}`", s.name),
+                s.ty.name().to_string(),
+                or_dash(s.unit.clone()),
+                format!("`{}`", s.default),
+                or_dash(s.constraint_text()),
                 if s.mutability == Mutability::Live {
                     "live"
                 } else {
                     "at start"
-                },
+                }
+                .to_string(),
                 s.description.replace('|', "\\|"),
-            );
+            ]);
         }
+        let mut t = table.markdown();
         if !self.rules().is_empty() {
             t.push_str("\nRules between parameters: ");
             t.push_str(
