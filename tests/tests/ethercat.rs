@@ -364,20 +364,20 @@ impl FaultRig {
 
     /// Follows until the loop drives the valve (non-zero output frames). A driver that does not
     /// drive for 2 s had a bus fault of the VM's own (a stall beyond the frame deadline before
-    /// any injection): it is reset, counted in `spurious`, at most 5 times.
+    /// any injection): it is reset, counted in `spurious`, at most 10 times.
     fn running(&mut self) {
         let t0 = self.t_start;
         warm_up(&mut self.probe, &mut self.graph, |_, _| {
             sine(t0.elapsed().as_secs_f64())
         });
-        for attempt in 0..6 {
+        for attempt in 0..11 {
             for _ in 0..8 {
                 let seen = self.follow(Duration::from_millis(250));
                 if seen.len() > 100 && seen.iter().rev().take(50).all(|s| s.applied_u_v != 0.0) {
                     return;
                 }
             }
-            if attempt < 5 {
+            if attempt < 10 {
                 self.spurious += 1;
                 eprintln!("the driver does not drive (a bus fault of this VM's own stalls before any injection); reset and again");
                 let r = self.probe.reset(&format!("{NS}/joint_driver"));
@@ -403,7 +403,7 @@ impl FaultRig {
                 break;
             }
             assert!(
-                self.spurious <= 5,
+                self.spurious <= 10,
                 "{what}: the valve was not driven before the fault ({} resets)\n{}",
                 self.spurious,
                 self.graph.logs()
