@@ -14,10 +14,11 @@
 //! SubDevice out of OP latches a bus fault (0 V, enable off from the next frame), counted on
 //! `/diagnostics`; `~/reset` re-scans and re-arms.
 
-use joint_driver::bus::{self, Bus};
+use anyhow::{anyhow, Context as _};
+use joint_driver::bus::{self, Bus, BusError};
 use joint_driver::core::{DriverCore, Reading};
 use limbact_ethercat_layout::BusLayout;
-use limbact_hydraulics::{Measurement, PlantOutputs};
+use limbact_hydraulics::{Measurement, Mechanics, PlantOutputs};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::lifecycle_msgs::{Transition as T, TransitionEvent};
 use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
@@ -28,6 +29,8 @@ use limbact_node::lifecycle;
 use limbact_node::spec::FieldMeta;
 use limbact_node::stamps::ns_from_time;
 use limbact_node::topics;
+use limbact_node::TimeMode;
+use limbact_param_doc::ParamChoice;
 use limbact_params::ParamValue;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
@@ -46,53 +49,88 @@ extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
 
+/// Any error of a library (typed or text) as an `anyhow` error that keeps its message.
+trait OrMsg<T> {
+    fn or_msg(self) -> anyhow::Result<T>;
+}
+
+impl<T, E: std::fmt::Display> OrMsg<T> for Result<T, E> {
+    fn or_msg(self) -> anyhow::Result<T> {
+        self.map_err(|e| anyhow!("{e}"))
+    }
+}
+
+/// Why configure or activate was refused.
+#[derive(Debug, thiserror::Error)]
+enum ArmError {
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    #[error("{0}")]
+    Guard(String),
+}
+
+/// The `bus.*` parameters of the file, declared read-only as they are.
+type BusValues = Vec<(String, ParamValue)>;
+
 /// The `--params-file` arguments and the namespace, read before the node starts: the `bus` group's
-/// names depend on the rig, so they are declared from the file (read-only).
-fn bus_from_args(args: &[String]) -> Result<(BusLayout, Vec<(String, ParamValue)>), String> {
+/// names depend on the rig, so they are declared from the file (read-only). `None` when no file
+/// has a bus group and the node only prints its parameters (`--print-params`).
+fn bus_from_args(args: &[String]) -> anyhow::Result<Option<(BusLayout, BusValues)>> {
     let mut files = Vec::new();
     let mut ns = "/".to_string();
     let mut it = args.iter();
+    let print_only = args.iter().any(|a| a.starts_with("--print-params"));
     while let Some(a) = it.next() {
         if a == "--params-file" {
-            let p = it.next().ok_or("--params-file needs a file")?;
-            files.push(limbact_params::ParamsFile::load(p).map_err(|e| e.to_string())?);
+            let p = it.next().context("--params-file needs a file")?;
+            files.push(limbact_params::ParamsFile::load(p).or_msg()?);
         } else if let Some(n) = a.strip_prefix("__ns:=") {
             ns = n.to_string();
         }
     }
     let fq = format!("{}/joint_driver", ns.trim_end_matches('/'));
-    let file = files
+    let Some(file) = files
         .iter()
         .rev()
         .find(|f| f.for_node(&fq).contains_key("bus"))
-        .ok_or_else(|| {
-            format!("no --params-file has a bus group for {fq} (see params/joint_driver.yaml)")
-        })?;
-    let layout = BusLayout::from_params_file(file, &fq)?;
-    let typed = file.typed_for_node(&fq).map_err(|e| e.to_string())?;
+    else {
+        if print_only {
+            return Ok(None);
+        }
+        return Err(anyhow!(
+            "no --params-file has a bus group for {fq} (see params/joint_driver.yaml)"
+        ));
+    };
+    let layout = BusLayout::from_params_file(file, &fq).or_msg()?;
+    let typed = file.typed_for_node(&fq).or_msg()?;
     let bus_values = typed
         .into_iter()
         .filter(|(k, _)| k.starts_with("bus."))
         .collect();
-    Ok((layout, bus_values))
+    Ok(Some((layout, bus_values)))
 }
 
-fn spec(bus_values: &[(String, ParamValue)]) -> Result<ParamSpecSet, String> {
+fn spec(bus_values: &[(String, ParamValue)]) -> anyhow::Result<ParamSpecSet> {
+    // the spellings come from the enums (their ParamDoc/serde names), not typed here again
+    let realtime = TimeMode::Realtime.serde_name();
+    let mechanics = Mechanics::choices();
+    let mechanics: Vec<&str> = mechanics.iter().map(String::as_str).collect();
     let mut set = ParamSpecSet::new()
         .param(ParamSpec::string("interface", "eth0").read_only().describe("network interface of the EtherCAT segment (raw socket: CAP_NET_RAW)"))
-        .param(ParamSpec::string("time_mode", "realtime").choices(&["realtime"]).read_only().describe("realtime only: the driver runs on the wall clock (the parameter exists so that a launch file passing time_mode works unchanged)"))
+        .param(ParamSpec::string("time_mode", realtime.clone()).choices(&[realtime.as_str()]).read_only().describe("realtime only: the driver runs on the wall clock (the parameter exists so that a launch file passing time_mode works unchanged)"))
         .param(limbact_node::realtime::thread_priority_spec())
         .param(ParamSpec::double("period_s", 1.0e-3).unit("s").range(2.5e-4, 0.01).read_only().describe("process-data cycle"))
-        .param(ParamSpec::double("frame_deadline_s", 2.0e-3).unit("s").range(1e-4, 1.0).read_only().describe("a process-data frame not back within this is a lost frame: bus fault"))
+        .param(ParamSpec::double("frame_deadline_s", 1.5e-3).unit("s").range(1e-4, 1.0).read_only().describe("a process-data frame not back within this is a lost frame: bus fault"))
         .param(ParamSpec::double("frame_timeout_s", 0.1).unit("s").range(1e-3, 5.0).read_only().describe("how long any frame is waited for (scan, configure; a lost cyclic frame is judged by frame_deadline_s)"))
         .param(ParamSpec::double("velocity_filter_hz", 250.0).unit("Hz").range(0.0, 5000.0).read_only().describe("velocities: backward difference of the encoder angles, then a first-order low-pass at this cutoff (0 = none)"))
         .param(ParamSpec::string("joint_prefix", "elbow_").read_only().describe("joint names in joint_states are <prefix>actuator and <prefix>load"))
-        .param(ParamSpec::string("mechanics", "seha").choices(&["seha", "rigid"]).read_only().describe("seha: load torque k·(q_act − q_load); rigid: load torque = V_r·(p_A − p_B)"))
+        .param(ParamSpec::string("mechanics", Mechanics::Seha.serde_name()).choices(&mechanics).read_only().describe("seha: load torque k·(q_act − q_load); rigid: load torque = V_r·(p_A − p_B)"))
         .param(ParamSpec::double("actuator.displacement_m3_per_rad", 1.0e-5).unit("m³/rad").range(1e-9, 1e-2).read_only().describe("V_r, for the actuator torque V_r·(p_A − p_B) (eq. 11)"))
         .param(ParamSpec::double("spring.stiffness_nm_per_rad", 250.0).unit("N·m/rad").range(0.0, 1e6).read_only().describe("k of the SEHA spring (eq. 14)"))
         .param(ParamSpec::bool("autostart", true).read_only().describe("configure and activate at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … configure/activate`"));
     for s in
-        limbact_node::spec::group_specs("safety", &GuardParams::default(), &FieldMeta::default())?
+        limbact_node::spec::group_specs("safety", &GuardParams::default(), &FieldMeta::default())
+            .or_msg()?
     {
         set = set.param(s);
     }
@@ -114,7 +152,7 @@ fn main() -> ExitCode {
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("joint_driver: {e}");
+            eprintln!("joint_driver: {e:#}");
             ExitCode::FAILURE
         }
     }
@@ -174,13 +212,15 @@ fn spawn_cycle(
     period: Duration,
     deadline: Duration,
     tx: tokio::sync::mpsc::UnboundedSender<CycleSample>,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     std::thread::Builder::new()
         .name("joint_driver-cycle".into())
         .spawn(move || {
             let mut next = Instant::now() + period;
             let mut last_start: Option<Instant> = None;
             let mut reading = Reading::default();
+            let period_ns = period.as_nanos() as u64;
+            let mut last_command_ns: Option<u64> = None;
             loop {
                 let now = Instant::now();
                 if next > now {
@@ -202,18 +242,22 @@ fn spawn_cycle(
                     }
                 }
                 last_start = Some(start);
-                let Some(bus) = sh.bus.as_mut() else { continue };
-                let t_ns = now_ns();
-                let out = sh.core.command(&reading, &mut bus.outputs, t_ns);
-                let x = bus.exchange();
-                let x = match x {
-                    Ok(e) if e.round_trip > deadline => Err(format!(
-                        "round trip {:.2} ms beyond the {:.2} ms deadline",
-                        e.round_trip.as_secs_f64() * 1e3,
-                        deadline.as_secs_f64() * 1e3
-                    )),
-                    other => other,
+                let Some(bus) = sh.bus.as_mut() else {
+                    last_command_ns = None;
+                    continue;
                 };
+                let t_ns = now_ns();
+                // a cycle more than 1.5 periods after the previous one: the driver itself did not
+                // run (a stall of the host), so no state went out that a controller could have
+                // answered; that time does not age the command (decision 0010, "own stalls")
+                if let Some(prev) = last_command_ns.replace(t_ns) {
+                    let scheduled = prev + period_ns;
+                    if t_ns > scheduled + period_ns / 2 {
+                        sh.core.guard.own_stall(scheduled, t_ns);
+                    }
+                }
+                let out = sh.core.command(&reading, &mut bus.outputs, t_ns);
+                let x = bus.exchange(deadline);
                 if let Ok(e) = &x {
                     sh.stats.round_trips_us.push(e.round_trip.as_secs_f64() * 1e6);
                 }
@@ -238,13 +282,13 @@ fn spawn_cycle(
                     // shutdown: 0 V and enable off first, then leave OP
                     if let Some(b) = sh.bus.take() {
                         sh.core.guard.deactivate();
-                        let _ = b.shutdown();
+                        let _ = b.shutdown(deadline);
                     }
                     return;
                 }
             }
         })
-        .map_err(|e| format!("cannot start the cycle thread: {e}"))?;
+        .context("cannot start the cycle thread")?;
     Ok(())
 }
 
@@ -256,30 +300,35 @@ struct Outputs {
     hydraulic: Publisher<HydraulicState>,
 }
 
-fn run() -> Result<(), String> {
+fn run() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    let (layout, bus_values) = bus_from_args(&args)?;
-    let (mut node, own) = RosNode::from_command_line("joint_driver", "/", spec(&bus_values)?)
-        .map_err(|e| e.to_string())?;
+    let bus = bus_from_args(&args)?;
+    let bus_values = bus.as_ref().map(|b| b.1.clone()).unwrap_or_default();
+    let (mut node, own) =
+        RosNode::from_command_line("joint_driver", "/", spec(&bus_values)?).or_msg()?;
     if let Some(a) = own.first() {
-        return Err(format!(
+        return Err(anyhow!(
             "unknown argument '{a}' (joint_driver takes only ROS arguments after --ros-args)"
         ));
     }
+    let (layout, _) = bus.context("no bus layout")?;
     let params = node.params().clone();
-    let interface = params.str("interface")?;
-    let period = Duration::from_secs_f64(params.f64("period_s")?);
-    let deadline = Duration::from_secs_f64(params.f64("frame_deadline_s")?);
-    let frame_timeout = Duration::from_secs_f64(params.f64("frame_timeout_s")?);
-    let names = JointNames::with_prefix(&params.str("joint_prefix")?);
-    let rigid = params.str("mechanics")? == "rigid";
-    let vr = params.f64("actuator.displacement_m3_per_rad")?;
-    let k_spring = params.f64("spring.stiffness_nm_per_rad")?;
-    let autostart = params.bool("autostart")?;
+    let interface = params.str("interface").or_msg()?;
+    let period = Duration::from_secs_f64(params.f64("period_s").or_msg()?);
+    let deadline = Duration::from_secs_f64(params.f64("frame_deadline_s").or_msg()?);
+    let frame_timeout = Duration::from_secs_f64(params.f64("frame_timeout_s").or_msg()?);
+    let names = JointNames::with_prefix(&params.str("joint_prefix").or_msg()?);
+    let rigid = Mechanics::from_serde_name(&params.str("mechanics").or_msg()?)? == Mechanics::Rigid;
+    let vr = params.f64("actuator.displacement_m3_per_rad").or_msg()?;
+    let k_spring = params.f64("spring.stiffness_nm_per_rad").or_msg()?;
+    let autostart = params.bool("autostart").or_msg()?;
     let core = DriverCore::new(
         &layout,
-        params.values().deserialize_group::<GuardParams>("safety")?,
-        params.f64("velocity_filter_hz")?,
+        params
+            .values()
+            .deserialize_group::<GuardParams>("safety")
+            .or_msg()?,
+        params.f64("velocity_filter_hz").or_msg()?,
         vr,
     )?;
     // SAFETY: the handler only stores to an atomic.
@@ -288,31 +337,31 @@ fn run() -> Result<(), String> {
         libc::signal(libc::SIGTERM, on_signal as *const () as usize);
     }
 
-    let e = |e: limbact_ros::NodeError| e.to_string();
-    let qos = limbact_node::TimeMode::Realtime.stream_publisher_qos();
+    let qos = TimeMode::Realtime.stream_publisher_qos();
     let outputs = Outputs {
-        joints: node.publisher(topics::JOINT_STATES, qos).map_err(e)?,
-        chamber_a: node.publisher(topics::CHAMBER_A_PRESSURE, qos).map_err(e)?,
-        chamber_b: node.publisher(topics::CHAMBER_B_PRESSURE, qos).map_err(e)?,
-        supply: node.publisher(topics::SUPPLY_PRESSURE, qos).map_err(e)?,
-        hydraulic: node.publisher(topics::HYDRAULIC_STATE, qos).map_err(e)?,
+        joints: node.publisher(topics::JOINT_STATES, qos).or_msg()?,
+        chamber_a: node.publisher(topics::CHAMBER_A_PRESSURE, qos).or_msg()?,
+        chamber_b: node.publisher(topics::CHAMBER_B_PRESSURE, qos).or_msg()?,
+        supply: node.publisher(topics::SUPPLY_PRESSURE, qos).or_msg()?,
+        hydraulic: node.publisher(topics::HYDRAULIC_STATE, qos).or_msg()?,
     };
     let commands = node
         .subscription::<ValveCommand>(
             topics::VALVE_COMMAND,
-            limbact_node::TimeMode::Realtime.control_input_qos(),
+            TimeMode::Realtime.control_input_qos(),
         )
-        .map_err(e)?;
+        .or_msg()?;
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
-        .map_err(e)?;
-    let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node)?;
-    let (_lifecycle_server, life_state, lifecycle_requests) = lifecycle::serve(&mut node)?;
+        .or_msg()?;
+    let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node).or_msg()?;
+    let (_lifecycle_server, life_state, lifecycle_requests) =
+        lifecycle::serve(&mut node).or_msg()?;
     let events: Publisher<TransitionEvent> = node
         .publisher("~/transition_event", TopicQos::Events)
-        .map_err(e)?;
+        .or_msg()?;
     let changes = params.subscribe();
-    let diagnostics = node.diagnostics().map_err(e)?;
+    let diagnostics = node.diagnostics().or_msg()?;
     let logger = node.logger().clone();
 
     let shared = Arc::new(Mutex::new(Shared {
@@ -334,11 +383,10 @@ fn run() -> Result<(), String> {
         ));
     };
     // configure: open, scan, compare identities, map, OP with outputs 0 (the guard is not armed yet)
-    let configure = |sh: &mut Shared| -> Result<(), String> {
+    let configure = |sh: &mut Shared| -> Result<(), ArmError> {
         if sh.bus.is_none() {
             let t0 = Instant::now();
-            let b =
-                bus::configure(&interface, &layout, frame_timeout).map_err(|e| e.to_string())?;
+            let b = bus::configure(&interface, &layout, frame_timeout)?;
             logger.info(&format!(
                 "{interface}: {} SubDevices match the parameters, OP in {:.0} ms",
                 layout.slots.len(),
@@ -352,37 +400,40 @@ fn run() -> Result<(), String> {
     let release = |sh: &mut Shared| {
         sh.core.guard.deactivate();
         if let Some(b) = sh.bus.take() {
-            if let Err(e) = b.shutdown() {
+            if let Err(e) = b.shutdown(deadline) {
                 logger.warn(&format!("leaving OP: {e}"));
             }
         }
     };
-    let arm = |sh: &mut Shared| -> Result<(), String> {
+    let arm = |sh: &mut Shared| -> Result<(), ArmError> {
         if life_state.get() == lifecycle::UNCONFIGURED {
             configure(sh)?;
             take("configure", T::TRANSITION_CONFIGURE, lifecycle::INACTIVE);
         }
         if life_state.get() == lifecycle::INACTIVE {
             configure(sh)?;
-            sh.core.guard.activate(now_ns())?;
+            sh.core
+                .guard
+                .activate(now_ns())
+                .map_err(|e| ArmError::Guard(e.to_string()))?;
             take("activate", T::TRANSITION_ACTIVATE, lifecycle::ACTIVE);
         }
         Ok(())
     };
     if autostart {
-        let mut sh = shared.lock().map_err(|_| "poisoned")?;
+        let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
         if let Err(err) = arm(&mut sh) {
             logger.error(&format!("configure refused: {err}"));
             eprintln!("joint_driver: configure refused: {err}");
-            return Err(format!("configure refused: {err}"));
+            return Err(anyhow!("configure refused: {err}"));
         }
     }
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
     spawn_cycle(shared.clone(), period, deadline, tx)?;
     // after the cycle and EtherCAT TX/RX threads exist: every thread of the process at SCHED_FIFO
     let scheduling = limbact_node::realtime::schedule_node(
-        limbact_node::TimeMode::Realtime,
-        params.i64("thread_priority")?,
+        TimeMode::Realtime,
+        params.i64("thread_priority").or_msg()?,
         |m| logger.warn(m),
     );
     logger.info(&format!(
@@ -394,7 +445,7 @@ fn run() -> Result<(), String> {
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_time()
         .build()
-        .map_err(|e| format!("tokio runtime: {e}"))?;
+        .context("tokio runtime")?;
     runtime.block_on(async {
         let mut last_diag = Instant::now();
         let mut undecodable = 0u64;
@@ -410,7 +461,7 @@ fn run() -> Result<(), String> {
                 taken = commands.async_take() => match taken {
                     Ok((cmd, _)) => match ns_from_time(&cmd.header.stamp) {
                         Some(s) => {
-                            let mut sh = shared.lock().map_err(|_| "poisoned")?;
+                            let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                             if let Err(reason) = sh.core.guard.offer(now_ns(), s, cmd.u_v) {
                                 last_error = format!("valve_command {} V dropped: {reason:?}", cmd.u_v);
                             }
@@ -420,12 +471,12 @@ fn run() -> Result<(), String> {
                     Err(err) => { undecodable += 1; last_error = format!("valve_command: {err:?}"); }
                 },
                 msg = estop.async_take() => if let Ok((b, _)) = msg {
-                    let mut sh = shared.lock().map_err(|_| "poisoned")?;
+                    let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                     sh.core.guard.set_estop(b.data);
                     if b.data { logger.error("e-stop pressed: safe state latched"); }
                 },
                 s = rx.recv() => {
-                    let Some(s) = s else { return Err("the cycle thread ended".to_string()) };
+                    let Some(s) = s else { return Err(anyhow!("the cycle thread ended")) };
                     let r = s.reading;
                     let torque_act = vr * (r.chamber_pressure_a_pa - r.chamber_pressure_b_pa);
                     let load_torque = if rigid { torque_act } else { k_spring * (r.q_act_rad - r.q_load_rad) };
@@ -473,7 +524,7 @@ fn run() -> Result<(), String> {
                     let _ = outputs.supply.publish(convert::fluid_pressure(r.supply_pressure_pa, 0.0, "supply", s.stamp));
                     last_sample = Some(s);
                     // the guard or a bus fault disarmed an active node: say so
-                    let sh = shared.lock().map_err(|_| "poisoned")?;
+                    let sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                     if life_state.get() == lifecycle::ACTIVE && (!sh.core.guard.is_active() || sh.core.bus_fault.is_some()) {
                         let why = sh.core.bus_fault.as_ref().map(|f| f.to_string()).or_else(|| sh.core.guard.latched().map(|f| f.to_string())).unwrap_or_else(|| "disarmed".into());
                         drop(sh);
@@ -488,10 +539,10 @@ fn run() -> Result<(), String> {
                 }
             }
             while let Ok(request) = lifecycle_requests.try_recv() {
-                let mut sh = shared.lock().map_err(|_| "poisoned")?;
+                let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                 let ok = match request.goal {
                     lifecycle::INACTIVE if life_state.get() == lifecycle::UNCONFIGURED => configure(&mut sh).map_err(|e| logger.error(&format!("configure refused: {e}"))).is_ok(),
-                    lifecycle::ACTIVE => configure(&mut sh).and_then(|()| sh.core.guard.activate(now_ns())).map_err(|e| logger.warn(&format!("activate refused: {e}"))).is_ok(),
+                    lifecycle::ACTIVE => configure(&mut sh).and_then(|()| sh.core.guard.activate(now_ns()).map_err(|e| ArmError::Guard(e.to_string()))).map_err(|e| logger.warn(&format!("activate refused: {e}"))).is_ok(),
                     lifecycle::INACTIVE => { sh.core.guard.deactivate(); true }
                     _ => { release(&mut sh); true }
                 };
@@ -501,7 +552,7 @@ fn run() -> Result<(), String> {
                 request.done(ok);
             }
             while let Ok(request) = resets.try_recv() {
-                let mut sh = shared.lock().map_err(|_| "poisoned")?;
+                let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                 let reset = sh.core.guard.reset();
                 if sh.core.bus_fault.is_some() {
                     // after a bus fault: leave OP, scan again, compare identities again
@@ -511,7 +562,7 @@ fn run() -> Result<(), String> {
                 if life_state.get() == lifecycle::ACTIVE {
                     take("deactivate", T::TRANSITION_DEACTIVATE, lifecycle::INACTIVE);
                 }
-                let armed = reset.and_then(|()| if autostart { arm(&mut sh) } else { configure(&mut sh) });
+                let armed = reset.map_err(|e| ArmError::Guard(e.to_string())).and_then(|()| if autostart { arm(&mut sh) } else { configure(&mut sh) });
                 drop(sh);
                 match armed {
                     Ok(()) => request.done(true, format!("reset: {}", lifecycle::state_label(life_state.get()))),
@@ -520,7 +571,7 @@ fn run() -> Result<(), String> {
             }
             if last_diag.elapsed() >= Duration::from_secs(1) {
                 last_diag = Instant::now();
-                let mut sh = shared.lock().map_err(|_| "poisoned")?;
+                let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                 let mut rtt = std::mem::take(&mut sh.stats.round_trips_us);
                 let mut cyc = std::mem::take(&mut sh.stats.cycle_times_us);
                 let c = sh.core.counters.clone();
@@ -540,6 +591,8 @@ fn run() -> Result<(), String> {
                     .value("round_trip_p50_us", format!("{:.1}", percentile(&mut rtt, 0.5)))
                     .value("round_trip_p99_us", format!("{:.1}", percentile(&mut rtt, 0.99)))
                     .value("lost_frames", c.lost_frames)
+                    .value("stray_replies", sh.bus.as_ref().map_or(0, |b| b.tx_rx.stray.load(Ordering::Relaxed)))
+                    .value("send_errors", sh.bus.as_ref().map_or(0, |b| b.tx_rx.send_errors.load(Ordering::Relaxed)))
                     .value("working_counter_errors", c.working_counter_errors)
                     .value("not_op_cycles", c.not_op_cycles)
                     .value("bus_faults", c.bus_faults)
@@ -548,6 +601,7 @@ fn run() -> Result<(), String> {
                     .value("loop_overruns", sh.stats.overruns)
                     .value("last_fault", sh.core.guard.latched().map(|f| f.to_string()).unwrap_or_default())
                     .value("dropped_commands", g.dropped() + undecodable)
+                    .value("own_stalls_excused", g.own_stalls)
                     .value("limit_hits", g.limit_hits())
                     .value("faults", g.faults)
                     .value("valve_command_v", last_sample.as_ref().map_or(f64::NAN, |s| s.u_v))
