@@ -101,7 +101,10 @@ fn scenario_publishes_a_diagnostic_status_per_experiment() {
         .last()
         .unwrap();
     // (a 10 mrad step of 0.2 s need not rise through stiction: its rise time may be null)
-    assert!(value(p, "steady_state_error").parse::<f64>().is_ok(), "{p:?}");
+    assert!(
+        value(p, "steady_state_error").parse::<f64>().is_ok(),
+        "{p:?}"
+    );
     assert!(p.contains_key("rise_time_s"), "{p:?}");
     let matrix = diag.statuses["scenario: matrix"].last().unwrap();
     assert_eq!(value(matrix, "experiments_done"), "2", "{matrix:?}");
