@@ -118,22 +118,26 @@ impl<L: Law> ControllerCore<L> {
         }
         let slot = L::slot(&input);
         self.inbox.put(slot, stamp_ns, input);
-        let ready = match self.pacing {
-            Pacing::Lockstep => self.inbox.common_stamp(),
-            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
-            Pacing::Realtime => None,
-        }?;
         if let Some((t, out)) = self.last_answer {
-            if t == ready {
+            if slot == L::JOINTS && t == stamp_ns {
                 // the plant re-published a period already answered: send the same again, once per
-                // re-published state
-                return (slot == L::JOINTS).then_some(Answer {
+                // re-published state, whatever else has arrived since (a reference sent ahead for
+                // the next period must not keep this one from being answered)
+                return Some(Answer {
                     stamp_ns: t,
                     output: out,
                     state: None,
                     mode: self.law.mode_name(),
                 });
             }
+        }
+        let ready = match self.pacing {
+            Pacing::Lockstep => self.inbox.common_stamp(),
+            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
+            Pacing::Realtime => None,
+        }?;
+        if self.last_answer.is_some_and(|(t, _)| t == ready) {
+            return None; // answered already (re-answers come with the re-published state)
         }
         let inputs = self.inbox.values()?;
         let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
@@ -214,9 +218,13 @@ impl<L: Law> ControllerCore<L> {
         let (level, message) = if !self.gate.armed() {
             (Level::Warn, format!("safe output: {}", self.hold_reason))
         } else if holding {
+            let what = match L::HOLD {
+                HoldBehaviour::RampToZero => "torque reference ramping to zero",
+                HoldBehaviour::KeepLastReference => "on the last valid position reference",
+            };
             (
                 Level::Warn,
-                format!("controlled hold (Stop 2): {}", self.hold_reason),
+                format!("controlled hold (Stop 2), {what}: {}", self.hold_reason),
             )
         } else if self.stats.dropped > 0 {
             (
@@ -245,6 +253,22 @@ fn finite(what: &str, v: f64) -> Result<(), String> {
     }
 }
 
+/// The torque controller's reference gate by default (N·m).
+pub fn torque_gate_defaults() -> GateParams {
+    GateParams {
+        rearm_window: 5.0,
+        ..GateParams::default()
+    }
+}
+
+/// The position controller's reference gate by default (rad).
+pub fn position_gate_defaults() -> GateParams {
+    GateParams {
+        rearm_window: 0.02,
+        ..GateParams::default()
+    }
+}
+
 /// The parameter spelling of a torque mode.
 pub fn torque_mode_name(m: TorqueMode) -> &'static str {
     match m {
@@ -261,6 +285,38 @@ pub fn position_mode_name(m: PositionMode) -> &'static str {
         PositionMode::SehaCascade => "seha_cascade",
         PositionMode::MbCascade => "mb_cascade",
         PositionMode::MbTrajectory => "mb_trajectory",
+    }
+}
+
+/// V_r of the model the running MB mode inverts, m³/rad.
+fn mb_displacement_m3_per_rad(c: &TorqueController) -> f64 {
+    let p = c.params();
+    match c.mode() {
+        TorqueMode::MbFeedforward => p.mb_feedforward.model.displacement_m3_per_rad,
+        _ => p.mb.model.displacement_m3_per_rad,
+    }
+}
+
+/// The loop state of a torque controller that holds its safe output (0 V, integrators cleared)
+/// for `torque_reference_nm`, in the units its mode reports ([`TorqueController::update`]): N·m
+/// for `seha_pi`, the pressure difference (Pa) for the MB modes.
+pub fn torque_hold_loop_state(
+    c: &TorqueController,
+    torque_reference_nm: f64,
+    fb: &JointFeedback,
+) -> LoopState {
+    let (reference, feedback) = match c.mode() {
+        TorqueMode::SehaPi => (torque_reference_nm, fb.torque_spring_nm),
+        TorqueMode::Mb | TorqueMode::MbFeedforward => (
+            torque_reference_nm / mb_displacement_m3_per_rad(c),
+            fb.chamber_pressure_a_pa - fb.chamber_pressure_b_pa,
+        ),
+    };
+    LoopState {
+        reference,
+        feedback,
+        error: reference - feedback,
+        ..Default::default()
     }
 }
 
@@ -347,14 +403,7 @@ impl Law for TorqueLaw {
     }
     fn held(&self, inputs: &[TorqueInput]) -> (f64, LoopState) {
         let (fb, r, _) = torque_inputs(inputs);
-        let m = fb.torque_spring_nm;
-        let state = LoopState {
-            reference: r,
-            feedback: m,
-            error: r - m,
-            ..Default::default()
-        };
-        (0.0, state)
+        (0.0, torque_hold_loop_state(&self.0, r, &fb))
     }
     fn reset(&mut self) {
         self.0.reset()
@@ -541,6 +590,28 @@ mod tests {
             "no new loop state: the integrator did not run twice"
         );
         assert_eq!(c.samples(), 1);
+    }
+
+    #[test]
+    fn a_reference_sent_ahead_does_not_block_the_re_answer() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let first = period(&mut c, 0, 0.0, 1.0).unwrap();
+        // period 1's reference arrives before period 1's state (sent ahead); then the plant
+        // re-publishes period 0
+        assert_eq!(c.input(MS, reference(1.0)), None);
+        let again = c.input(0, joints(0.0)).expect("period 0 is answered again");
+        assert_eq!(
+            (again.stamp_ns, again.output.to_bits()),
+            (0, first.output.to_bits())
+        );
+        // and period 1 is answered as soon as its state is in
+        c.input(MS, TorqueInput::PressureA(1e5));
+        c.input(MS, TorqueInput::PressureB(1e5));
+        let next = c
+            .input(MS, joints(0.0))
+            .expect("period 1 complete with its state");
+        assert_eq!(next.stamp_ns, MS);
+        assert!(next.state.is_some());
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //!   the inbox that matches one period's inputs, the reference gate, re-answering a re-published
 //!   period, the safe output, live parameters at the next sample.
 //! - [`pacing::RepublishTimer`]: when the lockstep plant re-publishes a period it waits on.
+//! - [`tick`]: the realtime tick (absolute deadlines, at most one pending tick, missed periods).
 //!
 //! Stamps are integer nanoseconds of the node's clock ([`StampNs`]); the shells convert message
 //! stamps with [`stamp_ns`], which refuses the invalid ones instead of reading them as t = 0.
@@ -18,6 +19,7 @@ pub mod controller;
 pub mod inbox;
 pub mod pacing;
 pub mod plant;
+pub mod tick;
 
 /// A stamp: nanoseconds since the clock's epoch (simulation: period k is k·T).
 pub type StampNs = u64;

@@ -2,11 +2,13 @@
 //!
 //! Lockstep: the plant holds period k's sample until the command stamped k is in, then applies what
 //! the guard allows over the period and samples period k + 1. Realtime: each wall-clock tick
-//! advances one period with the newest valid command; a tick with no answer to the previous state is
-//! a missed period. Lifecycle: active = armed; any other state, a latched fault or the e-stop applies
+//! advances every period that elapsed (the simulated time follows the wall clock; [`crate::tick`])
+//! with the newest valid command held; a tick with no answer to the previous state is a missed
+//! period, split into "command late" and "no command" ([`MissedPeriods`]). Lifecycle: active = armed; any other state, a latched fault or the e-stop applies
 //! the safe state (docs/decisions/0007-safe-state.md).
 
 use crate::lifecycle::{self, Transition};
+use crate::tick::MissedPeriods;
 use crate::{percentile, InvalidStamp, Level, Log, Pacing, Report, StampNs};
 use limbact_control::JointFeedback;
 use limbact_hydraulics::{Measurement, Mechanics, Plant, PlantError, PlantOutputs, PlantParams};
@@ -67,16 +69,17 @@ impl PlantSample {
         }
     }
 
-    /// What a controller reads from `joint_states` and the two chamber pressures of this sample.
-    pub fn feedback(&self) -> JointFeedback {
+    /// What a controller reads from this sample's `joint_states`: encoders and the load torque
+    /// (effort[load]); the chamber pressures come on their own topics and are 0 here.
+    pub fn joint_feedback(&self) -> JointFeedback {
         let m = &self.measured;
         JointFeedback {
             q_act_rad: m.q_act_rad,
             qd_act_rad_s: m.qd_act_rad_s,
             q_load_rad: m.q_load_rad,
             qd_load_rad_s: m.qd_load_rad_s,
-            chamber_pressure_a_pa: m.chamber_pressure_a_pa,
-            chamber_pressure_b_pa: m.chamber_pressure_b_pa,
+            chamber_pressure_a_pa: 0.0,
+            chamber_pressure_b_pa: 0.0,
             torque_spring_nm: self.load_torque_nm,
         }
     }
@@ -112,10 +115,25 @@ struct Stats {
     invalid_stamps: u64,
     /// messages the shell could not read
     undecodable: u64,
-    missed_periods: u64,
+    missed: MissedPeriods,
     publish_errors: u64,
     latencies_us: Vec<f64>,
     last_error: String,
+    /// lowest circuit pressure since the last report (plant-model.md: below tank must show)
+    min_pressure_pa: Option<f64>,
+    /// periods whose lowest pressure was below tank, since the start
+    cavitation_periods: u64,
+}
+
+impl Stats {
+    /// The lowest pressure and cavitation of each simulated period.
+    fn note_pressures(&mut self, truth: &PlantOutputs) {
+        self.min_pressure_pa = Some(
+            self.min_pressure_pa
+                .map_or(truth.min_pressure_pa, |p| p.min(truth.min_pressure_pa)),
+        );
+        self.cavitation_periods += u64::from(truth.cavitation);
+    }
 }
 
 /// The plant node's core.
@@ -286,6 +304,10 @@ impl PlantCore {
                 format!("valve_command {u_v} V stamped {stamp} ns dropped: {reason:?}");
         }
         if stamp != self.current.stamp_ns {
+            if self.pacing == Pacing::Realtime {
+                // a command for a period that has ended: a missed period was late, not absent
+                self.stats.missed.on_command_for_past(stamp);
+            }
             return CommandEffect::Wait;
         }
         match self.pacing {
@@ -301,30 +323,52 @@ impl PlantCore {
         }
     }
 
-    /// Realtime: a tick of the wall-clock timer; advances one period.
-    pub fn tick(&mut self, wall_ns: StampNs) -> Result<&PlantSample, PlantCoreError> {
-        if !self.answered && self.period_index > 0 {
-            self.stats.missed_periods += 1;
+    /// Realtime: a tick of the wall-clock timer that stands for `elapsed` periods (1, or more when
+    /// the timer woke up late; 0 does nothing). Every elapsed period is simulated with the command
+    /// held, none is replayed later.
+    pub fn tick(&mut self, wall_ns: StampNs, elapsed: u64) -> Result<&PlantSample, PlantCoreError> {
+        if elapsed == 0 {
+            return Ok(&self.current);
         }
-        self.advance(wall_ns)
+        let answered = self.answered || self.period_index == 0;
+        self.stats
+            .missed
+            .on_tick(self.current.stamp_ns, answered, elapsed);
+        self.advance_periods(wall_ns, elapsed)
     }
 
     /// Applies what the guard allows over the current period and samples the next one.
     pub fn advance(&mut self, wall_ns: StampNs) -> Result<&PlantSample, PlantCoreError> {
+        self.advance_periods(wall_ns, 1)
+    }
+
+    fn advance_periods(
+        &mut self,
+        wall_ns: StampNs,
+        n: u64,
+    ) -> Result<&PlantSample, PlantCoreError> {
         let now = self.now(wall_ns);
         let applied = self.guard.applied(now, &self.current.guard_inputs());
         self.last_command_age_s = applied.command_age_s.unwrap_or(f64::NAN);
         self.follow_guard(now);
-        self.plant.advance(applied.u_v, self.period_s)?;
-        self.period_index += 1;
-        self.stats.periods += 1;
-        let stamp = match self.pacing {
-            Pacing::Lockstep => self.period_index * self.period_ns,
-            Pacing::Realtime => wall_ns,
-        };
+        for _ in 0..n {
+            self.plant.advance(applied.u_v, self.period_s)?;
+        }
+        self.period_index += n;
+        self.stats.periods += n;
+        let stamp = self.stamp_of_period(wall_ns);
         self.current = PlantSample::of(&mut self.plant, stamp);
+        self.stats.note_pressures(&self.current.truth);
         self.answered = false;
         Ok(&self.current)
+    }
+
+    /// The stamp of the current period index: k·T in lockstep, the wall clock in realtime.
+    fn stamp_of_period(&self, wall_ns: StampNs) -> StampNs {
+        match self.pacing {
+            Pacing::Lockstep => self.period_index * self.period_ns,
+            Pacing::Realtime => wall_ns,
+        }
     }
 
     /// The latched e-stop input.
@@ -374,8 +418,10 @@ impl PlantCore {
     }
 
     /// `~/reset`: a fresh plant from `params`, the guard's latch cleared (disarmed), re-armed with
-    /// `autostart`. The current period's stamp stays (time never runs backwards). Ok carries what was
-    /// done, Err why nothing (or not everything) was.
+    /// `autostart`. The fresh state gets the *next* period's stamp, never one already published: a
+    /// copy of the old state still in flight cannot pass for the fresh one, and commands stamped
+    /// before the re-arm are stale (issue 11). Ok carries what was done, Err why nothing (or not
+    /// everything) was.
     pub fn reset(&mut self, params: PlantParams, wall_ns: StampNs) -> Result<String, String> {
         let fresh = Plant::new(params).map_err(|e| format!("reset refused: {e}"))?;
         self.guard
@@ -392,13 +438,16 @@ impl PlantCore {
                 lifecycle::INACTIVE,
             );
         }
+        self.period_index += 1;
+        let stamp = self.stamp_of_period(wall_ns);
+        self.current = PlantSample::of(&mut self.plant, stamp);
+        self.answered = false;
+        let now = self.now(wall_ns);
         let armed = if self.autostart {
             self.arm(now)
         } else {
             Ok(())
         };
-        self.current = PlantSample::of(&mut self.plant, self.current.stamp_ns);
-        self.answered = false;
         let p = self.plant.params();
         let what = format!(
             "reset: {:?} mechanics, load {:?}, {}",
@@ -435,12 +484,20 @@ impl PlantCore {
         let mut lat = std::mem::take(&mut self.stats.latencies_us);
         lat.sort_by(f64::total_cmp);
         let c = self.guard.counters();
+        let min_pressure_pa = self.stats.min_pressure_pa.take().unwrap_or(f64::NAN);
         let s = &self.stats;
         let (level, message) = match (self.guard.latched(), self.state) {
             (Some(f), _) => (Level::Error, format!("safe state latched: {f}")),
-            (None, lifecycle::ACTIVE) if s.missed_periods > 0 => (
+            (None, lifecycle::ACTIVE) if s.missed.missed() > 0 => (
                 Level::Warn,
-                format!("armed, {} missed periods", s.missed_periods),
+                format!("armed, {} missed periods", s.missed.missed()),
+            ),
+            (None, lifecycle::ACTIVE) if s.cavitation_periods > 0 => (
+                Level::Warn,
+                format!(
+                    "armed, pressure below tank (cavitation, not modelled) in {} periods",
+                    s.cavitation_periods
+                ),
             ),
             (None, lifecycle::ACTIVE) => (Level::Ok, "armed".to_string()),
             (None, st) => (
@@ -460,7 +517,10 @@ impl PlantCore {
             .value("command_age_s", self.last_command_age_s)
             .value("periods", s.periods)
             .value("sim_time_s", self.current.stamp_ns as f64 * 1e-9)
-            .value("missed_periods", s.missed_periods)
+            .value("missed_periods", s.missed.missed())
+            .value("missed_late_command", s.missed.late)
+            .value("missed_no_command", s.missed.no_command)
+            .value("skipped_ticks", s.missed.skipped_ticks)
             .value(
                 "dropped_commands",
                 c.dropped() + s.undecodable + s.invalid_stamps,
@@ -475,7 +535,7 @@ impl PlantCore {
             .value("position_limit_hits", c.position_limit_hits)
             .value("pressure_limit_hits", c.pressure_limit_hits)
             .value("faults", c.faults)
-            .value("loop_overruns", s.missed_periods)
+            .value("loop_overruns", s.missed.missed())
             .value("publish_errors", s.publish_errors)
             .value("latency_p50_us", format!("{:.1}", percentile(&lat, 0.5)))
             .value("latency_p99_us", format!("{:.1}", percentile(&lat, 0.99)))
@@ -483,6 +543,8 @@ impl PlantCore {
                 "latency_max_us",
                 format!("{:.1}", lat.last().copied().unwrap_or(f64::NAN)),
             )
+            .value("min_pressure_pa", min_pressure_pa)
+            .value("cavitation_periods", s.cavitation_periods)
             .value("last_error", &s.last_error)
     }
 }
@@ -588,7 +650,7 @@ mod tests {
     }
 
     #[test]
-    fn reset_keeps_the_stamp_and_restores_the_initial_state() {
+    fn reset_stamps_the_fresh_state_with_the_next_period_and_restores_the_initial_state() {
         let mut p = PlantCore::new(config(Pacing::Lockstep, true), 0).unwrap();
         let initial = *p.current();
         for k in 0..20 {
@@ -599,28 +661,141 @@ mod tests {
             p.current().truth.chamber_pressure_a_pa,
             initial.truth.chamber_pressure_a_pa
         );
+        assert_eq!(p.current().stamp_ns, 20 * MS, "period 20 was published");
         let msg = p.reset(config(Pacing::Lockstep, true).plant, 0).unwrap();
         assert!(msg.contains("active"), "{msg}");
-        assert_eq!(p.current().stamp_ns, 20 * MS);
+        // the fresh state is period 21's: a copy of period 20's old state still in flight cannot
+        // pass for it (issue 11; before, the fresh state kept stamp 20)
+        assert_eq!(p.current().stamp_ns, 21 * MS);
         assert_eq!(
             p.current().truth.chamber_pressure_a_pa,
             initial.truth.chamber_pressure_a_pa
         );
-        // commands from before the re-arm do not count
-        p.command(0, Ok(19 * MS), 3.0);
+        // the answer to period 20's old state comes late: stale (before the re-arm), not applied,
+        // and it does not complete the fresh period
+        assert_eq!(p.command(0, Ok(20 * MS), 3.0), CommandEffect::Wait);
         assert_eq!(p.guard().counters().dropped_stale, 1);
+        assert_eq!(p.command(0, Ok(21 * MS), 0.25), CommandEffect::Advance);
+        p.advance(0).unwrap();
+        assert_eq!(p.current().truth.u_v, 0.25);
+        assert_eq!(p.current().stamp_ns, 22 * MS);
+    }
+
+    #[test]
+    fn reset_order_deactivates_then_re_arms_at_the_fresh_stamp() {
+        let mut p = PlantCore::new(config(Pacing::Lockstep, true), 0).unwrap();
+        p.take_transitions();
+        p.command(0, Ok(0), 1.0);
+        p.advance(0).unwrap();
+        p.reset(config(Pacing::Lockstep, true).plant, 0).unwrap();
+        let t: Vec<_> = p
+            .take_transitions()
+            .iter()
+            .map(|t| (t.stamp_ns, t.from, t.to))
+            .collect();
+        assert_eq!(
+            t,
+            vec![
+                (MS, lifecycle::ACTIVE, lifecycle::INACTIVE),
+                (2 * MS, lifecycle::INACTIVE, lifecycle::ACTIVE)
+            ],
+            "disarmed at the old period, re-armed at the fresh one"
+        );
+    }
+
+    #[test]
+    fn a_refused_reset_changes_nothing() {
+        let mut p = PlantCore::new(config(Pacing::Lockstep, true), 0).unwrap();
+        p.command(0, Ok(0), 1.0);
+        p.advance(0).unwrap();
+        let before = *p.current();
+        let mut bad = config(Pacing::Lockstep, true).plant;
+        bad.supply_pressure_pa = f64::NAN;
+        assert!(p.reset(bad, 0).is_err());
+        assert_eq!(*p.current(), before);
+        assert_eq!(p.lifecycle_state(), lifecycle::ACTIVE);
+    }
+
+    #[test]
+    fn a_live_guard_limit_takes_effect_at_the_next_period() {
+        let mut p = PlantCore::new(config(Pacing::Lockstep, true), 0).unwrap();
+        p.command(0, Ok(0), 5.0);
+        p.advance(0).unwrap();
+        assert_eq!(p.current().truth.u_v, 5.0);
+        p.set_guard_params(GuardParams {
+            valve_command_limit_v: 2.0,
+            ..Default::default()
+        });
+        assert_eq!(p.guard().counters().dropped_out_of_range, 0);
+        // the next command above the new limit is refused (counted, not applied)
+        p.command(0, Ok(MS), 5.0);
+        assert_eq!(p.guard().counters().dropped_out_of_range, 1);
+        p.command(0, Ok(MS), 1.5);
+        p.advance(0).unwrap();
+        assert_eq!(p.current().truth.u_v, 1.5);
     }
 
     #[test]
     fn realtime_counts_missed_periods_and_latency() {
         let mut p = PlantCore::new(config(Pacing::Realtime, true), 10 * MS).unwrap();
         assert_eq!(p.current().stamp_ns, 10 * MS);
-        p.tick(11 * MS).unwrap(); // the first period has no answer to wait for
+        p.tick(11 * MS, 1).unwrap(); // the first period has no answer to wait for
         p.command(11 * MS + 200_000, Ok(11 * MS), 1.0);
-        p.tick(12 * MS).unwrap();
-        p.tick(13 * MS).unwrap(); // period stamped 12 ms had no answer
+        p.tick(12 * MS, 1).unwrap();
+        p.tick(13 * MS, 1).unwrap(); // period stamped 12 ms had no answer
         let r = p.report();
         assert_eq!(r.get("missed_periods"), Some("1"));
         assert_eq!(r.get("latency_p50_us"), Some("200.0"));
+    }
+
+    #[test]
+    fn realtime_missed_periods_separate_late_commands_from_none() {
+        let mut p = PlantCore::new(config(Pacing::Realtime, true), 0).unwrap();
+        p.tick(MS, 1).unwrap();
+        p.tick(2 * MS, 1).unwrap(); // period 1 ms missed
+        p.command(2 * MS + 10, Ok(MS), 1.0); // its command, late (the controller holds: Stop 2)
+        p.tick(3 * MS, 1).unwrap(); // period 2 ms missed, never answered
+        p.tick(4 * MS, 1).unwrap();
+        let r = p.report();
+        assert_eq!(r.get("missed_late_command"), Some("1"));
+        assert_eq!(r.get("missed_no_command"), Some("1"));
+        assert_eq!(r.get("missed_periods"), Some("3"), "period 3 ms is pending");
+    }
+
+    #[test]
+    fn a_late_tick_simulates_every_elapsed_period_with_the_command_held() {
+        let mut late = PlantCore::new(config(Pacing::Realtime, true), 0).unwrap();
+        let mut steady = PlantCore::new(config(Pacing::Realtime, true), 0).unwrap();
+        for p in [&mut late, &mut steady] {
+            p.tick(MS, 1).unwrap();
+            p.command(MS, Ok(MS), 2.0);
+        }
+        // one tick standing for 4 periods against 4 ticks: the same simulated time, no replay
+        late.tick(5 * MS, 4).unwrap();
+        for k in 2..=5 {
+            steady.tick(k * MS, 1).unwrap();
+        }
+        assert_eq!(late.periods(), 5);
+        assert_eq!(
+            late.current().truth.chamber_pressure_a_pa.to_bits(),
+            steady.current().truth.chamber_pressure_a_pa.to_bits()
+        );
+        assert_eq!(late.report().get("skipped_ticks"), Some("3"));
+        assert_eq!(late.tick(5 * MS, 0).unwrap().stamp_ns, 5 * MS, "0: nothing");
+    }
+
+    #[test]
+    fn the_lowest_pressure_and_cavitation_are_reported() {
+        let mut p = PlantCore::new(config(Pacing::Lockstep, true), 0).unwrap();
+        for k in 0..5 {
+            p.command(0, Ok(k * MS), 0.0);
+            p.advance(0).unwrap();
+        }
+        let r = p.report();
+        let min: f64 = r.get("min_pressure_pa").unwrap().parse().unwrap();
+        assert!(min.is_finite() && min > 0.0, "{min}");
+        assert_eq!(r.get("cavitation_periods"), Some("0"));
+        // drained: no period since the last report
+        assert_eq!(p.report().get("min_pressure_pa"), Some("NaN"));
     }
 }

@@ -1,23 +1,36 @@
 //! The closed loop in one process: plant → sensors → (position loop) → torque loop → valve, one
-//! controller period at a time, zero-order hold on the valve command. The node graph runs the same
-//! sequence over DDS; in lockstep it must give the same numbers.
+//! controller period at a time, zero-order hold on the valve command. It runs the nodes' own cores
+//! (`limbact_cores`: the plant behind its actuator guard, the controllers behind their reference
+//! gates, each period's inputs stamped as on the graph), so the node graph in lockstep and this loop
+//! are one implementation and give the same numbers.
 
 use crate::matrix::{ControllerFamily, ExperimentSpec, LoopKind};
 use crate::metrics::{chirp_bode, rms_error, step_metrics, BodePoint, StepMetrics};
 use crate::reference::Reference;
 use limbact_control::{
-    GainError, JointFeedback, LoopState, PositionCommand, PositionController,
-    PositionControllerParams, TorqueController, TorqueControllerParams, TorqueMode,
+    GainError, JointFeedback, LoopState, PositionCommand, PositionControllerParams,
+    TorqueControllerParams, TorqueMode,
 };
+use limbact_cores::controller::{
+    position_gate_defaults, torque_gate_defaults, Answer, ControllerCore, PositionControllerCore,
+    PositionInput, PositionLaw, TorqueControllerCore, TorqueInput, TorqueLaw,
+};
+use limbact_cores::plant::{PlantConfig, PlantCore, PlantCoreError, PlantSample};
+use limbact_cores::Pacing;
 use limbact_hydraulics::{
     LoadCondition, Measurement, Mechanics, Plant, PlantError, PlantOutputs, PlantParams,
 };
+use limbact_safety::GuardParams;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, thiserror::Error)]
 pub enum LoopError {
     #[error("plant: {0}")]
     Plant(#[from] PlantError),
+    #[error(transparent)]
+    PlantCore(#[from] PlantCoreError),
+    #[error("the {0} gave no answer for period {1} ns")]
+    NoAnswer(&'static str, u64),
     #[error("controller parameter {0}")]
     Gains(#[from] GainError),
     #[error("{0}")]
@@ -134,13 +147,33 @@ pub fn judged_output(spec: &ExperimentSpec, s: &Sample) -> f64 {
     }
 }
 
-/// The controllers of one run, wired as the experiment needs.
+/// The nodes' cores of one run, wired as the experiment needs.
 pub struct ClosedLoop {
-    pub plant: Plant,
-    pub torque: TorqueController,
-    pub position: Option<PositionController>,
+    plant: PlantCore,
+    torque: TorqueControllerCore,
+    position: Option<PositionControllerCore>,
     period_s: f64,
-    periods: u64,
+}
+
+/// The torque core's answer to a period: the plant's pressures and joints, and the reference.
+fn torque_answer(
+    torque: &mut TorqueControllerCore,
+    s: &PlantSample,
+    torque_nm: f64,
+    rate_nm_s: f64,
+) -> Result<Answer<f64>, LoopError> {
+    let k = s.stamp_ns;
+    let m = &s.measured;
+    torque.input(k, TorqueInput::PressureA(m.chamber_pressure_a_pa));
+    torque.input(k, TorqueInput::PressureB(m.chamber_pressure_b_pa));
+    torque.input(k, TorqueInput::Joints(s.joint_feedback()));
+    let reference = TorqueInput::Reference {
+        torque_nm,
+        rate_nm_s,
+    };
+    torque
+        .input(k, reference)
+        .ok_or(LoopError::NoAnswer("torque controller", k))
 }
 
 impl ClosedLoop {
@@ -151,15 +184,35 @@ impl ClosedLoop {
                 setup.torque.period_s, setup.position.period_s
             )));
         }
-        Ok(Self {
-            plant: Plant::new(setup.plant.clone())?,
-            torque: TorqueController::new(setup.torque.clone())?,
-            position: match loop_kind {
-                LoopKind::Torque => None,
-                LoopKind::Position => Some(PositionController::new(setup.position.clone())?),
+        let period_s = setup.torque.period_s;
+        let plant = PlantCore::new(
+            PlantConfig {
+                plant: setup.plant.clone(),
+                guard: GuardParams::default(),
+                period_s,
+                pacing: Pacing::Lockstep,
+                autostart: true,
             },
-            period_s: setup.torque.period_s,
-            periods: 0,
+            0,
+        )?;
+        let torque = ControllerCore::new(
+            TorqueLaw::new(setup.torque.clone())?,
+            torque_gate_defaults(),
+            Pacing::Lockstep,
+        );
+        let position = match loop_kind {
+            LoopKind::Torque => None,
+            LoopKind::Position => Some(ControllerCore::new(
+                PositionLaw::new(setup.position.clone())?,
+                position_gate_defaults(),
+                Pacing::Lockstep,
+            )),
+        };
+        Ok(Self {
+            plant,
+            torque,
+            position,
+            period_s,
         })
     }
 
@@ -167,41 +220,52 @@ impl ClosedLoop {
         self.period_s
     }
 
-    /// One period: measure, compute the commands, hold the valve command over the period.
+    /// The plant as it is now.
+    pub fn plant(&self) -> &Plant {
+        self.plant.plant()
+    }
+
+    /// One period: the plant's sample of period k, the controllers' answers stamped k, the
+    /// command held over the period.
     pub fn step(&mut self, reference: f64, reference_rate: f64) -> Result<Sample, LoopError> {
-        let time_s = self.periods as f64 * self.period_s;
-        let measured = self.plant.measure();
-        let truth = self.plant.outputs();
-        let fb = feedback_from(&measured);
+        let s = *self.plant.current();
+        let k = s.stamp_ns;
+        let time_s = self.plant.periods() as f64 * self.period_s;
         let (u_v, torque_reference_nm, torque_loop, position_loop) = match &mut self.position {
             None => {
-                let (u, st) = self.torque.update(reference, reference_rate, &fb);
-                (u, reference, st, None)
+                let a = torque_answer(&mut self.torque, &s, reference, reference_rate)?;
+                (a.output, reference, a.state.unwrap_or_default(), None)
             }
             Some(pos) => {
-                let (cmd, pst) = pos.update(reference, &fb);
-                match cmd {
-                    PositionCommand::Valve { u_v } => (u_v, 0.0, LoopState::default(), Some(pst)),
+                pos.input(k, PositionInput::Joints(s.joint_feedback()));
+                let r = PositionInput::Reference {
+                    position_rad: reference,
+                };
+                let a = pos
+                    .input(k, r)
+                    .ok_or(LoopError::NoAnswer("position controller", k))?;
+                match a.output {
+                    PositionCommand::Valve { u_v } => (u_v, 0.0, LoopState::default(), a.state),
                     PositionCommand::Torque {
                         torque_nm,
                         rate_nm_s,
                     } => {
-                        let (u, st) = self.torque.update(torque_nm, rate_nm_s, &fb);
-                        (u, torque_nm, st, Some(pst))
+                        let t = torque_answer(&mut self.torque, &s, torque_nm, rate_nm_s)?;
+                        (t.output, torque_nm, t.state.unwrap_or_default(), a.state)
                     }
                 }
             }
         };
-        self.plant.advance(u_v, self.period_s)?;
-        self.periods += 1;
+        self.plant.command(k, Ok(k), u_v);
+        self.plant.advance(k)?;
         Ok(Sample {
             time_s,
             reference,
             reference_rate,
             torque_reference_nm,
             u_v,
-            measured,
-            truth,
+            measured: s.measured,
+            truth: s.truth,
             torque_loop,
             position_loop,
         })

@@ -79,24 +79,9 @@ pub fn hydraulic_state(o: &PlantOutputs, stamp: Time) -> HydraulicState {
     }
 }
 
-/// The name of a torque mode as in the `mode` parameter.
-pub fn torque_mode_name(mode: TorqueMode) -> &'static str {
-    match mode {
-        TorqueMode::SehaPi => "seha_pi",
-        TorqueMode::Mb => "mb",
-        TorqueMode::MbFeedforward => "mb_feedforward",
-    }
-}
-
-/// The name of a position mode as in the `mode` parameter.
-pub fn position_mode_name(mode: PositionMode) -> &'static str {
-    match mode {
-        PositionMode::SehaPi => "seha_pi",
-        PositionMode::SehaCascade => "seha_cascade",
-        PositionMode::MbCascade => "mb_cascade",
-        PositionMode::MbTrajectory => "mb_trajectory",
-    }
-}
+/// The mode names as in the `mode` parameter, and the loop state of the torque controller's safe
+/// output: with the controller core.
+pub use limbact_cores::controller::{position_mode_name, torque_hold_loop_state, torque_mode_name};
 
 /// V_r of the model the running MB mode inverts, m³/rad.
 fn mb_displacement_m3_per_rad(c: &TorqueController) -> f64 {
@@ -104,29 +89,6 @@ fn mb_displacement_m3_per_rad(c: &TorqueController) -> f64 {
     match c.mode() {
         TorqueMode::MbFeedforward => p.mb_feedforward.model.displacement_m3_per_rad,
         _ => p.mb.model.displacement_m3_per_rad,
-    }
-}
-
-/// The loop state of a torque controller that holds its safe output (0 V, integrators cleared)
-/// for `torque_reference_nm`, in the units its mode reports ([`TorqueController::update`]): N·m
-/// for `seha_pi`, the pressure difference (Pa) for the MB modes.
-pub fn torque_hold_loop_state(
-    c: &TorqueController,
-    torque_reference_nm: f64,
-    fb: &JointFeedback,
-) -> LoopState {
-    let (reference, feedback) = match c.mode() {
-        TorqueMode::SehaPi => (torque_reference_nm, fb.torque_spring_nm),
-        TorqueMode::Mb | TorqueMode::MbFeedforward => (
-            torque_reference_nm / mb_displacement_m3_per_rad(c),
-            fb.chamber_pressure_a_pa - fb.chamber_pressure_b_pa,
-        ),
-    };
-    LoopState {
-        reference,
-        feedback,
-        error: reference - feedback,
-        ..Default::default()
     }
 }
 

@@ -1,10 +1,9 @@
 //! What the limbact nodes share, so that each node's `main.rs` stays a thin shell: topic names
 //! ([`topics`]), conversions between the libraries' types and ROS messages ([`convert`]),
-//! simulation stamps ([`stamps`]), matching the inputs of one period ([`inbox`]) and parameter specs
-//! generated from the libraries' parameter structs ([`spec`]).
+//! simulation stamps ([`stamps`]), parameter specs generated from the libraries' parameter structs
+//! ([`spec`]), and the one runner ([`runner`]) that puts a core of `limbact_cores` on DDS.
 
 pub mod convert;
-pub mod inbox;
 pub mod spec;
 pub mod stamps;
 
@@ -94,4 +93,6 @@ pub fn time_mode_spec() -> limbact_ros::spec::ParamSpec {
 pub mod lifecycle;
 pub mod realtime;
 pub mod reset;
-pub mod tick;
+pub mod runner;
+/// The realtime tick logic lives with the plant core (no DDS, no threads); re-exported here.
+pub use limbact_cores::tick;

@@ -1,0 +1,187 @@
+//! One runner for every node: the DDS side around a core of `limbact_cores`.
+//!
+//! [`Shell::start`] does what every node does at start (command line, parameters, scheduling,
+//! `/diagnostics`, `~/reset`, the parameter-change channel); [`run_controller`] and
+//! [`run_plant`] then own the loop: subscriptions into the core, the core's answers onto the
+//! topics, parameter changes, lifecycle requests, resets, the realtime tick and the lockstep
+//! re-publish. A node's `main.rs` is its parameter spec and one call.
+
+mod controller;
+mod plant;
+
+pub use controller::{run_controller, ControllerIo};
+pub use plant::run_plant;
+
+use crate::convert::JointNames;
+use crate::realtime::Scheduling;
+use crate::reset::ResetRequest;
+use crate::TimeMode;
+use limbact_cores::{InvalidStamp, Log, Pacing, Report, StampNs};
+use limbact_msgs::builtin_interfaces::Time;
+use limbact_ros::diagnostics::{Diagnostics, Level, Status};
+use limbact_ros::params::{ParamChange, Params};
+use limbact_ros::rosout::Logger;
+use limbact_ros::services::ServiceServer;
+use limbact_ros::spec::values::ValueError;
+use limbact_ros::spec::ParamSpecSet;
+use limbact_ros::RosNode;
+use std::process::ExitCode;
+use std::sync::mpsc::Receiver;
+
+/// Why a node could not start or had to stop.
+#[derive(Debug, thiserror::Error)]
+pub enum RunnerError {
+    #[error(transparent)]
+    Node(#[from] limbact_ros::NodeError),
+    #[error("unknown argument '{arg}' ({node} takes only ROS arguments after --ros-args)")]
+    UnknownArgument { node: &'static str, arg: String },
+    #[error("parameter spec: {0}")]
+    Spec(String),
+    #[error("parameter: {0}")]
+    Value(#[from] ValueError),
+    #[error("parameters: {0}")]
+    Params(#[from] crate::spec::SpecError),
+    #[error("parameter time_mode: {0}")]
+    TimeMode(#[from] limbact_param_doc::ChoiceError),
+    #[error("controller parameters: {0}")]
+    Gains(#[from] limbact_control::GainError),
+    #[error("cannot start {what}: {reason}")]
+    Setup { what: &'static str, reason: String },
+    #[error("tokio runtime: {0}")]
+    Runtime(std::io::Error),
+    #[error(transparent)]
+    Plant(#[from] limbact_cores::plant::PlantCoreError),
+    #[error("the node's clock is not a time: {0}")]
+    Clock(#[from] InvalidStamp),
+}
+
+/// What every node has once it has started.
+pub struct Shell {
+    pub node: RosNode,
+    pub params: Params,
+    pub time_mode: TimeMode,
+    pub scheduling: Scheduling,
+    pub logger: Logger,
+    diagnostics: Diagnostics,
+    pub changes: Receiver<ParamChange>,
+    pub resets: Receiver<ResetRequest>,
+    _reset_server: ServiceServer,
+}
+
+impl Shell {
+    /// Reads the command line (`--ros-args` only), declares the parameters of `spec`, sets the
+    /// scheduling of `time_mode`, starts `/diagnostics` and `~/reset`.
+    pub fn start(
+        name: &'static str,
+        spec: Result<ParamSpecSet, impl std::fmt::Display>,
+    ) -> Result<Self, RunnerError> {
+        let spec = spec.map_err(|e| RunnerError::Spec(e.to_string()))?;
+        let (mut node, own) = RosNode::from_command_line(name, "/", spec)?;
+        if let Some(arg) = own.first() {
+            return Err(RunnerError::UnknownArgument {
+                node: name,
+                arg: arg.clone(),
+            });
+        }
+        let params = node.params().clone();
+        let time_mode: TimeMode = params.str("time_mode")?.parse()?;
+        let priority = params.i64("thread_priority")?;
+        let scheduling =
+            crate::realtime::schedule_node(time_mode, priority, |m| node.logger().warn(m));
+        let (reset_server, resets) =
+            crate::reset::serve_reset(&mut node).map_err(|reason| RunnerError::Setup {
+                what: "~/reset",
+                reason,
+            })?;
+        let changes = params.subscribe();
+        let diagnostics = node.diagnostics()?;
+        let logger = node.logger().clone();
+        Ok(Self {
+            node,
+            params,
+            time_mode,
+            scheduling,
+            logger,
+            diagnostics,
+            changes,
+            resets,
+            _reset_server: reset_server,
+        })
+    }
+
+    pub fn pacing(&self) -> Pacing {
+        pacing(self.time_mode)
+    }
+
+    pub fn joint_names(&self) -> Result<JointNames, RunnerError> {
+        Ok(JointNames::with_prefix(&self.params.str("joint_prefix")?))
+    }
+
+    /// The node clock in nanoseconds (refused, not read as 0, if it is not a time).
+    pub fn now_ns(&self) -> Result<StampNs, RunnerError> {
+        Ok(ns(&self.node.clock().now())?)
+    }
+
+    /// Publishes a core's status on `/diagnostics`, with the node's scheduling.
+    pub fn report(&self, r: Report) {
+        let level = match r.level {
+            limbact_cores::Level::Ok => Level::Ok,
+            limbact_cores::Level::Warn => Level::Warn,
+            limbact_cores::Level::Error => Level::Error,
+        };
+        let status = r
+            .values
+            .into_iter()
+            .fold(Status::new(level, r.name, r.message), |s, (k, v)| {
+                s.value(k, v)
+            })
+            .value("scheduling", self.scheduling.describe());
+        if let Err(e) = self.diagnostics.publish([status]) {
+            self.logger
+                .warn(&format!("cannot publish /diagnostics: {e}"));
+        }
+    }
+
+    /// A core's log lines onto `/rosout`.
+    pub fn log(&self, logs: Vec<Log>) {
+        for l in logs {
+            match l {
+                Log::Info(m) => self.logger.info(&m),
+                Log::Warn(m) => self.logger.warn(&m),
+                Log::Error(m) => self.logger.error(&m),
+            }
+        }
+    }
+}
+
+/// The core's pacing of a `time_mode`.
+pub fn pacing(t: TimeMode) -> Pacing {
+    match t {
+        TimeMode::Lockstep => Pacing::Lockstep,
+        TimeMode::Realtime => Pacing::Realtime,
+    }
+}
+
+/// A message stamp in nanoseconds.
+pub fn ns(t: &Time) -> Result<StampNs, InvalidStamp> {
+    limbact_cores::stamp_ns(t.sec, t.nanosec)
+}
+
+/// A current-thread tokio runtime with timers, as every node loop uses.
+pub fn runtime() -> Result<tokio::runtime::Runtime, RunnerError> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()
+        .map_err(RunnerError::Runtime)
+}
+
+/// `main` of a node: runs `run`, prints the error on failure.
+pub fn exit_code(name: &str, result: Result<(), RunnerError>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,364 @@
+//! The runner of the plant node around [`PlantCore`]: the state topics, `/clock` in lockstep,
+//! `valve_command` and the latched `estop` in, the lifecycle services, `~/reset`, the realtime tick
+//! (a thread sleeping to absolute deadlines, [`crate::tick`]) and the lockstep re-publish (counted
+//! from the last publish, [`RepublishTimer`]).
+
+use super::controller::PublishFailed;
+use super::{ns, runtime, RunnerError, Shell};
+use crate::convert::{self, JointNames};
+use crate::lifecycle;
+use crate::spec::values_as;
+use crate::stamps::time_from_ns;
+use crate::tick::{TickHandoff, TickSchedule, TickTaker};
+use crate::{topics, TimeMode};
+use limbact_cores::pacing::RepublishTimer;
+use limbact_cores::plant::{CommandEffect, PlantConfig, PlantCore, PlantSample};
+use limbact_hydraulics::PlantParams;
+use limbact_msgs::lifecycle_msgs::TransitionEvent;
+use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
+use limbact_msgs::rosgraph_msgs::Clock;
+use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
+use limbact_msgs::std_msgs::Bool;
+use limbact_ros::qos::TopicQos;
+use limbact_ros::spec::ParamSpecSet;
+use limbact_safety::GuardParams;
+use ros2_client::Publisher;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+struct Outputs {
+    joints: Publisher<JointState>,
+    chamber_a: Publisher<FluidPressure>,
+    chamber_b: Publisher<FluidPressure>,
+    supply: Publisher<FluidPressure>,
+    hydraulic: Publisher<HydraulicState>,
+    clock: Option<Publisher<Clock>>,
+    names: JointNames,
+}
+
+fn publish<M: limbact_msgs::RosMessage>(
+    p: &Publisher<M>,
+    m: M,
+    topic: &'static str,
+) -> Result<(), PublishFailed> {
+    p.publish(m).map_err(|e| PublishFailed {
+        topic,
+        detail: format!("{e:?}"),
+    })
+}
+
+impl Outputs {
+    fn new(shell: &mut Shell) -> Result<Self, RunnerError> {
+        let qos = shell.time_mode.stream_publisher_qos();
+        let names = shell.joint_names()?;
+        let n = &mut shell.node;
+        Ok(Self {
+            joints: n.publisher(topics::JOINT_STATES, qos)?,
+            chamber_a: n.publisher(topics::CHAMBER_A_PRESSURE, qos)?,
+            chamber_b: n.publisher(topics::CHAMBER_B_PRESSURE, qos)?,
+            supply: n.publisher(topics::SUPPLY_PRESSURE, qos)?,
+            hydraulic: n.publisher(topics::HYDRAULIC_STATE, qos)?,
+            clock: match shell.time_mode {
+                TimeMode::Lockstep => Some(n.clock_publisher()?),
+                TimeMode::Realtime => None,
+            },
+            names,
+        })
+    }
+
+    /// `/clock`, then the controllers' inputs (each sample goes out to every subscriber in turn, so
+    /// what the loop waits for must not queue behind what only observers read), `joint_states` last
+    /// of them: in realtime it tells the controllers that the period's pressures are in.
+    fn publish(&self, s: &PlantSample) -> Result<(), PublishFailed> {
+        let stamp = time_from_ns(s.stamp_ns);
+        let m = &s.measured;
+        let v = s.pressure_variance_pa2;
+        if let Some(c) = &self.clock {
+            publish(c, Clock { clock: stamp }, "/clock")?;
+        }
+        let a = convert::fluid_pressure(m.chamber_pressure_a_pa, v, "chamber_a", stamp);
+        publish(&self.chamber_a, a, "chamber_a/pressure")?;
+        let b = convert::fluid_pressure(m.chamber_pressure_b_pa, v, "chamber_b", stamp);
+        publish(&self.chamber_b, b, "chamber_b/pressure")?;
+        let js = convert::joint_state(
+            m,
+            s.actuator_torque_nm,
+            s.load_torque_nm,
+            &self.names,
+            stamp,
+        );
+        publish(&self.joints, js, "joint_states")?;
+        let h = convert::hydraulic_state(&s.truth, stamp);
+        publish(&self.hydraulic, h, "hydraulic_state")?;
+        let supply = convert::fluid_pressure(m.supply_pressure_pa, 0.0, "supply", stamp);
+        publish(&self.supply, supply, "supply/pressure")
+    }
+}
+
+/// The plant node's loop state beyond the core: publishers, lifecycle services, timers.
+struct Plant {
+    core: PlantCore,
+    out: Outputs,
+    events: Publisher<TransitionEvent>,
+    shared: lifecycle::SharedState,
+    republish: RepublishTimer,
+}
+
+impl Plant {
+    /// Publishes the current sample (counted, never fatal: a stuck `ros2 topic echo` must not stop
+    /// the simulation) and restarts the re-publish wait.
+    fn publish_current(&mut self) {
+        if let Err(e) = self.out.publish(self.core.current()) {
+            self.core.publish_failed(e.to_string());
+        }
+        self.republish.published(Instant::now());
+    }
+
+    /// Transitions and log lines of the core onto `~/transition_event`, the shared state, `/rosout`.
+    fn flush(&mut self, shell: &Shell) {
+        for t in self.core.take_transitions() {
+            let event = lifecycle::event(t.stamp_ns, t.id, t.label, t.from, t.to);
+            if let Err(e) = self.events.publish(event) {
+                shell
+                    .logger
+                    .warn(&format!("cannot publish transition_event: {e:?}"));
+            }
+        }
+        self.shared.set(self.core.lifecycle_state());
+        shell.log(self.core.take_logs());
+    }
+
+    fn command(&mut self, wall_ns: u64, cmd: ValveCommand) -> Result<(), RunnerError> {
+        if self.core.command(wall_ns, ns(&cmd.header.stamp), cmd.u_v) == CommandEffect::Advance {
+            self.advance(wall_ns)?;
+        }
+        Ok(())
+    }
+
+    fn advance(&mut self, wall_ns: u64) -> Result<(), RunnerError> {
+        self.core.advance(wall_ns)?;
+        self.publish_current();
+        Ok(())
+    }
+
+    /// A tick standing for `elapsed` periods (0: nothing pending).
+    fn tick(&mut self, wall_ns: u64, elapsed: u64) -> Result<(), RunnerError> {
+        if elapsed > 0 {
+            self.core.tick(wall_ns, elapsed)?;
+            self.publish_current();
+        }
+        Ok(())
+    }
+
+    fn reset(&mut self, shell: &Shell, wall_ns: u64, request: crate::reset::ResetRequest) {
+        let params = values_as::<PlantParams>(&shell.params.values(), &PlantParams::default());
+        let result = params
+            .map_err(|e| format!("reset refused: {e}"))
+            .and_then(|p| self.core.reset(p, wall_ns));
+        // the fresh state at the next period's stamp (or, refused, the current one again)
+        self.publish_current();
+        match result {
+            Ok(what) => request.done(true, what),
+            Err(why) => request.done(false, why),
+        }
+    }
+
+    fn wake(&mut self, wall_ns: u64, wake: Wake) -> Result<(), RunnerError> {
+        match wake {
+            Wake::Command(Ok((cmd, _))) => self.command(wall_ns, cmd)?,
+            Wake::Command(Err(e)) => self.core.undecodable(format!("valve_command: {e:?}")),
+            Wake::Estop(Ok((b, _))) => self.core.set_estop(b.data, wall_ns),
+            Wake::Estop(Err(e)) => self.core.undecodable(format!("estop: {e:?}")),
+            Wake::Republish => self.publish_current(),
+            Wake::Tick(elapsed) => self.tick(wall_ns, elapsed)?,
+            Wake::Idle => {}
+        }
+        Ok(())
+    }
+
+    /// Lifecycle requests and resets that arrived meanwhile.
+    fn requests(
+        &mut self,
+        shell: &Shell,
+        wall_ns: u64,
+        lifecycle_requests: &std::sync::mpsc::Receiver<lifecycle::ChangeRequest>,
+    ) {
+        while let Ok(request) = lifecycle_requests.try_recv() {
+            let ok =
+                self.core
+                    .change_state(wall_ns, request.transition_id, request.label, request.goal);
+            request.done(ok);
+        }
+        while let Ok(request) = shell.resets.try_recv() {
+            self.reset(shell, wall_ns, request);
+        }
+    }
+
+    fn changes(&mut self, shell: &Shell) {
+        while let Ok(change) = shell.changes.try_recv() {
+            match change.values.deserialize_group::<GuardParams>("safety") {
+                Ok(g) => self.core.set_guard_params(g),
+                Err(e) => shell.logger.error(&format!(
+                    "accepted safety parameters could not be applied: {e}"
+                )),
+            }
+            if let Ok(s) = change.values.f64("lockstep_republish_s") {
+                self.republish.set_interval(Duration::from_secs_f64(s));
+            }
+            shell.logger.info(&format!(
+                "parameters changed: {} (safety limits at once; plant parameters at the next reset)",
+                change.changed.join(", ")
+            ));
+        }
+    }
+}
+
+/// What woke the plant's loop.
+enum Wake {
+    Command(Result<(ValveCommand, ros2_client::MessageInfo), ros2_client::ReadError>),
+    Estop(Result<(Bool, ros2_client::MessageInfo), ros2_client::ReadError>),
+    Republish,
+    /// a realtime tick standing for this many periods
+    Tick(u64),
+    Idle,
+}
+
+/// Runs the plant node until it fails.
+pub fn run_plant(spec: Result<ParamSpecSet, impl std::fmt::Display>) -> Result<(), RunnerError> {
+    let mut shell = Shell::start("plant_sim", spec)?;
+    let p = &shell.params;
+    let cfg = PlantConfig {
+        plant: values_as(&p.values(), &PlantParams::default())?,
+        guard: p.values().deserialize_group::<GuardParams>("safety")?,
+        period_s: p.f64("period_s")?,
+        pacing: shell.pacing(),
+        autostart: p.bool("autostart")?,
+    };
+    let republish_s = p.f64("lockstep_republish_s")?;
+    let out = Outputs::new(&mut shell)?;
+    // lockstep must not lose a command: reliable with history; realtime wants the newest only
+    let commands = shell
+        .node
+        .subscription::<ValveCommand>(topics::VALVE_COMMAND, shell.time_mode.control_input_qos())?;
+    let estop = shell
+        .node
+        .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
+    let (_lifecycle_server, shared, lifecycle_requests) = lifecycle::serve(&mut shell.node)
+        .map_err(|reason| RunnerError::Setup {
+            what: "lifecycle services",
+            reason,
+        })?;
+    let events = shell
+        .node
+        .publisher("~/transition_event", TopicQos::Events)?;
+    let period = Duration::from_secs_f64(cfg.period_s);
+    let realtime = shell.time_mode == TimeMode::Realtime;
+    let core = PlantCore::new(cfg, shell.now_ns()?)?;
+    shell.logger.info(&format!(
+        "{} running, {:?}, {:?} mechanics, load {:?}, period {} s",
+        shell.node.fully_qualified_name(),
+        shell.time_mode,
+        core.plant().params().mechanics,
+        core.plant().params().load,
+        core.period_s()
+    ));
+    let republish = RepublishTimer::new(Duration::from_secs_f64(republish_s), Instant::now());
+    let mut plant = Plant {
+        core,
+        out,
+        events,
+        shared,
+        republish,
+    };
+    plant.flush(&shell);
+    plant.publish_current();
+    runtime()?.block_on(async {
+        // realtime ticks come from a thread sleeping to absolute deadlines: tokio's timer has a
+        // 1 ms granularity, far too coarse for a 1 kHz loop (it bunched ticks)
+        let mut ticks = if realtime {
+            Some(Ticker::spawn(period)?)
+        } else {
+            None
+        };
+        let mut last_diagnostics = Instant::now();
+        loop {
+            let deadline = tokio::time::Instant::from_std(plant.republish.deadline());
+            let wake = tokio::select! {
+                r = commands.async_take() => Wake::Command(r),
+                r = estop.async_take() => Wake::Estop(r),
+                _ = tokio::time::sleep_until(deadline), if !realtime => Wake::Republish,
+                elapsed = Ticker::next(ticks.as_mut()) => Wake::Tick(elapsed),
+                _ = tokio::time::sleep(Duration::from_secs(1)) => Wake::Idle,
+            };
+            let wall_ns = shell.now_ns()?;
+            plant.wake(wall_ns, wake)?;
+            plant.changes(&shell);
+            plant.requests(&shell, wall_ns, &lifecycle_requests);
+            plant.flush(&shell);
+            if last_diagnostics.elapsed() >= Duration::from_secs(1) {
+                last_diagnostics = Instant::now();
+                shell.report(plant.core.report());
+            }
+        }
+    })
+}
+
+/// A steady 1/period tick: a thread sleeping to absolute deadlines ([`TickSchedule`]); a late
+/// wake-up fires once for every period that elapsed, and the hand-off to the node loop holds at
+/// most one pending tick ([`TickHandoff`]: a busy loop never replays a queued burst).
+struct Ticker {
+    handoff: Arc<TickHandoff>,
+    notify: Arc<tokio::sync::Notify>,
+    taker: TickTaker,
+}
+
+impl Ticker {
+    fn spawn(period: Duration) -> Result<Self, RunnerError> {
+        let handoff = Arc::new(TickHandoff::default());
+        let notify = Arc::new(tokio::sync::Notify::new());
+        let (h, n) = (handoff.clone(), notify.clone());
+        let origin = Instant::now();
+        let ns = move || origin.elapsed().as_nanos() as u64;
+        std::thread::Builder::new()
+            .name("plant_sim-tick".into())
+            .spawn(move || {
+                let mut schedule = TickSchedule::new(ns(), period.as_nanos() as u64);
+                loop {
+                    let now = ns();
+                    let next = schedule.next_deadline_ns();
+                    if next > now {
+                        std::thread::sleep(Duration::from_nanos(next - now));
+                    }
+                    let elapsed = schedule.woke(ns());
+                    if elapsed > 0 {
+                        h.fire(elapsed);
+                        n.notify_one();
+                    }
+                    if Arc::strong_count(&h) == 1 {
+                        return; // the node loop is gone
+                    }
+                }
+            })
+            .map_err(|e| RunnerError::Setup {
+                what: "the tick thread",
+                reason: e.to_string(),
+            })?;
+        Ok(Self {
+            handoff,
+            notify,
+            taker: TickTaker::default(),
+        })
+    }
+
+    /// The periods elapsed since the last tick taken (0 after a spurious wake-up); never, without
+    /// a ticker (lockstep).
+    async fn next(t: Option<&mut Ticker>) -> u64 {
+        match t {
+            Some(t) => {
+                t.notify.notified().await;
+                t.taker.take(&t.handoff)
+            }
+            None => std::future::pending().await,
+        }
+    }
+}
