@@ -4,7 +4,7 @@
 //! and `/diagnostics`. What differs between the two is the [`Law`].
 
 use crate::inbox::Inbox;
-use crate::{Level, Log, Pacing, Report, StampNs};
+use crate::{InvalidStamp, Level, Log, Pacing, Report, StampNs};
 use limbact_control::{
     GainError, JointFeedback, LoopState, PositionCommand, PositionController,
     PositionControllerParams, PositionMode, TorqueController, TorqueControllerParams, TorqueMode,
@@ -62,6 +62,8 @@ pub struct Answer<O> {
 struct Stats {
     samples: u64,
     dropped: u64,
+    /// inputs whose stamp is not a time: refused, counted, never read as t = 0
+    invalid_stamps: u64,
     last_error: String,
 }
 
@@ -108,6 +110,23 @@ impl<L: Law> ControllerCore<L> {
     }
     pub fn take_logs(&mut self) -> Vec<Log> {
         std::mem::take(&mut self.logs)
+    }
+
+    /// An input as it came off the wire: one whose stamp is not a time is refused and counted
+    /// (never read as t = 0, which would match period 0).
+    pub fn input_stamped(
+        &mut self,
+        stamp: Result<StampNs, InvalidStamp>,
+        input: L::Input,
+    ) -> Option<Answer<L::Output>> {
+        match stamp {
+            Ok(t) => self.input(t, input),
+            Err(e) => {
+                self.stats.invalid_stamps += 1;
+                self.refuse(format!("{input:?} refused: {e}"));
+                None
+            }
+        }
     }
 
     /// An input stamped `stamp_ns`; returns what to send when a period is ready.
@@ -241,6 +260,7 @@ impl<L: Law> ControllerCore<L> {
             .value("last_fault", &self.hold_reason)
             .value("samples", self.stats.samples)
             .value("dropped_messages", self.stats.dropped)
+            .value("dropped_invalid_stamp", self.stats.invalid_stamps)
             .value("last_error", &self.stats.last_error)
     }
 }
@@ -715,6 +735,86 @@ mod tests {
         let a = period(&mut c, 0, 0.0, 1.0).unwrap().output;
         let b = period(&mut reference, 0, 0.0, 1.0).unwrap().output;
         assert_eq!(a.to_bits(), b.to_bits());
+    }
+
+    #[test]
+    fn an_input_with_an_invalid_stamp_is_refused_and_counted_never_read_as_zero() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        c.input(0, TorqueInput::PressureA(1e5));
+        c.input(0, TorqueInput::PressureB(1e5));
+        c.input(0, joints(0.0));
+        // read as t = 0 it would complete period 0 with this reference
+        assert_eq!(
+            c.input_stamped(crate::stamp_ns(-1, 0), reference(3.0)),
+            None
+        );
+        assert_eq!(c.dropped(), 1);
+        assert_eq!(c.report().get("dropped_invalid_stamp"), Some("1"));
+        let a = c
+            .input_stamped(Ok(0), reference(1.0))
+            .expect("the valid one completes it");
+        assert_eq!(a.state.unwrap().reference, 1.0);
+    }
+
+    #[test]
+    fn realtime_answers_nothing_before_the_first_reference_then_every_state() {
+        // decision 0010: before the first reference the plant's guard applies the safe state
+        let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
+        rt.input(0, TorqueInput::PressureA(1e5));
+        rt.input(0, TorqueInput::PressureB(1e5));
+        assert_eq!(rt.input(0, joints(0.0)), None);
+        rt.input(0, reference(1.0));
+        // from then on each fresh state is answered, with the newest other inputs, and only a
+        // state triggers an answer
+        for k in 1..4 {
+            let a = rt.input(k * MS, joints(0.0)).expect("every state answered");
+            assert_eq!(a.stamp_ns, k * MS);
+            assert_eq!(rt.input(k * MS, TorqueInput::PressureA(1e5)), None);
+        }
+        assert_eq!(rt.samples(), 3);
+    }
+
+    #[test]
+    fn a_live_gate_timeout_takes_effect_at_the_next_sample() {
+        let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
+        rt.input(0, TorqueInput::PressureA(1e5));
+        rt.input(0, TorqueInput::PressureB(1e5));
+        rt.input(0, reference(1.0));
+        rt.input(0, joints(0.0)).unwrap();
+        rt.input(30 * MS, joints(0.0)).unwrap();
+        assert!(!rt.report().message.contains("hold"));
+        let gate = GateParams {
+            command_timeout_s: 0.02,
+            ..GateParams::default()
+        };
+        rt.set_params(TorqueControllerParams::default(), gate)
+            .unwrap();
+        // the same 30 ms old reference is now late
+        rt.input(31 * MS, joints(0.0)).unwrap();
+        assert!(
+            rt.report().message.contains("controlled hold"),
+            "{:?}",
+            rt.report()
+        );
+    }
+
+    #[test]
+    fn the_safe_output_state_of_an_mb_mode_is_in_pascal() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::Mb);
+        // a reference 20 N·m from the measured torque cannot arm the gate (window 5 N·m)
+        c.input(0, TorqueInput::PressureA(3e5));
+        c.input(0, TorqueInput::PressureB(1e5));
+        c.input(0, joints(0.0));
+        let a = c.input(0, reference(20.0)).unwrap();
+        assert_eq!(a.output, 0.0);
+        let s = a.state.unwrap();
+        let vr = TorqueControllerParams::default()
+            .mb
+            .model
+            .displacement_m3_per_rad;
+        // the MB loop reports pressure differences: the hold state must too (decision 0011)
+        assert_eq!(s.feedback, 2e5);
+        assert_eq!(s.reference.to_bits(), (20.0 / vr).to_bits());
     }
 
     #[test]

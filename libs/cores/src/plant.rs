@@ -22,6 +22,19 @@ pub enum PlantCoreError {
     Period(f64),
 }
 
+/// Why `~/reset` did nothing, or not everything.
+#[derive(Debug, thiserror::Error)]
+pub enum ResetError {
+    #[error("reset refused: {0}")]
+    Plant(#[from] PlantError),
+    /// the guard cannot be reset (the e-stop is still pressed)
+    #[error("reset refused: {0}")]
+    Guard(String),
+    /// reset done, but the guard could not be re-armed
+    #[error("{done}; not re-armed: {reason}")]
+    NotRearmed { done: String, reason: String },
+}
+
 /// What the plant core is built from (the node's validated parameters).
 #[derive(Debug, Clone)]
 pub struct PlantConfig {
@@ -422,11 +435,9 @@ impl PlantCore {
     /// copy of the old state still in flight cannot pass for the fresh one, and commands stamped
     /// before the re-arm are stale (issue 11). Ok carries what was done, Err why nothing (or not
     /// everything) was.
-    pub fn reset(&mut self, params: PlantParams, wall_ns: StampNs) -> Result<String, String> {
-        let fresh = Plant::new(params).map_err(|e| format!("reset refused: {e}"))?;
-        self.guard
-            .reset()
-            .map_err(|reason| format!("reset refused: {reason}"))?;
+    pub fn reset(&mut self, params: PlantParams, wall_ns: StampNs) -> Result<String, ResetError> {
+        let fresh = Plant::new(params)?;
+        self.guard.reset().map_err(ResetError::Guard)?;
         self.plant = fresh;
         let now = self.now(wall_ns);
         // the guard is disarmed by the reset: an active node says so
@@ -458,7 +469,7 @@ impl PlantCore {
         self.logs.push(Log::Info(what.clone()));
         match armed {
             Ok(()) => Ok(what),
-            Err(reason) => Err(format!("{what}; not re-armed: {reason}")),
+            Err(reason) => Err(ResetError::NotRearmed { done: what, reason }),
         }
     }
 

@@ -13,7 +13,7 @@ use limbact_control::{
 use limbact_cores::controller::{
     Answer, ControllerCore, Law, PositionInput, PositionLaw, TorqueInput, TorqueLaw,
 };
-use limbact_cores::StampNs;
+use limbact_cores::{InvalidStamp, StampNs};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     PositionControllerState, PositionReference, TorqueControllerState, TorqueReference,
@@ -33,8 +33,9 @@ use std::time::{Duration, Instant};
 /// What arrived on a controller's subscriptions.
 #[derive(Debug, Clone)]
 pub enum Event<I> {
-    Input(StampNs, I),
-    /// unreadable or refused (invalid stamp, wrong shape, non-finite): counted
+    /// an input with its stamp (refused and counted by the core if the stamp is not a time)
+    Input(Result<StampNs, InvalidStamp>, I),
+    /// unreadable or refused (wrong shape, non-finite): counted
     Refused(String),
     Estop(bool),
 }
@@ -103,10 +104,7 @@ fn stamped<M, I>(
         Ok((m, _)) => m,
         Err(e) => return Event::Refused(format!("{what}: {e:?}")),
     };
-    let t = match ns(&stamp(&m)) {
-        Ok(t) => t,
-        Err(e) => return Event::Refused(format!("{what}: {e}")),
-    };
+    let t = ns(&stamp(&m));
     match input(m) {
         Ok(i) => Event::Input(t, i),
         Err(e) => Event::Refused(format!("{what}: {e}")),
@@ -131,7 +129,7 @@ impl<L: ControllerIo> Controller<L> {
     fn event(&mut self, event: Event<L::Input>) {
         match event {
             Event::Input(t, input) => {
-                if let Some(a) = self.core.input(t, input) {
+                if let Some(a) = self.core.input_stamped(t, input) {
                     self.answer(a);
                 }
             }

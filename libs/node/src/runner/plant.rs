@@ -151,10 +151,10 @@ impl Plant {
     }
 
     fn reset(&mut self, shell: &Shell, wall_ns: u64, request: crate::reset::ResetRequest) {
-        let params = values_as::<PlantParams>(&shell.params.values(), &PlantParams::default());
-        let result = params
-            .map_err(|e| format!("reset refused: {e}"))
-            .and_then(|p| self.core.reset(p, wall_ns));
+        let result = match values_as(&shell.params.values(), &PlantParams::default()) {
+            Ok(params) => self.core.reset(params, wall_ns).map_err(|e| e.to_string()),
+            Err(e) => Err(format!("reset refused: {e}")),
+        };
         // the fresh state at the next period's stamp (or, refused, the current one again)
         self.publish_current();
         match result {
