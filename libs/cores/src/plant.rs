@@ -162,6 +162,9 @@ pub struct PlantCore {
     current: PlantSample,
     answered: bool,
     last_command_age_s: f64,
+    /// realtime: wall clock of the last advance; a later one more than a period late is the
+    /// plant's own stall
+    last_advance_ns: Option<StampNs>,
     stats: Stats,
     transitions: Vec<Transition>,
     logs: Vec<Log>,
@@ -199,6 +202,7 @@ impl PlantCore {
             current,
             answered: false,
             last_command_age_s: f64::NAN,
+            last_advance_ns: None,
             stats: Stats::default(),
             transitions: Vec::new(),
             logs: Vec::new(),
@@ -361,6 +365,9 @@ impl PlantCore {
         n: u64,
     ) -> Result<&PlantSample, PlantCoreError> {
         let now = self.now(wall_ns);
+        if self.pacing == Pacing::Realtime {
+            self.excuse_own_stall(now);
+        }
         let applied = self.guard.applied(now, &self.current.guard_inputs());
         self.last_command_age_s = applied.command_age_s.unwrap_or(f64::NAN);
         self.follow_guard(now);
@@ -374,6 +381,19 @@ impl PlantCore {
         self.stats.note_pressures(&self.current.truth);
         self.answered = false;
         Ok(&self.current)
+    }
+
+    /// Realtime: an advance at `now_ns` more than 1.5 periods after the previous one means the
+    /// plant itself did not run (its loop or its timer was stalled, as a VM does to every process
+    /// at once): the time past the scheduled tick is excused from the command age, since no state
+    /// was published that a controller could have answered (decision 0010, "own stalls").
+    fn excuse_own_stall(&mut self, now_ns: StampNs) {
+        if let Some(prev) = self.last_advance_ns.replace(now_ns) {
+            let scheduled = prev + self.period_ns;
+            if now_ns > scheduled + self.period_ns / 2 {
+                self.guard.own_stall(scheduled, now_ns);
+            }
+        }
     }
 
     /// The stamp of the current period index: k·T in lockstep, the wall clock in realtime.
@@ -540,6 +560,7 @@ impl PlantCore {
             .value("dropped_not_finite", c.dropped_not_finite)
             .value("dropped_out_of_range", c.dropped_out_of_range)
             .value("dropped_stale", c.dropped_stale)
+            .value("own_stalls_excused", c.own_stalls)
             .value("dropped_future", c.dropped_future)
             .value("limit_hits", c.limit_hits())
             .value("torque_limit_hits", c.torque_limit_hits)
@@ -793,6 +814,25 @@ mod tests {
         );
         assert_eq!(late.report().get("skipped_ticks"), Some("3"));
         assert_eq!(late.tick(5 * MS, 0).unwrap().stamp_ns, 5 * MS, "0: nothing");
+    }
+
+    #[test]
+    fn the_plants_own_stall_is_excused_but_a_dead_controller_still_latches() {
+        // decision 0010: the shipped 20 ms timeout, a 70 ms stall of the plant itself
+        let mut p = PlantCore::new(config(Pacing::Realtime, true), 0).unwrap();
+        p.tick(MS, 1).unwrap();
+        p.command(MS, Ok(MS), 1.0);
+        p.tick(2 * MS, 1).unwrap();
+        p.command(2 * MS, Ok(2 * MS), 1.0);
+        p.tick(72 * MS, 70).unwrap(); // the plant's loop ran 70 ms late
+        assert_eq!(p.guard().latched(), None, "own stall excused");
+        assert_eq!(p.report().get("own_stalls_excused"), Some("1"));
+        // then no command for more than the timeout of running time: Stop 0
+        for k in 73..=100 {
+            p.tick(k * MS, 1).unwrap();
+        }
+        assert!(p.guard().latched().is_some());
+        assert_eq!(p.lifecycle_state(), lifecycle::INACTIVE);
     }
 
     #[test]
