@@ -6,7 +6,7 @@
 use crate::inbox::Inbox;
 use crate::{InvalidStamp, Level, Log, Pacing, Report, StampNs};
 use limbact_control::{
-    GainError, JointFeedback, LoopState, PositionCommand, PositionController,
+    GainError, InnerLoopReports, JointFeedback, LoopState, PositionCommand, PositionController,
     PositionControllerParams, PositionMode, TorqueController, TorqueControllerParams, TorqueMode,
 };
 use limbact_safety::{GateDecision, GateParams, GateState, HoldBehaviour, ReferenceGate};
@@ -45,6 +45,28 @@ pub trait Law {
     fn set_params(&mut self, params: Self::Params) -> Result<(), GainError>;
     /// the mode's parameter spelling (a constant, looked up once per change, not per sample)
     fn mode_name(&self) -> &'static str;
+
+    /// An input that is not one of the period's inbox slots (the torque loop's answer, for the
+    /// position loop's anti-windup across the cascade): taken by the law, true when it was.
+    fn side_input(&mut self, _stamp_ns: StampNs, _input: &Self::Input) -> bool {
+        false
+    }
+    /// Every state (`joint_states`) before it is put in the inbox; a log line to warn with.
+    fn state_received(&mut self, _stamp_ns: StampNs) -> Option<String> {
+        None
+    }
+    /// Lockstep: whether the period stamped `stamp_ns` may be answered now.
+    fn may_answer(&self, _stamp_ns: StampNs) -> bool {
+        true
+    }
+    /// The period stamped `stamp_ns` was answered with `output` (not called for a re-answer).
+    fn sent(&mut self, _stamp_ns: StampNs, _output: &Self::Output) {}
+    /// `~/reset` beyond [`Law::reset`] (which the safe output and the e-stop also call).
+    fn reset_request(&mut self) {}
+    /// More `/diagnostics` values of the law.
+    fn report_values(&self) -> Vec<(&'static str, String)> {
+        Vec::new()
+    }
 }
 
 /// What a controller sends for a period.
@@ -135,8 +157,20 @@ impl<L: Law> ControllerCore<L> {
             self.refuse(e);
             return None;
         }
-        let slot = L::slot(&input);
-        self.inbox.put(slot, stamp_ns, input);
+        let slot = if self.law.side_input(stamp_ns, &input) {
+            None
+        } else {
+            Some(L::slot(&input))
+        };
+        if let Some(slot) = slot {
+            if slot == L::JOINTS {
+                if let Some(warning) = self.law.state_received(stamp_ns) {
+                    self.logs.push(Log::Warn(warning));
+                }
+            }
+            self.inbox.put(slot, stamp_ns, input);
+        }
+        let slot = slot.unwrap_or(usize::MAX);
         if let Some((t, out)) = self.last_answer {
             if slot == L::JOINTS && t == stamp_ns {
                 // the plant re-published a period already answered: send the same again, once per
@@ -151,7 +185,10 @@ impl<L: Law> ControllerCore<L> {
             }
         }
         let ready = match self.pacing {
-            Pacing::Lockstep => self.inbox.common_stamp(),
+            Pacing::Lockstep => self
+                .inbox
+                .common_stamp()
+                .filter(|t| self.law.may_answer(*t)),
             Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
             Pacing::Realtime => None,
         }?;
@@ -182,6 +219,7 @@ impl<L: Law> ControllerCore<L> {
                 self.law.held(&inputs)
             }
         };
+        self.law.sent(ready, &output);
         self.last_answer = Some((ready, output));
         self.stats.samples += 1;
         Some(Answer {
@@ -224,6 +262,7 @@ impl<L: Law> ControllerCore<L> {
     /// the newest state on re-arm the gate.
     pub fn reset(&mut self) {
         self.law.reset();
+        self.law.reset_request();
         let now = self.inbox.get(L::JOINTS).map_or(0, |(t, _)| *t);
         self.gate.reset(now);
         self.inbox.clear();
@@ -253,7 +292,7 @@ impl<L: Law> ControllerCore<L> {
         } else {
             (Level::Ok, format!("mode {mode}, following"))
         };
-        Report::new(level, "loop", message)
+        let report = Report::new(level, "loop", message)
             .value("armed", self.gate.armed())
             .value("holding", holding)
             .value("holds", self.gate.holds())
@@ -261,7 +300,11 @@ impl<L: Law> ControllerCore<L> {
             .value("samples", self.stats.samples)
             .value("dropped_messages", self.stats.dropped)
             .value("dropped_invalid_stamp", self.stats.invalid_stamps)
-            .value("last_error", &self.stats.last_error)
+            .value("last_error", &self.stats.last_error);
+        self.law
+            .report_values()
+            .into_iter()
+            .fold(report, |r, (k, v)| r.value(k, v))
     }
 }
 
@@ -440,15 +483,24 @@ impl Law for TorqueLaw {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PositionInput {
     Joints(JointFeedback),
-    Reference { position_rad: f64 },
+    Reference {
+        position_rad: f64,
+    },
+    /// the torque loop's answer to the torque reference of a period (`torque_controller/state`):
+    /// which way it saturated (+1, −1, 0), for the anti-windup across the cascade (decision 0013);
+    /// not one of the period's inputs
+    InnerAnswer {
+        saturation_direction: f64,
+    },
 }
 
-/// The position loop: straight to the valve or a cascade into the torque loop.
-pub struct PositionLaw(pub PositionController);
+/// The position loop: straight to the valve or a cascade into the torque loop, with the torque
+/// loop's answers paired with the updates they judge ([`InnerLoopReports`]).
+pub struct PositionLaw(pub PositionController, pub InnerLoopReports);
 
 impl PositionLaw {
     pub fn new(params: PositionControllerParams) -> Result<Self, GainError> {
-        PositionController::new(params).map(Self)
+        PositionController::new(params).map(|c| Self(c, InnerLoopReports::new()))
     }
 }
 
@@ -459,6 +511,7 @@ fn position_inputs(inputs: &[PositionInput]) -> (JointFeedback, f64) {
         match *i {
             PositionInput::Joints(j) => fb = j,
             PositionInput::Reference { position_rad } => r = position_rad,
+            PositionInput::InnerAnswer { .. } => {}
         }
     }
     (fb, r)
@@ -475,7 +528,7 @@ impl Law for PositionLaw {
 
     fn slot(input: &PositionInput) -> usize {
         match input {
-            PositionInput::Joints(_) => 0,
+            PositionInput::Joints(_) | PositionInput::InnerAnswer { .. } => 0,
             PositionInput::Reference { .. } => 1,
         }
     }
@@ -528,6 +581,38 @@ impl Law for PositionLaw {
     }
     fn mode_name(&self) -> &'static str {
         position_mode_name(self.0.mode())
+    }
+    fn side_input(&mut self, stamp_ns: StampNs, input: &PositionInput) -> bool {
+        match *input {
+            PositionInput::InnerAnswer {
+                saturation_direction,
+            } => {
+                self.1.answer(stamp_ns, saturation_direction, &mut self.0);
+                true
+            }
+            _ => false,
+        }
+    }
+    fn state_received(&mut self, stamp_ns: StampNs) -> Option<String> {
+        self.1.state_received(stamp_ns).then(|| {
+            "lockstep: the torque loop's answer to the previous period did not come; answering without it".into()
+        })
+    }
+    fn may_answer(&self, stamp_ns: StampNs) -> bool {
+        self.1.may_answer(stamp_ns)
+    }
+    fn sent(&mut self, stamp_ns: StampNs, output: &PositionCommand) {
+        self.1.sent(stamp_ns, output);
+    }
+    fn reset_request(&mut self) {
+        self.1.reset();
+    }
+    fn report_values(&self) -> Vec<(&'static str, String)> {
+        let (applied, ignored, missed) = self.1.counts();
+        vec![(
+            "inner_saturation_answers",
+            format!("{applied} applied, {ignored} late or unasked, {missed} missed"),
+        )]
     }
 }
 
@@ -849,6 +934,46 @@ mod tests {
         };
         c.set_params(p, GateParams::default()).unwrap();
         assert_eq!(period(&mut c, 0, 0.0, 0.0).unwrap().mode, "mb");
+    }
+
+    #[test]
+    fn lockstep_cascade_waits_for_the_torque_loops_answer_before_the_next_period() {
+        // decision 0013: the in-process loop applies the torque loop's saturation before the next
+        // position update; the graph's position core must do the same at the same point
+        let params = PositionControllerParams {
+            mode: PositionMode::MbCascade,
+            ..Default::default()
+        };
+        let mut c = ControllerCore::new(
+            PositionLaw::new(params).unwrap(),
+            GateParams::default(),
+            Pacing::Lockstep,
+        );
+        let joints = PositionInput::Joints(JointFeedback::default());
+        let r = PositionInput::Reference { position_rad: 0.01 };
+        c.input(0, joints);
+        assert!(c.input(0, r).is_some(), "period 0 answered");
+        c.input(MS, r);
+        assert_eq!(
+            c.input(MS, joints),
+            None,
+            "period 1 waits for the answer to 0"
+        );
+        // the answer to period 0 completes period 1
+        let inner = PositionInput::InnerAnswer {
+            saturation_direction: 1.0,
+        };
+        let a = c
+            .input(0, inner)
+            .expect("answered once the torque loop's answer is in");
+        assert_eq!(a.stamp_ns, MS);
+        assert!(c
+            .report()
+            .get("inner_saturation_answers")
+            .unwrap()
+            .starts_with("1 applied"));
+        // a re-published period 1 is still re-answered while the answer to 1 is awaited
+        assert_eq!(c.input(MS, joints).map(|a| a.stamp_ns), Some(MS));
     }
 
     #[test]

@@ -152,6 +152,11 @@ pub struct ClosedLoop {
     plant: PlantCore,
     torque: TorqueControllerCore,
     position: Option<PositionControllerCore>,
+    /// Anti-windup across the cascade (decision 0013): after the torque loop's update the position
+    /// loop holds its integrator against the torque loop's saturation, as the graph's position
+    /// controller does with `torque_controller/state` (the same core takes the answer here). On by
+    /// default; off only to measure what it does.
+    pub cascade_antiwindup: bool,
     period_s: f64,
 }
 
@@ -212,6 +217,7 @@ impl ClosedLoop {
             plant,
             torque,
             position,
+            cascade_antiwindup: true,
             period_s,
         })
     }
@@ -251,7 +257,19 @@ impl ClosedLoop {
                         rate_nm_s,
                     } => {
                         let t = torque_answer(&mut self.torque, &s, torque_nm, rate_nm_s)?;
-                        (t.output, torque_nm, t.state.unwrap_or_default(), a.state)
+                        let torque_loop = t.state.unwrap_or_default();
+                        // the torque loop's answer, as `torque_controller/state` brings it on the
+                        // graph (direction 0: nothing held, as with the anti-windup off)
+                        let saturation_direction = if self.cascade_antiwindup {
+                            torque_loop.saturation_direction
+                        } else {
+                            0.0
+                        };
+                        let answer = PositionInput::InnerAnswer {
+                            saturation_direction,
+                        };
+                        pos.input(k, answer);
+                        (t.output, torque_nm, torque_loop, a.state)
                     }
                 }
             }

@@ -7,6 +7,8 @@
 //! Takes `joint_states` and `position_reference`; publishes `torque_reference` (cascade modes, into
 //! the torque controller) or, for the paper's direct SEHA PI (`mode: seha_pi`), `valve_command`,
 //! stamped with the state it answers, and its loop state on `~/state`. Gains are live parameters.
+//! Reads `torque_controller/state` for the torque loop's saturation (anti-windup across the
+//! cascade, decision 0013).
 
 use limbact_control::PositionControllerParams;
 use limbact_cores::controller::{position_gate_defaults, PositionLaw};

@@ -333,9 +333,25 @@ impl ControllerIo for TorqueLaw {
     }
 }
 
+/// The torque loop's answer (`torque_controller/state`) for the anti-windup across the cascade.
+fn inner_answer(r: Taken<TorqueControllerState>) -> Event<PositionInput> {
+    stamped(
+        r,
+        "torque_controller/state",
+        |m| m.header.stamp,
+        |m| {
+            Ok(PositionInput::InnerAnswer {
+                saturation_direction: m.saturation_direction,
+            })
+        },
+    )
+}
+
 pub struct PositionSubscriptions {
     joints: Subscription<JointState>,
     reference: Subscription<PositionReference>,
+    /// the torque loop's answers: its saturation holds the position integrator (decision 0013)
+    inner: Subscription<TorqueControllerState>,
 }
 
 pub struct PositionPublishers {
@@ -362,6 +378,7 @@ impl ControllerIo for PositionLaw {
         Ok(PositionSubscriptions {
             joints: n.subscription(topics::JOINT_STATES, qos)?,
             reference: n.subscription(topics::POSITION_REFERENCE, qos)?,
+            inner: n.subscription(topics::TORQUE_CONTROLLER_STATE, qos)?,
         })
     }
     fn advertise(shell: &mut Shell) -> Result<PositionPublishers, RunnerError> {
@@ -375,6 +392,7 @@ impl ControllerIo for PositionLaw {
         tokio::select! {
             r = s.joints.async_take() => joints(r, names, PositionInput::Joints),
             r = s.reference.async_take() => position_reference(r),
+            r = s.inner.async_take() => inner_answer(r),
         }
     }
     fn publish(
