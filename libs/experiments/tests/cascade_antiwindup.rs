@@ -23,14 +23,18 @@ fn step(amplitude_rad: f64, antiwindup: bool, torque: TorqueMode, position: Posi
     let (mut t, mut q) = (Vec::new(), Vec::new());
     let mut sat = 0;
     let mut peak_i: f64 = 0.0;
+    // the loop runs the nodes' cores, reference gate included: a reference 1 rad from the measured
+    // position cannot arm it, so the first period asks for where the joint is (as the matrix's
+    // steps start from 0)
     for k in 0..n {
-        let s = cl.step(amplitude_rad, 0.0).unwrap();
+        let r = if k == 0 { 0.0 } else { amplitude_rad };
+        let s = cl.step(r, 0.0).unwrap();
         t.push(k as f64 * cl.period_s());
         q.push(s.truth.q_load_rad);
         sat += s.torque_loop.saturated as usize;
         peak_i = peak_i.max(s.position_loop.unwrap().i_term.abs());
     }
-    let m = step_metrics(&t, &q, amplitude_rad, 0.0);
+    let m = step_metrics(&t, &q, amplitude_rad, cl.period_s());
     Run {
         inner_saturated_periods: sat,
         peak_i_term_nm: peak_i,
