@@ -27,6 +27,7 @@ use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpecSet, ParamValues};
 use limbact_safety::GateParams;
 use ros2_client::{MessageInfo, Publisher, Subscription};
+use std::convert::Infallible;
 use std::future::Future;
 use std::time::{Duration, Instant};
 
@@ -94,11 +95,13 @@ fn gate_from(values: &ParamValues) -> Result<GateParams, RunnerError> {
     Ok(values.deserialize_group::<GateParams>("safety")?)
 }
 
-fn stamped<M, I>(
+/// A message as the core's input: its stamp (checked by the core) and its value (`input`; an error
+/// that says what was wrong is counted as a refused message).
+fn stamped<M, I, E: std::fmt::Display>(
     r: Taken<M>,
     what: &str,
     stamp: impl Fn(&M) -> Time,
-    input: impl FnOnce(M) -> Result<I, String>,
+    input: impl FnOnce(M) -> Result<I, E>,
 ) -> Event<I> {
     let m = match r {
         Ok((m, _)) => m,
@@ -259,7 +262,7 @@ fn torque_reference(r: Taken<TorqueReference>) -> Event<TorqueInput> {
         "torque_reference",
         |m| m.header.stamp,
         |m| {
-            Ok(TorqueInput::Reference {
+            Ok::<_, Infallible>(TorqueInput::Reference {
                 torque_nm: m.torque_nm,
                 rate_nm_s: m.torque_rate_nm_s,
             })
@@ -273,7 +276,7 @@ fn position_reference(r: Taken<PositionReference>) -> Event<PositionInput> {
         "position_reference",
         |m| m.header.stamp,
         |m| {
-            Ok(PositionInput::Reference {
+            Ok::<_, Infallible>(PositionInput::Reference {
                 position_rad: m.position_rad,
             })
         },
@@ -340,7 +343,7 @@ fn inner_answer(r: Taken<TorqueControllerState>) -> Event<PositionInput> {
         "torque_controller/state",
         |m| m.header.stamp,
         |m| {
-            Ok(PositionInput::InnerAnswer {
+            Ok::<_, Infallible>(PositionInput::InnerAnswer {
                 saturation_direction: m.saturation_direction,
             })
         },

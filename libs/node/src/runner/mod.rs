@@ -89,9 +89,9 @@ impl Shell {
         let scheduling =
             crate::realtime::schedule_node(time_mode, priority, |m| node.logger().warn(m));
         let (reset_server, resets) =
-            crate::reset::serve_reset(&mut node).map_err(|reason| RunnerError::Setup {
+            crate::reset::serve_reset(&mut node).map_err(|e| RunnerError::Setup {
                 what: "~/reset",
-                reason,
+                reason: e.to_string(),
             })?;
         let changes = params.subscribe();
         let diagnostics = node.diagnostics()?;

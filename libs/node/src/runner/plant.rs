@@ -244,9 +244,9 @@ pub fn run_plant(spec: Result<ParamSpecSet, impl std::fmt::Display>) -> Result<(
         .node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
     let (_lifecycle_server, shared, lifecycle_requests) = lifecycle::serve(&mut shell.node)
-        .map_err(|reason| RunnerError::Setup {
+        .map_err(|e| RunnerError::Setup {
             what: "lifecycle services",
-            reason,
+            reason: e.to_string(),
         })?;
     let events = shell
         .node
