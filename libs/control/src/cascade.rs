@@ -128,13 +128,20 @@ mod tests {
     }
 
     /// The i term of the next update after `n` updates towards 20 mrad, each answered through
-    /// `reports` as saturated (+1) by the torque loop.
-    fn i_term_with_answers(n: u64, answer_stamp: impl Fn(u64) -> u64) -> (f64, (u64, u64, u64)) {
+    /// `reports` as saturated (+1) by the torque loop (no answer where `answer_stamp` gives none).
+    /// `lockstep`: the node waits for each answer before the next update.
+    fn i_term_with_answers(
+        n: u64,
+        lockstep: bool,
+        answer_stamp: impl Fn(u64) -> Option<u64>,
+    ) -> (f64, (u64, u64, u64)) {
         let mut pos = PositionController::new(PositionControllerParams::default()).unwrap();
         let mut reports = InnerLoopReports::new();
         let fb = JointFeedback::default();
         for k in 0..n {
-            assert!(reports.may_answer(k));
+            if lockstep {
+                assert!(reports.may_answer(k));
+            }
             let (cmd, _) = pos.update(0.02, &fb);
             reports.sent(k, &cmd);
             assert!(!reports.may_answer(k + 1), "the answer to {k} is awaited");
@@ -142,7 +149,9 @@ mod tests {
                 reports.may_answer(k),
                 "a re-published period is re-answered"
             );
-            reports.answer(answer_stamp(k), 1.0, &mut pos);
+            if let Some(stamp) = answer_stamp(k) {
+                reports.answer(stamp, 1.0, &mut pos);
+            }
         }
         (pos.update(0.02, &fb).1.i_term, reports.counts())
     }
@@ -150,12 +159,13 @@ mod tests {
     #[test]
     fn an_answer_holds_the_integrator_of_the_update_it_answers_and_only_that_one() {
         // answered in time: no integration behind the saturated torque loop
-        let (held, counts) = i_term_with_answers(100, |k| k);
+        let (held, counts) = i_term_with_answers(100, true, Some);
         assert_eq!((held, counts), (0.0, (100, 0, 0)));
-        // answers to an older period (the loop moved on) change nothing: the integrator runs
-        let (wound, counts) = i_term_with_answers(100, |k| k.saturating_sub(1));
+        // realtime, every answer one update late (the loop moved on): it changes nothing, the
+        // integrator runs
+        let (wound, counts) = i_term_with_answers(100, false, |k| k.checked_sub(1));
         assert!(wound > 0.5, "{wound}");
-        assert_eq!(counts, (0, 100, 0));
+        assert_eq!(counts, (0, 99, 0));
     }
 
     #[test]
