@@ -4,9 +4,9 @@
 //! and `/diagnostics`. What differs between the two is the [`Law`].
 
 use crate::inbox::Inbox;
-use crate::{Level, Log, Pacing, Report, StampNs};
+use crate::{InvalidStamp, Level, Log, Pacing, Report, StampNs};
 use limbact_control::{
-    GainError, JointFeedback, LoopState, PositionCommand, PositionController,
+    GainError, InnerLoopReports, JointFeedback, LoopState, PositionCommand, PositionController,
     PositionControllerParams, PositionMode, TorqueController, TorqueControllerParams, TorqueMode,
 };
 use limbact_safety::{GateDecision, GateParams, GateState, HoldBehaviour, ReferenceGate};
@@ -45,6 +45,28 @@ pub trait Law {
     fn set_params(&mut self, params: Self::Params) -> Result<(), GainError>;
     /// the mode's parameter spelling (a constant, looked up once per change, not per sample)
     fn mode_name(&self) -> &'static str;
+
+    /// An input that is not one of the period's inbox slots (the torque loop's answer, for the
+    /// position loop's anti-windup across the cascade): taken by the law, true when it was.
+    fn side_input(&mut self, _stamp_ns: StampNs, _input: &Self::Input) -> bool {
+        false
+    }
+    /// Every state (`joint_states`) before it is put in the inbox; a log line to warn with.
+    fn state_received(&mut self, _stamp_ns: StampNs) -> Option<String> {
+        None
+    }
+    /// Lockstep: whether the period stamped `stamp_ns` may be answered now.
+    fn may_answer(&self, _stamp_ns: StampNs) -> bool {
+        true
+    }
+    /// The period stamped `stamp_ns` was answered with `output` (not called for a re-answer).
+    fn sent(&mut self, _stamp_ns: StampNs, _output: &Self::Output) {}
+    /// `~/reset` beyond [`Law::reset`] (which the safe output and the e-stop also call).
+    fn reset_request(&mut self) {}
+    /// More `/diagnostics` values of the law.
+    fn report_values(&self) -> Vec<(&'static str, String)> {
+        Vec::new()
+    }
 }
 
 /// What a controller sends for a period.
@@ -62,6 +84,8 @@ pub struct Answer<O> {
 struct Stats {
     samples: u64,
     dropped: u64,
+    /// inputs whose stamp is not a time: refused, counted, never read as t = 0
+    invalid_stamps: u64,
     last_error: String,
 }
 
@@ -110,30 +134,66 @@ impl<L: Law> ControllerCore<L> {
         std::mem::take(&mut self.logs)
     }
 
+    /// An input as it came off the wire: one whose stamp is not a time is refused and counted
+    /// (never read as t = 0, which would match period 0).
+    pub fn input_stamped(
+        &mut self,
+        stamp: Result<StampNs, InvalidStamp>,
+        input: L::Input,
+    ) -> Option<Answer<L::Output>> {
+        match stamp {
+            Ok(t) => self.input(t, input),
+            Err(e) => {
+                self.stats.invalid_stamps += 1;
+                self.refuse(format!("{input:?} refused: {e}"));
+                None
+            }
+        }
+    }
+
     /// An input stamped `stamp_ns`; returns what to send when a period is ready.
     pub fn input(&mut self, stamp_ns: StampNs, input: L::Input) -> Option<Answer<L::Output>> {
         if let Err(e) = L::check(&input) {
             self.refuse(e);
             return None;
         }
-        let slot = L::slot(&input);
-        self.inbox.put(slot, stamp_ns, input);
-        let ready = match self.pacing {
-            Pacing::Lockstep => self.inbox.common_stamp(),
-            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
-            Pacing::Realtime => None,
-        }?;
+        let slot = if self.law.side_input(stamp_ns, &input) {
+            None
+        } else {
+            Some(L::slot(&input))
+        };
+        if let Some(slot) = slot {
+            if slot == L::JOINTS {
+                if let Some(warning) = self.law.state_received(stamp_ns) {
+                    self.logs.push(Log::Warn(warning));
+                }
+            }
+            self.inbox.put(slot, stamp_ns, input);
+        }
+        let slot = slot.unwrap_or(usize::MAX);
         if let Some((t, out)) = self.last_answer {
-            if t == ready {
+            if slot == L::JOINTS && t == stamp_ns {
                 // the plant re-published a period already answered: send the same again, once per
-                // re-published state
-                return (slot == L::JOINTS).then_some(Answer {
+                // re-published state, whatever else has arrived since (a reference sent ahead for
+                // the next period must not keep this one from being answered)
+                return Some(Answer {
                     stamp_ns: t,
                     output: out,
                     state: None,
                     mode: self.law.mode_name(),
                 });
             }
+        }
+        let ready = match self.pacing {
+            Pacing::Lockstep => self
+                .inbox
+                .common_stamp()
+                .filter(|t| self.law.may_answer(*t)),
+            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
+            Pacing::Realtime => None,
+        }?;
+        if self.last_answer.is_some_and(|(t, _)| t == ready) {
+            return None; // answered already (re-answers come with the re-published state)
         }
         let inputs = self.inbox.values()?;
         let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
@@ -159,6 +219,7 @@ impl<L: Law> ControllerCore<L> {
                 self.law.held(&inputs)
             }
         };
+        self.law.sent(ready, &output);
         self.last_answer = Some((ready, output));
         self.stats.samples += 1;
         Some(Answer {
@@ -201,6 +262,7 @@ impl<L: Law> ControllerCore<L> {
     /// the newest state on re-arm the gate.
     pub fn reset(&mut self) {
         self.law.reset();
+        self.law.reset_request();
         let now = self.inbox.get(L::JOINTS).map_or(0, |(t, _)| *t);
         self.gate.reset(now);
         self.inbox.clear();
@@ -214,9 +276,13 @@ impl<L: Law> ControllerCore<L> {
         let (level, message) = if !self.gate.armed() {
             (Level::Warn, format!("safe output: {}", self.hold_reason))
         } else if holding {
+            let what = match L::HOLD {
+                HoldBehaviour::RampToZero => "torque reference ramping to zero",
+                HoldBehaviour::KeepLastReference => "on the last valid position reference",
+            };
             (
                 Level::Warn,
-                format!("controlled hold (Stop 2): {}", self.hold_reason),
+                format!("controlled hold (Stop 2), {what}: {}", self.hold_reason),
             )
         } else if self.stats.dropped > 0 {
             (
@@ -226,14 +292,19 @@ impl<L: Law> ControllerCore<L> {
         } else {
             (Level::Ok, format!("mode {mode}, following"))
         };
-        Report::new(level, "loop", message)
+        let report = Report::new(level, "loop", message)
             .value("armed", self.gate.armed())
             .value("holding", holding)
             .value("holds", self.gate.holds())
             .value("last_fault", &self.hold_reason)
             .value("samples", self.stats.samples)
             .value("dropped_messages", self.stats.dropped)
-            .value("last_error", &self.stats.last_error)
+            .value("dropped_invalid_stamp", self.stats.invalid_stamps)
+            .value("last_error", &self.stats.last_error);
+        self.law
+            .report_values()
+            .into_iter()
+            .fold(report, |r, (k, v)| r.value(k, v))
     }
 }
 
@@ -242,6 +313,22 @@ fn finite(what: &str, v: f64) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!("{what} {v} dropped"))
+    }
+}
+
+/// The torque controller's reference gate by default (N·m).
+pub fn torque_gate_defaults() -> GateParams {
+    GateParams {
+        rearm_window: 5.0,
+        ..GateParams::default()
+    }
+}
+
+/// The position controller's reference gate by default (rad).
+pub fn position_gate_defaults() -> GateParams {
+    GateParams {
+        rearm_window: 0.02,
+        ..GateParams::default()
     }
 }
 
@@ -261,6 +348,38 @@ pub fn position_mode_name(m: PositionMode) -> &'static str {
         PositionMode::SehaCascade => "seha_cascade",
         PositionMode::MbCascade => "mb_cascade",
         PositionMode::MbTrajectory => "mb_trajectory",
+    }
+}
+
+/// V_r of the model the running MB mode inverts, m³/rad.
+fn mb_displacement_m3_per_rad(c: &TorqueController) -> f64 {
+    let p = c.params();
+    match c.mode() {
+        TorqueMode::MbFeedforward => p.mb_feedforward.model.displacement_m3_per_rad,
+        _ => p.mb.model.displacement_m3_per_rad,
+    }
+}
+
+/// The loop state of a torque controller that holds its safe output (0 V, integrators cleared)
+/// for `torque_reference_nm`, in the units its mode reports ([`TorqueController::update`]): N·m
+/// for `seha_pi`, the pressure difference (Pa) for the MB modes.
+pub fn torque_hold_loop_state(
+    c: &TorqueController,
+    torque_reference_nm: f64,
+    fb: &JointFeedback,
+) -> LoopState {
+    let (reference, feedback) = match c.mode() {
+        TorqueMode::SehaPi => (torque_reference_nm, fb.torque_spring_nm),
+        TorqueMode::Mb | TorqueMode::MbFeedforward => (
+            torque_reference_nm / mb_displacement_m3_per_rad(c),
+            fb.chamber_pressure_a_pa - fb.chamber_pressure_b_pa,
+        ),
+    };
+    LoopState {
+        reference,
+        feedback,
+        error: reference - feedback,
+        ..Default::default()
     }
 }
 
@@ -347,14 +466,7 @@ impl Law for TorqueLaw {
     }
     fn held(&self, inputs: &[TorqueInput]) -> (f64, LoopState) {
         let (fb, r, _) = torque_inputs(inputs);
-        let m = fb.torque_spring_nm;
-        let state = LoopState {
-            reference: r,
-            feedback: m,
-            error: r - m,
-            ..Default::default()
-        };
-        (0.0, state)
+        (0.0, torque_hold_loop_state(&self.0, r, &fb))
     }
     fn reset(&mut self) {
         self.0.reset()
@@ -371,15 +483,24 @@ impl Law for TorqueLaw {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PositionInput {
     Joints(JointFeedback),
-    Reference { position_rad: f64 },
+    Reference {
+        position_rad: f64,
+    },
+    /// the torque loop's answer to the torque reference of a period (`torque_controller/state`):
+    /// which way it saturated (+1, −1, 0), for the anti-windup across the cascade (decision 0013);
+    /// not one of the period's inputs
+    InnerAnswer {
+        saturation_direction: f64,
+    },
 }
 
-/// The position loop: straight to the valve or a cascade into the torque loop.
-pub struct PositionLaw(pub PositionController);
+/// The position loop: straight to the valve or a cascade into the torque loop, with the torque
+/// loop's answers paired with the updates they judge ([`InnerLoopReports`]).
+pub struct PositionLaw(pub PositionController, pub InnerLoopReports);
 
 impl PositionLaw {
     pub fn new(params: PositionControllerParams) -> Result<Self, GainError> {
-        PositionController::new(params).map(Self)
+        PositionController::new(params).map(|c| Self(c, InnerLoopReports::new()))
     }
 }
 
@@ -390,6 +511,7 @@ fn position_inputs(inputs: &[PositionInput]) -> (JointFeedback, f64) {
         match *i {
             PositionInput::Joints(j) => fb = j,
             PositionInput::Reference { position_rad } => r = position_rad,
+            PositionInput::InnerAnswer { .. } => {}
         }
     }
     (fb, r)
@@ -406,7 +528,7 @@ impl Law for PositionLaw {
 
     fn slot(input: &PositionInput) -> usize {
         match input {
-            PositionInput::Joints(_) => 0,
+            PositionInput::Joints(_) | PositionInput::InnerAnswer { .. } => 0,
             PositionInput::Reference { .. } => 1,
         }
     }
@@ -459,6 +581,38 @@ impl Law for PositionLaw {
     }
     fn mode_name(&self) -> &'static str {
         position_mode_name(self.0.mode())
+    }
+    fn side_input(&mut self, stamp_ns: StampNs, input: &PositionInput) -> bool {
+        match *input {
+            PositionInput::InnerAnswer {
+                saturation_direction,
+            } => {
+                self.1.answer(stamp_ns, saturation_direction, &mut self.0);
+                true
+            }
+            _ => false,
+        }
+    }
+    fn state_received(&mut self, stamp_ns: StampNs) -> Option<String> {
+        self.1.state_received(stamp_ns).then(|| {
+            "lockstep: the torque loop's answer to the previous period did not come; answering without it".into()
+        })
+    }
+    fn may_answer(&self, stamp_ns: StampNs) -> bool {
+        self.1.may_answer(stamp_ns)
+    }
+    fn sent(&mut self, stamp_ns: StampNs, output: &PositionCommand) {
+        self.1.sent(stamp_ns, output);
+    }
+    fn reset_request(&mut self) {
+        self.1.reset();
+    }
+    fn report_values(&self) -> Vec<(&'static str, String)> {
+        let (applied, ignored, missed) = self.1.counts();
+        vec![(
+            "inner_saturation_answers",
+            format!("{applied} applied, {ignored} late or unasked, {missed} missed"),
+        )]
     }
 }
 
@@ -541,6 +695,28 @@ mod tests {
             "no new loop state: the integrator did not run twice"
         );
         assert_eq!(c.samples(), 1);
+    }
+
+    #[test]
+    fn a_reference_sent_ahead_does_not_block_the_re_answer() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let first = period(&mut c, 0, 0.0, 1.0).unwrap();
+        // period 1's reference arrives before period 1's state (sent ahead); then the plant
+        // re-publishes period 0
+        assert_eq!(c.input(MS, reference(1.0)), None);
+        let again = c.input(0, joints(0.0)).expect("period 0 is answered again");
+        assert_eq!(
+            (again.stamp_ns, again.output.to_bits()),
+            (0, first.output.to_bits())
+        );
+        // and period 1 is answered as soon as its state is in
+        c.input(MS, TorqueInput::PressureA(1e5));
+        c.input(MS, TorqueInput::PressureB(1e5));
+        let next = c
+            .input(MS, joints(0.0))
+            .expect("period 1 complete with its state");
+        assert_eq!(next.stamp_ns, MS);
+        assert!(next.state.is_some());
     }
 
     #[test]
@@ -647,6 +823,86 @@ mod tests {
     }
 
     #[test]
+    fn an_input_with_an_invalid_stamp_is_refused_and_counted_never_read_as_zero() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        c.input(0, TorqueInput::PressureA(1e5));
+        c.input(0, TorqueInput::PressureB(1e5));
+        c.input(0, joints(0.0));
+        // read as t = 0 it would complete period 0 with this reference
+        assert_eq!(
+            c.input_stamped(crate::stamp_ns(-1, 0), reference(3.0)),
+            None
+        );
+        assert_eq!(c.dropped(), 1);
+        assert_eq!(c.report().get("dropped_invalid_stamp"), Some("1"));
+        let a = c
+            .input_stamped(Ok(0), reference(1.0))
+            .expect("the valid one completes it");
+        assert_eq!(a.state.unwrap().reference, 1.0);
+    }
+
+    #[test]
+    fn realtime_answers_nothing_before_the_first_reference_then_every_state() {
+        // decision 0010: before the first reference the plant's guard applies the safe state
+        let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
+        rt.input(0, TorqueInput::PressureA(1e5));
+        rt.input(0, TorqueInput::PressureB(1e5));
+        assert_eq!(rt.input(0, joints(0.0)), None);
+        rt.input(0, reference(1.0));
+        // from then on each fresh state is answered, with the newest other inputs, and only a
+        // state triggers an answer
+        for k in 1..4 {
+            let a = rt.input(k * MS, joints(0.0)).expect("every state answered");
+            assert_eq!(a.stamp_ns, k * MS);
+            assert_eq!(rt.input(k * MS, TorqueInput::PressureA(1e5)), None);
+        }
+        assert_eq!(rt.samples(), 3);
+    }
+
+    #[test]
+    fn a_live_gate_timeout_takes_effect_at_the_next_sample() {
+        let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
+        rt.input(0, TorqueInput::PressureA(1e5));
+        rt.input(0, TorqueInput::PressureB(1e5));
+        rt.input(0, reference(1.0));
+        rt.input(0, joints(0.0)).unwrap();
+        rt.input(30 * MS, joints(0.0)).unwrap();
+        assert!(!rt.report().message.contains("hold"));
+        let gate = GateParams {
+            command_timeout_s: 0.02,
+            ..GateParams::default()
+        };
+        rt.set_params(TorqueControllerParams::default(), gate)
+            .unwrap();
+        // the same 30 ms old reference is now late
+        rt.input(31 * MS, joints(0.0)).unwrap();
+        assert!(
+            rt.report().message.contains("controlled hold"),
+            "{:?}",
+            rt.report()
+        );
+    }
+
+    #[test]
+    fn the_safe_output_state_of_an_mb_mode_is_in_pascal() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::Mb);
+        // a reference 20 N·m from the measured torque cannot arm the gate (window 5 N·m)
+        c.input(0, TorqueInput::PressureA(3e5));
+        c.input(0, TorqueInput::PressureB(1e5));
+        c.input(0, joints(0.0));
+        let a = c.input(0, reference(20.0)).unwrap();
+        assert_eq!(a.output, 0.0);
+        let s = a.state.unwrap();
+        let vr = TorqueControllerParams::default()
+            .mb
+            .model
+            .displacement_m3_per_rad;
+        // the MB loop reports pressure differences: the hold state must too (decision 0011)
+        assert_eq!(s.feedback, 2e5);
+        assert_eq!(s.reference.to_bits(), (20.0 / vr).to_bits());
+    }
+
+    #[test]
     fn non_finite_references_are_dropped_and_counted() {
         let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
         assert_eq!(c.input(0, reference(f64::NAN)), None);
@@ -678,6 +934,46 @@ mod tests {
         };
         c.set_params(p, GateParams::default()).unwrap();
         assert_eq!(period(&mut c, 0, 0.0, 0.0).unwrap().mode, "mb");
+    }
+
+    #[test]
+    fn lockstep_cascade_waits_for_the_torque_loops_answer_before_the_next_period() {
+        // decision 0013: the in-process loop applies the torque loop's saturation before the next
+        // position update; the graph's position core must do the same at the same point
+        let params = PositionControllerParams {
+            mode: PositionMode::MbCascade,
+            ..Default::default()
+        };
+        let mut c = ControllerCore::new(
+            PositionLaw::new(params).unwrap(),
+            GateParams::default(),
+            Pacing::Lockstep,
+        );
+        let joints = PositionInput::Joints(JointFeedback::default());
+        let r = PositionInput::Reference { position_rad: 0.01 };
+        c.input(0, joints);
+        assert!(c.input(0, r).is_some(), "period 0 answered");
+        c.input(MS, r);
+        assert_eq!(
+            c.input(MS, joints),
+            None,
+            "period 1 waits for the answer to 0"
+        );
+        // the answer to period 0 completes period 1
+        let inner = PositionInput::InnerAnswer {
+            saturation_direction: 1.0,
+        };
+        let a = c
+            .input(0, inner)
+            .expect("answered once the torque loop's answer is in");
+        assert_eq!(a.stamp_ns, MS);
+        assert!(c
+            .report()
+            .get("inner_saturation_answers")
+            .unwrap()
+            .starts_with("1 applied"));
+        // a re-published period 1 is still re-answered while the answer to 1 is awaited
+        assert_eq!(c.input(MS, joints).map(|a| a.stamp_ns), Some(MS));
     }
 
     #[test]
