@@ -73,7 +73,7 @@ pub enum BusFileError {
     Layout {
         path: std::path::PathBuf,
         #[source]
-        source: LayoutError,
+        source: Box<LayoutError>,
     },
 }
 
@@ -663,7 +663,7 @@ impl BusLayout {
         })?;
         Self::from_params(&n.bus).map_err(|source| BusFileError::Layout {
             path: file.path().to_path_buf(),
-            source,
+            source: Box::new(source),
         })
     }
 

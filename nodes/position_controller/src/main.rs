@@ -39,7 +39,9 @@ fn spec() -> Result<ParamSpecSet, String> {
         |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
     )?;
     Ok(set.rule("safety parameters consistent", |v| {
-        v.deserialize_group::<GateParams>("safety")?.validate().map_err(|e| e.to_string())
+        v.deserialize_group::<GateParams>("safety")?
+            .validate()
+            .map_err(|e| e.to_string())
     }))
 }
 

@@ -134,7 +134,7 @@ pub fn robustness(setup: &Setup, out: &Path) -> anyhow::Result<()> {
     let mut rows = Vec::new();
     for v in robustness_variations(setup) {
         let f = family_figures(&v.setup, ControllerFamily::Mbff, &matrix)
-            .with_context(|| format!("{}", v.name))?;
+            .with_context(|| v.name.to_string())?;
         rows.push((v.name, figure_cells(&f)));
     }
     let md = format!(
@@ -195,7 +195,7 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> anyh
             s.plant.supply_pressure_pa = supply_pa;
             let s = adapt_to_hardware(&s);
             let where_ = format!("hose {hose_m} m, P_S {} MPa", supply_pa / 1e6);
-            let r = run_experiment(&step, &s, |_, _| {}).with_context(|| format!("{where_}"))?;
+            let r = run_experiment(&step, &s, |_, _| {}).with_context(|| where_.to_string())?;
             let ResultMetrics::Position(m) = r.result.metrics else {
                 return Err(anyhow!("{where_}: P-MBFF-50 is not a step"));
             };
@@ -208,7 +208,7 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> anyh
                 let mut st = s.clone();
                 st.position.mb_trajectory.trajectory.min_duration_s = t_min;
                 let r =
-                    run_experiment(&step, &st, |_, _| {}).with_context(|| format!("{where_}"))?;
+                    run_experiment(&step, &st, |_, _| {}).with_context(|| where_.to_string())?;
                 if let ResultMetrics::Position(mt) = r.result.metrics {
                     if let (true, Some(rise)) = (meets(&mt), mt.rise_time_s) {
                         if best.is_none_or(|(_, b)| rise < b) {
@@ -217,7 +217,7 @@ pub fn study(setup: &Setup, out: &Path, hoses: &[f64], supplies: &[f64]) -> anyh
                     }
                 }
             }
-            let c = run_experiment(&chirp, &s, |_, _| {}).with_context(|| format!("{where_}"))?;
+            let c = run_experiment(&chirp, &s, |_, _| {}).with_context(|| where_.to_string())?;
             let ResultMetrics::Torque { bode, .. } = c.result.metrics else {
                 return Err(anyhow!("{where_}: T-MBFF-50 is not a chirp"));
             };

@@ -340,7 +340,7 @@ fn experiment(
         let run = run_experiment(spec, &setup, |done, _| {
             bar.set_position(done_before + done as u64)
         })
-        .with_context(|| format!("{}", spec.id))?;
+        .with_context(|| spec.id.to_string())?;
         done_before += run.samples.len() as u64;
         bar.set_position(done_before);
         let dir = out.join(&spec.id);
