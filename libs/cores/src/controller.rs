@@ -28,7 +28,7 @@ pub trait Law {
     const HOLD: HoldBehaviour;
     fn slot(input: &Self::Input) -> usize;
     /// Refuses an input that must not reach the law (a non-finite reference).
-    fn check(input: &Self::Input) -> Result<(), String>;
+    fn check(input: &Self::Input) -> Result<(), InputRefused>;
     /// (reference, measured value) the gate compares, from the period's inputs in slot order.
     fn gate_view(inputs: &[Self::Input]) -> (f64, f64);
     fn update(&mut self, inputs: &[Self::Input]) -> (Self::Output, LoopState);
@@ -154,7 +154,7 @@ impl<L: Law> ControllerCore<L> {
     /// An input stamped `stamp_ns`; returns what to send when a period is ready.
     pub fn input(&mut self, stamp_ns: StampNs, input: L::Input) -> Option<Answer<L::Output>> {
         if let Err(e) = L::check(&input) {
-            self.refuse(e);
+            self.refuse(e.to_string());
             return None;
         }
         let slot = if self.law.side_input(stamp_ns, &input) {
@@ -308,11 +308,19 @@ impl<L: Law> ControllerCore<L> {
     }
 }
 
-fn finite(what: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() {
+/// An input the core refuses before it reaches the law; names the input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{input} {value} dropped")]
+pub struct InputRefused {
+    pub input: &'static str,
+    pub value: f64,
+}
+
+fn finite(input: &'static str, value: f64) -> Result<(), InputRefused> {
+    if value.is_finite() {
         Ok(())
     } else {
-        Err(format!("{what} {v} dropped"))
+        Err(InputRefused { input, value })
     }
 }
 
@@ -442,7 +450,7 @@ impl Law for TorqueLaw {
             TorqueInput::Reference { .. } => 3,
         }
     }
-    fn check(input: &TorqueInput) -> Result<(), String> {
+    fn check(input: &TorqueInput) -> Result<(), InputRefused> {
         match *input {
             TorqueInput::Reference {
                 torque_nm,
@@ -532,7 +540,7 @@ impl Law for PositionLaw {
             PositionInput::Reference { .. } => 1,
         }
     }
-    fn check(input: &PositionInput) -> Result<(), String> {
+    fn check(input: &PositionInput) -> Result<(), InputRefused> {
         match *input {
             PositionInput::Reference { position_rad } => finite("position_reference", position_rad),
             _ => Ok(()),

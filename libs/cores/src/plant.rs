@@ -12,7 +12,7 @@ use crate::tick::MissedPeriods;
 use crate::{percentile, InvalidStamp, Level, Log, Pacing, Report, StampNs};
 use limbact_control::JointFeedback;
 use limbact_hydraulics::{Measurement, Mechanics, Plant, PlantError, PlantOutputs, PlantParams};
-use limbact_safety::{ActuatorGuard, GuardInputs, GuardParams};
+use limbact_safety::{ActuatorGuard, GuardInputs, GuardParams, GuardRefusal};
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlantCoreError {
@@ -29,10 +29,19 @@ pub enum ResetError {
     Plant(#[from] PlantError),
     /// the guard cannot be reset (the e-stop is still pressed)
     #[error("reset refused: {0}")]
-    Guard(String),
+    Guard(#[from] GuardRefusal),
     /// reset done, but the guard could not be re-armed
     #[error("{done}; not re-armed: {reason}")]
-    NotRearmed { done: String, reason: String },
+    NotRearmed { done: String, reason: ArmRefused },
+}
+
+/// Why the plant could not be armed (configure + activate).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArmRefused {
+    #[error("finalized")]
+    Finalized,
+    #[error(transparent)]
+    Guard(#[from] GuardRefusal),
 }
 
 /// What the plant core is built from (the node's validated parameters).
@@ -270,9 +279,9 @@ impl PlantCore {
     }
 
     /// configure (if needed) and activate: arms the guard.
-    fn arm(&mut self, now: StampNs) -> Result<(), String> {
+    fn arm(&mut self, now: StampNs) -> Result<(), ArmRefused> {
         if self.state == lifecycle::FINALIZED {
-            return Err("finalized".into());
+            return Err(ArmRefused::Finalized);
         }
         if self.state == lifecycle::UNCONFIGURED {
             self.take(now, lifecycle::CONFIGURE, "configure", lifecycle::INACTIVE);
@@ -457,7 +466,7 @@ impl PlantCore {
     /// everything) was.
     pub fn reset(&mut self, params: PlantParams, wall_ns: StampNs) -> Result<String, ResetError> {
         let fresh = Plant::new(params)?;
-        self.guard.reset().map_err(ResetError::Guard)?;
+        self.guard.reset()?;
         self.plant = fresh;
         let now = self.now(wall_ns);
         // the guard is disarmed by the reset: an active node says so

@@ -121,6 +121,17 @@ impl std::fmt::Display for Fault {
     }
 }
 
+/// Why the guard refuses to arm or to reset.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GuardRefusal {
+    #[error("e-stop is pressed: release it, then reset")]
+    EStopPressedArming,
+    #[error("fault latched ({0}): reset first")]
+    FaultLatched(Fault),
+    #[error("e-stop is still pressed")]
+    EStopPressedResetting,
+}
+
 /// Why a command was dropped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Dropped {
@@ -268,12 +279,12 @@ impl ActuatorGuard {
 
     /// Arms the guard at `now_ns`: refused while a fault is latched or the e-stop is pressed. Only
     /// commands stamped at or after this instant are applied.
-    pub fn activate(&mut self, now_ns: u64) -> Result<(), String> {
+    pub fn activate(&mut self, now_ns: u64) -> Result<(), GuardRefusal> {
         if self.estop_input {
-            return Err("e-stop is pressed: release it, then reset".into());
+            return Err(GuardRefusal::EStopPressedArming);
         }
         if let Some(f) = &self.latched {
-            return Err(format!("fault latched ({f}): reset first"));
+            return Err(GuardRefusal::FaultLatched(f.clone()));
         }
         self.active = true;
         self.armed_at_ns = Some(now_ns);
@@ -289,9 +300,9 @@ impl ActuatorGuard {
 
     /// Clears a latched fault (the e-stop latch only once the e-stop is released). The guard stays
     /// inactive: arming is a separate, explicit step.
-    pub fn reset(&mut self) -> Result<(), String> {
+    pub fn reset(&mut self) -> Result<(), GuardRefusal> {
         if self.estop_input {
-            return Err("e-stop is still pressed".into());
+            return Err(GuardRefusal::EStopPressedResetting);
         }
         self.latched = None;
         self.active = false;
