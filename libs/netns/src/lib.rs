@@ -207,7 +207,14 @@ fn run_child(ns: &str, test_name: &str) -> Result<(), NetnsError> {
     let mut child = Command::new("ip")
         .args(["netns", "exec", ns])
         .arg(exe)
-        .args(["--exact", test_name, "--include-ignored", "--nocapture", "--test-threads", "1"])
+        .args([
+            "--exact",
+            test_name,
+            "--include-ignored",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
         .env(INSIDE, "1")
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .stdout(Stdio::piped())
