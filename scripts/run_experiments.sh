@@ -1,19 +1,23 @@
 #!/usr/bin/env bash
 # The main job: the paper's experiment matrix on the ROS 2 node graph, recorded and reported.
 #
-#   scripts/run_experiments.sh [--out DIR] [--realtime] [--quick] [-- SCENARIO_OPTIONS...]
+#   scripts/run_experiments.sh [--out DIR] [--realtime] [--quick] [--container|--separate] [-- SCENARIO_OPTIONS...]
 #
 #   --out DIR     results folder (default: results/); summary.json, report.md, index.html,
 #                 figures/, runs/<id>/{signals.csv,bag/,messages.json}, logs/
 #   --realtime    run on the wall clock (1 kHz timers) instead of lockstep simulation
 #   --quick       reduced matrix (1 s chirps at 5 and 50 N·m, steps of 10 and 50 mrad)
+#   --container   plant_sim, torque_controller and position_controller as three nodes in one
+#                 process (limbact_container; the loop topics in-process, every topic still on DDS);
+#                 the default in lockstep (docs/decisions/0016-container.md)
+#   --separate    the three nodes as three processes (the default in realtime)
 #   after --       passed to the scenario node (e.g. --only T-MB-50,P-MB-50; see `scenario --help`)
 #
 # Builds the nodes in release mode if needed (or uses $LIMBACT_BIN_DIR), makes a loopback-only
 # network namespace (DDS traffic never leaves the machine; needs root) unless it already runs in
-# one, starts plant_sim, torque_controller, position_controller and scenario in namespace /elbow
-# with the parameter files of params/, and stops every process it started on exit, Ctrl-C or
-# failure.
+# one, starts plant_sim, torque_controller, position_controller (in the container or as separate
+# processes) and scenario in namespace /elbow with the parameter files of params/, and stops every
+# process it started on exit, Ctrl-C or failure.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 
@@ -21,17 +25,23 @@ out="results"
 time_mode="lockstep"
 quick=()
 scenario_extra=()
+hosting=""  # container | separate; empty: the default of the time mode
 while [ "$#" -gt 0 ]; do
     case "$1" in
         --out) [ "$#" -ge 2 ] || { echo "$0: --out needs a folder" >&2; exit 2; }; out=$2; shift 2 ;;
         --out=*) out=${1#--out=}; shift ;;
         --realtime) time_mode="realtime"; shift ;;
         --quick) quick=(--quick); shift ;;
+        --container) hosting="container"; shift ;;
+        --separate) hosting="separate"; shift ;;
         --) shift; scenario_extra=("$@"); break ;;
-        -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "$0: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
+if [ -z "$hosting" ]; then
+    if [ "$time_mode" = lockstep ]; then hosting="container"; else hosting="separate"; fi
+fi
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 
@@ -43,7 +53,11 @@ in_loopback_namespace() {
     return 0
 }
 
-nodes=(plant_sim torque_controller position_controller scenario)
+if [ "$hosting" = container ]; then
+    nodes=(limbact_container scenario)
+else
+    nodes=(plant_sim torque_controller position_controller scenario)
+fi
 
 if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
     # ---- outside: binaries, then the namespace
@@ -54,7 +68,7 @@ if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
     done
     if [ "$missing" = 1 ]; then
         echo "== building the nodes (release)" >&2
-        (cd "$repo" && cargo build --release --locked -p plant_sim -p torque_controller -p position_controller -p scenario)
+        (cd "$repo" && cargo build --release --locked -p plant_sim -p torque_controller -p position_controller -p limbact_container -p scenario)
         target_dir=$(cd "$repo" && cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])' 2>/dev/null || echo "$repo/target")
         bin_dir="$target_dir/release"
     fi
@@ -63,7 +77,7 @@ if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
     export ROS_LOCALHOST_ONLY=1
     if in_loopback_namespace; then
-        exec "$0" --out "$out" $([ "$time_mode" = realtime ] && echo --realtime) "${quick[@]}" -- "${scenario_extra[@]}"
+        exec "$0" --out "$out" $([ "$time_mode" = realtime ] && echo --realtime) "${quick[@]}" "--$hosting" -- "${scenario_extra[@]}"
     fi
     if [ "$(id -u)" != 0 ]; then
         echo "$0: needs root to make a loopback-only network namespace (ip netns), or run it inside one" >&2
@@ -91,7 +105,7 @@ if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
     ip netns exec "$ns" ip link set lo multicast on
     ip netns exec "$ns" ip route add 224.0.0.0/4 dev lo
     # the inner script dies with this one, even on SIGKILL (parent-death signal)
-    ip netns exec "$ns" setpriv --pdeathsig TERM -- "$0" --out "$out" $([ "$time_mode" = realtime ] && echo --realtime) "${quick[@]}" -- "${scenario_extra[@]}" &
+    ip netns exec "$ns" setpriv --pdeathsig TERM -- "$0" --out "$out" $([ "$time_mode" = realtime ] && echo --realtime) "${quick[@]}" "--$hosting" -- "${scenario_extra[@]}" &
     child=$!
     set +e
     wait "$child"
@@ -137,16 +151,25 @@ start_node() {
         >"$log_dir/$name.log" 2>&1 &
     pids+=("$!")
 }
-start_node plant_sim plant_sim.yaml
-start_node torque_controller torque_controller.yaml
-start_node position_controller position_controller.yaml
+if [ "$hosting" = container ]; then
+    # one process, three nodes: each takes its section of the three parameter files
+    setpriv --pdeathsig TERM -- "$bin_dir/limbact_container" --nodes plant_sim,torque_controller,position_controller \
+        --ros-args --params-file "$repo/params/plant_sim.yaml" --params-file "$repo/params/torque_controller.yaml" \
+        --params-file "$repo/params/position_controller.yaml" -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" \
+        >"$log_dir/limbact_container.log" 2>&1 &
+    pids+=("$!")
+else
+    start_node plant_sim plant_sim.yaml
+    start_node torque_controller torque_controller.yaml
+    start_node position_controller position_controller.yaml
+fi
 
 commit=$(git -C "$repo" rev-parse HEAD 2>/dev/null || echo unknown)
 dirty=unknown
 if [ "$commit" != unknown ]; then
     if [ -z "$(git -C "$repo" status --porcelain 2>/dev/null)" ]; then dirty=false; else dirty=true; fi
 fi
-echo "== running the experiment matrix ($time_mode) in namespace $ros_ns; logs in $log_dir" >&2
+echo "== running the experiment matrix ($time_mode, nodes: $hosting) in namespace $ros_ns; logs in $log_dir" >&2
 cd "$repo"
 setpriv --pdeathsig TERM -- "$bin_dir/scenario" --out "$out" "${quick[@]}" --git-commit "$commit" --git-dirty "$dirty" "${scenario_extra[@]}" \
     --params "$repo/params/plant_sim.yaml" --params "$repo/params/torque_controller.yaml" --params "$repo/params/position_controller.yaml" \

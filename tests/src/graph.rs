@@ -76,11 +76,17 @@ impl Graph {
 
     /// Starts `exe --ros-args ARGS…`.
     pub fn start(&mut self, exe: &str, ros_args: &[&str]) -> &mut Self {
+        self.start_with_own_args(exe, &[], ros_args)
+    }
+
+    /// Starts `exe OWN… --ros-args ARGS…`.
+    pub fn start_with_own_args(&mut self, exe: &str, own: &[&str], ros_args: &[&str]) -> &mut Self {
         let tag = format!("{}-{}", self.children.len(), exe);
         let log = self.log_dir.join(format!("{tag}.log"));
         let file = std::fs::File::create(&log).expect("log file");
         let mut command = Command::new(node_exe(exe));
         command
+            .args(own)
             .arg("--ros-args")
             .args(ros_args)
             .stdout(Stdio::null())

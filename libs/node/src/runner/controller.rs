@@ -2,7 +2,8 @@
 //! core's inbox, its answers onto the command topic and `~/state`, the latched `estop`, parameter
 //! changes (at the next sample), `~/reset` and `/diagnostics`.
 
-use super::{ns, runtime, RunnerError, Shell};
+use super::local::{LoopInput, LoopOutput};
+use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
 use crate::spec::values_as;
 use crate::stamps::time_from_ns;
@@ -26,7 +27,6 @@ use limbact_ros::params::ParamChange;
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpecSet, ParamValues};
 use limbact_safety::GateParams;
-use ros2_client::{MessageInfo, Publisher, Subscription};
 use std::convert::Infallible;
 use std::future::Future;
 use std::time::{Duration, Instant};
@@ -41,7 +41,7 @@ pub enum Event<I> {
     Estop(bool),
 }
 
-type Taken<M> = Result<(M, MessageInfo), ros2_client::ReadError>;
+type Taken<M> = Result<M, ros2_client::ReadError>;
 
 /// A sample that could not be published (counted on `/diagnostics`, never fatal).
 #[derive(Debug, thiserror::Error)]
@@ -49,17 +49,6 @@ type Taken<M> = Result<(M, MessageInfo), ros2_client::ReadError>;
 pub struct PublishFailed {
     pub topic: &'static str,
     pub detail: String,
-}
-
-fn publish<M: RosMessage>(
-    p: &Publisher<M>,
-    m: M,
-    topic: &'static str,
-) -> Result<(), PublishFailed> {
-    p.publish(m).map_err(|e| PublishFailed {
-        topic,
-        detail: format!("{e:?}"),
-    })
 }
 
 /// The DDS side of a control law: its topics and how its messages map to the core's inputs.
@@ -74,8 +63,9 @@ pub trait ControllerIo: Law + Sized {
     /// the law's parameters from the node's (validated) parameter values
     fn params_from(values: &ParamValues) -> Result<Self::Params, RunnerError>;
     fn build(params: Self::Params) -> Result<Self, RunnerError>;
-    fn subscribe(shell: &mut Shell) -> Result<Self::Subscriptions, RunnerError>;
-    fn advertise(shell: &mut Shell) -> Result<Self::Publishers, RunnerError>;
+    /// The loop inputs (after every hosted node has advertised, so `bus` knows what is in-process).
+    fn subscribe(shell: &mut Shell, bus: &LocalBus) -> Result<Self::Subscriptions, RunnerError>;
+    fn advertise(shell: &mut Shell, bus: &LocalBus) -> Result<Self::Publishers, RunnerError>;
     /// The next message of any subscription, as the core's input.
     fn next<'a>(
         subs: &'a Self::Subscriptions,
@@ -104,7 +94,7 @@ fn stamped<M, I, E: std::fmt::Display>(
     input: impl FnOnce(M) -> Result<I, E>,
 ) -> Event<I> {
     let m = match r {
-        Ok((m, _)) => m,
+        Ok(m) => m,
         Err(e) => return Event::Refused(format!("{what}: {e:?}")),
     };
     let t = ns(&stamp(&m));
@@ -114,7 +104,7 @@ fn stamped<M, I, E: std::fmt::Display>(
     }
 }
 
-fn estop_event<I>(r: Taken<Bool>) -> Event<I> {
+fn estop_event<I>(r: Result<(Bool, ros2_client::MessageInfo), ros2_client::ReadError>) -> Event<I> {
     match r {
         Ok((b, _)) => Event::Estop(b.data),
         Err(e) => Event::Refused(format!("estop: {e:?}")),
@@ -125,7 +115,7 @@ fn estop_event<I>(r: Taken<Bool>) -> Event<I> {
 struct Controller<L: ControllerIo> {
     core: ControllerCore<L>,
     outputs: L::Publishers,
-    state: Publisher<L::State>,
+    state: LoopOutput<L::State>,
 }
 
 impl<L: ControllerIo> Controller<L> {
@@ -149,7 +139,7 @@ impl<L: ControllerIo> Controller<L> {
         }
         if let Some(s) = a.state {
             let msg = self.core.law().state(&s, stamp);
-            if let Err(e) = publish(&self.state, msg, "~/state") {
+            if let Err(e) = self.state.publish(msg) {
                 self.core.publish_failed(e.to_string());
             }
         }
@@ -184,36 +174,49 @@ impl<L: ControllerIo> Controller<L> {
     }
 }
 
-/// Runs a controller node until it fails.
-pub fn run_controller<L: ControllerIo>(
+/// Runs a controller node alone in its process until it fails.
+pub fn run_controller<L: ControllerIo + 'static>(
     spec: Result<ParamSpecSet, impl std::fmt::Display>,
 ) -> Result<(), RunnerError> {
-    let mut shell = Shell::start(L::NAME, spec)?;
-    let names = shell.joint_names()?;
+    super::run_alone(Shell::start(L::NAME, spec)?, prepare_controller::<L>)
+}
+
+/// A controller node's publishers (on `bus` too); the [`Connect`] makes its subscriptions and loop.
+pub fn prepare_controller<L: ControllerIo + 'static>(
+    mut shell: Shell,
+    bus: &LocalBus,
+) -> Result<Connect, RunnerError> {
     let values = shell.params.values();
     let law = L::build(L::params_from(&values)?)?;
     let core = ControllerCore::new(law, gate_from(&values)?, shell.pacing());
-    let subs = L::subscribe(&mut shell)?;
-    let estop = shell
-        .node
-        .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
-    let outputs = L::advertise(&mut shell)?;
-    let state = shell.node.publisher(
-        topics::CONTROLLER_STATE,
-        shell.time_mode.stream_publisher_qos(),
-    )?;
-    shell.logger.info(&format!(
-        "{} running, {:?}, mode {}",
-        shell.node.fully_qualified_name(),
-        shell.time_mode,
-        core.mode_name()
-    ));
-    let mut c = Controller::<L> {
+    let outputs = L::advertise(&mut shell, bus)?;
+    let qos = shell.time_mode.stream_publisher_qos();
+    let state = bus.publisher(&mut shell, L::NAME, topics::CONTROLLER_STATE, qos)?;
+    let c = Controller::<L> {
         core,
         outputs,
         state,
     };
-    runtime()?.block_on(async {
+    Ok(Box::new(move |bus: &LocalBus| connect(shell, bus, c)))
+}
+
+fn connect<L: ControllerIo + 'static>(
+    mut shell: Shell,
+    bus: &LocalBus,
+    mut c: Controller<L>,
+) -> Result<NodeLoop, RunnerError> {
+    let names = shell.joint_names()?;
+    let subs = L::subscribe(&mut shell, bus)?;
+    let estop = shell
+        .node
+        .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
+    shell.logger.info(&format!(
+        "{} running, {:?}, mode {}",
+        shell.node.fully_qualified_name(),
+        shell.time_mode,
+        c.core.mode_name()
+    ));
+    Ok(Box::pin(async move {
         let mut last_diagnostics = Instant::now();
         loop {
             let event = tokio::select! {
@@ -231,7 +234,7 @@ pub fn run_controller<L: ControllerIo>(
                 shell.report(c.core.report());
             }
         }
-    })
+    }))
 }
 
 fn pressure(
@@ -284,10 +287,10 @@ fn position_reference(r: Taken<PositionReference>) -> Event<PositionInput> {
 }
 
 pub struct TorqueSubscriptions {
-    joints: Subscription<JointState>,
-    pressure_a: Subscription<FluidPressure>,
-    pressure_b: Subscription<FluidPressure>,
-    reference: Subscription<TorqueReference>,
+    joints: LoopInput<JointState>,
+    pressure_a: LoopInput<FluidPressure>,
+    pressure_b: LoopInput<FluidPressure>,
+    reference: LoopInput<TorqueReference>,
 }
 
 impl ControllerIo for TorqueLaw {
@@ -295,7 +298,7 @@ impl ControllerIo for TorqueLaw {
     const RESET_DONE: &'static str =
         "integrators and filters cleared; waiting for a fresh reference near the measured torque";
     type Subscriptions = TorqueSubscriptions;
-    type Publishers = Publisher<ValveCommand>;
+    type Publishers = LoopOutput<ValveCommand>;
     type State = TorqueControllerState;
 
     fn params_from(v: &ParamValues) -> Result<TorqueControllerParams, RunnerError> {
@@ -304,32 +307,38 @@ impl ControllerIo for TorqueLaw {
     fn build(p: TorqueControllerParams) -> Result<Self, RunnerError> {
         Ok(TorqueLaw::new(p)?)
     }
-    fn subscribe(shell: &mut Shell) -> Result<TorqueSubscriptions, RunnerError> {
+    fn subscribe(shell: &mut Shell, bus: &LocalBus) -> Result<TorqueSubscriptions, RunnerError> {
         let qos = shell.time_mode.control_input_qos();
-        let n = &mut shell.node;
         Ok(TorqueSubscriptions {
-            joints: n.subscription(topics::JOINT_STATES, qos)?,
-            pressure_a: n.subscription(topics::CHAMBER_A_PRESSURE, qos)?,
-            pressure_b: n.subscription(topics::CHAMBER_B_PRESSURE, qos)?,
-            reference: n.subscription(topics::TORQUE_REFERENCE, qos)?,
+            joints: bus.subscription(shell, topics::JOINT_STATES, qos)?,
+            pressure_a: bus.subscription(shell, topics::CHAMBER_A_PRESSURE, qos)?,
+            pressure_b: bus.subscription(shell, topics::CHAMBER_B_PRESSURE, qos)?,
+            reference: bus.subscription(shell, topics::TORQUE_REFERENCE, qos)?,
         })
     }
-    fn advertise(shell: &mut Shell) -> Result<Publisher<ValveCommand>, RunnerError> {
+    fn advertise(
+        shell: &mut Shell,
+        bus: &LocalBus,
+    ) -> Result<LoopOutput<ValveCommand>, RunnerError> {
         let qos = shell.time_mode.stream_publisher_qos();
-        Ok(shell.node.publisher(topics::VALVE_COMMAND, qos)?)
+        bus.publisher(shell, Self::NAME, topics::VALVE_COMMAND, qos)
     }
     async fn next(s: &TorqueSubscriptions, names: &JointNames) -> Event<TorqueInput> {
         const A: &str = "chamber_a/pressure";
         const B: &str = "chamber_b/pressure";
         tokio::select! {
-            r = s.joints.async_take() => joints(r, names, TorqueInput::Joints),
-            r = s.pressure_a.async_take() => pressure(r, A, TorqueInput::PressureA),
-            r = s.pressure_b.async_take() => pressure(r, B, TorqueInput::PressureB),
-            r = s.reference.async_take() => torque_reference(r),
+            r = s.joints.take() => joints(r, names, TorqueInput::Joints),
+            r = s.pressure_a.take() => pressure(r, A, TorqueInput::PressureA),
+            r = s.pressure_b.take() => pressure(r, B, TorqueInput::PressureB),
+            r = s.reference.take() => torque_reference(r),
         }
     }
-    fn publish(p: &Publisher<ValveCommand>, header: Header, u_v: f64) -> Result<(), PublishFailed> {
-        publish(p, ValveCommand { header, u_v }, "valve_command")
+    fn publish(
+        p: &LoopOutput<ValveCommand>,
+        header: Header,
+        u_v: f64,
+    ) -> Result<(), PublishFailed> {
+        p.publish(ValveCommand { header, u_v })
     }
     fn state(&self, s: &LoopState, stamp: Time) -> TorqueControllerState {
         convert::torque_controller_state(&self.0, s, stamp)
@@ -351,15 +360,15 @@ fn inner_answer(r: Taken<TorqueControllerState>) -> Event<PositionInput> {
 }
 
 pub struct PositionSubscriptions {
-    joints: Subscription<JointState>,
-    reference: Subscription<PositionReference>,
+    joints: LoopInput<JointState>,
+    reference: LoopInput<PositionReference>,
     /// the torque loop's answers: its saturation holds the position integrator (decision 0013)
-    inner: Subscription<TorqueControllerState>,
+    inner: LoopInput<TorqueControllerState>,
 }
 
 pub struct PositionPublishers {
-    valve: Publisher<ValveCommand>,
-    torque: Publisher<TorqueReference>,
+    valve: LoopOutput<ValveCommand>,
+    torque: LoopOutput<TorqueReference>,
 }
 
 impl ControllerIo for PositionLaw {
@@ -375,27 +384,26 @@ impl ControllerIo for PositionLaw {
     fn build(p: PositionControllerParams) -> Result<Self, RunnerError> {
         Ok(PositionLaw::new(p)?)
     }
-    fn subscribe(shell: &mut Shell) -> Result<PositionSubscriptions, RunnerError> {
+    fn subscribe(shell: &mut Shell, bus: &LocalBus) -> Result<PositionSubscriptions, RunnerError> {
         let qos = shell.time_mode.control_input_qos();
-        let n = &mut shell.node;
         Ok(PositionSubscriptions {
-            joints: n.subscription(topics::JOINT_STATES, qos)?,
-            reference: n.subscription(topics::POSITION_REFERENCE, qos)?,
-            inner: n.subscription(topics::TORQUE_CONTROLLER_STATE, qos)?,
+            joints: bus.subscription(shell, topics::JOINT_STATES, qos)?,
+            reference: bus.subscription(shell, topics::POSITION_REFERENCE, qos)?,
+            inner: bus.subscription(shell, topics::TORQUE_CONTROLLER_STATE, qos)?,
         })
     }
-    fn advertise(shell: &mut Shell) -> Result<PositionPublishers, RunnerError> {
+    fn advertise(shell: &mut Shell, bus: &LocalBus) -> Result<PositionPublishers, RunnerError> {
         let qos = shell.time_mode.stream_publisher_qos();
         Ok(PositionPublishers {
-            torque: shell.node.publisher(topics::TORQUE_REFERENCE, qos)?,
-            valve: shell.node.publisher(topics::VALVE_COMMAND, qos)?,
+            torque: bus.publisher(shell, Self::NAME, topics::TORQUE_REFERENCE, qos)?,
+            valve: bus.publisher(shell, Self::NAME, topics::VALVE_COMMAND, qos)?,
         })
     }
     async fn next(s: &PositionSubscriptions, names: &JointNames) -> Event<PositionInput> {
         tokio::select! {
-            r = s.joints.async_take() => joints(r, names, PositionInput::Joints),
-            r = s.reference.async_take() => position_reference(r),
-            r = s.inner.async_take() => inner_answer(r),
+            r = s.joints.take() => joints(r, names, PositionInput::Joints),
+            r = s.reference.take() => position_reference(r),
+            r = s.inner.take() => inner_answer(r),
         }
     }
     fn publish(
@@ -404,21 +412,15 @@ impl ControllerIo for PositionLaw {
         out: PositionCommand,
     ) -> Result<(), PublishFailed> {
         match out {
-            PositionCommand::Valve { u_v } => {
-                publish(&p.valve, ValveCommand { header, u_v }, "valve_command")
-            }
+            PositionCommand::Valve { u_v } => p.valve.publish(ValveCommand { header, u_v }),
             PositionCommand::Torque {
                 torque_nm,
                 rate_nm_s,
-            } => publish(
-                &p.torque,
-                TorqueReference {
-                    header,
-                    torque_nm,
-                    torque_rate_nm_s: rate_nm_s,
-                },
-                "torque_reference",
-            ),
+            } => p.torque.publish(TorqueReference {
+                header,
+                torque_nm,
+                torque_rate_nm_s: rate_nm_s,
+            }),
         }
     }
     fn state(&self, s: &LoopState, stamp: Time) -> PositionControllerState {

@@ -7,10 +7,12 @@
 //! re-publish. A node's `main.rs` is its parameter spec and one call.
 
 mod controller;
+pub mod local;
 mod plant;
 
-pub use controller::{run_controller, ControllerIo};
-pub use plant::run_plant;
+pub use controller::{prepare_controller, run_controller, ControllerIo};
+pub use local::LocalBus;
+pub use plant::{prepare_plant, run_plant};
 
 use crate::convert::JointNames;
 use crate::realtime::Scheduling;
@@ -18,15 +20,26 @@ use crate::reset::ResetRequest;
 use crate::TimeMode;
 use limbact_cores::{InvalidStamp, Log, Pacing, Report, StampNs};
 use limbact_msgs::builtin_interfaces::Time;
+use limbact_ros::args::RosArgs;
 use limbact_ros::diagnostics::{Diagnostics, Level, Status};
+use limbact_ros::env::DdsEnv;
 use limbact_ros::params::{ParamChange, Params};
 use limbact_ros::rosout::Logger;
 use limbact_ros::services::ServiceServer;
 use limbact_ros::spec::values::ValueError;
 use limbact_ros::spec::ParamSpecSet;
 use limbact_ros::RosNode;
+use std::future::Future;
+use std::pin::Pin;
 use std::process::ExitCode;
 use std::sync::mpsc::Receiver;
+
+/// A node's loop, owning everything it needs (run on the process's one thread).
+pub type NodeLoop = Pin<Box<dyn Future<Output = Result<(), RunnerError>>>>;
+
+/// A node whose publishers exist: called once every node of the process has made its publishers,
+/// it makes the node's subscriptions (in-process where [`LocalBus`] says so) and gives its loop.
+pub type Connect = Box<dyn FnOnce(&LocalBus) -> Result<NodeLoop, RunnerError>>;
 
 /// Why a node could not start or had to stop.
 #[derive(Debug, thiserror::Error)]
@@ -76,13 +89,29 @@ impl Shell {
         spec: Result<ParamSpecSet, impl std::fmt::Display>,
     ) -> Result<Self, RunnerError> {
         let spec = spec.map_err(|e| RunnerError::Spec(e.to_string()))?;
-        let (mut node, own) = RosNode::from_command_line(name, "/", spec)?;
+        let (node, own) = RosNode::from_command_line(name, "/", spec)?;
         if let Some(arg) = own.first() {
             return Err(RunnerError::UnknownArgument {
                 node: name,
                 arg: arg.clone(),
             });
         }
+        Self::around(node)
+    }
+
+    /// The same for a node hosted with others in one process (the container): its `--ros-args`
+    /// are the process's (rules with a `node:` prefix apply to that node only).
+    pub fn hosted(
+        name: &'static str,
+        spec: Result<ParamSpecSet, impl std::fmt::Display>,
+        args: RosArgs,
+        env: DdsEnv,
+    ) -> Result<Self, RunnerError> {
+        let spec = spec.map_err(|e| RunnerError::Spec(e.to_string()))?;
+        Self::around(RosNode::new(name, "/", spec, args, env)?)
+    }
+
+    fn around(mut node: RosNode) -> Result<Self, RunnerError> {
         let params = node.params().clone();
         let time_mode: TimeMode = params.str("time_mode")?.parse()?;
         let priority = params.i64("thread_priority")?;
@@ -173,6 +202,37 @@ pub fn runtime() -> Result<tokio::runtime::Runtime, RunnerError> {
         .enable_time()
         .build()
         .map_err(RunnerError::Runtime)
+}
+
+/// Runs one node alone in its process: no in-process path, its loop on a current-thread runtime.
+pub fn run_alone(
+    shell: Shell,
+    prepare: impl FnOnce(Shell, &LocalBus) -> Result<Connect, RunnerError>,
+) -> Result<(), RunnerError> {
+    let bus = LocalBus::none();
+    let node_loop = prepare(shell, &bus)?(&bus)?;
+    runtime()?.block_on(node_loop)
+}
+
+/// Runs the loops of the nodes hosted in one process on one thread (each its own task; a lockstep
+/// period then passes from node to node without a thread switch) until one fails.
+pub fn run_hosted(loops: Vec<NodeLoop>) -> Result<(), RunnerError> {
+    let rt = runtime()?;
+    let local = tokio::task::LocalSet::new();
+    let mut set = tokio::task::JoinSet::new();
+    for l in loops {
+        set.spawn_local_on(l, &local);
+    }
+    local.block_on(&rt, async {
+        match set.join_next().await {
+            Some(Ok(r)) => r,
+            Some(Err(e)) => Err(RunnerError::Setup {
+                what: "a hosted node's loop",
+                reason: e.to_string(),
+            }),
+            None => Ok(()),
+        }
+    })
 }
 
 /// `main` of a node: runs `run`, prints the error on failure.

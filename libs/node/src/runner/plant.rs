@@ -4,7 +4,8 @@
 //! from the last publish, [`RepublishTimer`]).
 
 use super::controller::PublishFailed;
-use super::{ns, runtime, RunnerError, Shell};
+use super::local::{LoopInput, LoopOutput};
+use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
 use crate::lifecycle;
 use crate::spec::values_as;
@@ -27,11 +28,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 struct Outputs {
-    joints: Publisher<JointState>,
-    chamber_a: Publisher<FluidPressure>,
-    chamber_b: Publisher<FluidPressure>,
-    supply: Publisher<FluidPressure>,
-    hydraulic: Publisher<HydraulicState>,
+    joints: LoopOutput<JointState>,
+    chamber_a: LoopOutput<FluidPressure>,
+    chamber_b: LoopOutput<FluidPressure>,
+    supply: LoopOutput<FluidPressure>,
+    hydraulic: LoopOutput<HydraulicState>,
     clock: Option<Publisher<Clock>>,
     names: JointNames,
 }
@@ -48,18 +49,17 @@ fn publish<M: limbact_msgs::RosMessage>(
 }
 
 impl Outputs {
-    fn new(shell: &mut Shell) -> Result<Self, RunnerError> {
+    fn new(shell: &mut Shell, bus: &LocalBus) -> Result<Self, RunnerError> {
         let qos = shell.time_mode.stream_publisher_qos();
         let names = shell.joint_names()?;
-        let n = &mut shell.node;
         Ok(Self {
-            joints: n.publisher(topics::JOINT_STATES, qos)?,
-            chamber_a: n.publisher(topics::CHAMBER_A_PRESSURE, qos)?,
-            chamber_b: n.publisher(topics::CHAMBER_B_PRESSURE, qos)?,
-            supply: n.publisher(topics::SUPPLY_PRESSURE, qos)?,
-            hydraulic: n.publisher(topics::HYDRAULIC_STATE, qos)?,
+            joints: bus.publisher(shell, NAME, topics::JOINT_STATES, qos)?,
+            chamber_a: bus.publisher(shell, NAME, topics::CHAMBER_A_PRESSURE, qos)?,
+            chamber_b: bus.publisher(shell, NAME, topics::CHAMBER_B_PRESSURE, qos)?,
+            supply: bus.publisher(shell, NAME, topics::SUPPLY_PRESSURE, qos)?,
+            hydraulic: bus.publisher(shell, NAME, topics::HYDRAULIC_STATE, qos)?,
             clock: match shell.time_mode {
-                TimeMode::Lockstep => Some(n.clock_publisher()?),
+                TimeMode::Lockstep => Some(shell.node.clock_publisher()?),
                 TimeMode::Realtime => None,
             },
             names,
@@ -77,9 +77,9 @@ impl Outputs {
             publish(c, Clock { clock: stamp }, "/clock")?;
         }
         let a = convert::fluid_pressure(m.chamber_pressure_a_pa, v, "chamber_a", stamp);
-        publish(&self.chamber_a, a, "chamber_a/pressure")?;
+        self.chamber_a.publish(a)?;
         let b = convert::fluid_pressure(m.chamber_pressure_b_pa, v, "chamber_b", stamp);
-        publish(&self.chamber_b, b, "chamber_b/pressure")?;
+        self.chamber_b.publish(b)?;
         let js = convert::joint_state(
             m,
             s.actuator_torque_nm,
@@ -87,11 +87,11 @@ impl Outputs {
             &self.names,
             stamp,
         );
-        publish(&self.joints, js, "joint_states")?;
+        self.joints.publish(js)?;
         let h = convert::hydraulic_state(&s.truth, stamp);
-        publish(&self.hydraulic, h, "hydraulic_state")?;
+        self.hydraulic.publish(h)?;
         let supply = convert::fluid_pressure(m.supply_pressure_pa, 0.0, "supply", stamp);
-        publish(&self.supply, supply, "supply/pressure")
+        self.supply.publish(supply)
     }
 }
 
@@ -129,6 +129,7 @@ impl Plant {
     }
 
     fn command(&mut self, wall_ns: u64, cmd: ValveCommand) -> Result<(), RunnerError> {
+        // the stamp is checked by the core
         if self.core.command(wall_ns, ns(&cmd.header.stamp), cmd.u_v) == CommandEffect::Advance {
             self.advance(wall_ns)?;
         }
@@ -165,7 +166,7 @@ impl Plant {
 
     fn wake(&mut self, wall_ns: u64, wake: Wake) -> Result<(), RunnerError> {
         match wake {
-            Wake::Command(Ok((cmd, _))) => self.command(wall_ns, cmd)?,
+            Wake::Command(Ok(cmd)) => self.command(wall_ns, cmd)?,
             Wake::Command(Err(e)) => self.core.undecodable(format!("valve_command: {e:?}")),
             Wake::Estop(Ok((b, _))) => self.core.set_estop(b.data, wall_ns),
             Wake::Estop(Err(e)) => self.core.undecodable(format!("estop: {e:?}")),
@@ -215,7 +216,7 @@ impl Plant {
 
 /// What woke the plant's loop.
 enum Wake {
-    Command(Result<(ValveCommand, ros2_client::MessageInfo), ros2_client::ReadError>),
+    Command(Result<ValveCommand, ros2_client::ReadError>),
     Estop(Result<(Bool, ros2_client::MessageInfo), ros2_client::ReadError>),
     Republish,
     /// a realtime tick standing for this many periods
@@ -223,9 +224,16 @@ enum Wake {
     Idle,
 }
 
-/// Runs the plant node until it fails.
+/// The node kind (default node name) of the plant.
+const NAME: &str = "plant_sim";
+
+/// Runs the plant node alone in its process until it fails.
 pub fn run_plant(spec: Result<ParamSpecSet, impl std::fmt::Display>) -> Result<(), RunnerError> {
-    let mut shell = Shell::start("plant_sim", spec)?;
+    super::run_alone(Shell::start(NAME, spec)?, prepare_plant)
+}
+
+/// The plant node's publishers (on `bus` too); the [`Connect`] makes its subscriptions and loop.
+pub fn prepare_plant(mut shell: Shell, bus: &LocalBus) -> Result<Connect, RunnerError> {
     let p = &shell.params;
     let cfg = PlantConfig {
         plant: values_as(&p.values(), &PlantParams::default())?,
@@ -235,15 +243,27 @@ pub fn run_plant(spec: Result<ParamSpecSet, impl std::fmt::Display>) -> Result<(
         autostart: p.bool("autostart")?,
     };
     let republish_s = p.f64("lockstep_republish_s")?;
-    let out = Outputs::new(&mut shell)?;
+    let out = Outputs::new(&mut shell, bus)?;
+    Ok(Box::new(move |bus: &LocalBus| {
+        connect(shell, bus, cfg, republish_s, out)
+    }))
+}
+
+fn connect(
+    mut shell: Shell,
+    bus: &LocalBus,
+    cfg: PlantConfig,
+    republish_s: f64,
+    out: Outputs,
+) -> Result<NodeLoop, RunnerError> {
     // lockstep must not lose a command: reliable with history; realtime wants the newest only
-    let commands = shell
-        .node
-        .subscription::<ValveCommand>(topics::VALVE_COMMAND, shell.time_mode.control_input_qos())?;
+    let qos = shell.time_mode.control_input_qos();
+    let commands: LoopInput<ValveCommand> =
+        bus.subscription(&mut shell, topics::VALVE_COMMAND, qos)?;
     let estop = shell
         .node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
-    let (_lifecycle_server, shared, lifecycle_requests) = lifecycle::serve(&mut shell.node)
+    let (lifecycle_server, shared, lifecycle_requests) = lifecycle::serve(&mut shell.node)
         .map_err(|e| RunnerError::Setup {
             what: "lifecycle services",
             reason: e.to_string(),
@@ -272,7 +292,8 @@ pub fn run_plant(spec: Result<ParamSpecSet, impl std::fmt::Display>) -> Result<(
     };
     plant.flush(&shell);
     plant.publish_current();
-    runtime()?.block_on(async {
+    Ok(Box::pin(async move {
+        let _lifecycle_server = lifecycle_server;
         // realtime ticks come from a thread sleeping to absolute deadlines: tokio's timer has a
         // 1 ms granularity, far too coarse for a 1 kHz loop (it bunched ticks)
         let mut ticks = if realtime {
@@ -284,7 +305,7 @@ pub fn run_plant(spec: Result<ParamSpecSet, impl std::fmt::Display>) -> Result<(
         loop {
             let deadline = tokio::time::Instant::from_std(plant.republish.deadline());
             let wake = tokio::select! {
-                r = commands.async_take() => Wake::Command(r),
+                r = commands.take() => Wake::Command(r),
                 r = estop.async_take() => Wake::Estop(r),
                 _ = tokio::time::sleep_until(deadline), if !realtime => Wake::Republish,
                 elapsed = Ticker::next(ticks.as_mut()) => Wake::Tick(elapsed),
@@ -300,7 +321,7 @@ pub fn run_plant(spec: Result<ParamSpecSet, impl std::fmt::Display>) -> Result<(
                 shell.report(plant.core.report());
             }
         }
-    })
+    }))
 }
 
 /// A steady 1/period tick: a thread sleeping to absolute deadlines ([`TickSchedule`]); a late

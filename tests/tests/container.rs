@@ -1,0 +1,202 @@
+//! The container (`limbact_container`, issue 13 item 4) over DDS in loopback-only namespaces: the
+//! hosted nodes are separate ROS 2 nodes (their own parameter services, names from node-prefixed
+//! rules), the loop topics between them go in-process, every topic is still on DDS (the probe
+//! records `joint_states`, `hydraulic_state` and `valve_command` from DDS), and a lockstep run
+//! equals the in-process closed loop bit for bit, exactly as the separate processes do
+//! (tests/graph.rs): the container changes the transport, never a number.
+
+use limbact_control::{PositionMode, TorqueMode};
+use limbact_experiments::LoopKind;
+use limbact_hydraulics::{LoadCondition, Mechanics};
+use limbact_node::TimeMode;
+use limbact_tests::graph::params_file;
+use limbact_tests::lockstep::{assert_bit_identical, in_process, reference_setup, torque_step};
+use limbact_tests::probe::Reference;
+use limbact_tests::{isolate, Graph, Probe};
+use std::time::Duration;
+
+const DRIVE_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// One graph at a time: on a 2-core machine several graphs at once starve each other.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// `limbact_container --nodes NODES --ros-args` in `ns` with every node's parameter file and `extra`.
+fn start_container(graph: &mut Graph, nodes: &str, ns: &str, extra: &[&str]) {
+    let files = [
+        "plant_sim.yaml",
+        "torque_controller.yaml",
+        "position_controller.yaml",
+    ]
+    .map(params_file);
+    let ns_rule = format!("__ns:={ns}");
+    let mut args = vec!["-r", &ns_rule];
+    for f in &files {
+        args.extend(["--params-file", f.as_str()]);
+    }
+    args.extend(extra);
+    graph.start_with_own_args("limbact_container", &["--nodes", nodes], &args);
+}
+
+/// Waits until the container's log says how `input` of `node` is fed, and returns that.
+fn input_path(graph: &Graph, input: &str) -> String {
+    let start = std::time::Instant::now();
+    loop {
+        let logs = graph.logs();
+        let line = logs
+            .lines()
+            .find(|l| l.contains(&format!("input {input}: ")));
+        if let Some(l) = line {
+            return l.split(&format!("input {input}: ")).nth(1).unwrap().into();
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no start-up line for {input}:\n{logs}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn container_lockstep_position_cascade_equals_the_in_process_loop_bit_for_bit() {
+    let _serial = serial();
+    if !isolate("container_lockstep_position_cascade_equals_the_in_process_loop_bit_for_bit") {
+        return;
+    }
+    let ns = "/t";
+    let mut graph = Graph::new("container-pos");
+    // node-prefixed rules reach one hosted node each; the torque mode comes over its own
+    // parameter service below
+    start_container(
+        &mut graph,
+        "plant_sim,torque_controller,position_controller",
+        ns,
+        &[
+            "-p",
+            "plant_sim:mechanics:=rigid",
+            "-p",
+            "plant_sim:load:=free",
+            "-p",
+            "position_controller:mode:=mb_cascade",
+        ],
+    );
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
+    probe.wait_for_plant(Duration::from_secs(30));
+    let (ok, reason) = probe.set_string("/t/torque_controller", "mode", "mb");
+    assert!(ok, "torque_controller's own parameter service: {reason}");
+    // the loop inputs between hosted nodes are in-process only; torque_reference also keeps DDS
+    // (the scenario publishes it from its own process) without taking the co-located copy
+    assert_eq!(input_path(&graph, "/t/valve_command"), "in-process");
+    assert_eq!(input_path(&graph, "/t/joint_states"), "in-process");
+    assert_eq!(
+        input_path(&graph, "/t/torque_controller/state"),
+        "in-process"
+    );
+    assert_eq!(
+        input_path(&graph, "/t/torque_reference"),
+        "in-process + DDS"
+    );
+    assert_eq!(input_path(&graph, "/t/position_reference"), "DDS");
+
+    let step = |k: usize| Reference::Position {
+        position_rad: if k >= 5 { 0.05 } else { 0.0 },
+    };
+    let periods = 800;
+    let rec = probe.drive(periods, step, DRIVE_TIMEOUT);
+    graph.check_alive().unwrap();
+    let mut setup = reference_setup();
+    setup.plant.mechanics = Mechanics::Rigid;
+    setup.plant.load = LoadCondition::Free;
+    setup.torque.mode = TorqueMode::Mb;
+    setup.position.mode = PositionMode::MbCascade;
+    let expected = in_process(&setup, LoopKind::Position, periods, step);
+    assert_bit_identical(&rec, &expected, &graph);
+    let q_final = rec.joints.last().unwrap().position[1];
+    assert!(
+        (q_final - 0.05).abs() < 0.05 * 0.05,
+        "q_load after 0.8 s = {q_final}"
+    );
+}
+
+#[test]
+fn container_with_plant_and_torque_controller_equals_the_in_process_torque_loop() {
+    let _serial = serial();
+    if !isolate("container_with_plant_and_torque_controller_equals_the_in_process_torque_loop") {
+        return;
+    }
+    let ns = "/t";
+    let mut graph = Graph::new("container-torque");
+    start_container(
+        &mut graph,
+        "plant_sim,torque_controller",
+        ns,
+        &[
+            "-p",
+            "plant_sim:load:=blocked",
+            "-p",
+            "plant_sim:mechanics:=seha",
+            "-p",
+            "torque_controller:mode:=seha_pi",
+        ],
+    );
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
+    probe.wait_for_plant(Duration::from_secs(30));
+    // without the position controller, valve_command keeps its DDS reader (another process may
+    // publish it) and takes only the other writers' samples from it
+    assert_eq!(input_path(&graph, "/t/valve_command"), "in-process + DDS");
+    let periods = 300;
+    let rec = probe.drive(periods, torque_step, DRIVE_TIMEOUT);
+    graph.check_alive().unwrap();
+    let mut setup = reference_setup();
+    setup.plant.mechanics = Mechanics::Seha;
+    setup.plant.load = LoadCondition::Blocked;
+    setup.torque.mode = TorqueMode::SehaPi;
+    let expected = in_process(&setup, LoopKind::Torque, periods, torque_step);
+    assert_bit_identical(&rec, &expected, &graph);
+    let torque = rec.hydraulic.last().unwrap().spring_torque_nm;
+    assert!(torque > 5.0, "spring torque after 0.3 s: {torque}");
+}
+
+/// Half in the container, half a separate process: the position controller's `torque_reference`
+/// and the plant's `joint_states` to it cross DDS, the rest stays in-process; still bit-identical.
+#[test]
+fn container_and_a_separate_position_controller_equal_the_in_process_loop() {
+    let _serial = serial();
+    if !isolate("container_and_a_separate_position_controller_equal_the_in_process_loop") {
+        return;
+    }
+    let ns = "/t";
+    let mut graph = Graph::new("container-mixed");
+    start_container(
+        &mut graph,
+        "plant_sim,torque_controller",
+        ns,
+        &[
+            "-p",
+            "plant_sim:mechanics:=rigid",
+            "-p",
+            "plant_sim:load:=free",
+            "-p",
+            "torque_controller:mode:=mb",
+        ],
+    );
+    graph.start_node("position_controller", ns, &[("mode", "mb_cascade")]);
+    let mut probe = Probe::new(ns, TimeMode::Lockstep);
+    probe.wait_for_plant(Duration::from_secs(30));
+    let step = |k: usize| Reference::Position {
+        position_rad: if k >= 5 { 0.05 } else { 0.0 },
+    };
+    let periods = 400;
+    let rec = probe.drive(periods, step, DRIVE_TIMEOUT);
+    graph.check_alive().unwrap();
+    let mut setup = reference_setup();
+    setup.plant.mechanics = Mechanics::Rigid;
+    setup.plant.load = LoadCondition::Free;
+    setup.torque.mode = TorqueMode::Mb;
+    setup.position.mode = PositionMode::MbCascade;
+    let expected = in_process(&setup, LoopKind::Position, periods, step);
+    assert_bit_identical(&rec, &expected, &graph);
+}
