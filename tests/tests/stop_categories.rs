@@ -6,7 +6,9 @@
 //! - 50 ms gap: the controllers keep following, no hold, every state answered, no latch;
 //! - 150 ms and 1 s gaps: a controlled hold (Stop 2, on `/diagnostics`), and an automatic resume;
 //! - the plant's command timeout never fires while the controllers live; killing the controller
-//!   that drives the valve still latches it (Stop 0).
+//!   that drives the valve still latches it (Stop 0);
+//! - before any reference a live controller answers every state with its safe output, so the plant
+//!   stays active, and only the controller's death latches it.
 //!
 //! Each test prints its measured figures (`FIGURE …`).
 
@@ -249,5 +251,77 @@ fn torque_reference_gaps_ramp_hold_and_resume_without_a_latch() {
         2.0,
         "torque_controller",
         1,
+    );
+}
+
+#[test]
+fn before_any_reference_a_live_controller_answers_every_state_with_its_safe_output() {
+    let _serial = serial();
+    if !isolate("before_any_reference_a_live_controller_answers_every_state_with_its_safe_output") {
+        return;
+    }
+    let ns = "/t";
+    let mut graph = Graph::new("no-reference");
+    graph.start_node(
+        "plant_sim",
+        ns,
+        &[
+            ("time_mode", "realtime"),
+            ("mechanics", "seha"),
+            ("load", "blocked"),
+        ],
+    );
+    graph.start_node(
+        "torque_controller",
+        ns,
+        &[("time_mode", "realtime"), ("mode", "seha_pi")],
+    );
+    let mut probe = Probe::new(ns, TimeMode::Realtime);
+    let mut diag = DiagnosticsLog::new();
+    probe.wait_for_plant(Duration::from_secs(30));
+    // no reference source at all: the controller waits for its user, it is not gone
+    let waiting = diag.wait_for("torque_controller: loop", Duration::from_secs(10), |kv| {
+        value(kv, "_message").contains("no reference yet")
+    });
+    let (seen, commands) = probe.follow(Duration::from_millis(3000), |_, _| None);
+    graph.check_alive().unwrap();
+    let states: Vec<u64> = seen.iter().map(|s| s.stamp_ns).collect();
+    let answered: BTreeSet<u64> = commands.iter().map(|c| c.0).collect();
+    // the answers to the last states may come after the window: leave its last 50 ms out
+    let end = states
+        .iter()
+        .max()
+        .copied()
+        .unwrap_or(0)
+        .saturating_sub(50 * MS);
+    let (n, missing) = unanswered_in(&states, &answered, (0, end));
+    let nonzero = commands.iter().filter(|c| c.1 != 0.0).count();
+    let plant = diag.wait_for("plant_sim: actuator", Duration::from_secs(5), |_| true);
+    eprintln!(
+        "FIGURE no-reference: {missing} of {n} states unanswered, {nonzero} of {} commands not 0 V; controller '{}'; plant {} faults {} last fault '{}'",
+        commands.len(),
+        value(&waiting, "_message"),
+        value(&plant, "lifecycle_state"),
+        value(&plant, "faults"),
+        value(&plant, "last_fault"),
+    );
+    assert!(n > 1000, "too few states seen: {n}");
+    // a best-effort sample lost now and then on a loaded VM; a silent controller misses them all
+    assert!(missing * 100 <= n, "{missing} of {n} states unanswered");
+    assert!(
+        commands.len() > 1000 && nonzero == 0,
+        "the safe output is 0 V"
+    );
+    assert_eq!(value(&plant, "lifecycle_state"), "active", "{plant:?}");
+    assert_eq!(value(&plant, "faults"), "0", "{plant:?}");
+    // and the controller really is the one that keeps the plant's command fresh: killed, it latches
+    graph.kill(1);
+    let latched = diag.wait_for("plant_sim: actuator", Duration::from_secs(10), |kv| {
+        value(kv, "last_fault").contains("command timeout")
+    });
+    assert_eq!(
+        value(&latched, "lifecycle_state"),
+        "inactive",
+        "{latched:?}"
     );
 }

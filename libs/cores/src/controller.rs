@@ -189,18 +189,23 @@ impl<L: Law> ControllerCore<L> {
                 .inbox
                 .common_stamp()
                 .filter(|t| self.law.may_answer(*t)),
-            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
+            // realtime: every state is answered, before the first reference too (with the safe
+            // output), so the plant's command timeout means a controller is gone (decision 0010)
+            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete_except(L::REFERENCE) => {
+                Some(stamp_ns)
+            }
             Pacing::Realtime => None,
         }?;
         if self.last_answer.is_some_and(|(t, _)| t == ready) {
             return None; // answered already (re-answers come with the re-published state)
         }
-        let inputs = self.inbox.values()?;
-        let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
+        // lockstep: every slot holds period `ready`'s input; realtime: perhaps no reference yet
+        let inputs = self.inbox.present_values();
+        let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t);
         let (reference, measured) = L::gate_view(&inputs);
         let decision = self
             .gate
-            .decide(ready, Some((reference_ns, reference)), measured);
+            .decide(ready, reference_ns.map(|t| (t, reference)), measured);
         let (output, state) = match decision {
             GateDecision::Follow => self.law.update(&inputs),
             // Stop 2: keep controlling, to the held reference
@@ -850,12 +855,26 @@ mod tests {
     }
 
     #[test]
-    fn realtime_answers_nothing_before_the_first_reference_then_every_state() {
-        // decision 0010: before the first reference the plant's guard applies the safe state
+    fn realtime_answers_every_state_with_the_safe_output_before_the_first_reference() {
+        // decision 0010: an alive controller answers every state, so the plant's command timeout
+        // fires only when the controller is gone
         let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
         rt.input(0, TorqueInput::PressureA(1e5));
         rt.input(0, TorqueInput::PressureB(1e5));
-        assert_eq!(rt.input(0, joints(0.0)), None);
+        let before = rt
+            .input(0, joints(0.3))
+            .expect("a state is answered before any reference");
+        assert_eq!(
+            (before.stamp_ns, before.output),
+            (0, 0.0),
+            "the safe output"
+        );
+        assert!(!rt.armed());
+        assert!(
+            rt.report().message.contains("no reference yet"),
+            "{}",
+            rt.report().message
+        );
         rt.input(0, reference(1.0));
         // from then on each fresh state is answered, with the newest other inputs, and only a
         // state triggers an answer
@@ -864,7 +883,7 @@ mod tests {
             assert_eq!(a.stamp_ns, k * MS);
             assert_eq!(rt.input(k * MS, TorqueInput::PressureA(1e5)), None);
         }
-        assert_eq!(rt.samples(), 3);
+        assert_eq!(rt.samples(), 4);
     }
 
     #[test]

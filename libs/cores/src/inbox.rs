@@ -38,11 +38,27 @@ impl<T: Clone> Inbox<T> {
         self.slots.iter().all(Option::is_some)
     }
 
+    /// True when every slot but `except` holds a value (any stamp).
+    pub fn complete_except(&self, except: usize) -> bool {
+        self.slots
+            .iter()
+            .enumerate()
+            .all(|(i, s)| i == except || s.is_some())
+    }
+
     /// The values in slot order, when every slot holds one.
     pub fn values(&self) -> Option<Vec<T>> {
         self.slots
             .iter()
             .map(|s| s.as_ref().map(|(_, v)| v.clone()))
+            .collect()
+    }
+
+    /// The values of the slots that hold one, in slot order.
+    pub fn present_values(&self) -> Vec<T> {
+        self.slots
+            .iter()
+            .filter_map(|s| s.as_ref().map(|(_, v)| v.clone()))
             .collect()
     }
 
@@ -69,5 +85,17 @@ mod tests {
         assert_eq!(inbox.values(), Some(vec![1.0, 2.0, 3.0]));
         inbox.clear();
         assert!(!inbox.complete());
+    }
+
+    #[test]
+    fn a_period_without_one_slot_is_complete_except_that_slot() {
+        let mut inbox = Inbox::new(3);
+        inbox.put(0, 1, 1.0);
+        inbox.put(2, 1, 3.0);
+        assert!(!inbox.complete());
+        assert!(inbox.complete_except(1));
+        assert!(!inbox.complete_except(0));
+        assert_eq!(inbox.values(), None);
+        assert_eq!(inbox.present_values(), vec![1.0, 3.0]);
     }
 }
