@@ -127,6 +127,9 @@ struct Config {
     /// `thread_priority` of the realtime nodes and the probe in parts 2, 4 and 5 (0 = the normal
     /// scheduler only)
     priority: i64,
+    /// the CPU the realtime runs' graph processes and the bare timer are pinned to (`None`: not
+    /// pinned)
+    loop_cpu: Option<usize>,
 }
 
 /// A positive, finite number of seconds.
@@ -182,6 +185,10 @@ struct Cli {
         value_parser = clap::value_parser!(i64).range(0..=limbact_node::realtime::MAX_PRIORITY)
     )]
     priority: i64,
+    /// CPU the realtime runs' graph processes and the bare timer are pinned to: `last`, `none` or
+    /// an index (decision 0010, "own stalls")
+    #[arg(long, env = "LIMBACT_BENCH_LOOP_CPU", default_value = "last")]
+    loop_cpu: limbact_tests::loop_cpu::LoopCpu,
     /// passed by `cargo bench`; ignored
     #[arg(long, hide = true)]
     bench: bool,
@@ -222,6 +229,10 @@ impl Config {
                 .repeats
                 .map_or(if quick { 1 } else { 5 }, |n| n as usize),
             priority: cli.priority,
+            loop_cpu: cli
+                .loop_cpu
+                .resolve()
+                .map_err(|e| Cli::command().error(clap::error::ErrorKind::InvalidValue, e))?,
         })
     }
 }
@@ -1264,9 +1275,11 @@ fn run_realtime(
     warmup: Duration,
     extra_subscribers: Layout,
     priority: i64,
+    loop_cpu: Option<usize>,
 ) -> Result<RealtimeRun, String> {
     let ns = if cascade { "/rtc" } else { "/rt" };
     let mut graph = Graph::new(label);
+    graph.pin_to_cpu(loop_cpu);
     start_graph(&mut graph, ns, "realtime", cascade, priority);
     let mut extra = ExtraSubscribers::start(ns, extra_subscribers)?;
     let pids = graph.pids();
@@ -1415,6 +1428,13 @@ fn run(cfg: &Config) -> ExitCode {
         cfg.memory.as_secs_f64(),
         cfg.parts
     );
+    println!(
+        "realtime runs: graph processes and the bare timer {}",
+        cfg.loop_cpu
+            .map_or("not pinned (--loop-cpu none)".to_string(), |c| format!(
+                "pinned to CPU {c} (--loop-cpu; decision 0010, \"own stalls\")"
+            ))
+    );
     println!();
     let mut rows: Vec<Row> = Vec::new();
     let mut failed = false;
@@ -1520,9 +1540,10 @@ fn run(cfg: &Config) -> ExitCode {
         ));
         // the machine's own limit, beside the loop in the same run: a bare 1 kHz SCHED_FIFO timer
         // without DDS, for the loop's warm-up and measured window
-        let bare = limbact_tests::timer_baseline::spawn(
+        let bare = limbact_tests::timer_baseline::spawn_on(
             cfg.warmup + cfg.realtime,
             cfg.priority.clamp(0, 99) as i32,
+            cfg.loop_cpu,
         );
         let realtime = run_realtime(
             "realtime",
@@ -1531,6 +1552,7 @@ fn run(cfg: &Config) -> ExitCode {
             cfg.warmup,
             Layout::NONE,
             cfg.priority,
+            cfg.loop_cpu,
         );
         let bare = bare.join().unwrap_or_default();
         match realtime {
@@ -1759,6 +1781,7 @@ fn run(cfg: &Config) -> ExitCode {
                     cfg.warmup,
                     Layout::NONE,
                     priority,
+                    cfg.loop_cpu,
                 ) {
                     Ok(b) => b,
                     Err(e) => {
@@ -1772,7 +1795,15 @@ fn run(cfg: &Config) -> ExitCode {
                         "extra-{}x{}-{tag}-{rep}",
                         layout.participants, layout.readers
                     );
-                    match run_realtime(&label, false, each, cfg.warmup, *layout, priority) {
+                    match run_realtime(
+                        &label,
+                        false,
+                        each,
+                        cfg.warmup,
+                        *layout,
+                        priority,
+                        cfg.loop_cpu,
+                    ) {
                         Ok(l) => {
                             let change = (l.probe.p99 - base.probe.p99) / base.probe.p99 * 100.0;
                             loaded[i].push((change, l));
@@ -1887,6 +1918,7 @@ fn run(cfg: &Config) -> ExitCode {
             cfg.warmup,
             Layout::NONE,
             cfg.priority,
+            cfg.loop_cpu,
         ) {
             Ok(r) => {
                 for t in &r.memory {

@@ -18,6 +18,7 @@
 use clap::Parser;
 use limbact_tests::diagnostics_log::{value, DiagnosticsLog};
 use limbact_tests::graph::bin_dir;
+use limbact_tests::loop_cpu::LoopCpu;
 use limbact_tests::observers::{ObserverSpec, Observers};
 use limbact_tests::{isolate_process, timer_baseline, Graph, Isolation};
 use std::process::{Command, ExitCode, Stdio};
@@ -38,44 +39,6 @@ struct Cli {
     /// `none` (no pinning) or an index
     #[arg(long, default_value = "last")]
     loop_cpu: LoopCpu,
-}
-
-/// `--loop-cpu`.
-#[derive(Debug, Clone)]
-struct LoopCpu(String);
-
-impl std::str::FromStr for LoopCpu {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "last" | "none" => Ok(Self(s.into())),
-            _ => s
-                .parse::<usize>()
-                .map(|_| Self(s.into()))
-                .map_err(|_| format!("'{s}' is not a CPU index, 'last' or 'none'")),
-        }
-    }
-}
-
-impl LoopCpu {
-    fn resolve(&self) -> Result<Option<usize>, String> {
-        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
-        match self.0.as_str() {
-            "none" => Ok(None),
-            "last" => Ok(Some(cpus - 1)),
-            n => {
-                let i: usize = n.parse().map_err(|_| format!("--loop-cpu {n}"))?;
-                if i < cpus {
-                    Ok(Some(i))
-                } else {
-                    Err(format!(
-                        "--loop-cpu {i}: this process may use {cpus} CPUs (0..{})",
-                        cpus - 1
-                    ))
-                }
-            }
-        }
-    }
 }
 
 const NS: &str = "/elbow";
@@ -156,7 +119,11 @@ fn soak(cli: &Cli) -> Result<bool, String> {
     let _echo_a = Observers::start(&observer_exe, NS, observer)?;
     let _echo_b = Observers::start(&observer_exe, NS, observer)?;
     let start_plant = diag.wait_for("plant_sim: actuator", Duration::from_secs(10), |_| true);
-    let bare = timer_baseline::spawn(duration, limbact_node::realtime::DEFAULT_PRIORITY as i32);
+    let bare = timer_baseline::spawn_on(
+        duration,
+        limbact_node::realtime::DEFAULT_PRIORITY as i32,
+        loop_cpu,
+    );
     let mut source = Command::new(&source_exe)
         .args([
             "--ns",

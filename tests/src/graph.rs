@@ -39,8 +39,8 @@ pub struct Graph {
     cpu: Option<usize>,
 }
 
-/// Pins the calling process (and every thread it starts later) to `cpu`.
-fn pin_self_to(cpu: usize) -> std::io::Result<()> {
+/// Pins the calling thread (and every thread it starts later; after fork, the child) to `cpu`.
+pub(crate) fn pin_self_to(cpu: usize) -> std::io::Result<()> {
     // SAFETY: cpu_set_t is plain data; CPU_SET and sched_setaffinity only read/write it
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();

@@ -10,6 +10,7 @@ pub mod diagnostics_log;
 pub mod ethercat;
 pub mod graph;
 pub mod link;
+pub mod loop_cpu;
 pub mod netns;
 pub mod observers;
 pub mod probe;

@@ -118,7 +118,28 @@ pub fn measure(duration: Duration, priority: i32) -> TimerBaseline {
 
 /// [`measure`] on a thread of its own, beside whatever the caller runs meanwhile.
 pub fn spawn(duration: Duration, priority: i32) -> std::thread::JoinHandle<TimerBaseline> {
-    std::thread::spawn(move || measure(duration, priority))
+    spawn_on(duration, priority, None)
+}
+
+/// [`spawn`] with the thread pinned to `cpu` (`None`: not pinned): beside a loop pinned to that
+/// CPU, the baseline sees the same vCPU the loop does (its stalls included).
+pub fn spawn_on(
+    duration: Duration,
+    priority: i32,
+    cpu: Option<usize>,
+) -> std::thread::JoinHandle<TimerBaseline> {
+    std::thread::spawn(move || {
+        let pinned = cpu.map(|c| (c, crate::loop_cpu::pin_this_thread(c)));
+        let mut b = measure(duration, priority);
+        match pinned {
+            Some((c, Ok(()))) => b.scheduling.push_str(&format!(", pinned to CPU {c}")),
+            Some((c, Err(e))) => b
+                .scheduling
+                .push_str(&format!(", not pinned to CPU {c}: {e}")),
+            None => {}
+        }
+        b
+    })
 }
 
 #[cfg(test)]
