@@ -25,7 +25,7 @@ mod status;
 
 use anyhow::{anyhow, bail, Context};
 use clap::Parser;
-use graph::{Graph, NodeSettings};
+use graph::Graph;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use limbact_experiments::closed_loop::period_count;
 use limbact_experiments::{evaluate, ControllerFamily, ExperimentResult, MatrixConfig, Setup};
@@ -37,6 +37,7 @@ use limbact_report::RunTrace;
 use limbact_ros::args::RosArgs;
 use limbact_ros::spec::ParamSpecSet;
 use limbact_ros::RosNode;
+use limbact_scenario::{Event, NodeSettings, RunPlan, ScenarioConfig, ScenarioCore};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -237,29 +238,39 @@ fn run() -> anyhow::Result<()> {
         .context("time_mode")?;
     let period_s = setup.torque.period_s;
     let period = period_ns(period_s).context("torque_controller")?;
+    let plans: Vec<RunPlan> = experiments
+        .iter()
+        .map(|spec| {
+            Ok(RunPlan {
+                spec: spec.clone(),
+                periods: period_count(spec, period_s),
+                settings: settings_for(&setup.for_experiment(spec)).context(spec.id.clone())?,
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let mut core = ScenarioCore::new(
+        ScenarioConfig {
+            pacing: limbact_node::runner::pacing(time_mode),
+            period_ns: period,
+            stall_timeout: Duration::from_secs_f64(cli.stall_timeout_s),
+            send_ahead: false,
+        },
+        plans,
+    );
     let diagnostics = node.diagnostics()?;
-    let mut graph = Graph::new(
-        node,
-        time_mode,
-        period,
-        Duration::from_secs_f64(cli.stall_timeout_s),
-    )?;
+    let mut graph = Graph::new(node, time_mode)?;
     eprintln!(
         "scenario: {} experiments, {:?}, namespace {}; waiting for the graph",
         experiments.len(),
         time_mode,
         graph.namespace()
     );
-    graph.wait_for_plant(Duration::from_secs(60))?;
+    graph.wait_for_plant(&mut core, Duration::from_secs(60))?;
 
     let runs_dir = cli.out.join("runs");
     std::fs::create_dir_all(&runs_dir)
         .with_context(|| format!("cannot create {}", runs_dir.display()))?;
-    let counts: Vec<usize> = experiments
-        .iter()
-        .map(|e| period_count(e, period_s))
-        .collect();
-    let total: u64 = counts.iter().map(|c| *c as u64).sum();
+    let total = core.total_periods();
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template(
@@ -274,21 +285,40 @@ fn run() -> anyhow::Result<()> {
     let mut traces: Vec<RunTrace> = Vec::new();
     let mut lost: Vec<String> = Vec::new();
     let mut status = status::MatrixStatus::new(&diagnostics, graph.namespace(), experiments.len());
-    for (i, spec) in experiments.iter().enumerate() {
-        let n = counts[i];
+    while let Some((i, steps)) = core.start() {
+        let spec = core.plans()[i].spec.clone();
+        let n = core.plans()[i].periods;
         bar.set_message(format!("[{}/{}] {}", i + 1, experiments.len(), spec.id));
-        status.start(i, &spec.id, n);
-        let run_setup = setup.for_experiment(spec);
-        let rec = match settings_for(&run_setup)
-            .and_then(|settings| graph.prepare(&settings))
-            .with_context(|| spec.id.clone())
-            .and_then(|()| {
-                graph.run(spec, n, |k| {
-                    bar.set_position(done + k as u64);
-                    status.progress(k);
-                })
-            }) {
-            Ok(rec) => rec,
+        let mut on_event = |e: Event| match e {
+            Event::Started { index, id, periods } => status.start(index, &id, periods),
+            Event::Progress { done: k, .. } => {
+                bar.set_position(done + k as u64);
+                status.progress(k);
+            }
+            Event::SamplesLate { .. } => {}
+            Event::ArrivedLate {
+                id,
+                after,
+                missing_before,
+            } => eprintln!(
+                "{id}: the last samples arrived {} ms after the run's last period{}",
+                after.as_millis(),
+                missing_before
+                    .map(|r| format!(
+                        " (missing {} ms after it: {r})",
+                        limbact_scenario::LOCKSTEP_REPAIR_NOTE.as_millis()
+                    ))
+                    .unwrap_or_default()
+            ),
+        };
+        core.take_events().into_iter().for_each(&mut on_event);
+        let ran = graph
+            .prepare(&mut core, &steps)
+            .and_then(|()| Ok(core.begin(Instant::now())?))
+            .and_then(|()| graph.run(&mut core, &spec, &mut on_event))
+            .with_context(|| spec.id.clone());
+        let (rec, outcome) = match ran {
+            Ok(r) => r,
             Err(e) => {
                 status.failed(&format!("{e:#}"));
                 return Err(e);
@@ -299,17 +329,21 @@ fn run() -> anyhow::Result<()> {
         bar.set_position(done);
         if let Err(e) = rec.check_complete() {
             match time_mode {
+                // the core ends a lockstep run only when every sample is in: a recording that
+                // disagrees is a fault of the scenario
                 TimeMode::Lockstep => {
-                    let why = format!("{e} [{}]", graph.explain_lost(&rec));
+                    let why = format!("{e} (the run's accounting found none lost)");
                     status.samples_lost(&rec, &why);
                     bail!(why);
                 }
                 // the wall clock does not wait: missed periods are reported, not fatal
-                TimeMode::Realtime => lost.push(e.to_string()),
+                TimeMode::Realtime => {
+                    lost.push(format!("{e} ({} samples lost)", outcome.samples_lost()))
+                }
             }
         }
         let (t, r, y) = rec.signals();
-        let result = evaluate(spec, &t, &r, &y);
+        let result = evaluate(&spec, &t, &r, &y);
         let dir = runs_dir.join(&spec.id);
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
