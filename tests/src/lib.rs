@@ -11,6 +11,7 @@ pub mod ethercat;
 pub mod graph;
 pub mod link;
 pub mod lockstep;
+pub mod loop_cpu;
 pub mod netns;
 pub mod observers;
 pub mod probe;
