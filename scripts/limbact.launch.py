@@ -8,6 +8,12 @@ For users with ROS 2 installed and the packages built by colcon (README "Running
     ros2 launch scripts/limbact.launch.py time_mode:=realtime torque_mode:=seha_pi position_mode:=seha_cascade
     ros2 launch scripts/limbact.launch.py scenario:=true scenario_out:=/tmp/limbact-results scenario_args:=--quick
     ros2 launch scripts/limbact.launch.py actuator:=joint_driver interface:=enp3s0 time_mode:=realtime
+    ros2 launch scripts/limbact.launch.py container:=true
+
+container:=true starts the nodes in one limbact_container process (the loop topics between them
+in-process, every topic still on DDS, each node still its own ROS 2 node with its own name,
+parameters and services); with actuator:=joint_driver it hosts the two controllers and the driver
+stays a process of its own. The default is separate processes (docs/decisions/0016-container.md).
 
 actuator:=joint_driver starts the EtherCAT hardware driver (params/joint_driver.yaml, the bus on the
 network interface `interface`) instead of plant_sim, with the same topics and services, so the
@@ -61,6 +67,49 @@ def scenario_node(context):
         on_exit=Shutdown(reason='scenario finished'))]
 
 
+def container_node(hosted):
+    """limbact_container hosting `hosted`: each node takes its section of its parameter file; the
+    modes go to one node each (a `node:` prefix), time_mode to all."""
+    files = {'plant_sim': params_file('plant_sim'),
+             'torque_controller': params_file('torque_controller'),
+             'position_controller': params_file('position_controller')}
+    return Node(
+        package='limbact_container', executable='limbact_container',
+        namespace=LaunchConfiguration('namespace'), output='screen',
+        arguments=['--nodes', ','.join(hosted)],
+        parameters=[files[n] for n in hosted]
+        + [{'time_mode': LaunchConfiguration('time_mode')}],
+        ros_arguments=['-p', ['torque_controller:mode:=', LaunchConfiguration('torque_mode')],
+                       '-p', ['position_controller:mode:=', LaunchConfiguration('position_mode')]])
+
+
+def loop_nodes(context):
+    """The actuator and the two controllers: separate processes, or the container."""
+    if LaunchConfiguration('container').perform(context) != 'true':
+        return actuator_node(context) + controller_nodes()
+    controllers = ['torque_controller', 'position_controller']
+    if LaunchConfiguration('actuator').perform(context) == 'joint_driver':
+        return actuator_node(context) + [container_node(controllers)]
+    return [container_node(['plant_sim'] + controllers)]
+
+
+def controller_nodes():
+    namespace = LaunchConfiguration('namespace')
+    time_mode = LaunchConfiguration('time_mode')
+    return [
+        Node(
+            package='torque_controller', executable='torque_controller', name='torque_controller',
+            namespace=namespace, output='screen',
+            parameters=[params_file('torque_controller'),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode')}]),
+        Node(
+            package='position_controller', executable='position_controller',
+            name='position_controller', namespace=namespace, output='screen',
+            parameters=[params_file('position_controller'),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode')}]),
+    ]
+
+
 def actuator_node(context):
     """plant_sim, or joint_driver on the EtherCAT segment (realtime only)."""
     namespace = LaunchConfiguration('namespace')
@@ -82,8 +131,6 @@ def actuator_node(context):
 
 
 def generate_launch_description():
-    namespace = LaunchConfiguration('namespace')
-    time_mode = LaunchConfiguration('time_mode')
     return LaunchDescription([
         DeclareLaunchArgument(
             'namespace', default_value='/elbow',
@@ -109,6 +156,10 @@ def generate_launch_description():
             'position_mode', default_value='mb_cascade', choices=POSITION_MODES,
             description='position_controller mode (the value in params/position_controller.yaml)'),
         DeclareLaunchArgument(
+            'container', default_value='false', choices=['true', 'false'],
+            description='true: the actuator and the controllers as nodes of one limbact_container '
+                        'process (loop topics in-process); false: one process per node'),
+        DeclareLaunchArgument(
             'scenario', default_value='false', choices=['true', 'false'],
             description='also start the scenario node (runs the experiment matrix, then ends the launch)'),
         DeclareLaunchArgument(
@@ -119,17 +170,7 @@ def generate_launch_description():
             description='further scenario options, e.g. "--quick" or "--only T-MB-50,P-MB-50" '
                         '(empty: the whole matrix)'),
 
-        OpaqueFunction(function=actuator_node),
-        Node(
-            package='torque_controller', executable='torque_controller', name='torque_controller',
-            namespace=namespace, output='screen',
-            parameters=[params_file('torque_controller'),
-                        {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode')}]),
-        Node(
-            package='position_controller', executable='position_controller',
-            name='position_controller', namespace=namespace, output='screen',
-            parameters=[params_file('position_controller'),
-                        {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode')}]),
+        OpaqueFunction(function=loop_nodes),
         OpaqueFunction(function=scenario_node,
                        condition=IfCondition(LaunchConfiguration('scenario'))),
     ])

@@ -22,7 +22,11 @@
 //!    participants with one subscription per topic each (like 10 `ros2 topic echo` processes), in
 //!    a process of their own on the normal scheduler, QoS adapted to the publishers as
 //!    `ros2 topic echo` does; with the nodes and the probe at `thread_priority` 50 (the default)
-//!    and, for comparison, 0.
+//!    and, for comparison, 0;
+//! 6. (issue 13) lockstep rate of the 3-node cascade with a recorder attached (one participant
+//!    subscribing to every topic with reliable QoS, as a lockstep recorder must), the three nodes
+//!    as separate processes and in `limbact_container` (loop topics in-process, every topic still
+//!    on DDS), one after the other in the same run.
 //!
 //! Every DDS participant runs inside a loopback-only network namespace that this program creates
 //! (`limbact_tests::isolate_process`), with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
@@ -30,7 +34,7 @@
 //! seconds per part), `--realtime-secs` / `LIMBACT_BENCH_REALTIME_S` (default 60),
 //! `--memory-secs` / `LIMBACT_BENCH_MEMORY_S` (60), `--lockstep-secs` / `LIMBACT_BENCH_LOCKSTEP_S`
 //! (20), `--scaling-secs` / `LIMBACT_BENCH_SCALING_S` (10), `--pingpong-secs` /
-//! `LIMBACT_BENCH_PINGPONG_S` (10), `--parts` / `LIMBACT_BENCH_PARTS` (`1,2,3,4,5`), `--repeats` /
+//! `LIMBACT_BENCH_PINGPONG_S` (10), `--parts` / `LIMBACT_BENCH_PARTS` (`1,2,3,4,5,6`), `--repeats` /
 //! `LIMBACT_BENCH_REPEATS` (part 5: independent graph starts per figure, 5; 1 in quick mode),
 //! `--priority` / `LIMBACT_BENCH_PRIORITY` (the `thread_priority` of the realtime runs, 50; 0 runs
 //! everything on the normal scheduler, and part 5 then has one block instead of two).
@@ -166,12 +170,12 @@ struct Cli {
     /// seconds per ping-pong variant (default 10, quick 1.5)
     #[arg(long, env = "LIMBACT_BENCH_PINGPONG_S", value_parser = positive_secs, allow_negative_numbers = true)]
     pingpong_secs: Option<f64>,
-    /// the parts to run, e.g. 1,2 (default all: 1,2,3,4,5)
+    /// the parts to run, e.g. 1,2 (default all: 1,2,3,4,5,6)
     #[arg(
         long,
         env = "LIMBACT_BENCH_PARTS",
         value_delimiter = ',',
-        value_parser = clap::value_parser!(u32).range(1..=5)
+        value_parser = clap::value_parser!(u32).range(1..=6)
     )]
     parts: Vec<u32>,
     /// part 5: independent graph starts per figure, 1 to 50 (default 5, quick 1)
@@ -221,7 +225,7 @@ impl Config {
             memory: secs(cli.memory_secs, 60.0, 3.0),
             warmup: Duration::from_secs_f64(if quick { 1.0 } else { 3.0 }),
             parts: if cli.parts.is_empty() {
-                vec![1, 2, 3, 4, 5]
+                vec![1, 2, 3, 4, 5, 6]
             } else {
                 cli.parts
             },
@@ -359,6 +363,119 @@ fn loadavg() -> String {
     std::fs::read_to_string("/proc/loadavg")
         .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
         .unwrap_or_else(|_| "?".into())
+}
+
+/// The 3-node cascade of [`start_graph`] in one `limbact_container` process (issue 13).
+fn start_container_graph(graph: &mut Graph, ns: &str) {
+    let files = [
+        "plant_sim.yaml",
+        "torque_controller.yaml",
+        "position_controller.yaml",
+    ]
+    .map(params_file);
+    let ns_arg = format!("__ns:={ns}");
+    let period = format!("period_s:={PERIOD_S}");
+    let mut args = vec!["-r", &ns_arg];
+    for f in &files {
+        args.extend(["--params-file", f.as_str()]);
+    }
+    args.extend([
+        "-p",
+        "time_mode:=lockstep",
+        "-p",
+        &period,
+        "-p",
+        "thread_priority:=0",
+        "-p",
+        "plant_sim:mechanics:=rigid",
+        "-p",
+        "plant_sim:load:=free",
+        "-p",
+        "torque_controller:mode:=mb",
+        "-p",
+        "position_controller:mode:=mb_cascade",
+    ]);
+    graph.start_with_own_args(
+        "limbact_container",
+        &["--nodes", "plant_sim,torque_controller,position_controller"],
+        &args,
+    );
+}
+
+fn hosting(container: bool) -> &'static str {
+    if container {
+        "lockstep cascade in limbact_container (one process, loop topics in-process, all topics on DDS) + recorder"
+    } else {
+        "lockstep cascade as 3 processes + recorder"
+    }
+}
+
+/// Part 6: the lockstep cascade (separate processes or the container) with a recorder attached:
+/// the run and the `joint_states` samples the recorder took.
+fn lockstep_recorded(
+    container: bool,
+    duration: Duration,
+    warm: u64,
+) -> Result<(LockstepRun, u64), String> {
+    let ns = "/rec";
+    let mut graph = Graph::new(if container {
+        "rec-container"
+    } else {
+        "rec-separate"
+    });
+    if container {
+        start_container_graph(&mut graph, ns);
+    } else {
+        start_graph(&mut graph, ns, "lockstep", true, 0);
+    }
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let spec = ObserverSpec {
+        participants: 1,
+        readers: 1,
+        insist_reliable: true,
+    };
+    let mut recorder = Observers::start(&exe, ns, spec)?;
+    let run =
+        drive_lockstep(ns, warm, duration, None).map_err(|e| format!("{e}\n{}", graph.logs()))?;
+    graph.check_alive()?;
+    // the recorder's report of the last second
+    std::thread::sleep(Duration::from_millis(1500));
+    let recorded = recorder.taken_of(topics::JOINT_STATES);
+    Ok((run, recorded))
+}
+
+fn lockstep_recorded_row(
+    container: bool,
+    r: &LockstepRun,
+    recorded: u64,
+    pp: &PingPong,
+    bound: f64,
+) -> Row {
+    let (target, met) = if container {
+        ("≥ 50× real time", r.rate() >= 50.0)
+    } else {
+        ("≥ 5× real time", r.rate() >= 5.0)
+    };
+    row(
+        "6",
+        hosting(container),
+        format!(
+            "{:.2}× real time ({} periods in {:.1} s; per period p50 {}, p99 {}; {} re-published; recorder took {} joint_states)",
+            r.rate(),
+            r.periods,
+            r.wall_s,
+            us(r.period_us.p50),
+            us(r.period_us.p99),
+            r.republished,
+            recorded
+        ),
+        format!(
+            "ping-pong {:.0} round trips/s → {:.2}× for 2 round trips per period",
+            pp.flat_rate, bound
+        ),
+        target,
+        verdict(met),
+    )
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1971,6 +2088,26 @@ fn run(cfg: &Config) -> ExitCode {
                 ));
                 eprintln!("{e}");
             }
+        }
+    }
+    if cfg.parts.contains(&6) {
+        progress("part 6: lockstep with a recorder, separate processes and the container");
+        for container in [false, true] {
+            rows.push(match lockstep_recorded(container, cfg.lockstep, 200) {
+                Ok((r, recorded)) => lockstep_recorded_row(container, &r, recorded, &pp, bound),
+                Err(e) => {
+                    failed = true;
+                    eprintln!("{e}");
+                    row(
+                        "6",
+                        hosting(container),
+                        format!("FAILED: {}", first_line(&e)),
+                        "",
+                        "",
+                        "",
+                    )
+                }
+            });
         }
     }
     rows.extend(memory_rows);

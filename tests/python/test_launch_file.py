@@ -136,7 +136,7 @@ def test_the_launch_file_imports_only_launch_and_the_standard_library(tree):
 def test_every_package_and_executable_exists(tree):
     nodes = launched_nodes(tree)
     packages = {p for p, _, _, _ in nodes}
-    expected = {"plant_sim", "torque_controller", "position_controller", "joint_driver"}
+    expected = {"plant_sim", "torque_controller", "position_controller", "joint_driver", "limbact_container"}
     if (REPO / "nodes" / "scenario" / "package.xml").exists():
         expected.add("scenario")
     assert packages == expected, f"launched {packages}, node packages {expected}"
@@ -150,6 +150,10 @@ def test_every_package_and_executable_exists(tree):
         assert cargo["package"]["name"] == package, "colcon-ros-cargo installs under the crate name"
         bins = {b["name"] for b in cargo.get("bin", [])} or {package}
         assert executable in bins, f"{package}: executable {executable} not among {bins}"
+        if package == "limbact_container":
+            # a name would be a `__node` remap of every hosted node; they keep their own names
+            assert name is None, "the container's Node(...) must not set a name"
+            continue
         assert name == executable, "node name = executable name: the params/ files are keyed by it"
 
 
@@ -172,7 +176,8 @@ def test_every_parameter_file_exists_and_has_the_node_section(tree):
 def test_every_parameter_name_is_declared_by_its_node(tree):
     docs = documented_parameters()
     for package, _, name, parameters in launched_nodes(tree):
-        if package == "scenario":
+        if package in ("scenario", "limbact_container"):
+            # the container's dict goes to every hosted node: only what all of them declare
             declared = {"time_mode", "use_sim_time"}
         else:
             file_names = set(node_parameters(REPO / "params" / f"{name}.yaml", name))
