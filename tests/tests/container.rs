@@ -200,3 +200,81 @@ fn container_and_a_separate_position_controller_equal_the_in_process_loop() {
     let expected = in_process(&setup, LoopKind::Position, periods, step);
     assert_bit_identical(&rec, &expected, &graph);
 }
+
+/// Runs the scenario (two short experiments of the quick matrix) on the graph `start` brings up in
+/// `ns`; returns each run's `signals.csv`.
+fn scenario_runs(label: &str, ns: &str, start: impl FnOnce(&mut Graph)) -> Vec<(String, String)> {
+    use limbact_tests::graph::node_exe;
+    use std::process::{Command, Stdio};
+    let mut graph = Graph::new(label);
+    start(&mut graph);
+    let out = std::env::temp_dir().join(format!("limbact-{label}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let log = out.with_extension("log");
+    let status = Command::new(node_exe("scenario"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--quick",
+            "--only",
+            "T-MB-5,P-MB-10",
+            "--no-report",
+            "--no-diagnostic",
+        ])
+        .args(["--chirp-duration-s", "0.3", "--step-duration-s", "0.2"])
+        .args(["--params", &params_file("plant_sim.yaml")])
+        .args(["--params", &params_file("torque_controller.yaml")])
+        .args(["--params", &params_file("position_controller.yaml")])
+        .args(["--ros-args", "-r", &format!("__ns:={ns}")])
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(std::fs::File::create(&log).expect("log file")))
+        .status()
+        .expect("cannot run scenario");
+    assert!(
+        status.success(),
+        "scenario failed ({status}):\n{}\n{}",
+        std::fs::read_to_string(&log).unwrap_or_default(),
+        graph.logs()
+    );
+    graph.check_alive().unwrap();
+    ["T-MB-5", "P-MB-10"]
+        .iter()
+        .map(|id| {
+            let csv = out.join("runs").join(id).join("signals.csv");
+            let text =
+                std::fs::read_to_string(&csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
+            (id.to_string(), text)
+        })
+        .collect()
+}
+
+/// The scenario drives the matrix (parameters, resets, references) the same way on both graphs:
+/// every recorded signal of every run is the same, byte for byte.
+#[test]
+fn the_scenario_records_the_same_runs_on_the_container_as_on_separate_processes() {
+    let _serial = serial();
+    if !isolate("the_scenario_records_the_same_runs_on_the_container_as_on_separate_processes") {
+        return;
+    }
+    let separate = scenario_runs("scenario-separate", "/s", |g| {
+        for exe in ["plant_sim", "torque_controller", "position_controller"] {
+            g.start_node(exe, "/s", &[]);
+        }
+    });
+    let container = scenario_runs("scenario-container", "/c", |g| {
+        start_container(
+            g,
+            "plant_sim,torque_controller,position_controller",
+            "/c",
+            &[],
+        )
+    });
+    for ((id, a), (_, b)) in separate.iter().zip(&container) {
+        let rows = a.lines().count();
+        assert!(rows > 100, "{id}: only {rows} lines recorded");
+        assert!(
+            a == b,
+            "{id}: signals.csv differs between separate processes and the container"
+        );
+    }
+}
