@@ -286,7 +286,10 @@ def test_a_killed_run_leaves_no_process_behind(tmp_path, sig):
                 break
             time.sleep(0.1)
         assert job.poll() is None, "the job ended before it could be killed"
-        assert len(marked_processes(marker)) >= 4, marked_processes(marker)
+        # the script, limbact_container (plant and controllers: the lockstep default, decision 0016)
+        # and the scenario
+        running = marked_processes(marker)
+        assert len(running) >= 3 and any("limbact_container" in p for p in running), running
         job.send_signal(sig)
         job.wait(timeout=30)
         deadline = time.monotonic() + 15
