@@ -87,6 +87,19 @@ fn container_lockstep_position_cascade_equals_the_in_process_loop_bit_for_bit() 
     probe.wait_for_plant(Duration::from_secs(30));
     let (ok, reason) = probe.set_string("/t/torque_controller", "mode", "mb");
     assert!(ok, "torque_controller's own parameter service: {reason}");
+    // each hosted node answers its own services, and only for its own parameters
+    let (ok, reason) = probe.set_double("/t/plant_sim", "lockstep_republish_s", 0.05);
+    assert!(ok, "plant_sim's own parameter service: {reason}");
+    let (ok, _) = probe.set_double("/t/position_controller", "lockstep_republish_s", 0.05);
+    assert!(!ok, "position_controller accepted a parameter of plant_sim");
+    for node in [
+        "/t/torque_controller",
+        "/t/position_controller",
+        "/t/plant_sim",
+    ] {
+        let r = probe.reset(node);
+        assert!(r.success, "{node}/reset: {}", r.message);
+    }
     // the loop inputs between hosted nodes are in-process only; torque_reference also keeps DDS
     // (the scenario publishes it from its own process) without taking the co-located copy
     assert_eq!(input_path(&graph, "/t/valve_command"), "in-process");
