@@ -3,7 +3,7 @@
 //! re-answering a period the plant re-published, live parameters from the next sample on, resets
 //! and `/diagnostics`. What differs between the two is the [`Law`].
 
-use crate::inbox::Inbox;
+use crate::inbox::{Inbox, LOCKSTEP_DEPTH};
 use crate::{InvalidStamp, Level, Log, Pacing, Report, StampNs};
 use limbact_control::{
     GainError, InnerLoopReports, JointFeedback, LoopState, PositionCommand, PositionController,
@@ -107,7 +107,11 @@ impl<L: Law> ControllerCore<L> {
             law,
             gate: ReferenceGate::new(gate, L::HOLD),
             pacing,
-            inbox: Inbox::new(L::SLOTS),
+            inbox: match pacing {
+                // by stamp: an input sent ahead for a later period waits for it (decision 0016)
+                Pacing::Lockstep => Inbox::with_depth(L::SLOTS, LOCKSTEP_DEPTH),
+                Pacing::Realtime => Inbox::new(L::SLOTS),
+            },
             last_answer: None,
             hold_reason: "not armed yet".into(),
             stats: Stats::default(),
@@ -184,19 +188,33 @@ impl<L: Law> ControllerCore<L> {
                 });
             }
         }
-        let ready = match self.pacing {
-            Pacing::Lockstep => self
-                .inbox
-                .common_stamp()
-                .filter(|t| self.law.may_answer(*t)),
-            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => Some(stamp_ns),
-            Pacing::Realtime => None,
-        }?;
-        if self.last_answer.is_some_and(|(t, _)| t == ready) {
-            return None; // answered already (re-answers come with the re-published state)
-        }
-        let inputs = self.inbox.values()?;
-        let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
+        let (ready, inputs, reference_ns) = match self.pacing {
+            Pacing::Lockstep => {
+                // the period this input may complete: its own, or for a side input the newest
+                // state's; every slot must hold an input stamped with it (one sent ahead for a
+                // later period is not used for this one)
+                let candidate = if slot == usize::MAX {
+                    self.inbox.get(L::JOINTS).map(|(t, _)| *t)?
+                } else {
+                    stamp_ns
+                };
+                if self.last_answer.is_some_and(|(t, _)| t >= candidate) {
+                    return None; // answered already (re-answers come with the re-published state)
+                }
+                if !self.law.may_answer(candidate) {
+                    return None;
+                }
+                (candidate, self.inbox.values_at(candidate)?, candidate)
+            }
+            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => {
+                if self.last_answer.is_some_and(|(t, _)| t == stamp_ns) {
+                    return None;
+                }
+                let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
+                (stamp_ns, self.inbox.values()?, reference_ns)
+            }
+            Pacing::Realtime => return None,
+        };
         let (reference, measured) = L::gate_view(&inputs);
         let decision = self
             .gate
@@ -221,6 +239,9 @@ impl<L: Law> ControllerCore<L> {
         };
         self.law.sent(ready, &output);
         self.last_answer = Some((ready, output));
+        if self.pacing == Pacing::Lockstep {
+            self.inbox.drop_before(ready);
+        }
         self.stats.samples += 1;
         Some(Answer {
             stamp_ns: ready,
@@ -258,8 +279,8 @@ impl<L: Law> ControllerCore<L> {
         self.law.set_params(params)
     }
 
-    /// `~/reset`: integrators and filters cleared, the inbox emptied; only references stamped from
-    /// the newest state on re-arm the gate.
+    /// `~/reset`: integrators and filters cleared, the inbox emptied (inputs sent ahead for later
+    /// periods included); only references stamped from the newest state on re-arm the gate.
     pub fn reset(&mut self) {
         self.law.reset();
         self.law.reset_request();
@@ -725,6 +746,78 @@ mod tests {
             .expect("period 1 complete with its state");
         assert_eq!(next.stamp_ns, MS);
         assert!(next.state.is_some());
+    }
+
+    #[test]
+    fn a_reference_sent_ahead_before_the_period_is_answered_is_not_used_for_it() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        let mut twin = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        // period 0: state and its reference, then period 1's reference (sent ahead) before the
+        // pressures of period 0 are in
+        assert_eq!(c.input(0, joints(0.0)), None);
+        assert_eq!(c.input(0, reference(1.0)), None);
+        assert_eq!(
+            c.input(MS, reference(7.0)),
+            None,
+            "period 1 has no state yet"
+        );
+        assert_eq!(c.input(0, TorqueInput::PressureA(1e5)), None);
+        let a0 = c
+            .input(0, TorqueInput::PressureB(1e5))
+            .expect("period 0 is complete with its own reference");
+        assert_eq!(a0.stamp_ns, 0);
+        assert_eq!(a0.state.unwrap().reference, 1.0, "not period 1's 7 N·m");
+        // the same as a controller that never saw a reference ahead (what the in-process loop does)
+        let b0 = period(&mut twin, 0, 0.0, 1.0).unwrap();
+        assert_eq!(a0.output.to_bits(), b0.output.to_bits());
+        // period 1 is answered with the reference that waited for it, once its state is in
+        c.input(MS, TorqueInput::PressureA(1e5));
+        c.input(MS, TorqueInput::PressureB(1e5));
+        let a1 = c.input(MS, joints(0.0)).expect("period 1 complete");
+        assert_eq!(a1.state.unwrap().reference, 7.0);
+        let b1 = period(&mut twin, 1, 0.0, 7.0).unwrap();
+        assert_eq!(a1.output.to_bits(), b1.output.to_bits());
+        assert_eq!(c.samples(), 2);
+    }
+
+    #[test]
+    fn a_period_re_published_before_it_was_answered_uses_its_own_reference() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        // period 0's reference and state arrive, period 1's reference too, but pressure B of
+        // period 0 was lost; the plant re-publishes period 0 (every topic again)
+        c.input(0, reference(1.0));
+        c.input(0, joints(0.0));
+        c.input(0, TorqueInput::PressureA(1e5));
+        c.input(MS, reference(7.0));
+        assert_eq!(c.input(0, TorqueInput::PressureA(1e5)), None);
+        assert_eq!(c.input(0, joints(0.0)), None, "pressure B still missing");
+        let a = c
+            .input(0, TorqueInput::PressureB(1e5))
+            .expect("the re-published copy completes period 0");
+        assert_eq!((a.stamp_ns, a.state.unwrap().reference), (0, 1.0));
+        // a late copy of an input of period 0 does not answer it again
+        assert_eq!(c.input(0, TorqueInput::PressureB(1e5)), None);
+        assert_eq!(c.samples(), 1);
+    }
+
+    #[test]
+    fn a_reset_drops_the_inputs_sent_ahead() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        period(&mut c, 0, 0.0, 1.0).unwrap();
+        c.input(MS, reference(1.0)); // sent ahead for period 1 of the old run
+        c.reset();
+        // the plant's fresh state after its reset is period 1: it waits for a fresh reference
+        c.input(MS, TorqueInput::PressureA(1e5));
+        c.input(MS, TorqueInput::PressureB(1e5));
+        assert_eq!(
+            c.input(MS, joints(0.0)),
+            None,
+            "the reference from before the reset was dropped with it"
+        );
+        let a = c
+            .input(MS, reference(0.5))
+            .expect("answered with the fresh one");
+        assert_eq!(a.state.unwrap().reference, 0.5);
     }
 
     #[test]
