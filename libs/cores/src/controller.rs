@@ -192,7 +192,7 @@ impl<L: Law> ControllerCore<L> {
             Pacing::Lockstep => {
                 // the period this input may complete: its own, or for a side input the newest
                 // state's; every slot must hold an input stamped with it (one sent ahead for a
-                // later period is not used for this one)
+                // later period is not used for this one, decision 0016)
                 let candidate = if slot == usize::MAX {
                     self.inbox.get(L::JOINTS).map(|(t, _)| *t)?
                 } else {
@@ -204,21 +204,24 @@ impl<L: Law> ControllerCore<L> {
                 if !self.law.may_answer(candidate) {
                     return None;
                 }
-                (candidate, self.inbox.values_at(candidate)?, candidate)
+                (candidate, self.inbox.values_at(candidate)?, Some(candidate))
             }
-            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete() => {
+            // realtime: every state is answered, before the first reference too (with the safe
+            // output), so the plant's command timeout means a controller is gone (decision 0010)
+            Pacing::Realtime if slot == L::JOINTS && self.inbox.complete_except(L::REFERENCE) => {
                 if self.last_answer.is_some_and(|(t, _)| t == stamp_ns) {
                     return None;
                 }
-                let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t)?;
-                (stamp_ns, self.inbox.values()?, reference_ns)
+                // perhaps no reference yet
+                let reference_ns = self.inbox.get(L::REFERENCE).map(|(t, _)| *t);
+                (stamp_ns, self.inbox.present_values(), reference_ns)
             }
             Pacing::Realtime => return None,
         };
         let (reference, measured) = L::gate_view(&inputs);
         let decision = self
             .gate
-            .decide(ready, Some((reference_ns, reference)), measured);
+            .decide(ready, reference_ns.map(|t| (t, reference)), measured);
         let (output, state) = match decision {
             GateDecision::Follow => self.law.update(&inputs),
             // Stop 2: keep controlling, to the held reference
@@ -943,12 +946,26 @@ mod tests {
     }
 
     #[test]
-    fn realtime_answers_nothing_before_the_first_reference_then_every_state() {
-        // decision 0010: before the first reference the plant's guard applies the safe state
+    fn realtime_answers_every_state_with_the_safe_output_before_the_first_reference() {
+        // decision 0010: an alive controller answers every state, so the plant's command timeout
+        // fires only when the controller is gone
         let mut rt = torque(Pacing::Realtime, TorqueMode::SehaPi);
         rt.input(0, TorqueInput::PressureA(1e5));
         rt.input(0, TorqueInput::PressureB(1e5));
-        assert_eq!(rt.input(0, joints(0.0)), None);
+        let before = rt
+            .input(0, joints(0.3))
+            .expect("a state is answered before any reference");
+        assert_eq!(
+            (before.stamp_ns, before.output),
+            (0, 0.0),
+            "the safe output"
+        );
+        assert!(!rt.armed());
+        assert!(
+            rt.report().message.contains("no reference yet"),
+            "{}",
+            rt.report().message
+        );
         rt.input(0, reference(1.0));
         // from then on each fresh state is answered, with the newest other inputs, and only a
         // state triggers an answer
@@ -957,7 +974,7 @@ mod tests {
             assert_eq!(a.stamp_ns, k * MS);
             assert_eq!(rt.input(k * MS, TorqueInput::PressureA(1e5)), None);
         }
-        assert_eq!(rt.samples(), 3);
+        assert_eq!(rt.samples(), 4);
     }
 
     #[test]

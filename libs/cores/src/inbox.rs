@@ -88,10 +88,25 @@ impl<T: Clone> Inbox<T> {
         self.slots.iter().all(|q| !q.is_empty())
     }
 
+    /// True when every slot but `except` holds a value (any stamp).
+    pub fn complete_except(&self, except: usize) -> bool {
+        self.slots
+            .iter()
+            .enumerate()
+            .all(|(i, q)| i == except || !q.is_empty())
+    }
+
     /// The newest values in slot order, when every slot holds one.
     pub fn values(&self) -> Option<Vec<T>> {
         (0..self.slots.len())
             .map(|s| self.get(s).map(|(_, v)| v.clone()))
+            .collect()
+    }
+
+    /// The newest values of the slots that hold one, in slot order.
+    pub fn present_values(&self) -> Vec<T> {
+        (0..self.slots.len())
+            .filter_map(|s| self.get(s).map(|(_, v)| v.clone()))
             .collect()
     }
 
@@ -167,5 +182,17 @@ mod tests {
         assert_eq!(inbox.at(0, 5), None, "the oldest went first");
         assert_eq!(inbox.get(0), Some(&(8, 8.0)));
         assert_eq!(inbox.at(0, 6), Some(&6.0));
+    }
+
+    #[test]
+    fn a_period_without_one_slot_is_complete_except_that_slot() {
+        let mut inbox = Inbox::new(3);
+        inbox.put(0, 1, 1.0);
+        inbox.put(2, 1, 3.0);
+        assert!(!inbox.complete());
+        assert!(inbox.complete_except(1));
+        assert!(!inbox.complete_except(0));
+        assert_eq!(inbox.values(), None);
+        assert_eq!(inbox.present_values(), vec![1.0, 3.0]);
     }
 }
