@@ -12,6 +12,7 @@ use limbact_msgs::sensor_msgs::JointState;
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
+use limbact_node::stamps::time_from_ns;
 use limbact_node::{topics, TimeMode};
 use limbact_ros::args::RosArgs;
 use limbact_ros::env::{DdsEnv, DiscoveryRange};
@@ -49,6 +50,8 @@ pub struct Probe {
     torque_reference: Publisher<TorqueReference>,
     position_reference: Publisher<PositionReference>,
     last_stamp: Option<Time>,
+    /// lockstep: send period k+1's reference, stamped this much later, with period k's
+    send_ahead_ns: Option<u64>,
     valve_seen: BTreeMap<u64, f64>,
     hydraulic_seen: BTreeMap<u64, HydraulicState>,
 }
@@ -93,6 +96,7 @@ impl Probe {
             time_mode,
             node,
             last_stamp: None,
+            send_ahead_ns: None,
             valve_seen: BTreeMap::new(),
             hydraulic_seen: BTreeMap::new(),
         }
@@ -124,6 +128,12 @@ impl Probe {
         }
     }
 
+    /// Lockstep: from now on [`Self::drive`] sends period k+1's reference (stamped `period_ns`
+    /// after period k's) as soon as it sees period k's state, as the scenario does (decision 0016).
+    pub fn send_ahead(&mut self, period_ns: u64) {
+        self.send_ahead_ns = Some(period_ns);
+    }
+
     /// Lockstep: answers `periods` consecutive plant periods with `reference(k)` (k from 0), and
     /// returns what was recorded for them. Re-sends a period's reference when the plant re-publishes
     /// it (a reference sent before the controller matched is lost).
@@ -139,6 +149,7 @@ impl Probe {
         let mut valve = std::mem::take(&mut self.valve_seen);
         let mut hydraulic = std::mem::take(&mut self.hydraulic_seen);
         let mut current: Option<(Time, Reference)> = None;
+        let mut ahead: Option<(Time, Reference)> = None;
         loop {
             if start.elapsed() >= timeout {
                 let missing: Vec<String> = rec
@@ -174,9 +185,22 @@ impl Probe {
                 if rec.stamps.len() == periods {
                     break;
                 }
-                let r = reference(rec.stamps.len());
-                self.send(stamp, r);
+                let k = rec.stamps.len();
+                let r = match ahead.take() {
+                    Some((t, r)) if t == stamp => r, // sent with the previous period
+                    _ => {
+                        let r = reference(k);
+                        self.send(stamp, r);
+                        r
+                    }
+                };
                 current = Some((stamp, r));
+                if let Some(dt) = self.send_ahead_ns.filter(|_| k + 1 < periods) {
+                    let next = time_from_ns(ns_of(&stamp) + dt);
+                    let rn = reference(k + 1);
+                    self.send(next, rn);
+                    ahead = Some((next, rn));
+                }
                 self.last_stamp = Some(stamp);
                 rec.stamps.push(stamp);
                 rec.joints.push(js);

@@ -84,7 +84,10 @@ fn torque_step(k: usize) -> Reference {
     }
 }
 
-fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
+/// The lockstep period of the graph's parameter files, ns.
+const PERIOD_NS: u64 = 1_000_000;
+
+fn torque_step_matches_in_process(mechanics: &str, mode: &str, send_ahead: bool) {
     let ns = "/t";
     let mut graph = Graph::new(mode);
     graph
@@ -95,6 +98,9 @@ fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
         )
         .start_node("torque_controller", ns, &[("mode", mode)]);
     let mut probe = Probe::new(ns, TimeMode::Lockstep);
+    if send_ahead {
+        probe.send_ahead(PERIOD_NS);
+    }
     probe.wait_for_plant(Duration::from_secs(30));
     let periods = 300;
     let rec = probe.drive(periods, torque_step, DRIVE_TIMEOUT);
@@ -120,7 +126,7 @@ fn torque_step_matches_in_process(mechanics: &str, mode: &str) {
 fn lockstep_mb_torque_step_equals_the_in_process_loop_bit_for_bit() {
     let _serial = serial();
     if isolate("lockstep_mb_torque_step_equals_the_in_process_loop_bit_for_bit") {
-        torque_step_matches_in_process("rigid", "mb");
+        torque_step_matches_in_process("rigid", "mb", false);
     }
 }
 
@@ -128,16 +134,41 @@ fn lockstep_mb_torque_step_equals_the_in_process_loop_bit_for_bit() {
 fn lockstep_seha_torque_step_equals_the_in_process_loop_bit_for_bit() {
     let _serial = serial();
     if isolate("lockstep_seha_torque_step_equals_the_in_process_loop_bit_for_bit") {
-        torque_step_matches_in_process("seha", "seha_pi");
+        torque_step_matches_in_process("seha", "seha_pi", false);
+    }
+}
+
+/// Decision 0016: the reference of period k+1 sent when period k's state is seen (so it reaches
+/// the controller before period k is answered) gives the same numbers bit for bit.
+#[test]
+fn lockstep_mb_torque_step_with_references_sent_ahead_equals_the_in_process_loop_bit_for_bit() {
+    let _serial = serial();
+    if isolate(
+        "lockstep_mb_torque_step_with_references_sent_ahead_equals_the_in_process_loop_bit_for_bit",
+    ) {
+        torque_step_matches_in_process("rigid", "mb", true);
     }
 }
 
 #[test]
 fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
     let _serial = serial();
-    if !isolate("lockstep_mb_position_step_settles_and_equals_the_in_process_loop") {
-        return;
+    if isolate("lockstep_mb_position_step_settles_and_equals_the_in_process_loop") {
+        position_step_matches_in_process(false);
     }
+}
+
+/// Decision 0016: the cascade with the position reference sent one period ahead (3 hops per
+/// period) equals the in-process loop bit for bit.
+#[test]
+fn lockstep_mb_position_step_with_references_sent_ahead_equals_the_in_process_loop() {
+    let _serial = serial();
+    if isolate("lockstep_mb_position_step_with_references_sent_ahead_equals_the_in_process_loop") {
+        position_step_matches_in_process(true);
+    }
+}
+
+fn position_step_matches_in_process(send_ahead: bool) {
     let ns = "/t";
     let mut graph = Graph::new("pos");
     graph
@@ -149,6 +180,9 @@ fn lockstep_mb_position_step_settles_and_equals_the_in_process_loop() {
         .start_node("torque_controller", "/t", &[("mode", "mb")])
         .start_node("position_controller", "/t", &[("mode", "mb_cascade")]);
     let mut probe = Probe::new(ns, TimeMode::Lockstep);
+    if send_ahead {
+        probe.send_ahead(PERIOD_NS);
+    }
     probe.wait_for_plant(Duration::from_secs(30));
     // a fresh reference near the current state first: the controllers arm on it (docs/decisions/0007)
     let step = |k: usize| Reference::Position {
