@@ -7,10 +7,9 @@
 //! For each experiment of the matrix (`limbact_experiments::MatrixConfig`, reduced by the options)
 //! it derives the plant and controller settings from `Setup::for_experiment`, sets them through the
 //! nodes' parameter services, resets the controllers and the plant, publishes the reference of each
-//! controller period stamped with that period (lockstep: period k+1's as soon as it sees the
-//! plant's `joint_states` of period k, so the reference is not on the loop's critical path, and
-//! period k's again when the plant re-publishes it; `--no-send-ahead` waits for each period's
-//! state instead), records every topic and checks that no sample was lost. What it does when is
+//! controller period stamped with that period (lockstep: when it sees the plant's `joint_states` of
+//! the period, again when the plant re-publishes it; with `--send-ahead` period k+1's as soon as it
+//! sees period k's), records every topic and checks that no sample was lost. What it does when is
 //! `limbact_scenario::ScenarioCore`; this program is its DDS shell. It writes per run a rosbag2 folder (MCAP) and a CSV, then `summary.json`,
 //! figures, `report.md` and `index.html` (see the README's "Results folder").
 //!
@@ -94,11 +93,12 @@ struct Cli {
     /// no figures, report.md or index.html
     #[arg(long)]
     no_report: bool,
-    /// lockstep: publish each period's reference only when the plant's state of that period is
-    /// seen (4 DDS hops per period), instead of sending period k+1's as soon as period k's state
-    /// is seen (3 hops, the default; decision 0016). The results are the same bit for bit.
+    /// lockstep: send period k+1's reference as soon as period k's state is seen, so the
+    /// scenario is off the loop's critical path (3 DDS hops per period of a position run instead
+    /// of 4; the same numbers bit for bit; decision 0016). Off by default: on the shared 2-core
+    /// machine the loop is CPU-bound and the main job measured slower with it.
     #[arg(long)]
-    no_send_ahead: bool,
+    send_ahead: bool,
     /// skip the diagnostic experiments D-* (issue 16: transparent reach, perturbations and
     /// identification of the arm's impedance, in-process; the relaxed arm only with --quick)
     #[arg(long)]
@@ -260,7 +260,7 @@ fn run() -> anyhow::Result<()> {
             pacing: limbact_node::runner::pacing(time_mode),
             period_ns: period,
             stall_timeout: Duration::from_secs_f64(cli.stall_timeout_s),
-            send_ahead: !cli.no_send_ahead,
+            send_ahead: cli.send_ahead,
         },
         plans,
     );
