@@ -13,7 +13,7 @@ For users with ROS 2 installed and the packages built by colcon (README "Running
 container:=true starts the nodes in one limbact_container process (the loop topics between them
 in-process, every topic still on DDS, each node still its own ROS 2 node with its own name,
 parameters and services); with actuator:=joint_driver it hosts the two controllers and the driver
-stays a process of its own. The default is separate processes (docs/decisions/0016-container.md).
+stays a process of its own. The default is separate processes (docs/decisions/0017-container.md).
 
 actuator:=joint_driver starts the EtherCAT hardware driver (params/joint_driver.yaml, the bus on the
 network interface `interface`) instead of plant_sim, with the same topics and services, so the

@@ -9,7 +9,7 @@
 #   --quick       reduced matrix (1 s chirps at 5 and 50 N·m, steps of 10 and 50 mrad)
 #   --container   plant_sim, torque_controller and position_controller as three nodes in one
 #                 process (limbact_container; the loop topics in-process, every topic still on DDS);
-#                 the default in lockstep (docs/decisions/0016-container.md)
+#                 the default in lockstep (docs/decisions/0017-container.md)
 #   --separate    the three nodes as three processes (the default in realtime)
 #   after --       passed to the scenario node (e.g. --only T-MB-50,P-MB-50; see `scenario --help`)
 #

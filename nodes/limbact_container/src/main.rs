@@ -17,7 +17,7 @@
 //! and the subscriber takes no DDS copy of it; every topic is still published on DDS with the QoS
 //! of its table row for observers and recorders. All hosted loops run on one thread, so a lockstep
 //! period passes from the plant through the controllers and back without a thread switch or a DDS
-//! hop (decision 0016).
+//! hop (decision 0017).
 
 use limbact_cores::controller::{PositionLaw, TorqueLaw};
 use limbact_node::runner::{self, LocalBus, RunnerError, Shell};
