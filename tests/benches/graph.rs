@@ -402,11 +402,16 @@ fn start_container_graph(graph: &mut Graph, ns: &str) {
     );
 }
 
-fn hosting(container: bool) -> &'static str {
-    if container {
+fn hosting(container: bool, ahead: bool) -> String {
+    let graph = if container {
         "lockstep cascade in limbact_container (one process, loop topics in-process, all topics on DDS) + recorder"
     } else {
         "lockstep cascade as 3 processes + recorder"
+    };
+    if ahead {
+        format!("{graph}, references sent ahead (decision 0016)")
+    } else {
+        graph.to_string()
     }
 }
 
@@ -414,6 +419,7 @@ fn hosting(container: bool) -> &'static str {
 /// the run and the `joint_states` samples the recorder took.
 fn lockstep_recorded(
     container: bool,
+    ahead: bool,
     duration: Duration,
     warm: u64,
 ) -> Result<(LockstepRun, u64), String> {
@@ -435,8 +441,8 @@ fn lockstep_recorded(
         insist_reliable: true,
     };
     let mut recorder = Observers::start(&exe, ns, spec)?;
-    let run =
-        drive_lockstep(ns, warm, duration, None).map_err(|e| format!("{e}\n{}", graph.logs()))?;
+    let run = drive_lockstep(ns, warm, duration, None, ahead)
+        .map_err(|e| format!("{e}\n{}", graph.logs()))?;
     graph.check_alive()?;
     // the recorder's report of the last second
     std::thread::sleep(Duration::from_millis(1500));
@@ -446,6 +452,7 @@ fn lockstep_recorded(
 
 fn lockstep_recorded_row(
     container: bool,
+    ahead: bool,
     r: &LockstepRun,
     recorded: u64,
     pp: &PingPong,
@@ -458,7 +465,7 @@ fn lockstep_recorded_row(
     };
     row(
         "6",
-        hosting(container),
+        hosting(container, ahead),
         format!(
             "{:.2}× real time ({} periods in {:.1} s; per period p50 {}, p99 {}; {} re-published; recorder took {} joint_states)",
             r.rate(),
@@ -2115,22 +2122,26 @@ fn run(cfg: &Config) -> ExitCode {
     }
     if cfg.parts.contains(&6) {
         progress("part 6: lockstep with a recorder, separate processes and the container");
-        for container in [false, true] {
-            rows.push(match lockstep_recorded(container, cfg.lockstep, 200) {
-                Ok((r, recorded)) => lockstep_recorded_row(container, &r, recorded, &pp, bound),
-                Err(e) => {
-                    failed = true;
-                    eprintln!("{e}");
-                    row(
-                        "6",
-                        hosting(container),
-                        format!("FAILED: {}", first_line(&e)),
-                        "",
-                        "",
-                        "",
-                    )
-                }
-            });
+        for (container, ahead) in [(false, false), (true, false), (false, true), (true, true)] {
+            rows.push(
+                match lockstep_recorded(container, ahead, cfg.lockstep, 200) {
+                    Ok((r, recorded)) => {
+                        lockstep_recorded_row(container, ahead, &r, recorded, &pp, bound)
+                    }
+                    Err(e) => {
+                        failed = true;
+                        eprintln!("{e}");
+                        row(
+                            "6",
+                            hosting(container, ahead),
+                            format!("FAILED: {}", first_line(&e)),
+                            "",
+                            "",
+                            "",
+                        )
+                    }
+                },
+            );
         }
     }
     rows.extend(memory_rows);
