@@ -90,6 +90,8 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
         "10 extra subscribers on every topic: 10 subscriptions per topic in one observer participant",
         "10 extra subscribers on every topic: 10 observer participants",
         "plant SCHED_",
+        "lockstep cascade as 3 processes + recorder",
+        "lockstep cascade in limbact_container",
     ] {
         assert!(
             stdout.contains(figure),
