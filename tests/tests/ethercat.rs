@@ -32,7 +32,7 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 const NS: &str = "/t";
 const PERIOD_MS: f64 = 1.0;
 /// The driver's shipped frame deadline (frame_deadline_s): a frame not back within it is lost.
-const FRAME_DEADLINE_MS: f64 = 1.5;
+const FRAME_DEADLINE_MS: f64 = 0.9;
 
 fn ns_of(t: &Time) -> u64 {
     t.sec as u64 * 1_000_000_000 + t.nanosec as u64
@@ -380,7 +380,7 @@ impl FaultRig {
             if attempt < 10 {
                 self.spurious += 1;
                 eprintln!("the driver does not drive (a bus fault of this VM's own stalls before any injection); reset and again");
-                self.reset_refused_only_by_stalls();
+                self.reset_and_rescan();
             }
         }
         panic!(
@@ -429,27 +429,24 @@ impl FaultRig {
     }
 
     fn reset_driver(&mut self) {
-        self.reset_refused_only_by_stalls();
+        self.reset_and_rescan();
         self.running();
     }
 
-    /// `~/reset` of the driver. Its rescan of the bus can time out when this VM stalls the
-    /// emulator (`scanning the bus: Timeout(Pdu)`): such a refusal is retried (at most 5 times,
-    /// printed); any other refusal fails the test.
-    fn reset_refused_only_by_stalls(&mut self) {
-        for attempt in 1..=5 {
-            let r = self.probe.reset(&format!("{NS}/joint_driver"));
-            if r.success {
-                return;
-            }
-            assert!(
-                r.message.contains("Timeout") && attempt < 5,
-                "reset: {} (attempt {attempt})",
-                r.message
-            );
-            eprintln!("reset refused by a VM stall ({}); again", r.message);
-            std::thread::sleep(Duration::from_millis(200));
-        }
+    /// `~/reset` of the driver: it must be answered and succeed the first time (the driver scans
+    /// the bus again, sending a lost frame again and repeating a failed scan itself).
+    fn reset_and_rescan(&mut self) {
+        let t0 = Instant::now();
+        let r = self.probe.reset(&format!("{NS}/joint_driver"));
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        assert!(
+            r.success,
+            "reset refused after {ms:.0} ms: {}\n{}\n--- emulator\n{}",
+            r.message,
+            self.graph.logs(),
+            self.emulator.text()
+        );
+        eprintln!("reset answered in {ms:.0} ms: {}", r.message);
     }
 
     /// Follows until the last 20 frames drove the valve (resetting a bus fault of the VM's own
@@ -486,26 +483,41 @@ struct SafeState {
 impl SafeState {
     /// The emulator's view where it sees the faulty frame itself: from the log line of the first
     /// frame the fault hit (`marker`) to the first frame that sets the valve enable off (the
-    /// terminals apply a frame's outputs also when its answer is then dropped), on its own clock,
-    /// in ms.
-    fn at_the_terminals(&self, emu: &Emulator, marker: &str) -> Option<f64> {
-        let hit = emu.wait_for_from(self.log_from, marker, Duration::from_secs(2))?;
-        let idx = self.log_from
-            + emu
+    /// terminals apply a frame's outputs also when its answer is then dropped), on its own clock:
+    /// how many frames (one per cycle) later, and how many ms.
+    fn at_the_terminals(&self, emu: &Emulator, marker: &str) -> Option<Terminals> {
+        // the first "frame N …<marker>" line (not the echo of the fault command)
+        let started = Instant::now();
+        let (idx, hit) = loop {
+            let found = emu
                 .lines()
-                .iter()
+                .into_iter()
+                .enumerate()
                 .skip(self.log_from)
-                .position(|l| l.text == hit.text)?;
+                .find(|(_, l)| l.text.contains(marker) && frame_number(&l.text).is_some());
+            match found {
+                Some(f) => break f,
+                None if started.elapsed() > Duration::from_secs(2) => return None,
+                None => std::thread::sleep(Duration::from_millis(2)),
+            }
+        };
         let off = emu.wait_for_from(idx, "outputs enable off", Duration::from_secs(2))?;
-        Some((off.t_s? - hit.t_s?) * 1e3)
+        Some(Terminals {
+            ms: (off.t_s? - hit.t_s?) * 1e3,
+            frames: frame_number(&off.text)?.checked_sub(frame_number(&hit.text)?)?,
+        })
     }
 
-    fn print(&self, terminals_ms: Option<f64>) {
-        let t = terminals_ms
-            .map(|ms| {
+    fn print(&self, terminals: Option<Terminals>) {
+        let t = terminals
+            .map(|t| {
                 format!(
-                    "; at the terminals: 0 V and enable off {ms:.1} ms = {:.1} cycles after the first faulty frame",
-                    ms / PERIOD_MS
+                    "; at the terminals: 0 V and enable off {} frame(s) = {} cycle(s) and {:.2} ms = {:.2} periods after the first faulty frame (target: 2 cycles{})",
+                    t.frames,
+                    t.frames,
+                    t.ms,
+                    t.ms / PERIOD_MS,
+                    if t.ms <= 2.0 * PERIOD_MS { ", met in time too" } else { "; in time not met: this VM delayed the frames" }
                 )
             })
             .unwrap_or_default();
@@ -516,11 +528,48 @@ impl SafeState {
     }
 }
 
+/// The terminals' view of one fault.
+#[derive(Debug, Clone, Copy)]
+struct Terminals {
+    /// frames from the faulty one to the first with 0 V and enable off (the driver sends one
+    /// frame per cycle, so this is in cycles of the driver's own schedule)
+    frames: u64,
+    /// the same on the emulator's clock
+    ms: f64,
+}
+
+/// Stop 0 within 2 cycles (issue 14): the faulty frame's cycle and the next, i.e. at most 2
+/// frames after the faulty one carry 0 V and enable off. Counted in frames, it holds whatever
+/// this VM does to the timing; the time is printed next to it.
+fn assert_two_cycles(s: &SafeState, at: Option<Terminals>, emu: &Emulator) {
+    let t = at.unwrap_or_else(|| {
+        panic!(
+            "{}: the terminals did not see 0 V and enable off\n{}",
+            s.what,
+            emu.text()
+        )
+    });
+    assert!(
+        t.frames <= 2,
+        "{}: 0 V and enable off reached the terminals {} frames after the faulty one\n{}",
+        s.what,
+        t.frames,
+        emu.text()
+    );
+}
+
+/// `N` of the emulator's "frame N…" log lines.
+fn frame_number(line: &str) -> Option<u64> {
+    let rest = &line[line.find(" frame ")? + 7..];
+    rest.split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
 /// Frames dropped, a wrong working counter, a SubDevice forced out of OP and the link down, on
 /// one rig with `~/reset` in between (each reset re-scans the bus and re-arms).
 #[test]
-#[ignore = "flaky on this shared VM: a VM stall during the driver's bus rescan at ~/reset (Timeout(Pdu), or the reset not answered within 20 s) fails the run; \
-            issue 14 closing note. Run: cargo test --release -p limbact_tests --test ethercat -- --ignored"]
 fn bus_faults_reach_the_safe_state_within_two_cycles_and_latch_until_reset() {
     let _serial = serial();
     if !isolate_with(
@@ -537,6 +586,7 @@ fn bus_faults_reach_the_safe_state_within_two_cycles_and_latch_until_reset() {
     let at = s.at_the_terminals(&rig.emulator, "dropped");
     s.print(at);
     assert!(s.driver_ms <= slack_ms, "{}: {} ms", s.what, s.driver_ms);
+    assert_two_cycles(&s, at, &rig.emulator);
     rig.reset_driver();
 
     let s = rig.measure("wrong working counter", |r| {
@@ -545,12 +595,7 @@ fn bus_faults_reach_the_safe_state_within_two_cycles_and_latch_until_reset() {
     let at = s.at_the_terminals(&rig.emulator, "working counter corrupted");
     s.print(at);
     assert!(s.driver_ms <= slack_ms, "{}: {} ms", s.what, s.driver_ms);
-    assert!(
-        at.is_some_and(|ms| ms <= slack_ms),
-        "{}: the terminals did not see 0 V and enable off: {at:?}\n{}",
-        s.what,
-        rig.emulator.text()
-    );
+    assert_two_cycles(&s, at, &rig.emulator);
     rig.reset_driver();
 
     let s = rig.measure("SubDevice 'pressures' forced out of OP", |r| {
@@ -559,12 +604,7 @@ fn bus_faults_reach_the_safe_state_within_two_cycles_and_latch_until_reset() {
     let at = s.at_the_terminals(&rig.emulator, "first frame answered since");
     s.print(at);
     assert!(s.driver_ms <= slack_ms, "{}: {} ms", s.what, s.driver_ms);
-    assert!(
-        at.is_some_and(|ms| ms <= slack_ms),
-        "{}: the terminals did not see 0 V and enable off: {at:?}\n{}",
-        s.what,
-        rig.emulator.text()
-    );
+    assert_two_cycles(&s, at, &rig.emulator);
     rig.reset_driver();
 
     let s = rig.measure("link down (ip link set ecm down)", |_| {
@@ -600,8 +640,6 @@ fn a_killed_emulator_is_a_lost_frame_and_the_driver_goes_safe() {
 }
 
 #[test]
-#[ignore = "flaky on this shared VM: a VM stall during the driver's bus rescan at ~/reset (Timeout(Pdu), or the reset not answered within 20 s) fails the run; \
-            issue 14 closing note. Run: cargo test --release -p limbact_tests --test ethercat -- --ignored"]
 fn a_killed_driver_leaves_the_valve_to_the_terminals_sm_watchdog() {
     let _serial = serial();
     if !isolate_with(

@@ -7,10 +7,10 @@
 //!   back (no socket: the unit tests feed it frames);
 //! - [`esc::Esc`] is one SubDevice (registers, SII, AL states, FMMU, SM watchdog);
 //! - [`rig::Rig`] is the plant behind the terminals;
-//! - [`run`] ties them to a [`net::RawSocket`] (`limbact-sim ethercat --interface IF`).
+//! - [`run`] ties them to a raw socket ([`limbact_raw_socket::RawSocket`], `limbact-sim ethercat
+//!   --interface IF`).
 
 pub mod esc;
-pub mod net;
 pub mod rig;
 pub mod segment;
 pub mod sii;
@@ -116,10 +116,11 @@ pub fn run(
     control: Receiver<Control>,
     log: &mut dyn Write,
 ) -> Result<(), EmulatorError> {
-    let sock = net::RawSocket::open(&cfg.interface).map_err(|source| EmulatorError::Socket {
-        interface: cfg.interface.clone(),
-        source,
-    })?;
+    let sock = limbact_raw_socket::RawSocket::open(&cfg.interface, segment::ETHERTYPE_ECAT)
+        .map_err(|source| EmulatorError::Socket {
+            interface: cfg.interface.clone(),
+            source,
+        })?;
     let mut seg = segment::Segment::new(&cfg.bus);
     seg.faults = cfg.faults.clone();
     let mut rig = rig::Rig::new(&cfg.bus, cfg.plant.clone(), cfg.period_s)?;
@@ -213,10 +214,11 @@ pub fn run(
             .saturating_sub(start.elapsed())
             .min(Duration::from_millis(1));
         match sock.recv(&mut buf, wait) {
-            Ok(Some((n, kind))) => {
-                if kind == net::PACKET_OUTGOING {
+            Ok(Some(received)) => {
+                if received.is_outgoing() {
                     continue;
                 }
+                let n = received.len;
                 let dropped = seg.stats.dropped;
                 let corrupt = seg.faults.corrupt_wkc_next;
                 let answer = seg.handle_frame(&buf[..n], start.elapsed());

@@ -30,6 +30,19 @@ pub const RESET_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
 pub fn serve_reset(
     node: &mut RosNode,
 ) -> Result<(ServiceServer, mpsc::Receiver<ResetRequest>), NodeError> {
+    serve_reset_answering_within(node, RESET_ANSWER_TIMEOUT)
+}
+
+/// [`serve_reset`] for a node whose reset takes longer than [`RESET_ANSWER_TIMEOUT`] (e.g. the
+/// EtherCAT driver scans its bus again): the service thread waits up to `answer_timeout` for it.
+pub fn serve_reset_answering_within(
+    node: &mut RosNode,
+    answer_timeout: Duration,
+) -> Result<(ServiceServer, mpsc::Receiver<ResetRequest>), NodeError> {
+    let late = format!(
+        "node loop did not answer within {:.1} s",
+        answer_timeout.as_secs_f64()
+    );
     let name = node.resolve(crate::topics::RESET)?;
     let (tx, rx) = mpsc::channel::<ResetRequest>();
     let tx = std::sync::Mutex::new(tx);
@@ -46,10 +59,10 @@ pub fn serve_reset(
             };
         }
         answer
-            .recv_timeout(RESET_ANSWER_TIMEOUT)
-            .unwrap_or(TriggerResponse {
+            .recv_timeout(answer_timeout)
+            .unwrap_or_else(|_| TriggerResponse {
                 success: false,
-                message: "node loop did not answer within 2 s".into(),
+                message: late.clone(),
             })
     });
     let server = node.serve(vec![def])?;

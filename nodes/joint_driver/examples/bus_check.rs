@@ -18,7 +18,7 @@ fn main() {
     .unwrap();
     let layout = BusLayout::from_params_file(&f, "/joint_driver").unwrap();
     let t0 = Instant::now();
-    let mut b = match bus::configure(&iface, &layout, Duration::from_millis(100)) {
+    let mut b = match bus::configure(&iface, &layout, &bus::ScanPolicy::default()) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("configure: {e}");
@@ -33,7 +33,7 @@ fn main() {
     let mut rtt = Vec::new();
     let mut bad = 0;
     for _ in 0..cycles {
-        match b.exchange(Duration::from_millis(100)) {
+        match b.exchange(Duration::from_millis(50)) {
             Ok(x) => {
                 rtt.push(x.round_trip.as_secs_f64() * 1e6);
                 if x.working_counter != b.expected_wkc || !x.all_op {

@@ -15,7 +15,7 @@
 //! `/diagnostics`; `~/reset` re-scans and re-arms.
 
 use anyhow::{anyhow, Context as _};
-use joint_driver::bus::{self, Bus, BusError};
+use joint_driver::bus::{self, Bus, BusError, ScanPolicy};
 use joint_driver::core::{DriverCore, Reading};
 use limbact_ethercat_layout::BusLayout;
 use limbact_hydraulics::{Measurement, Mechanics, PlantOutputs};
@@ -120,8 +120,11 @@ fn spec(bus_values: &[(String, ParamValue)]) -> anyhow::Result<ParamSpecSet> {
         .param(ParamSpec::string("time_mode", realtime.clone()).choices(&[realtime.as_str()]).read_only().describe("realtime only: the driver runs on the wall clock (the parameter exists so that a launch file passing time_mode works unchanged)"))
         .param(limbact_node::realtime::thread_priority_spec())
         .param(ParamSpec::double("period_s", 1.0e-3).unit("s").range(2.5e-4, 0.01).read_only().describe("process-data cycle"))
-        .param(ParamSpec::double("frame_deadline_s", 1.5e-3).unit("s").range(1e-4, 1.0).read_only().describe("a process-data frame not back within this is a lost frame: bus fault"))
-        .param(ParamSpec::double("frame_timeout_s", 0.1).unit("s").range(1e-3, 5.0).read_only().describe("how long any frame is waited for (scan, configure; a lost cyclic frame is judged by frame_deadline_s)"))
+        .param(ParamSpec::double("frame_deadline_s", 0.9e-3).unit("s").range(1e-4, 1.0).read_only().describe("a process-data frame not back within this is a lost frame: bus fault; below period_s, the very next frame carries 0 V and enable off (Stop 0 within 2 cycles, docs/decisions/0009)"))
+        .param(ParamSpec::double("frame_timeout_s", 0.1).unit("s").range(1e-3, 5.0).read_only().describe("how long a frame of the scan and configure is waited for before it is sent again (a lost cyclic frame is judged by frame_deadline_s)"))
+        .param(ParamSpec::integer("frame_resends", 3).int_range(0, 100).read_only().describe("how many times a frame of the scan and configure is sent again before that scan fails"))
+        .param(ParamSpec::integer("scan_attempts", 4).int_range(1, 100).read_only().describe("whole scans (INIT → OP) tried at configure and ~/reset before the bus is refused (a frame lost beyond its resends, a state change late)"))
+        .param(ParamSpec::double("configure_timeout_s", 8.0).unit("s").range(0.1, 60.0).read_only().describe("all scan attempts of one configure or ~/reset end within this; leaving OP gets a quarter of it"))
         .param(ParamSpec::double("velocity_filter_hz", 250.0).unit("Hz").range(0.0, 5000.0).read_only().describe("velocities: backward difference of the encoder angles, then a first-order low-pass at this cutoff (0 = none)"))
         .param(ParamSpec::string("joint_prefix", "elbow_").read_only().describe("joint names in joint_states are <prefix>actuator and <prefix>load"))
         .param(ParamSpec::string("mechanics", Mechanics::Seha.serde_name()).choices(&mechanics).read_only().describe("seha: load torque k·(q_act − q_load); rigid: load torque = V_r·(p_A − p_B)"))
@@ -141,6 +144,8 @@ fn spec(bus_values: &[(String, ParamValue)]) -> anyhow::Result<ParamSpecSet> {
                 .describe("bus layout (docs/decisions/0009)"),
         );
     }
+    // a process-data frame is abandoned at its deadline, before ethercrab would send it again
+    let set = set.rule_less_than("frame_deadline_s", "frame_timeout_s");
     Ok(set.rule("safety limits consistent", |v| {
         v.deserialize_group::<GuardParams>("safety")?
             .validate()
@@ -282,7 +287,7 @@ fn spawn_cycle(
                     // shutdown: 0 V and enable off first, then leave OP
                     if let Some(b) = sh.bus.take() {
                         sh.core.guard.deactivate();
-                        let _ = b.shutdown(deadline);
+                        let _ = b.shutdown(deadline, Duration::from_secs(1));
                     }
                     return;
                 }
@@ -316,7 +321,15 @@ fn run() -> anyhow::Result<()> {
     let interface = params.str("interface").or_msg()?;
     let period = Duration::from_secs_f64(params.f64("period_s").or_msg()?);
     let deadline = Duration::from_secs_f64(params.f64("frame_deadline_s").or_msg()?);
-    let frame_timeout = Duration::from_secs_f64(params.f64("frame_timeout_s").or_msg()?);
+    let configure_timeout = Duration::from_secs_f64(params.f64("configure_timeout_s").or_msg()?);
+    let scan_policy = ScanPolicy {
+        frame_timeout: Duration::from_secs_f64(params.f64("frame_timeout_s").or_msg()?),
+        frame_resends: usize::try_from(params.i64("frame_resends").or_msg()?)
+            .context("frame_resends")?,
+        attempts: u32::try_from(params.i64("scan_attempts").or_msg()?).context("scan_attempts")?,
+        budget: configure_timeout,
+    };
+    let release_budget = configure_timeout / 4;
     let names = JointNames::with_prefix(&params.str("joint_prefix").or_msg()?);
     let rigid = Mechanics::from_serde_name(&params.str("mechanics").or_msg()?)? == Mechanics::Rigid;
     let vr = params.f64("actuator.displacement_m3_per_rad").or_msg()?;
@@ -354,7 +367,12 @@ fn run() -> anyhow::Result<()> {
     let estop = node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)
         .or_msg()?;
-    let (_reset_server, resets) = limbact_node::reset::serve_reset(&mut node).or_msg()?;
+    // a reset after a bus fault leaves OP and scans again: answered within both budgets
+    let (_reset_server, resets) = limbact_node::reset::serve_reset_answering_within(
+        &mut node,
+        configure_timeout + release_budget + Duration::from_secs(2),
+    )
+    .or_msg()?;
     let (_lifecycle_server, life_state, lifecycle_requests) =
         lifecycle::serve(&mut node).or_msg()?;
     let events: Publisher<TransitionEvent> = node
@@ -386,11 +404,17 @@ fn run() -> anyhow::Result<()> {
     let configure = |sh: &mut Shared| -> Result<(), ArmError> {
         if sh.bus.is_none() {
             let t0 = Instant::now();
-            let b = bus::configure(&interface, &layout, frame_timeout)?;
+            let b = bus::configure(&interface, &layout, &scan_policy)?;
             logger.info(&format!(
-                "{interface}: {} SubDevices match the parameters, OP in {:.0} ms",
+                "{interface}: {} SubDevices match the parameters, OP in {:.0} ms ({} scan{})",
                 layout.slots.len(),
-                t0.elapsed().as_secs_f64() * 1e3
+                t0.elapsed().as_secs_f64() * 1e3,
+                b.attempts,
+                if b.attempts == 1 {
+                    ""
+                } else {
+                    "s: the earlier ones hit a lost frame or a late state change"
+                }
             ));
             sh.bus = Some(b);
         }
@@ -400,7 +424,7 @@ fn run() -> anyhow::Result<()> {
     let release = |sh: &mut Shared| {
         sh.core.guard.deactivate();
         if let Some(b) = sh.bus.take() {
-            if let Err(e) = b.shutdown(deadline) {
+            if let Err(e) = b.shutdown(deadline, release_budget) {
                 logger.warn(&format!("leaving OP: {e}"));
             }
         }
@@ -551,7 +575,11 @@ fn run() -> anyhow::Result<()> {
                 if ok { take(request.label, request.transition_id, request.goal); }
                 request.done(ok);
             }
-            while let Ok(request) = resets.try_recv() {
+            // `~/reset`: the requests queued now get one reset and its answer; those that come in
+            // while it runs (a client asking again) get the same answer
+            let mut waiting: Vec<_> = std::iter::from_fn(|| resets.try_recv().ok()).collect();
+            if !waiting.is_empty() {
+                let t0 = Instant::now();
                 let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                 let reset = sh.core.guard.reset();
                 if sh.core.bus_fault.is_some() {
@@ -564,9 +592,16 @@ fn run() -> anyhow::Result<()> {
                 }
                 let armed = reset.map_err(|e| ArmError::Guard(e.to_string())).and_then(|()| if autostart { arm(&mut sh) } else { configure(&mut sh) });
                 drop(sh);
-                match armed {
-                    Ok(()) => request.done(true, format!("reset: {}", lifecycle::state_label(life_state.get()))),
-                    Err(reason) => request.done(false, format!("reset refused: {reason}")),
+                let (ok, message) = match armed {
+                    Ok(()) => (true, format!("reset: {}", lifecycle::state_label(life_state.get()))),
+                    Err(reason) => {
+                        logger.error(&format!("reset refused after {:.0} ms: {reason}", t0.elapsed().as_secs_f64() * 1e3));
+                        (false, format!("reset refused: {reason}"))
+                    }
+                };
+                waiting.extend(std::iter::from_fn(|| resets.try_recv().ok()));
+                for request in waiting {
+                    request.done(ok, message.clone());
                 }
             }
             if last_diag.elapsed() >= Duration::from_secs(1) {

@@ -4,48 +4,83 @@
 //! reply that comes back after the cycle stopped waiting for it. The cycle abandons a frame after
 //! its per-cycle deadline (a lost frame must be judged within 2 cycles), so a late reply is
 //! possible on any real network; this loop counts such a reply as stray and carries on.
+//!
+//! ethercrab 0.7.1 releases an abandoned or timed-out frame by setting its slot's state to free
+//! unconditionally, while this thread may hold the same slot between claiming it and marking it
+//! sent (or received). A release inside that window is overwritten: the slot is then lost for
+//! good, or a frame being written by its next owner is marked sendable half-written. So every
+//! claim-to-mark step here, and every poll and abandonment of a frame's future by the driver
+//! ([`crate::bus`]), holds [`TxRx::frames`]: the two never interleave.
 
 use ethercrab::{PduRx, PduTx};
+use limbact_raw_socket::{RawSocket, ETHERTYPE_ECAT};
 use std::io;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::task::{Wake, Waker};
 use std::time::Duration;
 
-const ETHERTYPE_ECAT: u16 = 0x88A4;
-/// `sll_pkttype` of a frame this host sent (seen again by its own packet socket).
-const PACKET_OUTGOING: u8 = 4;
-
-/// What the TX/RX thread saw, for `/diagnostics` and the lost-frame message.
+/// What the TX/RX thread shares with the driver: its counts (for `/diagnostics` and the
+/// lost-frame message) and the lock of ethercrab's frame slots.
 #[derive(Debug, Default)]
-pub struct TxRxStats {
+pub struct TxRx {
     pub sent: AtomicU64,
     pub received: AtomicU64,
-    /// replies that belong to no frame in flight (late after the cycle's deadline, duplicates)
+    /// replies that belong to no frame in flight (late after the cycle's deadline, duplicates of
+    /// a frame sent again by the scan's retries)
     pub stray: AtomicU64,
     pub send_errors: AtomicU64,
     pub last_send_error: Mutex<String>,
+    /// held while a frame slot changes hands (see the module documentation)
+    frames: Mutex<()>,
 }
 
-impl TxRxStats {
+impl TxRx {
     pub fn last_send_error(&self) -> String {
         self.last_send_error
             .lock()
             .map(|s| s.clone())
             .unwrap_or_default()
     }
+
+    /// The frame-slot lock (a poisoned lock is still a lock: it guards no data).
+    pub fn frames(&self) -> MutexGuard<'_, ()> {
+        self.frames.lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
-struct RawSocket {
-    fd: libc::c_int,
-    event_fd: libc::c_int,
-    ifindex: libc::c_int,
+/// An eventfd that wakes the TX/RX thread (a frame became sendable).
+struct EventFd(libc::c_int);
+
+impl EventFd {
+    fn new() -> io::Result<Self> {
+        // SAFETY: plain libc call; the fd is owned by the returned value.
+        let fd = unsafe { libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC) };
+        if fd < 0 {
+            return Err(io::Error::last_os_error());
+        }
+        Ok(Self(fd))
+    }
+
+    fn clear(&self) {
+        let mut v: u64 = 0;
+        // SAFETY: reads 8 bytes into a valid u64 from our eventfd.
+        unsafe {
+            libc::read(self.0, &mut v as *mut u64 as *mut libc::c_void, 8);
+        }
+    }
 }
 
-/// Wakes the TX/RX thread through its eventfd (a frame became sendable).
-struct EventWaker(libc::c_int);
+impl Drop for EventFd {
+    fn drop(&mut self) {
+        // SAFETY: the fd is ours.
+        unsafe {
+            libc::close(self.0);
+        }
+    }
+}
 
-impl Wake for EventWaker {
+impl Wake for EventFd {
     fn wake(self: Arc<Self>) {
         self.wake_by_ref();
     }
@@ -58,159 +93,20 @@ impl Wake for EventWaker {
     }
 }
 
-impl RawSocket {
-    fn open(interface: &str) -> io::Result<Self> {
-        let name = std::ffi::CString::new(interface)
-            .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "interface name has a NUL"))?;
-        // SAFETY: plain libc calls with valid arguments; the fds are owned by the returned value.
-        unsafe {
-            let ifindex = libc::if_nametoindex(name.as_ptr()) as libc::c_int;
-            if ifindex == 0 {
-                return Err(io::Error::new(
-                    io::ErrorKind::NotFound,
-                    format!("no network interface '{interface}'"),
-                ));
-            }
-            let proto = ETHERTYPE_ECAT.to_be() as libc::c_int;
-            let fd = libc::socket(
-                libc::AF_PACKET,
-                libc::SOCK_RAW | libc::SOCK_CLOEXEC | libc::SOCK_NONBLOCK,
-                proto,
-            );
-            if fd < 0 {
-                return Err(io::Error::last_os_error());
-            }
-            let mut addr: libc::sockaddr_ll = std::mem::zeroed();
-            addr.sll_family = libc::AF_PACKET as u16;
-            addr.sll_protocol = ETHERTYPE_ECAT.to_be();
-            addr.sll_ifindex = ifindex;
-            if libc::bind(
-                fd,
-                &addr as *const libc::sockaddr_ll as *const libc::sockaddr,
-                std::mem::size_of::<libc::sockaddr_ll>() as u32,
-            ) < 0
-            {
-                let e = io::Error::last_os_error();
-                libc::close(fd);
-                return Err(e);
-            }
-            let event_fd = libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC);
-            if event_fd < 0 {
-                let e = io::Error::last_os_error();
-                libc::close(fd);
-                return Err(e);
-            }
-            Ok(Self {
-                fd,
-                event_fd,
-                ifindex,
-            })
-        }
-    }
-
-    fn send(&self, frame: &[u8]) -> io::Result<usize> {
-        // SAFETY: the address and frame are valid for the lengths given.
-        unsafe {
-            let mut addr: libc::sockaddr_ll = std::mem::zeroed();
-            addr.sll_family = libc::AF_PACKET as u16;
-            addr.sll_protocol = ETHERTYPE_ECAT.to_be();
-            addr.sll_ifindex = self.ifindex;
-            addr.sll_halen = 6;
-            addr.sll_addr[..6].copy_from_slice(&frame[0..6]);
-            let n = libc::sendto(
-                self.fd,
-                frame.as_ptr() as *const libc::c_void,
-                frame.len(),
-                0,
-                &addr as *const libc::sockaddr_ll as *const libc::sockaddr,
-                std::mem::size_of::<libc::sockaddr_ll>() as u32,
-            );
-            if n < 0 {
-                return Err(io::Error::last_os_error());
-            }
-            Ok(n as usize)
-        }
-    }
-
-    /// Waits until a frame arrives, the waker fires, or `timeout`.
-    fn wait(&self, timeout: Duration) {
-        let mut fds = [
-            libc::pollfd {
-                fd: self.fd,
-                events: libc::POLLIN,
-                revents: 0,
-            },
-            libc::pollfd {
-                fd: self.event_fd,
-                events: libc::POLLIN,
-                revents: 0,
-            },
-        ];
-        let ms = timeout.as_millis().min(i32::MAX as u128) as i32;
-        // SAFETY: two valid pollfds.
-        unsafe {
-            libc::poll(fds.as_mut_ptr(), 2, ms);
-            let mut v: u64 = 0;
-            libc::read(self.event_fd, &mut v as *mut u64 as *mut libc::c_void, 8);
-        }
-    }
-
-    /// One received frame (not our own outgoing copy), if any is queued.
-    fn try_recv(&self, buf: &mut [u8]) -> io::Result<Option<usize>> {
-        loop {
-            // SAFETY: buf and addr are valid for the lengths given.
-            let (n, kind) = unsafe {
-                let mut addr: libc::sockaddr_ll = std::mem::zeroed();
-                let mut len = std::mem::size_of::<libc::sockaddr_ll>() as libc::socklen_t;
-                let n = libc::recvfrom(
-                    self.fd,
-                    buf.as_mut_ptr() as *mut libc::c_void,
-                    buf.len(),
-                    libc::MSG_DONTWAIT,
-                    &mut addr as *mut libc::sockaddr_ll as *mut libc::sockaddr,
-                    &mut len,
-                );
-                (n, addr.sll_pkttype)
-            };
-            if n < 0 {
-                let e = io::Error::last_os_error();
-                return match e.kind() {
-                    io::ErrorKind::WouldBlock => Ok(None),
-                    io::ErrorKind::Interrupted => continue,
-                    _ => Err(e),
-                };
-            }
-            if kind == PACKET_OUTGOING {
-                continue;
-            }
-            return Ok(Some(n as usize));
-        }
-    }
-}
-
-impl Drop for RawSocket {
-    fn drop(&mut self) {
-        // SAFETY: the fds are ours.
-        unsafe {
-            libc::close(self.fd);
-            libc::close(self.event_fd);
-        }
-    }
-}
-
 /// Opens `interface` and starts the TX/RX thread (runs for the life of the process).
 pub fn spawn_tx_rx(
     interface: &str,
     mut tx: PduTx<'static>,
     mut rx: PduRx<'static>,
-) -> io::Result<Arc<TxRxStats>> {
-    let sock = RawSocket::open(interface)?;
-    let stats = Arc::new(TxRxStats::default());
-    let st = stats.clone();
+) -> io::Result<Arc<TxRx>> {
+    let sock = RawSocket::open(interface, ETHERTYPE_ECAT)?;
+    let event = Arc::new(EventFd::new()?);
+    let shared = Arc::new(TxRx::default());
+    let st = shared.clone();
     std::thread::Builder::new()
         .name("ethercat-txrx".into())
         .spawn(move || {
-            let waker = Waker::from(Arc::new(EventWaker(sock.event_fd)));
+            let waker = Waker::from(event.clone());
             let mut buf = vec![0u8; 2048];
             loop {
                 // register first, then look: a frame marked sendable after the look still wakes us
@@ -219,7 +115,11 @@ pub fn spawn_tx_rx(
                     return;
                 }
                 let mut send_failed = false;
-                while let Some(frame) = tx.next_sendable_frame() {
+                loop {
+                    let frames = st.frames();
+                    let Some(frame) = tx.next_sendable_frame() else {
+                        break;
+                    };
                     let r = frame.send_blocking(|data| {
                         sock.send(data).map_err(|e| {
                             if let Ok(mut s) = st.last_send_error.lock() {
@@ -228,6 +128,7 @@ pub fn spawn_tx_rx(
                             ethercrab::error::Error::SendFrame
                         })
                     });
+                    drop(frames);
                     match r {
                         Ok(_) => {
                             st.sent.fetch_add(1, Ordering::Relaxed);
@@ -241,22 +142,32 @@ pub fn spawn_tx_rx(
                         }
                     }
                 }
-                sock.wait(if send_failed {
+                let wait = if send_failed {
                     Duration::from_millis(1)
                 } else {
                     Duration::from_millis(50)
-                });
+                };
+                if sock.wait(Some(event.0), wait).is_err() {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                event.clear();
                 loop {
                     match sock.try_recv(&mut buf) {
-                        Ok(Some(n)) => match rx.receive_frame(&buf[..n]) {
-                            Ok(ethercrab::ReceiveAction::Processed) => {
-                                st.received.fetch_add(1, Ordering::Relaxed);
+                        Ok(Some(r)) if r.is_outgoing() => {}
+                        Ok(Some(r)) => {
+                            let frames = st.frames();
+                            let action = rx.receive_frame(&buf[..r.len]);
+                            drop(frames);
+                            match action {
+                                Ok(ethercrab::ReceiveAction::Processed) => {
+                                    st.received.fetch_add(1, Ordering::Relaxed);
+                                }
+                                Ok(ethercrab::ReceiveAction::Ignored) => {}
+                                Err(_) => {
+                                    st.stray.fetch_add(1, Ordering::Relaxed);
+                                }
                             }
-                            Ok(ethercrab::ReceiveAction::Ignored) => {}
-                            Err(_) => {
-                                st.stray.fetch_add(1, Ordering::Relaxed);
-                            }
-                        },
+                        }
                         Ok(None) => break,
                         Err(_) => {
                             std::thread::sleep(Duration::from_millis(1));
@@ -266,5 +177,5 @@ pub fn spawn_tx_rx(
                 }
             }
         })?;
-    Ok(stats)
+    Ok(shared)
 }
