@@ -33,6 +33,11 @@ const NS: &str = "/t";
 const PERIOD_MS: f64 = 1.0;
 /// The driver's shipped frame deadline (frame_deadline_s): a frame not back within it is lost.
 const FRAME_DEADLINE_MS: f64 = 0.9;
+/// The closed-loop comparison's relaxed timeouts (the same on both backends): with the shipped
+/// ones (0.9 ms frame deadline, 20 ms command timeout) a stall of this VM ends a 10 s run in the
+/// safe state (decision 0009, "The comparison's timeouts").
+const COMPARISON_COMMAND_TIMEOUT_S: f64 = 0.2;
+const COMPARISON_FRAME_DEADLINE_S: f64 = 0.05;
 
 fn ns_of(t: &Time) -> u64 {
     t.sec as u64 * 1_000_000_000 + t.nanosec as u64
@@ -169,7 +174,13 @@ const CHIRP: LinearChirp = LinearChirp {
 /// actuator torque V_r·(p_A − p_B) (`joint_states` effort) against the reference at 5 Hz.
 fn chirp_run(backend: Backend) -> (f64, f64, usize) {
     let mut graph = Graph::new(&format!("chirp-{backend:?}"));
-    let _emu = start_actuator(&mut graph, backend, "blocked", 0.2, 0.1);
+    let _emu = start_actuator(
+        &mut graph,
+        backend,
+        "blocked",
+        COMPARISON_COMMAND_TIMEOUT_S,
+        COMPARISON_FRAME_DEADLINE_S,
+    );
     torque_controller(&mut graph, "mb");
     let mut probe = Probe::new(NS, TimeMode::Realtime);
     probe.wait_for_plant(Duration::from_secs(30));
@@ -212,7 +223,13 @@ fn chirp_run(backend: Backend) -> (f64, f64, usize) {
 /// measured q_load.
 fn step_run(backend: Backend) -> (f64, f64, usize) {
     let mut graph = Graph::new(&format!("step-{backend:?}"));
-    let _emu = start_actuator(&mut graph, backend, "free", 0.2, 0.1);
+    let _emu = start_actuator(
+        &mut graph,
+        backend,
+        "free",
+        COMPARISON_COMMAND_TIMEOUT_S,
+        COMPARISON_FRAME_DEADLINE_S,
+    );
     torque_controller(&mut graph, "mb_feedforward");
     start(
         &mut graph,
@@ -276,7 +293,11 @@ fn driver_and_emulator_match_plant_sim_on_the_mb_chirp_and_the_mbff_step_in_real
     let (g_drv, ph_drv, n_drv) = chirp_run(Backend::Driver);
     let (r_sim, os_sim, m_sim) = step_run(Backend::PlantSim);
     let (r_drv, os_drv, m_drv) = step_run(Backend::Driver);
-    eprintln!("FIGURE closed loop in realtime, rigid plant (driver frame deadline 100 ms and command timeout 200 ms on both, so a VM stall does not end a run)");
+    eprintln!(
+        "FIGURE closed loop in realtime, rigid plant (driver frame deadline {} ms and command timeout {} ms on both, so a VM stall does not end a run; shipped: {FRAME_DEADLINE_MS} ms and 20 ms)",
+        COMPARISON_FRAME_DEADLINE_S * 1e3,
+        COMPARISON_COMMAND_TIMEOUT_S * 1e3
+    );
     eprintln!("| run | metric | plant_sim | joint_driver + emulator | difference |");
     eprintln!("| --- | --- | --- | --- | --- |");
     eprintln!(

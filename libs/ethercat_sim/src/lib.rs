@@ -153,7 +153,12 @@ pub fn run(
             lagged += due - steps - 1;
             steps = due - 1;
         }
-        while steps < due {
+        // after a stall of this process the plant catches up at most 2 periods between two
+        // looks at the socket: a frame waiting meanwhile is answered within 2 plant steps, as
+        // a terminal answers at once whatever the process behind it does
+        let mut catch_up = 2;
+        while steps < due && catch_up > 0 {
+            catch_up -= 1;
             rig.step(&mut seg)?;
             steps += 1;
             let s = rig.last;

@@ -314,20 +314,16 @@ async fn scan(
         .map_err(|e| BusError::ToOp(format!("SAFE-OP: {e:?}")))?;
     for (sd, slot) in group.iter(md).zip(&layout.slots) {
         let io = sd.io_raw();
-        if io.inputs().len() != slot.inputs.bytes() {
+        let sizes = [
+            ("input", slot.inputs.bytes(), io.inputs().len()),
+            ("output", slot.outputs.bytes(), io.outputs().len()),
+        ];
+        if let Some(&(what, expected, found)) = sizes.iter().find(|(_, e, f)| e != f) {
             return Err(BusError::ImageSize {
                 slot: slot.name.clone(),
-                what: "input",
-                expected: slot.inputs.bytes(),
-                found: io.inputs().len(),
-            });
-        }
-        if io.outputs().len() != slot.outputs.bytes() {
-            return Err(BusError::ImageSize {
-                slot: slot.name.clone(),
-                what: "output",
-                expected: slot.outputs.bytes(),
-                found: io.outputs().len(),
+                what,
+                expected,
+                found,
             });
         }
     }
