@@ -50,7 +50,8 @@ def actuators():
             [str(node_binary("joint_driver")), "--ros-args", "--params-file", str(params / "joint_driver.yaml"),
              "-r", "__ns:=/drv", "-p", "interface:=jdm", "-p", "mechanics:=rigid",
              # the driver's safe state must not depend on this VM's stalls while nobody commands it
-             "-p", "frame_deadline_s:=0.1"],
+             # (below frame_timeout_s, 0.1 s: a process-data frame is never sent twice)
+             "-p", "frame_deadline_s:=0.05"],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env))
         procs.append(subprocess.Popen(
             [str(node_binary("plant_sim")), "--ros-args", "--params-file", str(params / "plant_sim.yaml"),
