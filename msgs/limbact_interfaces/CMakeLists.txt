@@ -12,6 +12,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/HydraulicState.msg"
   "msg/PositionControllerState.msg"
   "msg/TorqueControllerState.msg"
+  "msg/InteractionTorque.msg"
+  "msg/ArmState.msg"
+  "msg/DiagnosticCommand.msg"
+  "msg/DiagnosticControllerState.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -132,6 +132,76 @@ pub struct PositionControllerState {
     pub saturated: bool,
 }
 
+/// `limbact_interfaces/msg/InteractionTorque` (`interaction_torque`): the torque the cuff sensor
+/// between the exoskeleton's load and the subject's forearm measures, noise and quantisation
+/// included (the plant's arm load, `load: arm`). Stamped with the state's period.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct InteractionTorque {
+    pub header: Header,
+    /// τ_int as measured: the torque of the cuff on the arm, N·m.
+    pub torque_nm: f64,
+}
+
+/// `limbact_interfaces/msg/ArmState` (`arm_state`): the simulated forearm's true signals, for
+/// recording and judging the identification (a real rig has none of these).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ArmState {
+    pub header: Header,
+    /// True joint angle of the arm (= q_load), rad.
+    pub position_rad: f64,
+    /// q_eq: the equilibrium the voluntary movement drives, rad.
+    pub equilibrium_rad: f64,
+    /// q̇_eq, rad/s.
+    pub equilibrium_velocity_rad_s: f64,
+    /// −K·(q − q_eq) − B·(q̇ − q̇_eq), N·m.
+    pub intrinsic_torque_nm: f64,
+    /// The delayed stretch reflex, N·m.
+    pub reflex_torque_nm: f64,
+    /// True τ_int, before the sensor, N·m.
+    pub interaction_torque_nm: f64,
+}
+
+/// `limbact_interfaces/msg/DiagnosticCommand` (`diagnostic_command`): what the diagnostic
+/// controller's outer law does in one period: transparent (`tracking` false: the interaction torque
+/// to zero; the position fields are NaN) or position tracking of the reference point (`position_*`)
+/// with the point τ_lead ahead (`ahead_*`) for the feed-forward. Stamped with the state's period.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticCommand {
+    pub header: Header,
+    pub tracking: bool,
+    pub position_rad: f64,
+    pub velocity_rad_s: f64,
+    pub acceleration_rad_s2: f64,
+    pub ahead_position_rad: f64,
+    pub ahead_velocity_rad_s: f64,
+    pub ahead_acceleration_rad_s2: f64,
+}
+
+/// `limbact_interfaces/msg/DiagnosticControllerState` (`diagnostic_controller/state`): one period
+/// of the diagnostic controller's outer law and its torque loop.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticControllerState {
+    pub header: Header,
+    /// `seha`, `mb` or `mbff`.
+    pub family: String,
+    /// False: transparent; true: position tracking.
+    pub tracking: bool,
+    /// The torque reference T_r handed to the family's torque loop, N·m.
+    pub torque_reference_nm: f64,
+    /// The feed-forward of the exoskeleton's inertia and friction in T_r, N·m.
+    pub compensation_nm: f64,
+    /// The interaction-torque term of T_r (transparent: −PI on τ_int; tracking: w·τ_int), N·m.
+    pub interaction_term_nm: f64,
+    /// The PID on the tracking error (0 while transparent), N·m.
+    pub feedback_nm: f64,
+    /// The filtered load velocity, rad/s.
+    pub velocity_estimate_rad_s: f64,
+    /// Its filtered difference, rad/s².
+    pub acceleration_estimate_rad_s2: f64,
+    /// The valve command of the period, V.
+    pub valve_command_v: f64,
+}
+
 crate::ros_message! {
     ValveCommand => "limbact_interfaces/msg/ValveCommand",
     TorqueReference => "limbact_interfaces/msg/TorqueReference",
@@ -139,4 +209,8 @@ crate::ros_message! {
     HydraulicState => "limbact_interfaces/msg/HydraulicState",
     TorqueControllerState => "limbact_interfaces/msg/TorqueControllerState",
     PositionControllerState => "limbact_interfaces/msg/PositionControllerState",
+    InteractionTorque => "limbact_interfaces/msg/InteractionTorque",
+    ArmState => "limbact_interfaces/msg/ArmState",
+    DiagnosticCommand => "limbact_interfaces/msg/DiagnosticCommand",
+    DiagnosticControllerState => "limbact_interfaces/msg/DiagnosticControllerState",
 }

@@ -202,6 +202,10 @@ fn rust_types_match_the_msg_files() {
     check::<HydraulicState>();
     check::<TorqueControllerState>();
     check::<PositionControllerState>();
+    check::<InteractionTorque>();
+    check::<ArmState>();
+    check::<DiagnosticCommand>();
+    check::<DiagnosticControllerState>();
 }
 
 #[test]
@@ -215,6 +219,10 @@ fn every_msg_file_has_a_rust_type_and_is_in_cmakelists() {
         "HydraulicState",
         "TorqueControllerState",
         "PositionControllerState",
+        "InteractionTorque",
+        "ArmState",
+        "DiagnosticCommand",
+        "DiagnosticControllerState",
     ];
     let mut found = Vec::new();
     for entry in std::fs::read_dir(dir.join("msg")).expect("msg dir") {

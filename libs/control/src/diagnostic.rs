@@ -31,14 +31,19 @@ use crate::pid::GainError;
 use crate::torque::{TorqueController, TorqueControllerParams, TorqueMode};
 use crate::trajectory::TrajectoryPoint;
 use crate::VelocityFilter;
+use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 
 /// Controller family of the diagnostic measurement.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, ParamDoc)]
 #[serde(rename_all = "snake_case")]
 pub enum DiagnosticFamily {
+    /// the SEHA torque PI on the spring torque (plant `mechanics: seha`)
     Seha,
+    /// the paper's model-based torque loop (plant `mechanics: rigid`)
+    #[default]
     Mb,
+    /// the MB loop with the reference rate fed forward (plant `mechanics: rigid`)
     Mbff,
 }
 
@@ -51,6 +56,14 @@ impl DiagnosticFamily {
             Self::Mbff => "MBFF",
         }
     }
+    /// The parameter spelling (`seha`, `mb`, `mbff`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Seha => "seha",
+            Self::Mb => "mb",
+            Self::Mbff => "mbff",
+        }
+    }
     pub fn torque_mode(self) -> TorqueMode {
         match self {
             Self::Seha => TorqueMode::SehaPi,
@@ -61,13 +74,20 @@ impl DiagnosticFamily {
 }
 
 /// The exoskeleton model a family compensates: T̂ = Ĵ·q̈ + T̂_c·tanh(q̇/q̇_ε) + f̂_v·q̇.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct Compensation {
+    /// Ĵ, the inertia compensated
+    #[param(unit = "kg·m²")]
     pub inertia_kg_m2: f64,
+    /// T̂_c, the Coulomb friction compensated
+    #[param(unit = "N·m")]
     pub coulomb_torque_nm: f64,
+    /// f̂_v, the viscous friction compensated
+    #[param(unit = "N·m·s/rad")]
     pub viscous_nm_s_per_rad: f64,
-    /// q̇_ε of the smoothed friction sign
+    /// q̇_ε of the smoothed friction sign tanh(q̇/q̇_ε)
+    #[param(unit = "rad/s")]
     pub friction_velocity_rad_s: f64,
 }
 
@@ -107,26 +127,38 @@ impl Compensation {
 }
 
 /// Transparent mode of one family.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct TransparentGains {
+    /// the exoskeleton's own inertia and friction, fed forward from the filtered encoder velocity
+    /// and acceleration
     pub compensation: Compensation,
     /// p on −τ_int (N·m of torque reference per N·m of interaction torque)
+    #[param(unit = "N·m/(N·m)")]
     pub interaction_p: f64,
-    /// i on −τ_int, 1/s
+    /// i on −τ_int
+    #[param(unit = "1/s")]
     pub interaction_i: f64,
-    /// |i-term| limit, N·m
+    /// |i-term| limit of the interaction-torque PI
+    #[param(unit = "N·m")]
     pub interaction_i_limit_nm: f64,
-    /// SEHA only: p (V/(N·m)) and i (V/(N·m·s)) of the spring-torque PI while transparent; both 0 keep
-    /// `torque_controller.seha_pi`
+    /// SEHA only: p of the spring-torque PI while transparent (p and i both 0: the torque loop's
+    /// own seha_pi gains)
+    #[param(unit = "V/(N·m)")]
     pub spring_torque_p: f64,
+    /// SEHA only: i of the spring-torque PI while transparent
+    #[param(unit = "V/(N·m·s)")]
     pub spring_torque_i: f64,
-    /// valve command added per rad/s of the filtered load velocity, V·s/rad: the valve is nearly a
-    /// velocity source, so the SEHA actuator follows the arm without first deflecting the spring
-    /// (0 for MB and MBFF, whose inverse model already delivers the displacement flow 2·V_r·q̇)
+    /// valve command added per rad/s of the filtered load velocity: the valve is nearly a velocity
+    /// source, so the SEHA actuator follows the arm without first deflecting the spring (0 for MB
+    /// and MBFF, whose inverse model already delivers the displacement flow 2·V_r·q̇)
+    #[param(unit = "V·s/rad")]
     pub valve_velocity_feedforward_v_s_per_rad: f64,
-    /// first-order filters of the encoder velocity and of its difference (acceleration), s
+    /// time constant of the first-order filter of the encoder velocity
+    #[param(unit = "s")]
     pub velocity_filter_time_constant_s: f64,
+    /// time constant of the first-order filter of the velocity's difference (acceleration)
+    #[param(unit = "s")]
     pub acceleration_filter_time_constant_s: f64,
 }
 
@@ -147,24 +179,38 @@ impl Default for TransparentGains {
 }
 
 /// Position tracking of one family during the perturbation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackingGains {
+    /// the inverse rigid body of the trajectory, evaluated lead_s ahead
     pub feedforward: Compensation,
-    /// τ_lead: the feed-forward is evaluated for the trajectory this far ahead, s
+    /// τ_lead: the feed-forward is evaluated for the trajectory this far ahead (≤ 0.05 s)
+    #[param(unit = "s")]
     pub lead_s: f64,
     /// w: weight of the measured interaction torque fed forward
+    #[param(unit = "N·m/(N·m)")]
     pub interaction_feedforward: f64,
-    /// PID on e = q_ref − q_load: N·m/rad, N·m/(rad·s), N·m·s/rad
+    /// p of the PID on e = q_ref − q_load
+    #[param(unit = "N·m/rad")]
     pub p: f64,
+    /// i of the PID on e
+    #[param(unit = "N·m/(rad·s)")]
     pub i: f64,
+    /// d of the PID on e (on ė = q̇_ref − q̇̂)
+    #[param(unit = "N·m·s/rad")]
     pub d: f64,
-    /// |i-term| limit, N·m
+    /// |i-term| limit
+    #[param(unit = "N·m")]
     pub i_limit_nm: f64,
-    /// |T_r| limit, N·m
+    /// |T_r| limit of the torque reference while tracking
+    #[param(unit = "N·m")]
     pub torque_limit_nm: f64,
-    /// SEHA only: the spring-torque PI while tracking (both 0 keep `torque_controller.seha_pi`)
+    /// SEHA only: p of the spring-torque PI while tracking (p and i both 0: the torque loop's own
+    /// seha_pi gains)
+    #[param(unit = "V/(N·m)")]
     pub spring_torque_p: f64,
+    /// SEHA only: i of the spring-torque PI while tracking
+    #[param(unit = "V/(N·m·s)")]
     pub spring_torque_i: f64,
 }
 
@@ -185,21 +231,55 @@ impl Default for TrackingGains {
     }
 }
 
-/// One family's diagnostic gains (`diagnostic.<family>` in `params/diagnostic.yaml`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+/// One family's diagnostic gains (`gains.<family>` of `diagnostic_controller`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct FamilyGains {
+    /// transparent mode: the interaction torque controlled to zero
     pub transparent: TransparentGains,
+    /// tracking mode: position control during the perturbation
     pub tracking: TrackingGains,
 }
 
 /// All families' gains.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ParamDoc)]
 #[serde(deny_unknown_fields, default)]
 pub struct DiagnosticGains {
+    /// the outer laws on the SEHA torque PI
     pub seha: FamilyGains,
+    /// the outer laws on the MB torque loop
     pub mb: FamilyGains,
+    /// the outer laws on the MBFF torque loop
     pub mbff: FamilyGains,
+}
+
+/// `diagnostic_controller`'s parameters (`params/diagnostic_controller.yaml`): the family, every
+/// family's outer-law gains and the family's torque loop.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, ParamDoc)]
+#[serde(deny_unknown_fields, default)]
+#[param(live)]
+pub struct DiagnosticControllerParams {
+    /// the torque loop under the outer laws: seha (SEHA torque PI), mb (model-based, eq. 19) or
+    /// mbff (MB with the reference rate fed forward); a change resets the controller
+    pub family: DiagnosticFamily,
+    /// the outer laws' gains of each family (docs/diagnostic-measurement.md, "Tuning")
+    pub gains: DiagnosticGains,
+    /// the torque loop's parameters, named as torque_controller's (torque_loop.mode is replaced by
+    /// the family's mode); the scenario sets them to torque_controller's for the D-* experiments
+    pub torque_loop: TorqueControllerParams,
+}
+
+impl DiagnosticControllerParams {
+    pub fn validate(&self) -> Result<(), GainError> {
+        self.gains.validate()?;
+        self.torque_loop.validate()
+    }
+    /// The family's torque loop parameters, its mode set from the family.
+    pub fn loop_params(&self) -> TorqueControllerParams {
+        let mut p = self.torque_loop.clone();
+        p.mode = self.family.torque_mode();
+        p
+    }
 }
 
 /// The load body of the reference plant (J_load, load friction) and the rigid body (J_act + J_load,

@@ -16,7 +16,7 @@ pub mod trajectory;
 
 pub use cascade::InnerLoopReports;
 pub use diagnostic::{
-    DiagnosticCommand, DiagnosticController, DiagnosticFamily, DiagnosticGains, FamilyGains,
+    DiagnosticCommand, DiagnosticController, DiagnosticControllerParams, DiagnosticFamily, DiagnosticGains, FamilyGains,
 };
 pub use feedback::{JointFeedback, LoopState};
 pub use mb::{MbModel, MbParams, MbTorqueController};

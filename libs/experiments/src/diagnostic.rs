@@ -198,10 +198,131 @@ pub fn plant_for(family: DiagnosticFamily, plant: &PlantParams, arm: &ArmParams)
 
 /// What a trial does after the switch.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum TrialKind {
+pub enum TrialKind {
     Transparent,
     Baseline,
     Perturbed { onset_s: f64 },
+}
+
+/// One trial of a family's measurement: what it does and the seed of its interaction-torque sensor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialPlan {
+    pub kind: TrialKind,
+    pub sensor_seed: u64,
+}
+
+/// The trials of one family under one condition, in the order they run: the transparent reach,
+/// the baselines, the perturbed repetitions (seeded onsets).
+pub fn trial_plans(protocol: &Protocol, arm: &ArmParams) -> Vec<TrialPlan> {
+    let seed0 = arm.torque_sensor_seed;
+    let mut plans = vec![TrialPlan {
+        kind: TrialKind::Transparent,
+        sensor_seed: seed0,
+    }];
+    plans.extend((0..protocol.baselines).map(|b| TrialPlan {
+        kind: TrialKind::Baseline,
+        sensor_seed: seed0 + 1 + b as u64,
+    }));
+    plans.extend(
+        onsets(protocol, arm)
+            .into_iter()
+            .enumerate()
+            .map(|(r, onset_s)| TrialPlan {
+                kind: TrialKind::Perturbed { onset_s },
+                sensor_seed: seed0 + 1000 + r as u64,
+            }),
+    );
+    plans
+}
+
+/// Number of controller periods of one trial.
+pub fn trial_periods(protocol: &Protocol, period_s: f64) -> usize {
+    (protocol.trial_s / period_s).round() as usize
+}
+
+/// The outer law's command of each period of one trial: transparent until the switch, then the
+/// reach template (offset to where the load is at the switch) plus the perturbation, with the point
+/// τ_lead ahead for the feed-forward. The in-process study and the scenario on the node graph both
+/// command through this.
+#[derive(Debug, Clone)]
+pub struct TrialCommands {
+    arm: ArmParams,
+    protocol: Protocol,
+    kind: TrialKind,
+    lead_s: f64,
+    switch_s: f64,
+    offset: Option<f64>,
+}
+
+/// One period's command and what is recorded of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialCommand {
+    pub command: DiagnosticCommand,
+    /// the position reference (NaN while transparent)
+    pub q_reference_rad: f64,
+    pub tracking: bool,
+}
+
+impl TrialCommands {
+    pub fn new(arm: &ArmParams, protocol: &Protocol, kind: TrialKind, lead_s: f64) -> Self {
+        Self {
+            arm: arm.clone(),
+            protocol: protocol.clone(),
+            kind,
+            lead_s,
+            switch_s: arm.reach_start_s + protocol.switch_after_reach_start_s,
+            offset: None,
+        }
+    }
+
+    fn template(&self, t: f64) -> TrajectoryPoint {
+        let a = &self.arm;
+        let (q, v, acc) = mj_full(
+            t - a.reach_start_s,
+            a.reach_duration_s,
+            a.reach_amplitude_rad,
+        );
+        TrajectoryPoint {
+            position_rad: q,
+            velocity_rad_s: v,
+            acceleration_rad_s2: acc,
+            jerk_rad_s3: 0.0,
+        }
+    }
+
+    fn reference(&self, t: f64, offset: f64) -> TrajectoryPoint {
+        let mut p = self.template(t);
+        p.position_rad += offset;
+        if let TrialKind::Perturbed { onset_s } = self.kind {
+            let d = self.protocol.perturbation(t - onset_s);
+            p.position_rad += d.position_rad;
+            p.velocity_rad_s += d.velocity_rad_s;
+            p.acceleration_rad_s2 += d.acceleration_rad_s2;
+        }
+        p
+    }
+
+    /// The command of the period at `t_s` (time since the trial's start, k·T) with the encoder's
+    /// q_load of that period.
+    pub fn at(&mut self, t_s: f64, q_measured_rad: f64) -> TrialCommand {
+        let tracking = self.kind != TrialKind::Transparent && t_s >= self.switch_s;
+        if !tracking {
+            return TrialCommand {
+                command: DiagnosticCommand::Transparent,
+                q_reference_rad: f64::NAN,
+                tracking,
+            };
+        }
+        let template = self.template(t_s).position_rad;
+        let off = *self.offset.get_or_insert(q_measured_rad - template);
+        let now = self.reference(t_s, off);
+        let ahead = self.reference(t_s + self.lead_s, off);
+        TrialCommand {
+            command: DiagnosticCommand::Track { now, ahead },
+            q_reference_rad: now.position_rad,
+            tracking,
+        }
+    }
 }
 
 fn run_trial(
@@ -210,33 +331,18 @@ fn run_trial(
     family: DiagnosticFamily,
     arm: &ArmParams,
     protocol: &Protocol,
-    kind: TrialKind,
-    sensor_seed: u64,
+    plan: TrialPlan,
 ) -> Result<Vec<TrialSample>, LoopError> {
     let mut arm = arm.clone();
-    arm.torque_sensor_seed = sensor_seed;
+    arm.torque_sensor_seed = plan.sensor_seed;
     let params = plant_for(family, &setup.plant, &arm);
     let mut plant = Plant::new(params)?;
     let mut ctrl =
         DiagnosticController::new(family, gains.family(family).clone(), setup.torque.clone())?;
     let h = setup.torque.period_s;
     let lead = gains.family(family).tracking.lead_s;
-    let n = (protocol.trial_s / h).round() as usize;
-    let switch_s = arm.reach_start_s + protocol.switch_after_reach_start_s;
-    let template = |t: f64| {
-        let (q, v, a) = mj_full(
-            t - arm.reach_start_s,
-            arm.reach_duration_s,
-            arm.reach_amplitude_rad,
-        );
-        TrajectoryPoint {
-            position_rad: q,
-            velocity_rad_s: v,
-            acceleration_rad_s2: a,
-            jerk_rad_s3: 0.0,
-        }
-    };
-    let mut offset: Option<f64> = None;
+    let n = trial_periods(protocol, h);
+    let mut commands = TrialCommands::new(&arm, protocol, plan.kind, lead);
     let mut out = Vec::with_capacity(n);
     for k in 0..n {
         let t = k as f64 * h;
@@ -249,27 +355,8 @@ fn run_trial(
             .arm_outputs()
             .ok_or_else(|| LoopError::Setup("the diagnostic plant has no arm".into()))?;
         let fb = feedback_from(&measured);
-        let tracking = kind != TrialKind::Transparent && t >= switch_s;
-        let reference = |t: f64, offset: f64| {
-            let mut p = template(t);
-            p.position_rad += offset;
-            if let TrialKind::Perturbed { onset_s } = kind {
-                let d = protocol.perturbation(t - onset_s);
-                p.position_rad += d.position_rad;
-                p.velocity_rad_s += d.velocity_rad_s;
-                p.acceleration_rad_s2 += d.acceleration_rad_s2;
-            }
-            p
-        };
-        let (command, q_ref) = if tracking {
-            let off = *offset.get_or_insert(measured.q_load_rad - template(t).position_rad);
-            let now = reference(t, off);
-            let ahead = reference(t + lead, off);
-            (DiagnosticCommand::Track { now, ahead }, now.position_rad)
-        } else {
-            (DiagnosticCommand::Transparent, f64::NAN)
-        };
-        let (u, _state, terms) = ctrl.update(command, &fb, tau_meas);
+        let c = commands.at(t, measured.q_load_rad);
+        let (u, _state, terms) = ctrl.update(c.command, &fb, tau_meas);
         out.push(TrialSample {
             t_s: t,
             q_measured_rad: measured.q_load_rad,
@@ -277,8 +364,8 @@ fn run_trial(
             q_rad: truth.q_load_rad,
             torque_interaction_nm: arm_out.interaction_torque_nm,
             equilibrium_rad: arm_out.equilibrium_rad,
-            q_reference_rad: q_ref,
-            tracking,
+            q_reference_rad: c.q_reference_rad,
+            tracking: c.tracking,
             torque_reference_nm: terms.torque_reference_nm,
             u_v: u,
         });
@@ -422,27 +509,58 @@ pub fn run_family(
 ) -> Result<FamilyResult, LoopError> {
     protocol.validate()?;
     let arm = &condition.arm;
-    let seed0 = arm.torque_sensor_seed;
-    let reach = run_trial(
-        setup,
-        gains,
-        family,
-        arm,
-        protocol,
-        TrialKind::Transparent,
-        seed0,
-    )?;
-    let mut baselines = Vec::with_capacity(protocol.baselines);
-    for b in 0..protocol.baselines {
-        baselines.push(run_trial(
-            setup,
-            gains,
-            family,
-            arm,
-            protocol,
-            TrialKind::Baseline,
-            seed0 + 1 + b as u64,
-        )?);
+    let trials = trial_plans(protocol, arm)
+        .into_iter()
+        .map(|plan| {
+            run_trial(setup, gains, family, arm, protocol, plan).map(|samples| (plan, samples))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    analyse(family, condition, protocol, setup.torque.period_s, trials)
+        .map_err(|e| LoopError::Setup(e.to_string()))
+}
+
+/// The trials of [`trial_plans`] do not fit the protocol.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("diagnostic trials: {0}")]
+pub struct TrialsError(pub String);
+
+/// The transparency of the reach and the identification of every repetition against its baseline
+/// (the mean of the baselines), from the recorded trials in the order of [`trial_plans`]; where
+/// they were recorded (in-process or on the node graph) does not matter.
+pub fn analyse(
+    family: DiagnosticFamily,
+    condition: &Condition,
+    protocol: &Protocol,
+    period_s: f64,
+    trials: Vec<(TrialPlan, Vec<TrialSample>)>,
+) -> Result<FamilyResult, TrialsError> {
+    let arm = &condition.arm;
+    let h = period_s;
+    let mut reach: Option<Vec<TrialSample>> = None;
+    let mut baselines: Vec<Vec<TrialSample>> = Vec::new();
+    let mut perturbed: Vec<(f64, Vec<TrialSample>)> = Vec::new();
+    for (plan, samples) in trials {
+        match plan.kind {
+            TrialKind::Transparent => reach = Some(samples),
+            TrialKind::Baseline => baselines.push(samples),
+            TrialKind::Perturbed { onset_s } => perturbed.push((onset_s, samples)),
+        }
+    }
+    let reach = reach.ok_or_else(|| TrialsError("no transparent reach".into()))?;
+    if baselines.is_empty() || perturbed.is_empty() {
+        return Err(TrialsError(
+            "at least one baseline and one perturbed trial are needed".into(),
+        ));
+    }
+    let n = baselines[0].len();
+    if baselines
+        .iter()
+        .chain(perturbed.iter().map(|(_, t)| t))
+        .any(|t| t.len() != n)
+    {
+        return Err(TrialsError(format!(
+            "every baseline and perturbed trial must have {n} periods"
+        )));
     }
     let n = baselines[0].len();
     let mean_of = |f: &dyn Fn(&TrialSample) -> f64| -> Vec<f64> {
@@ -452,19 +570,9 @@ pub fn run_family(
     };
     let base_q = mean_of(&|s| s.q_measured_rad);
     let base_tau = mean_of(&|s| s.torque_interaction_measured_nm);
-    let h = setup.torque.period_s;
     let mut reps = Vec::new();
     let mut first_perturbed = Vec::new();
-    for (r, onset_s) in onsets(protocol, arm).into_iter().enumerate() {
-        let trial = run_trial(
-            setup,
-            gains,
-            family,
-            arm,
-            protocol,
-            TrialKind::Perturbed { onset_s },
-            seed0 + 1000 + r as u64,
-        )?;
+    for (r, (onset_s, trial)) in perturbed.into_iter().enumerate() {
         let i0 = ((onset_s - protocol.window_before_s) / h).round().max(0.0) as usize;
         let i1 = (((onset_s + protocol.window_after_s) / h).round() as usize).min(n);
         let dq: Vec<f64> = (i0..i1)
