@@ -9,6 +9,8 @@
 //! - [`controller::ControllerCore`] with [`controller::TorqueLaw`] or [`controller::PositionLaw`]:
 //!   the inbox that matches one period's inputs, the reference gate, re-answering a re-published
 //!   period, the safe output, live parameters at the next sample.
+//! - [`diagnostic::DiagnosticLaw`]: the diagnostic controller (transparent mode and position
+//!   tracking on a family's torque loop, issue 16) behind the same core.
 //! - [`pacing::RepublishTimer`]: when the lockstep plant re-publishes a period it waits on.
 //! - [`tick`]: the realtime tick (absolute deadlines, at most one pending tick, missed periods).
 //!
@@ -16,6 +18,7 @@
 //! stamps with [`stamp_ns`], which refuses the invalid ones instead of reading them as t = 0.
 
 pub mod controller;
+pub mod diagnostic;
 pub mod inbox;
 pub mod pacing;
 pub mod plant;

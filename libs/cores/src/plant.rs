@@ -11,7 +11,9 @@ use crate::lifecycle::{self, Transition};
 use crate::tick::MissedPeriods;
 use crate::{percentile, InvalidStamp, Level, Log, Pacing, Report, StampNs};
 use limbact_control::JointFeedback;
-use limbact_hydraulics::{Measurement, Mechanics, Plant, PlantError, PlantOutputs, PlantParams};
+use limbact_hydraulics::{
+    ArmOutputs, Measurement, Mechanics, Plant, PlantError, PlantOutputs, PlantParams,
+};
 use limbact_safety::{ActuatorGuard, GuardInputs, GuardParams, GuardRefusal};
 
 #[derive(Debug, thiserror::Error)]
@@ -67,11 +69,30 @@ pub struct PlantSample {
     pub load_torque_nm: f64,
     /// variance of the chamber pressure sensors (quantisation), Pa²
     pub pressure_variance_pa2: f64,
+    /// `load: arm`: the cuff sensor's reading and the arm's truth
+    pub arm: Option<ArmSample>,
+}
+
+/// The arm of one period (`load: arm`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSample {
+    /// τ_int as the cuff sensor measures it (noise, quantisation), N·m
+    pub interaction_measured_nm: f64,
+    pub truth: ArmOutputs,
 }
 
 impl PlantSample {
     fn of(plant: &mut Plant, stamp_ns: StampNs) -> Self {
+        // the encoders and pressures first, then the cuff sensor: the order of the in-process
+        // diagnostic study (limbact_experiments::diagnostic), whose noise draws this repeats
         let measured = plant.measure();
+        let arm = plant
+            .measure_interaction_torque_nm()
+            .zip(plant.arm_outputs())
+            .map(|(interaction_measured_nm, truth)| ArmSample {
+                interaction_measured_nm,
+                truth,
+            });
         let truth = plant.outputs();
         let p = plant.params();
         let actuator_torque_nm = p.actuator.displacement_m3_per_rad
@@ -88,6 +109,7 @@ impl PlantSample {
             actuator_torque_nm,
             load_torque_nm,
             pressure_variance_pa2: res * res / 12.0, // quantisation noise
+            arm,
         }
     }
 
