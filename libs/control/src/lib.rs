@@ -16,7 +16,8 @@ pub mod trajectory;
 
 pub use cascade::InnerLoopReports;
 pub use diagnostic::{
-    DiagnosticCommand, DiagnosticController, DiagnosticControllerParams, DiagnosticFamily, DiagnosticGains, FamilyGains,
+    DiagnosticCommand, DiagnosticController, DiagnosticControllerParams, DiagnosticFamily,
+    DiagnosticGains, FamilyGains,
 };
 pub use feedback::{JointFeedback, LoopState};
 pub use mb::{MbModel, MbParams, MbTorqueController};

@@ -33,8 +33,9 @@ pub enum DiagnosticInput {
 pub struct DiagnosticLaw {
     controller: DiagnosticController,
     params: DiagnosticControllerParams,
-    /// the terms of the last period, for `~/state`
+    /// the terms and the valve command of the last period, for `~/state`
     terms: DiagnosticTerms,
+    u_v: f64,
 }
 
 impl DiagnosticLaw {
@@ -44,6 +45,7 @@ impl DiagnosticLaw {
             controller: Self::build(&params)?,
             params,
             terms: DiagnosticTerms::default(),
+            u_v: 0.0,
         })
     }
     fn build(p: &DiagnosticControllerParams) -> Result<DiagnosticController, GainError> {
@@ -55,6 +57,10 @@ impl DiagnosticLaw {
     /// The outer law's terms of the last period.
     pub fn terms(&self) -> &DiagnosticTerms {
         &self.terms
+    }
+    /// The valve command of the last period (0 V when held safe), V.
+    pub fn valve_command_v(&self) -> f64 {
+        self.u_v
     }
 }
 
@@ -135,6 +141,7 @@ impl Law for DiagnosticLaw {
         let (fb, tau, cmd) = inputs_of(inputs);
         let (u, state, terms) = self.controller.update(cmd, &fb, tau);
         self.terms = terms;
+        self.u_v = u;
         (u, state)
     }
     fn update_to(
@@ -157,6 +164,7 @@ impl Law for DiagnosticLaw {
         };
         let (u, state, terms) = self.controller.update(cmd, &fb, tau);
         self.terms = terms;
+        self.u_v = u;
         (u, state)
     }
     fn held(&self, inputs: &[DiagnosticInput]) -> (f64, LoopState) {
@@ -170,6 +178,7 @@ impl Law for DiagnosticLaw {
     fn reset(&mut self) {
         self.controller.reset();
         self.terms = DiagnosticTerms::default();
+        self.u_v = 0.0;
     }
     fn set_params(&mut self, params: DiagnosticControllerParams) -> Result<(), GainError> {
         params.validate()?;
@@ -230,12 +239,9 @@ mod tests {
     fn a_period_is_answered_once_every_input_is_in_and_equals_the_bare_controller() {
         let mut c = core();
         let p = DiagnosticControllerParams::default();
-        let mut bare = DiagnosticController::new(
-            DiagnosticFamily::Mb,
-            p.gains.mb.clone(),
-            p.loop_params(),
-        )
-        .unwrap();
+        let mut bare =
+            DiagnosticController::new(DiagnosticFamily::Mb, p.gains.mb.clone(), p.loop_params())
+                .unwrap();
         let fb = JointFeedback {
             chamber_pressure_a_pa: 1e5,
             chamber_pressure_b_pa: 1e5,
@@ -294,7 +300,10 @@ mod tests {
             ),
             None
         );
-        assert_eq!(c.input(0, DiagnosticInput::Interaction(f64::INFINITY)), None);
+        assert_eq!(
+            c.input(0, DiagnosticInput::Interaction(f64::INFINITY)),
+            None
+        );
         assert_eq!(c.dropped(), 2);
     }
 

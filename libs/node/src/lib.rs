@@ -19,6 +19,14 @@ pub mod topics {
     pub const VALVE_COMMAND: &str = "valve_command";
     pub const TORQUE_REFERENCE: &str = "torque_reference";
     pub const POSITION_REFERENCE: &str = "position_reference";
+    /// the cuff sensor's interaction torque (plant `load: arm`, `limbact_interfaces/InteractionTorque`)
+    pub const INTERACTION_TORQUE: &str = "interaction_torque";
+    /// the simulated arm's truth (plant `load: arm`, `limbact_interfaces/ArmState`)
+    pub const ARM_STATE: &str = "arm_state";
+    /// the diagnostic controller's command (`limbact_interfaces/DiagnosticCommand`)
+    pub const DIAGNOSTIC_COMMAND: &str = "diagnostic_command";
+    /// the diagnostic controller's state as the scenario records it
+    pub const DIAGNOSTIC_CONTROLLER_STATE: &str = "diagnostic_controller/state";
     /// latched e-stop input (std_msgs/Bool, transient local)
     pub const ESTOP: &str = "estop";
     /// private: `/elbow/torque_controller/state`

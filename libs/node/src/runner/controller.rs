@@ -41,7 +41,7 @@ pub enum Event<I> {
     Estop(bool),
 }
 
-type Taken<M> = Result<(M, MessageInfo), ros2_client::ReadError>;
+pub(super) type Taken<M> = Result<(M, MessageInfo), ros2_client::ReadError>;
 
 /// A sample that could not be published (counted on `/diagnostics`, never fatal).
 #[derive(Debug, thiserror::Error)]
@@ -51,7 +51,7 @@ pub struct PublishFailed {
     pub detail: String,
 }
 
-fn publish<M: RosMessage>(
+pub(super) fn publish<M: RosMessage>(
     p: &Publisher<M>,
     m: M,
     topic: &'static str,
@@ -97,7 +97,7 @@ fn gate_from(values: &ParamValues) -> Result<GateParams, RunnerError> {
 
 /// A message as the core's input: its stamp (checked by the core) and its value (`input`; an error
 /// that says what was wrong is counted as a refused message).
-fn stamped<M, I, E: std::fmt::Display>(
+pub(super) fn stamped<M, I, E: std::fmt::Display>(
     r: Taken<M>,
     what: &str,
     stamp: impl Fn(&M) -> Time,
@@ -247,7 +247,11 @@ fn pressure(
     )
 }
 
-fn joints<I>(r: Taken<JointState>, names: &JointNames, slot: fn(JointFeedback) -> I) -> Event<I> {
+pub(super) fn joints<I>(
+    r: Taken<JointState>,
+    names: &JointNames,
+    slot: fn(JointFeedback) -> I,
+) -> Event<I> {
     stamped(
         r,
         "joint_states",

@@ -7,6 +7,7 @@
 //! re-publish. A node's `main.rs` is its parameter spec and one call.
 
 mod controller;
+pub mod diagnostic;
 mod plant;
 
 pub use controller::{run_controller, ControllerIo};

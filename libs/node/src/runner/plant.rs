@@ -15,10 +15,11 @@ use limbact_cores::pacing::RepublishTimer;
 use limbact_cores::plant::{CommandEffect, PlantConfig, PlantCore, PlantSample};
 use limbact_hydraulics::PlantParams;
 use limbact_msgs::lifecycle_msgs::TransitionEvent;
-use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
+use limbact_msgs::limbact_interfaces::{ArmState, HydraulicState, InteractionTorque, ValveCommand};
 use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Bool;
+use limbact_msgs::std_msgs::Header;
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::ParamSpecSet;
 use limbact_safety::GuardParams;
@@ -32,6 +33,9 @@ struct Outputs {
     chamber_b: Publisher<FluidPressure>,
     supply: Publisher<FluidPressure>,
     hydraulic: Publisher<HydraulicState>,
+    /// `load: arm` only: the cuff sensor and the arm's truth (nothing is published without an arm)
+    interaction: Publisher<InteractionTorque>,
+    arm: Publisher<ArmState>,
     clock: Option<Publisher<Clock>>,
     names: JointNames,
 }
@@ -58,6 +62,8 @@ impl Outputs {
             chamber_b: n.publisher(topics::CHAMBER_B_PRESSURE, qos)?,
             supply: n.publisher(topics::SUPPLY_PRESSURE, qos)?,
             hydraulic: n.publisher(topics::HYDRAULIC_STATE, qos)?,
+            interaction: n.publisher(topics::INTERACTION_TORQUE, qos)?,
+            arm: n.publisher(topics::ARM_STATE, qos)?,
             clock: match shell.time_mode {
                 TimeMode::Lockstep => Some(n.clock_publisher()?),
                 TimeMode::Realtime => None,
@@ -80,6 +86,13 @@ impl Outputs {
         publish(&self.chamber_a, a, "chamber_a/pressure")?;
         let b = convert::fluid_pressure(m.chamber_pressure_b_pa, v, "chamber_b", stamp);
         publish(&self.chamber_b, b, "chamber_b/pressure")?;
+        if let Some(arm) = &s.arm {
+            let m = InteractionTorque {
+                header: Header::new(stamp, ""),
+                torque_nm: arm.interaction_measured_nm,
+            };
+            publish(&self.interaction, m, "interaction_torque")?;
+        }
         let js = convert::joint_state(
             m,
             s.actuator_torque_nm,
@@ -90,6 +103,19 @@ impl Outputs {
         publish(&self.joints, js, "joint_states")?;
         let h = convert::hydraulic_state(&s.truth, stamp);
         publish(&self.hydraulic, h, "hydraulic_state")?;
+        if let Some(arm) = &s.arm {
+            let t = &arm.truth;
+            let m = ArmState {
+                header: Header::new(stamp, ""),
+                position_rad: s.truth.q_load_rad,
+                equilibrium_rad: t.equilibrium_rad,
+                equilibrium_velocity_rad_s: t.equilibrium_velocity_rad_s,
+                intrinsic_torque_nm: t.intrinsic_torque_nm,
+                reflex_torque_nm: t.reflex_torque_nm,
+                interaction_torque_nm: t.interaction_torque_nm,
+            };
+            publish(&self.arm, m, "arm_state")?;
+        }
         let supply = convert::fluid_pressure(m.supply_pressure_pa, 0.0, "supply", stamp);
         publish(&self.supply, supply, "supply/pressure")
     }
