@@ -43,7 +43,7 @@ in_loopback_namespace() {
     return 0
 }
 
-nodes=(plant_sim torque_controller position_controller scenario)
+nodes=(plant_sim torque_controller position_controller diagnostic_controller scenario)
 
 if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
     # ---- outside: binaries, then the namespace
@@ -54,7 +54,7 @@ if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
     done
     if [ "$missing" = 1 ]; then
         echo "== building the nodes (release)" >&2
-        (cd "$repo" && cargo build --release --locked -p plant_sim -p torque_controller -p position_controller -p scenario)
+        (cd "$repo" && cargo build --release --locked -p plant_sim -p torque_controller -p position_controller -p diagnostic_controller -p scenario)
         target_dir=$(cd "$repo" && cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])' 2>/dev/null || echo "$repo/target")
         bin_dir="$target_dir/release"
     fi
@@ -140,6 +140,14 @@ start_node() {
 start_node plant_sim plant_sim.yaml
 start_node torque_controller torque_controller.yaml
 start_node position_controller position_controller.yaml
+# the D-* experiments on the graph (`-- --diagnostic-graph`) need the diagnostic controller; the
+# in-process default does not, and an idle node would only take CPU from the matrix
+for a in "${scenario_extra[@]}"; do
+    if [ "$a" = --diagnostic-graph ]; then
+        start_node diagnostic_controller diagnostic_controller.yaml
+        break
+    fi
+done
 
 commit=$(git -C "$repo" rev-parse HEAD 2>/dev/null || echo unknown)
 dirty=unknown

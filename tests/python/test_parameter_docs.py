@@ -7,7 +7,7 @@ describe`, which is built from the doc comments and `#[param(...)]` attributes o
 parameter structs. The test fails when the file differs from what the nodes print. Regenerate it
 with
 
-    cargo build --release -p plant_sim -p torque_controller -p position_controller -p joint_driver -p scenario
+    cargo build --release -p plant_sim -p torque_controller -p position_controller -p diagnostic_controller -p joint_driver -p scenario
     LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q
 """
 
@@ -23,7 +23,7 @@ import pytest
 from conftest import REPO
 
 DOC = REPO / "docs" / "parameters.md"
-NODES = ["plant_sim", "torque_controller", "position_controller", "joint_driver", "scenario"]
+NODES = ["plant_sim", "torque_controller", "position_controller", "diagnostic_controller", "joint_driver", "scenario"]
 pytestmark = pytest.mark.offline
 
 REGENERATE = "LIMBACT_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_parameter_docs.py -q"

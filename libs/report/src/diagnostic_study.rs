@@ -201,7 +201,7 @@ pub fn write_study(
 /// Adds the study (written by [`write_study`] into `out/<sub>`) to the main job's `report.md` and
 /// `index.html` in `out`: the targets table and the figures.
 pub fn add_to_report(out: &Path, sub: &str, files: &StudyFiles) -> Result<(), ReportError> {
-    let intro = "Diagnostic experiments `D-<condition>-<family>` (issue 16; method in `docs/diagnostic-measurement.md`): a simulated forearm reaches while the exoskeleton is transparent, then ramp-and-hold perturbations in position control, and the arm's impedance identified from the interaction torque and angle. Run in-process with the graph's parameters (the node graph has no arm yet); every number is in `summary.json` under `diagnostic`.";
+    let intro = "Diagnostic experiments `D-<condition>-<family>` (issue 16; method in `docs/diagnostic-measurement.md`): a simulated forearm reaches while the exoskeleton is transparent, then ramp-and-hold perturbations in position control, and the arm's impedance identified from the interaction torque and angle. Run with the graph's parameters, in-process or on the node graph (`diagnostic.json`, `config.ran_on`; the two give the same numbers); every number is in `summary.json` under `diagnostic`.";
     let mut md = format!(
         "\n## Diagnostic measurement (D-*)\n\n{intro}\n\n{}\n",
         files.table

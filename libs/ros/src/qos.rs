@@ -112,7 +112,7 @@ impl TopicQos {
     pub fn describe(self) -> &'static str {
         match self {
             TopicQos::StatePublisher => {
-                "lockstep state publishers: /joint_states, hydraulic state, pressures, controller state"
+                "lockstep state publishers: /joint_states, hydraulic state, pressures, interaction torque, arm state, controller state"
             }
             TopicQos::CommandPublisher => "lockstep command and reference publishers",
             TopicQos::RealtimePublisher => "realtime state, command and reference publishers",

@@ -224,43 +224,55 @@ impl Graph {
     /// `ros2 param set` of string parameters on one node, all in one request; refuses on the first
     /// parameter the node refused, with its reason.
     pub fn set_strings(&mut self, node: &str, values: &[(&str, &str)]) -> anyhow::Result<()> {
+        let parameters = values
+            .iter()
+            .map(|(name, value)| Parameter {
+                name: name.to_string(),
+                value: ParameterValue {
+                    type_: parameter_type::STRING,
+                    string_value: value.to_string(),
+                    ..Default::default()
+                },
+            })
+            .collect();
+        self.set_parameters(node, parameters)
+    }
+
+    /// `ros2 param set` of any parameters on one node, all in one request; refuses on the first
+    /// parameter the node refused, with its reason.
+    pub fn set_parameters(&mut self, node: &str, parameters: Vec<Parameter>) -> anyhow::Result<()> {
         let service = format!("{}/set_parameters", self.node_path(node));
         if !self.set_clients.contains_key(&service) {
             let c = Self::client(&mut self.node, &service, "rcl_interfaces", "SetParameters")?;
             self.set_clients.insert(service.clone(), c);
         }
         let client = self.set_clients.get(&service).context("client vanished")?;
-        let req = SetParametersRequest {
-            parameters: values
-                .iter()
-                .map(|(name, value)| Parameter {
-                    name: name.to_string(),
-                    value: ParameterValue {
-                        type_: parameter_type::STRING,
-                        string_value: value.to_string(),
-                        ..Default::default()
-                    },
-                })
-                .collect(),
-        };
+        let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
+        let req = SetParametersRequest { parameters };
         let resp = Self::call(client, &service, req)?;
-        for ((name, value), r) in values.iter().zip(&resp.results) {
+        for (name, r) in names.iter().zip(&resp.results) {
             if !r.successful {
                 return Err(anyhow!(
-                    "{}: setting {name} to '{value}' was refused: {}",
+                    "{}: setting {name} was refused: {}",
                     self.node_path(node),
                     r.reason
                 ));
             }
         }
-        if resp.results.len() != values.len() {
+        if resp.results.len() != names.len() {
             return Err(anyhow!(
                 "{service}: {} results for {} parameters",
                 resp.results.len(),
-                values.len()
+                names.len()
             ));
         }
         Ok(())
+    }
+
+    /// The scenario's node, for the subscriptions and publishers of other sequences (the
+    /// diagnostic experiments on the graph, `crate::diagnostic_graph`).
+    pub fn ros_node(&mut self) -> &mut RosNode {
+        &mut self.node
     }
 
     /// Calls `node/reset`; fails when the node says it did not reset.

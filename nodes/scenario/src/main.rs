@@ -20,6 +20,7 @@
 //! `scenario --print-params[=yaml]` prints its ROS parameters (docs/parameters.md) without DDS.
 
 mod diagnostic;
+mod diagnostic_graph;
 mod graph;
 mod status;
 
@@ -95,6 +96,20 @@ struct Cli {
     /// identification of the arm's impedance, in-process; the relaxed arm only with --quick)
     #[arg(long)]
     no_diagnostic: bool,
+    /// run the diagnostic experiments on the node graph (plant_sim with load: arm and
+    /// diagnostic_controller, lockstep) instead of in-process
+    #[arg(long)]
+    diagnostic_graph: bool,
+    /// only the diagnostic experiments: no matrix, no report (summary.json and diagnostic/ only)
+    #[arg(long)]
+    diagnostic_only: bool,
+    /// diagnostic families (comma separated: seha, mb, mbff); default: all three
+    #[arg(long, value_delimiter = ',')]
+    diagnostic_families: Vec<String>,
+    /// a setting of the diagnostic study, NAME=VALUE (e.g. protocol.repetitions=2,
+    /// arm.stiffness_nm_per_rad=20, gains.mb.transparent.interaction_p=1); repeatable
+    #[arg(long = "diagnostic-set")]
+    diagnostic_set: Vec<String>,
 }
 
 /// A duration option: a finite number of seconds above zero (`Duration::from_secs_f64` panics on
@@ -222,11 +237,21 @@ fn run() -> anyhow::Result<()> {
         }
         experiments.retain(|e| cli.only.contains(&e.id));
     }
-    if experiments.is_empty() {
+    if cli.diagnostic_only {
+        if cli.no_diagnostic {
+            bail!("--diagnostic-only and --no-diagnostic: nothing to run");
+        }
+        experiments.clear();
+    } else if experiments.is_empty() {
         bail!("the matrix is empty");
     }
     for e in &experiments {
         check_experiment(e, &setup).context("refused")?;
+    }
+    // the diagnostic options are refused before any DDS starts
+    let diagnostic_families = diagnostic::families(&cli.diagnostic_families)?;
+    if !cli.no_diagnostic {
+        diagnostic::config(&setup, &cli.diagnostic_set)?;
     }
 
     let (mut node, _) = RosNode::from_command_line("scenario", "/", param_spec())?;
@@ -235,6 +260,11 @@ fn run() -> anyhow::Result<()> {
         .str("time_mode")?
         .parse()
         .context("time_mode")?;
+    if cli.diagnostic_graph && !cli.no_diagnostic && time_mode != TimeMode::Lockstep {
+        bail!(
+            "--diagnostic-graph runs in lockstep only (the trials must be the in-process periods)"
+        );
+    }
     let period_s = setup.torque.period_s;
     let period = period_ns(period_s).context("torque_controller")?;
     let diagnostics = node.diagnostics()?;
@@ -361,7 +391,14 @@ fn run() -> anyhow::Result<()> {
     let diagnostic = if cli.no_diagnostic {
         None
     } else {
-        let d = diagnostic::run(&setup, &cli.out.join("diagnostic"), cli.quick)?;
+        let stall = Duration::from_secs_f64(cli.stall_timeout_s);
+        let options = diagnostic::DiagnosticOptions {
+            quick: cli.quick,
+            sets: &cli.diagnostic_set,
+            families: diagnostic_families.clone(),
+            graph: cli.diagnostic_graph.then_some((&mut graph, period, stall)),
+        };
+        let d = diagnostic::run(&setup, &cli.out.join("diagnostic"), options)?;
         summary["diagnostic"] = d.summary.clone();
         Some(d)
     };
@@ -370,7 +407,7 @@ fn run() -> anyhow::Result<()> {
         &summary_path,
         serde_json::to_string_pretty(&summary)? + "\n",
     )?;
-    if !cli.no_report {
+    if !cli.no_report && !cli.diagnostic_only {
         limbact_report::write_report(&cli.out, &summary, &results, &traces)?;
         if let Some(d) = &diagnostic {
             limbact_report::diagnostic_study::add_to_report(&cli.out, "diagnostic", &d.files)?;
