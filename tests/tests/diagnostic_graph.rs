@@ -94,26 +94,19 @@ fn assert_same_trial(what: &str, graph: &[Vec<f64>], in_process: &[TrialSample])
     }
 }
 
-#[test]
-fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_for_bit() {
-    if !isolate(
-        "lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_for_bit",
-    ) {
-        return;
-    }
-    let mut graph = Graph::new("diagnostic-graph");
-    // the torque controller runs idle next to the diagnostic controller, as in the main job
-    for exe in ["plant_sim", "torque_controller", "diagnostic_controller"] {
-        graph.start_node(exe, NS, &[]);
-    }
-    let out = std::env::temp_dir().join(format!("limbact-diag-graph-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+/// Runs the scenario's D-RELAXED-MB with the short protocol, on the graph or in-process; returns
+/// its wall time.
+fn run_scenario(graph: &Graph, out: &Path, on_graph: bool) -> Duration {
+    let _ = std::fs::remove_dir_all(out);
     let log = out.with_extension("log");
     let mut cmd = Command::new(node_exe("scenario"));
     cmd.arg("--out")
-        .arg(&out)
-        .args(["--quick", "--diagnostic-only", "--diagnostic-graph"])
+        .arg(out)
+        .args(["--quick", "--diagnostic-only"])
         .args(["--diagnostic-families", "mb"]);
+    if on_graph {
+        cmd.arg("--diagnostic-graph");
+    }
     for s in SETS {
         cmd.args(["--diagnostic-set", s]);
     }
@@ -145,9 +138,70 @@ fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_f
     let scenario_log = std::fs::read_to_string(&log).unwrap_or_default();
     assert!(
         status.success(),
-        "scenario failed ({status}):\n{scenario_log}\n{}",
+        "scenario (on the graph: {on_graph}) failed ({status}):\n{scenario_log}\n{}",
         graph.logs()
     );
+    let _ = std::fs::remove_file(&log);
+    wall
+}
+
+fn results_json(out: &Path) -> serde_json::Value {
+    serde_json::from_str(
+        &std::fs::read_to_string(out.join("diagnostic").join("diagnostic.json")).unwrap(),
+    )
+    .unwrap()
+}
+
+/// Largest relative difference between the numbers of two JSON values of the same shape.
+fn max_relative_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) -> f64 {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.len(), y.len(), "{path}: fields");
+            x.iter()
+                .map(|(k, v)| max_relative_difference(v, &y[k], &format!("{path}.{k}")))
+                .fold(0.0, f64::max)
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{path}: length");
+            x.iter()
+                .zip(y)
+                .enumerate()
+                .map(|(i, (v, w))| max_relative_difference(v, w, &format!("{path}[{i}]")))
+                .fold(0.0, f64::max)
+        }
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            if x == y {
+                0.0
+            } else {
+                (x - y).abs() / x.abs().max(y.abs())
+            }
+        }
+        _ => {
+            assert_eq!(a, b, "{path}");
+            0.0
+        }
+    }
+}
+
+#[test]
+fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_for_bit() {
+    if !isolate(
+        "lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_for_bit",
+    ) {
+        return;
+    }
+    let mut graph = Graph::new("diagnostic-graph");
+    // the torque controller runs idle next to the diagnostic controller, as in the main job
+    for exe in ["plant_sim", "torque_controller", "diagnostic_controller"] {
+        graph.start_node(exe, NS, &[]);
+    }
+    let out = std::env::temp_dir().join(format!("limbact-diag-graph-{}", std::process::id()));
+    let wall = run_scenario(&graph, &out, true);
+    let out_in_process =
+        std::env::temp_dir().join(format!("limbact-diag-inproc-{}", std::process::id()));
+    let wall_in_process = run_scenario(&graph, &out_in_process, false);
     graph.check_alive().unwrap();
 
     // the same study in-process, in this test
@@ -162,8 +216,7 @@ fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_f
     assert_eq!(runs.len(), 1);
     let expected = &runs[0].result;
     eprintln!(
-        "FIGURE D-RELAXED-MB: scenario on the graph {:.1} s wall (4 trials, 4000 periods) vs in-process {in_process_s:.2} s",
-        wall.as_secs_f64()
+        "FIGURE D-RELAXED-MB in-process in this test: {in_process_s:.2} s (4 trials, 4000 periods)"
     );
 
     let dir = out.join("diagnostic").join("relaxed").join("mb");
@@ -190,15 +243,41 @@ fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_f
     assert_eq!(reps.len(), 2);
     assert!(reps.iter().all(|r| r.estimate.is_some()), "{reps:?}");
 
-    let json: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("diagnostic").join("diagnostic.json")).unwrap(),
-    )
-    .unwrap();
+    // the whole result (transparency, every repetition's estimate): the graph's run equals the
+    // scenario's own in-process run to the bit (the same binary, the same analysis code)
+    let json = results_json(&out);
+    let json_in_process = results_json(&out_in_process);
     assert_eq!(json["config"]["ran_on"], "node graph");
+    assert_eq!(json_in_process["config"]["ran_on"], "in-process");
     assert_eq!(
-        json["results"][0],
-        serde_json::to_value(expected).unwrap(),
-        "transparency and identification (every repetition) differ from the in-process study"
+        json["results"], json_in_process["results"],
+        "transparency and identification (every repetition) on the graph differ from the scenario's in-process study"
+    );
+    for file in ["reach.csv", "baseline.csv", "perturbed.csv"] {
+        let sub = Path::new("diagnostic")
+            .join("relaxed")
+            .join("mb")
+            .join(file);
+        assert_eq!(
+            std::fs::read(out.join(&sub)).unwrap(),
+            std::fs::read(out_in_process.join(&sub)).unwrap(),
+            "{file}"
+        );
+    }
+    // against this test's own build of the study: the trials are equal to the bit (above); the
+    // least-squares estimates may differ in the last digits, since this binary and the scenario's
+    // compile the identification separately (see docs/diagnostic-measurement.md, "Where it runs")
+    let rel = max_relative_difference(
+        &json["results"][0],
+        &serde_json::to_value(expected).unwrap(),
+        "results[0]",
+    );
+    eprintln!("FIGURE largest relative difference of the result against this test's in-process build: {rel:e}");
+    assert!(rel <= 1e-12, "{rel:e}");
+    eprintln!(
+        "FIGURE wall time: scenario on the graph {:.1} s, scenario in-process {:.1} s (both with DDS start-up)",
+        wall.as_secs_f64(),
+        wall_in_process.as_secs_f64()
     );
     eprintln!(
         "FIGURE D-RELAXED-MB identification (graph = in-process): K {:.3} N·m/rad (true {}), B {:.3} N·m·s/rad (true {}), J {:.4} kg·m² (true {}), transparent RMS {:.3} N·m",
@@ -211,5 +290,5 @@ fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_f
         expected.transparency.rms_nm
     );
     let _ = std::fs::remove_dir_all(&out);
-    let _ = std::fs::remove_file(&log);
+    let _ = std::fs::remove_dir_all(&out_in_process);
 }
