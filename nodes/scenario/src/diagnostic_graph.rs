@@ -184,7 +184,7 @@ impl DiagnosticGraph {
             &mut list,
         );
         graph
-            .set_parameters(NODE, list)
+            .set_parameter_values(NODE, list)
             .context("is diagnostic_controller running in this namespace?")
     }
 
@@ -209,7 +209,7 @@ impl DiagnosticGraph {
             &mut list,
         );
         parameters_of("load", &serde_json::to_value(plant.load)?, &[], &mut list);
-        graph.set_parameters("plant_sim", list)?;
+        graph.set_parameter_values("plant_sim", list)?;
         self.settle()?;
         graph.reset(NODE)?;
         graph.reset("plant_sim")?;
