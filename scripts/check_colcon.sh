@@ -26,7 +26,7 @@ cd "$repo"
 
 colcon_pins=(colcon-common-extensions==0.3.0 colcon-cargo==0.2.0 colcon-ros-cargo==0.2.0)
 ament_build_version=0.1.11
-packages=(plant_sim torque_controller position_controller)
+packages=(plant_sim torque_controller position_controller diagnostic_controller)
 # The cargo selection of scripts/test.sh step 1, so each package's `cargo build` resolves the same
 # features and finds everything fresh in the target dir. A ROS user's plain `--cargo-args --release`
 # resolves features per package and compiles most dependencies once more (measured: 3 min 23 s for

@@ -4,8 +4,9 @@
 //! loopback-only namespace) and the result equals the in-process study bit for bit: the same
 //! trials (every sample of the reach, the first baseline and the first perturbed trial: encoder
 //! angle, cuff sensor, true arm signals, torque reference, valve command) and the same
-//! identification of every repetition. One family (MB) and a short protocol (1 baseline,
-//! 2 repetitions, 1 s trials: 4000 controller periods) keep it within the suite's time.
+//! identification of every repetition, for the three families (SEHA on `mechanics: seha`, MB and
+//! MBFF on `rigid`). The relaxed arm and a short protocol (1 baseline, 2 repetitions, 1 s trials:
+//! 4000 controller periods per family) keep it within the suite's time.
 
 use limbact_control::DiagnosticFamily;
 use limbact_experiments::diagnostic::{run_study, StudyConfig, TrialSample};
@@ -103,7 +104,7 @@ fn run_scenario(graph: &Graph, out: &Path, on_graph: bool) -> Duration {
     cmd.arg("--out")
         .arg(out)
         .args(["--quick", "--diagnostic-only"])
-        .args(["--diagnostic-families", "mb"]);
+        .args(["--diagnostic-families", "seha,mb,mbff"]);
     if on_graph {
         cmd.arg("--diagnostic-graph");
     }
@@ -211,38 +212,42 @@ fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_f
         config.apply_set(s).unwrap();
     }
     let started = Instant::now();
-    let runs = run_study(&setup, &config, &[DiagnosticFamily::Mb], true, |_, _| {}).unwrap();
+    let runs = run_study(&setup, &config, &DiagnosticFamily::ALL, true, |_, _| {}).unwrap();
     let in_process_s = started.elapsed().as_secs_f64();
-    assert_eq!(runs.len(), 1);
-    let expected = &runs[0].result;
+    assert_eq!(runs.len(), 3);
     eprintln!(
-        "FIGURE D-RELAXED-MB in-process in this test: {in_process_s:.2} s (4 trials, 4000 periods)"
+        "FIGURE D-RELAXED-* in-process in this test: {in_process_s:.2} s (3 families × 4 trials, 12 000 periods)"
     );
 
-    let dir = out.join("diagnostic").join("relaxed").join("mb");
-    assert_same_trial(
-        "reach",
-        &read_trial(&dir.join("reach.csv")),
-        &expected.reach,
-    );
-    assert_same_trial(
-        "baseline",
-        &read_trial(&dir.join("baseline.csv")),
-        &expected.baseline,
-    );
-    assert_same_trial(
-        "perturbed",
-        &read_trial(&dir.join("perturbed.csv")),
-        &expected.perturbed,
-    );
-    // it did what the measurement is for: the perturbation moved the arm, both repetitions were
-    // identified
-    assert!(expected.perturbed.iter().any(|s| s.tracking));
-    assert!(expected.reach.iter().all(|s| !s.tracking));
-    let reps = &expected.identification.repetitions;
-    assert_eq!(reps.len(), 2);
-    assert!(reps.iter().all(|r| r.estimate.is_some()), "{reps:?}");
-
+    for run in &runs {
+        let expected = &run.result;
+        let dir = out
+            .join("diagnostic")
+            .join("relaxed")
+            .join(expected.family.label().to_lowercase());
+        assert_same_trial(
+            &format!("{} reach", expected.family.label()),
+            &read_trial(&dir.join("reach.csv")),
+            &expected.reach,
+        );
+        assert_same_trial(
+            &format!("{} baseline", expected.family.label()),
+            &read_trial(&dir.join("baseline.csv")),
+            &expected.baseline,
+        );
+        assert_same_trial(
+            &format!("{} perturbed", expected.family.label()),
+            &read_trial(&dir.join("perturbed.csv")),
+            &expected.perturbed,
+        );
+        // it did what the measurement is for: the perturbation moved the arm, both repetitions were
+        // identified
+        assert!(expected.perturbed.iter().any(|s| s.tracking));
+        assert!(expected.reach.iter().all(|s| !s.tracking));
+        let reps = &expected.identification.repetitions;
+        assert_eq!(reps.len(), 2);
+        assert!(reps.iter().all(|r| r.estimate.is_some()), "{reps:?}");
+    }
     // the whole result (transparency, every repetition's estimate): the graph's run equals the
     // scenario's own in-process run to the bit (the same binary, the same analysis code)
     let json = results_json(&out);
@@ -253,24 +258,27 @@ fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_f
         json["results"], json_in_process["results"],
         "transparency and identification (every repetition) on the graph differ from the scenario's in-process study"
     );
-    for file in ["reach.csv", "baseline.csv", "perturbed.csv"] {
-        let sub = Path::new("diagnostic")
-            .join("relaxed")
-            .join("mb")
-            .join(file);
-        assert_eq!(
-            std::fs::read(out.join(&sub)).unwrap(),
-            std::fs::read(out_in_process.join(&sub)).unwrap(),
-            "{file}"
-        );
+    for family in ["seha", "mb", "mbff"] {
+        for file in ["reach.csv", "baseline.csv", "perturbed.csv"] {
+            let sub = Path::new("diagnostic")
+                .join("relaxed")
+                .join(family)
+                .join(file);
+            assert_eq!(
+                std::fs::read(out.join(&sub)).unwrap(),
+                std::fs::read(out_in_process.join(&sub)).unwrap(),
+                "{family} {file}"
+            );
+        }
     }
     // against this test's own build of the study: the trials are equal to the bit (above); the
     // least-squares estimates may differ in the last digits, since this binary and the scenario's
     // compile the identification separately (see docs/diagnostic-measurement.md, "Where it runs")
+    let results: Vec<_> = runs.iter().map(|r| r.result.clone()).collect();
     let rel = max_relative_difference(
-        &json["results"][0],
-        &serde_json::to_value(expected).unwrap(),
-        "results[0]",
+        &json["results"],
+        &serde_json::to_value(&results).unwrap(),
+        "results",
     );
     eprintln!("FIGURE largest relative difference of the result against this test's in-process build: {rel:e}");
     assert!(rel <= 1e-12, "{rel:e}");
@@ -279,16 +287,19 @@ fn lockstep_diagnostic_experiment_on_the_graph_equals_the_in_process_study_bit_f
         wall.as_secs_f64(),
         wall_in_process.as_secs_f64()
     );
-    eprintln!(
-        "FIGURE D-RELAXED-MB identification (graph = in-process): K {:.3} N·m/rad (true {}), B {:.3} N·m·s/rad (true {}), J {:.4} kg·m² (true {}), transparent RMS {:.3} N·m",
-        expected.identification.stiffness_nm_per_rad.mean,
-        expected.truth.stiffness_nm_per_rad,
-        expected.identification.damping_nm_s_per_rad.mean,
-        expected.truth.damping_nm_s_per_rad,
-        expected.identification.inertia_kg_m2.mean,
-        expected.truth.inertia_kg_m2,
-        expected.transparency.rms_nm
-    );
+    for expected in &results {
+        eprintln!(
+            "FIGURE D-RELAXED-{} identification (graph = in-process): K {:.3} N·m/rad (true {}), B {:.3} N·m·s/rad (true {}), J {:.4} kg·m² (true {}), transparent RMS {:.3} N·m",
+            expected.family.label().to_uppercase(),
+            expected.identification.stiffness_nm_per_rad.mean,
+            expected.truth.stiffness_nm_per_rad,
+            expected.identification.damping_nm_s_per_rad.mean,
+            expected.truth.damping_nm_s_per_rad,
+            expected.identification.inertia_kg_m2.mean,
+            expected.truth.inertia_kg_m2,
+            expected.transparency.rms_nm
+        );
+    }
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&out_in_process);
 }
