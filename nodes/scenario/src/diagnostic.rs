@@ -90,8 +90,7 @@ pub fn run(
     let runs = match options.graph {
         Some((graph, period_ns, stall)) => crate::diagnostic_graph::run_study_on_graph(
             graph,
-            period_ns,
-            stall,
+            (period_ns, stall),
             setup,
             &config,
             &families,

@@ -364,10 +364,10 @@ impl DiagnosticGraph {
 
 /// [`limbact_experiments::diagnostic::run_study`] on the node graph: every family under every
 /// condition (the relaxed arm only with `nominal_only`), the same trials, the same analysis.
+/// `timing`: the controller period in ns and the stall timeout.
 pub fn run_study_on_graph(
     graph: &mut Graph,
-    period_ns: u64,
-    stall_timeout: Duration,
+    (period_ns, stall_timeout): (u64, Duration),
     setup: &Setup,
     config: &StudyConfig,
     families: &[DiagnosticFamily],
