@@ -101,7 +101,8 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
     // every row has a baseline column and no part failed
     assert!(!stdout.contains("FAILED"), "{stdout}\n{stderr}");
     // the extra subscribers of part 5 really received the streams (a QoS mismatch would leave
-    // them empty and the figure meaningless)
+    // them empty and the figure meaningless); on a loaded VM a starved observer process takes
+    // fewer than the 1000/s published (95/s seen at load 12), so the bar is "clearly not empty"
     for took in stdout.split("each subscription took ").skip(1) {
         let rate: f64 = took
             .split_whitespace()
@@ -109,7 +110,7 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
             .and_then(|n| n.parse().ok())
             .unwrap_or(0.0);
         assert!(
-            rate > 100.0,
+            rate > 10.0,
             "an extra subscriber took {rate} joint_states/s:\n{stdout}"
         );
         let valve: f64 = took
@@ -119,7 +120,7 @@ fn the_graph_benchmark_runs_in_quick_mode_and_prints_every_figure() {
             .and_then(|n| n.parse().ok())
             .unwrap_or(0.0);
         assert!(
-            valve > 100.0,
+            valve > 10.0,
             "an extra subscriber took {valve} valve_command/s:\n{stdout}"
         );
     }
