@@ -55,6 +55,11 @@ fi
 # cargo's own copy first (the colcon-ros-cargo wheel also ships one in .venv/bin)
 export PATH="$cargo_bin:$repo/.venv/bin:$PATH"
 cargo ament-build --help >/dev/null
+# colcon reads `cargo metadata` as lines of at most 64 KiB; this workspace's metadata is one longer
+# line, so colcon gets it indented (scripts/cargo_for_colcon.sh; a ROS user's colcon build needs the
+# same: CARGO_COMMAND=scripts/cargo_for_colcon.sh)
+LIMBACT_REAL_CARGO=$(command -v cargo)
+export LIMBACT_REAL_CARGO CARGO_COMMAND="$repo/scripts/cargo_for_colcon.sh"
 tools_done=$(date +%s)
 
 target_dir=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
