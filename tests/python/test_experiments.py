@@ -95,6 +95,13 @@ def test_bags_read_back_with_rosbags_match_the_csv(quick_run):
             assert by_topic["/elbow/joint_states"].msgtype == "sensor_msgs/msg/JointState"
             assert by_topic["/elbow/valve_command"].msgtype == "limbact_interfaces/msg/ValveCommand"
             for c in counts["topics"]:
+                if c["topic"] == "/clock":
+                    # best effort by the QoS table (decision 0004): the recorder may miss a few,
+                    # never more than one per period; the lockstep no-loss rule is for the rest
+                    assert c["count"] <= periods, (run.name, c)
+                    if c["count"]:
+                        assert by_topic[c["topic"]].msgcount == c["count"], (run.name, c)
+                    continue
                 assert c["count"] in (0, periods), (run.name, c)
                 if c["count"]:
                     assert by_topic[c["topic"]].msgcount == periods, (run.name, c["topic"])
