@@ -105,9 +105,10 @@ def test_bags_read_back_with_rosbags_match_the_csv(quick_run):
                 assert c["count"] in (0, periods), (run.name, c)
                 if c["count"]:
                     assert by_topic[c["topic"]].msgcount == periods, (run.name, c["topic"])
-            # no sample lost: one message per controller period on every per-period topic
+            # no sample lost: one message per controller period on every reliable per-period topic
+            # (/clock is best effort, checked above)
             for topic in ("/elbow/joint_states", "/elbow/hydraulic_state", "/elbow/valve_command",
-                          "/elbow/chamber_a/pressure", "/clock"):
+                          "/elbow/chamber_a/pressure"):
                 assert by_topic[topic].msgcount == periods, (run.name, topic)
             wanted = [by_topic[t] for t in ("/elbow/joint_states", "/elbow/valve_command", "/elbow/hydraulic_state")]
             seen: dict[str, list] = {"/elbow/joint_states": [], "/elbow/valve_command": [], "/elbow/hydraulic_state": []}

@@ -97,13 +97,21 @@ def test_the_driver_has_plant_sims_topics_services_and_parameters(actuators, gra
         return (relative({t for t in r if t.startswith("rt/")}, ns, name),
                 relative({t for t in w if t.startswith("rt/")}, ns, name))
 
+    # the simulated forearm's topics (issue 16: the cuff sensor and the arm's truth) are plant_sim's
+    # alone: the reference rig has no cuff-sensor terminal yet (decision 0018)
+    simulated_arm = {"interaction_torque", "arm_state"}
+
+    def sim_endpoints():
+        r, w = endpoints("/sim", "plant_sim")
+        return r, w - simulated_arm
+
     # discovery of every endpoint takes a moment: wait until both look complete
     def same():
-        d, s = endpoints("/drv", "joint_driver"), endpoints("/sim", "plant_sim")
+        d, s = endpoints("/drv", "joint_driver"), sim_endpoints()
         return (d, s) if d == s and "joint_states" in d[1] and "valve_command" in d[0] else None
 
     got = wait_until(same, 20.0, 0.2)
-    d, s = endpoints("/drv", "joint_driver"), endpoints("/sim", "plant_sim")
+    d, s = endpoints("/drv", "joint_driver"), sim_endpoints()
     assert got, f"driver subscribes {sorted(d[0])} publishes {sorted(d[1])}; plant_sim subscribes {sorted(s[0])} publishes {sorted(s[1])}"
     print("shared topics (subscribed):", sorted(d[0]))
     print("shared topics (published):", sorted(d[1]))
