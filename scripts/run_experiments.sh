@@ -7,17 +7,19 @@
 #                 figures/, runs/<id>/{signals.csv,bag/,messages.json}, logs/
 #   --realtime    run on the wall clock (1 kHz timers) instead of lockstep simulation
 #   --quick       reduced matrix (1 s chirps at 5 and 50 N·m, steps of 10 and 50 mrad)
-#   --container   plant_sim, torque_controller and position_controller as three nodes in one
-#                 process (limbact_container; the loop topics in-process, every topic still on DDS);
-#                 the default in lockstep (docs/decisions/0017-container.md)
-#   --separate    the three nodes as three processes (the default in realtime)
+#   --container   plant_sim, torque_controller, position_controller, diagnostic_controller and the
+#                 scenario as nodes of one process (limbact_container; the loop topics in-process, every topic still on
+#                 DDS); the default in lockstep (docs/decisions/0017-container.md)
+#   --separate    every node its own process (the default in realtime)
 #   after --       passed to the scenario node (e.g. --only T-MB-50,P-MB-50; see `scenario --help`)
 #
 # Builds the nodes in release mode if needed (or uses $LIMBACT_BIN_DIR), makes a loopback-only
 # network namespace (DDS traffic never leaves the machine; needs root) unless it already runs in
-# one, starts plant_sim, torque_controller, position_controller (in the container or as separate
-# processes) and scenario in namespace /elbow with the parameter files of params/, and stops every
-# process it started on exit, Ctrl-C or failure.
+# one, starts plant_sim, torque_controller, position_controller and scenario (as nodes of one
+# container, with diagnostic_controller; or as separate processes, diagnostic_controller only with
+# `-- --diagnostic-graph`) in
+# namespace /elbow with the parameter files of params/, and stops every process it started on exit,
+# Ctrl-C or failure.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 
@@ -53,8 +55,16 @@ in_loopback_namespace() {
     return 0
 }
 
+# the D-* experiments on the graph (`-- --diagnostic-graph`) need the diagnostic controller; the
+# in-process default does not, and an idle process would only take CPU from the matrix. The
+# container always hosts it: idle there it costs a clone of each state, and with every publisher of
+# valve_command in the process no node keeps a DDS reader for it (decision 0017)
+diagnostic_graph=0
+for a in "${scenario_extra[@]}"; do
+    [ "$a" = --diagnostic-graph ] && diagnostic_graph=1
+done
 if [ "$hosting" = container ]; then
-    nodes=(limbact_container diagnostic_controller scenario)
+    nodes=(limbact_container)
 else
     nodes=(plant_sim torque_controller position_controller diagnostic_controller scenario)
 fi
@@ -151,38 +161,36 @@ start_node() {
         >"$log_dir/$name.log" 2>&1 &
     pids+=("$!")
 }
-if [ "$hosting" = container ]; then
-    # one process, three nodes: each takes its section of the three parameter files
-    setpriv --pdeathsig TERM -- "$bin_dir/limbact_container" --nodes plant_sim,torque_controller,position_controller \
-        --ros-args --params-file "$repo/params/plant_sim.yaml" --params-file "$repo/params/torque_controller.yaml" \
-        --params-file "$repo/params/position_controller.yaml" -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" \
-        >"$log_dir/limbact_container.log" 2>&1 &
-    pids+=("$!")
-else
-    start_node plant_sim plant_sim.yaml
-    start_node torque_controller torque_controller.yaml
-    start_node position_controller position_controller.yaml
-fi
-# the D-* experiments on the graph (`-- --diagnostic-graph`) need the diagnostic controller; the
-# in-process default does not, and an idle node would only take CPU from the matrix
-for a in "${scenario_extra[@]}"; do
-    if [ "$a" = --diagnostic-graph ]; then
-        start_node diagnostic_controller diagnostic_controller.yaml
-        break
-    fi
-done
-
 commit=$(git -C "$repo" rev-parse HEAD 2>/dev/null || echo unknown)
 dirty=unknown
 if [ "$commit" != unknown ]; then
     if [ -z "$(git -C "$repo" status --porcelain 2>/dev/null)" ]; then dirty=false; else dirty=true; fi
 fi
+scenario_args=(--out "$out" "${quick[@]}" --git-commit "$commit" --git-dirty "$dirty" "${scenario_extra[@]}"
+    --params "$repo/params/plant_sim.yaml" --params "$repo/params/torque_controller.yaml" --params "$repo/params/position_controller.yaml")
 echo "== running the experiment matrix ($time_mode, nodes: $hosting) in namespace $ros_ns; logs in $log_dir" >&2
 cd "$repo"
-setpriv --pdeathsig TERM -- "$bin_dir/scenario" --out "$out" "${quick[@]}" --git-commit "$commit" --git-dirty "$dirty" "${scenario_extra[@]}" \
-    --params "$repo/params/plant_sim.yaml" --params "$repo/params/torque_controller.yaml" --params "$repo/params/position_controller.yaml" \
-    --ros-args -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" >"$out/metrics.md" &
-pids+=("$!")
+if [ "$hosting" = container ]; then
+    # one process: every node takes its section of the parameter files, the scenario its own
+    # options; the nodes' start-up lines go to the log only, the scenario's progress to the terminal too
+    files=(--params-file "$repo/params/plant_sim.yaml" --params-file "$repo/params/torque_controller.yaml"
+        --params-file "$repo/params/position_controller.yaml" --params-file "$repo/params/diagnostic_controller.yaml")
+    setpriv --pdeathsig TERM -- "$bin_dir/limbact_container" \
+        --nodes plant_sim,torque_controller,position_controller,diagnostic_controller,scenario "${scenario_args[@]}" \
+        --ros-args "${files[@]}" -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" >"$out/metrics.md" \
+        2> >(tee "$log_dir/limbact_container.log" | grep --line-buffered -v '^\[INFO\] \[' >&2) &
+    pids+=("$!")
+else
+    start_node plant_sim plant_sim.yaml
+    start_node torque_controller torque_controller.yaml
+    start_node position_controller position_controller.yaml
+    if [ "$diagnostic_graph" = 1 ]; then
+        start_node diagnostic_controller diagnostic_controller.yaml
+    fi
+    setpriv --pdeathsig TERM -- "$bin_dir/scenario" "${scenario_args[@]}" \
+        --ros-args -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" >"$out/metrics.md" &
+    pids+=("$!")
+fi
 scenario_pid=$!
 set +e
 wait "$scenario_pid"

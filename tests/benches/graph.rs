@@ -450,6 +450,134 @@ fn lockstep_recorded(
     Ok((run, recorded))
 }
 
+/// Part 6: the whole graph in one `limbact_container` (the scenario hosted too, decision 0017):
+/// two chirps of `duration` (`T-MB-5` warms up the services, `T-MB-50` is measured); with a
+/// recorder attached or not. The rate is the scenario's own figure for the measured run's periods
+/// (from its first reference to its last sample); also the `joint_states` the recorder took.
+fn hosted_scenario_run(recorder: bool, duration: Duration) -> Result<HostedRun, String> {
+    let ns = if recorder { "/hr" } else { "/hn" };
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut observers = if recorder {
+        let spec = ObserverSpec {
+            participants: 1,
+            readers: 1,
+            insist_reliable: true,
+        };
+        Some(Observers::start(&exe, ns, spec)?)
+    } else {
+        None
+    };
+    let out = std::env::temp_dir().join(format!(
+        "limbact-bench-hosted-{}{}",
+        std::process::id(),
+        &ns[1..]
+    ));
+    let _ = std::fs::remove_dir_all(&out);
+    let log = out.with_extension("log");
+    let mut cmd = Command::new(limbact_tests::graph::node_exe("limbact_container"));
+    cmd.args([
+        "--nodes",
+        "plant_sim,torque_controller,position_controller,diagnostic_controller,scenario",
+        "--out",
+    ])
+    .arg(&out)
+    .args(["--only", "T-MB-5,T-MB-50", "--no-report", "--no-diagnostic"])
+    .args(["--chirp-duration-s", &format!("{}", duration.as_secs_f64())]);
+    let mut files = Vec::new();
+    for f in [
+        "plant_sim.yaml",
+        "torque_controller.yaml",
+        "position_controller.yaml",
+    ] {
+        cmd.args(["--params", &params_file(f)]);
+        files.push(params_file(f));
+    }
+    files.push(params_file("diagnostic_controller.yaml"));
+    cmd.args([
+        "--ros-args",
+        "-r",
+        &format!("__ns:={ns}"),
+        "-p",
+        "time_mode:=lockstep",
+    ]);
+    for f in &files {
+        cmd.args(["--params-file", f]);
+    }
+    let started = Instant::now();
+    let status = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(
+            std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?,
+        ))
+        .status()
+        .map_err(|e| format!("cannot run limbact_container: {e}"))?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    if !status.success() {
+        return Err(format!(
+            "limbact_container with the scenario failed ({status}):\n{text}"
+        ));
+    }
+    let line = text
+        .lines()
+        .find(|l| l.contains(" T-MB-50 ") && l.contains("× real time"))
+        .ok_or_else(|| format!("no run line of T-MB-50 in the scenario's output:\n{text}"))?;
+    let rate = line
+        .rsplit(':')
+        .next()
+        .and_then(|t| t.trim().strip_suffix("× real time)"))
+        .and_then(|t| t.trim().parse::<f64>().ok())
+        .ok_or_else(|| format!("cannot read the rate of '{line}'"))?;
+    let recorded = match observers.as_mut() {
+        Some(o) => {
+            std::thread::sleep(Duration::from_millis(1500));
+            Some(o.taken_of(topics::JOINT_STATES))
+        }
+        None => None,
+    };
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(HostedRun {
+        rate,
+        line: line.trim().to_string(),
+        wall_s,
+        recorded,
+    })
+}
+
+struct HostedRun {
+    rate: f64,
+    line: String,
+    /// the container's whole run: start, discovery, both chirps, results
+    wall_s: f64,
+    recorded: Option<u64>,
+}
+
+fn hosted_scenario_row(r: &HostedRun, pp: &PingPong, bound: f64) -> Row {
+    let graph = match r.recorded {
+        Some(_) => "whole graph (scenario too) in limbact_container + recorder",
+        None => "whole graph (scenario too) in limbact_container, no observer",
+    };
+    row(
+        "6",
+        graph,
+        format!(
+            "{:.2}× real time ({}; the process {:.1} s in all{})",
+            r.rate,
+            r.line,
+            r.wall_s,
+            r.recorded
+                .map(|n| format!("; recorder took {n} joint_states"))
+                .unwrap_or_default()
+        ),
+        format!(
+            "ping-pong {:.0} round trips/s → {:.2}× for 2 round trips per period",
+            pp.flat_rate, bound
+        ),
+        "≥ 50× real time",
+        verdict(r.rate >= 50.0),
+    )
+}
+
 fn lockstep_recorded_row(
     container: bool,
     ahead: bool,
@@ -2142,6 +2270,23 @@ fn run(cfg: &Config) -> ExitCode {
                     }
                 },
             );
+        }
+        for recorder in [true, false] {
+            rows.push(match hosted_scenario_run(recorder, cfg.lockstep) {
+                Ok(r) => hosted_scenario_row(&r, &pp, bound),
+                Err(e) => {
+                    failed = true;
+                    eprintln!("{e}");
+                    row(
+                        "6",
+                        "whole graph in limbact_container",
+                        format!("FAILED: {}", first_line(&e)),
+                        "",
+                        "",
+                        "",
+                    )
+                }
+            });
         }
     }
     rows.extend(memory_rows);

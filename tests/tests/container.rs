@@ -100,9 +100,10 @@ fn container_lockstep_position_cascade_equals_the_in_process_loop_bit_for_bit() 
         let r = probe.reset(node);
         assert!(r.success, "{node}/reset: {}", r.message);
     }
-    // the loop inputs between hosted nodes are in-process only; torque_reference also keeps DDS
-    // (the scenario publishes it from its own process) without taking the co-located copy
-    assert_eq!(input_path(&graph, "/t/valve_command"), "in-process");
+    // the loop inputs between hosted nodes are in-process only; torque_reference and
+    // valve_command also keep DDS (the scenario and diagnostic_controller publish them from
+    // their own processes here) without taking the co-located copy
+    assert_eq!(input_path(&graph, "/t/valve_command"), "in-process + DDS");
     assert_eq!(input_path(&graph, "/t/joint_states"), "in-process");
     assert_eq!(
         input_path(&graph, "/t/torque_controller/state"),
@@ -214,9 +215,48 @@ fn container_and_a_separate_position_controller_equal_the_in_process_loop() {
     assert_bit_identical(&rec, &expected, &graph);
 }
 
-/// Runs the scenario (two short experiments of the quick matrix) on the graph `start` brings up in
-/// `ns`; returns each run's `signals.csv`.
-fn scenario_runs(label: &str, ns: &str, start: impl FnOnce(&mut Graph)) -> Vec<(String, String)> {
+/// The scenario's options for two short experiments of the quick matrix, results into `out`.
+fn scenario_options(out: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = vec!["--out".into(), out.display().to_string()];
+    for a in [
+        "--quick",
+        "--only",
+        "T-MB-5,P-MB-10",
+        "--no-report",
+        "--no-diagnostic",
+        "--chirp-duration-s",
+        "0.3",
+        "--step-duration-s",
+        "0.2",
+    ] {
+        v.push(a.into());
+    }
+    for f in [
+        "plant_sim.yaml",
+        "torque_controller.yaml",
+        "position_controller.yaml",
+    ] {
+        v.push("--params".into());
+        v.push(params_file(f));
+    }
+    v
+}
+
+/// How the scenario runs: as its own process next to the graph `start` brings up, or hosted in a
+/// container with every other node (`start` then brings up nothing).
+enum ScenarioHosting {
+    Alone,
+    InContainer,
+}
+
+/// Runs the scenario on a graph in `ns`; returns each run's `signals.csv` and the scenario's
+/// stderr (with the container's log when it is hosted).
+fn scenario_runs(
+    label: &str,
+    ns: &str,
+    hosting: ScenarioHosting,
+    start: impl FnOnce(&mut Graph),
+) -> (Vec<(String, String)>, String) {
     use limbact_tests::graph::node_exe;
     use std::process::{Command, Stdio};
     let mut graph = Graph::new(label);
@@ -224,33 +264,46 @@ fn scenario_runs(label: &str, ns: &str, start: impl FnOnce(&mut Graph)) -> Vec<(
     let out = std::env::temp_dir().join(format!("limbact-{label}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let log = out.with_extension("log");
-    let status = Command::new(node_exe("scenario"))
-        .arg("--out")
-        .arg(&out)
-        .args([
-            "--quick",
-            "--only",
-            "T-MB-5,P-MB-10",
-            "--no-report",
-            "--no-diagnostic",
-        ])
-        .args(["--chirp-duration-s", "0.3", "--step-duration-s", "0.2"])
-        .args(["--params", &params_file("plant_sim.yaml")])
-        .args(["--params", &params_file("torque_controller.yaml")])
-        .args(["--params", &params_file("position_controller.yaml")])
-        .args(["--ros-args", "-r", &format!("__ns:={ns}")])
+    let ns_rule = format!("__ns:={ns}");
+    let mut cmd = match hosting {
+        ScenarioHosting::Alone => {
+            let mut c = Command::new(node_exe("scenario"));
+            c.args(scenario_options(&out))
+                .args(["--ros-args", "-r", &ns_rule]);
+            c
+        }
+        ScenarioHosting::InContainer => {
+            let mut c = Command::new(node_exe("limbact_container"));
+            c.args([
+                "--nodes",
+                "plant_sim,torque_controller,position_controller,diagnostic_controller,scenario",
+            ])
+            .args(scenario_options(&out))
+            .args(["--ros-args", "-r", &ns_rule]);
+            for f in [
+                "plant_sim.yaml",
+                "torque_controller.yaml",
+                "position_controller.yaml",
+                "diagnostic_controller.yaml",
+            ] {
+                c.args(["--params-file", &params_file(f)]);
+            }
+            c
+        }
+    };
+    let status = cmd
         .stdout(Stdio::null())
         .stderr(Stdio::from(std::fs::File::create(&log).expect("log file")))
         .status()
-        .expect("cannot run scenario");
+        .expect("cannot run the scenario");
+    let stderr = std::fs::read_to_string(&log).unwrap_or_default();
     assert!(
         status.success(),
-        "scenario failed ({status}):\n{}\n{}",
-        std::fs::read_to_string(&log).unwrap_or_default(),
+        "scenario failed ({status}):\n{stderr}\n{}",
         graph.logs()
     );
     graph.check_alive().unwrap();
-    ["T-MB-5", "P-MB-10"]
+    let runs = ["T-MB-5", "P-MB-10"]
         .iter()
         .map(|id| {
             let csv = out.join("runs").join(id).join("signals.csv");
@@ -258,23 +311,26 @@ fn scenario_runs(label: &str, ns: &str, start: impl FnOnce(&mut Graph)) -> Vec<(
                 std::fs::read_to_string(&csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
             (id.to_string(), text)
         })
-        .collect()
+        .collect();
+    (runs, stderr)
 }
 
-/// The scenario drives the matrix (parameters, resets, references) the same way on both graphs:
-/// every recorded signal of every run is the same, byte for byte.
+/// The scenario drives the matrix (parameters, resets, references) the same way on every graph:
+/// separate processes, the three nodes in a container, and the scenario hosted in the container
+/// with them (every topic it records in-process but `/clock`). Every recorded signal of every run
+/// is the same, byte for byte.
 #[test]
 fn the_scenario_records_the_same_runs_on_the_container_as_on_separate_processes() {
     let _serial = serial();
     if !isolate("the_scenario_records_the_same_runs_on_the_container_as_on_separate_processes") {
         return;
     }
-    let separate = scenario_runs("scenario-separate", "/s", |g| {
+    let (separate, _) = scenario_runs("scenario-separate", "/s", ScenarioHosting::Alone, |g| {
         for exe in ["plant_sim", "torque_controller", "position_controller"] {
             g.start_node(exe, "/s", &[]);
         }
     });
-    let container = scenario_runs("scenario-container", "/c", |g| {
+    let (container, _) = scenario_runs("scenario-container", "/c", ScenarioHosting::Alone, |g| {
         start_container(
             g,
             "plant_sim,torque_controller,position_controller",
@@ -282,12 +338,39 @@ fn the_scenario_records_the_same_runs_on_the_container_as_on_separate_processes(
             &[],
         )
     });
-    for ((id, a), (_, b)) in separate.iter().zip(&container) {
+    let (hosted, log) = scenario_runs(
+        "scenario-hosted",
+        "/h",
+        ScenarioHosting::InContainer,
+        |_| {},
+    );
+    for topic in [
+        "joint_states",
+        "chamber_a/pressure",
+        "supply/pressure",
+        "hydraulic_state",
+        "valve_command",
+        "torque_reference",
+        "torque_controller/state",
+        "position_controller/state",
+    ] {
+        let line = format!("[h.scenario]: input /h/{topic}: in-process\n");
+        assert!(
+            log.contains(&line),
+            "no '{line}' in the container's log:\n{log}"
+        );
+    }
+    assert_eq!(separate.len(), 2);
+    for (((id, a), (_, b)), (_, c)) in separate.iter().zip(&container).zip(&hosted) {
         let rows = a.lines().count();
         assert!(rows > 100, "{id}: only {rows} lines recorded");
         assert!(
             a == b,
             "{id}: signals.csv differs between separate processes and the container"
+        );
+        assert!(
+            a == c,
+            "{id}: signals.csv differs between separate processes and the container hosting the scenario"
         );
     }
 }

@@ -34,6 +34,9 @@ pub mod topics {
     /// the torque controller's state as the position controller reads it (anti-windup across the
     /// cascade, decision 0013): `/elbow/torque_controller/state`
     pub const TORQUE_CONTROLLER_STATE: &str = "torque_controller/state";
+    /// the position controller's state as the scenario records it:
+    /// `/elbow/position_controller/state`
+    pub const POSITION_CONTROLLER_STATE: &str = "position_controller/state";
     /// private reset service (`std_srvs/srv/Trigger`)
     pub const RESET: &str = "~/reset";
     /// joint names in `joint_states`

@@ -216,6 +216,45 @@ pub fn group_specs<T: Serialize + ParamDoc>(
     )
 }
 
+/// The parameter spec of a controller node: the controller library's struct `defaults` (with its
+/// `validate`), `time_mode`, `thread_priority`, the read-only `joint_prefix` and the reference
+/// gate's `safety.*` group (`gate` its defaults, `rearm_unit` the unit of the reference it
+/// watches), with the rule that the safety group is consistent. `torque_controller`,
+/// `position_controller` and `diagnostic_controller` are this with their own struct.
+pub fn controller_spec<T>(
+    defaults: &T,
+    gate: &limbact_safety::GateParams,
+    rearm_unit: &'static str,
+    validate: impl Fn(&T) -> Result<(), String> + Send + Sync + 'static,
+) -> Result<ParamSpecSet, String>
+where
+    T: Serialize + DeserializeOwned + ParamDoc + 'static,
+{
+    let extra = vec![
+        crate::time_mode_spec(),
+        crate::realtime::thread_priority_spec(),
+        ParamSpec::string("joint_prefix", "elbow_")
+            .read_only()
+            .describe("expected joint names: <prefix>actuator, <prefix>load"),
+    ]
+    .into_iter()
+    .chain(
+        group_specs(
+            "safety",
+            gate,
+            &FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit(rearm_unit)),
+        )
+        .map_err(|e| e.to_string())?,
+    )
+    .collect();
+    let set = spec_for(defaults, extra, validate).map_err(|e| e.to_string())?;
+    Ok(set.rule("safety parameters consistent", |v| {
+        v.deserialize_group::<limbact_safety::GateParams>("safety")?
+            .validate()
+            .map_err(|e| e.to_string())
+    }))
+}
+
 /// Deserializes the library struct from the node's values (only the names that belong to it).
 pub fn library_values<T: DeserializeOwned>(
     values: &ParamValues,

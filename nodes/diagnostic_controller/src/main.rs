@@ -13,43 +13,13 @@
 //! behaviour as the other controllers: without a `diagnostic_command` of the period it never
 //! answers, so it runs next to torque_controller and position_controller without a conflict.
 
-use limbact_control::DiagnosticControllerParams;
-use limbact_cores::controller::position_gate_defaults;
 use limbact_cores::diagnostic::DiagnosticLaw;
 use limbact_node::runner;
-use limbact_node::spec::{spec_for, FieldMeta};
-use limbact_node::time_mode_spec;
-use limbact_ros::spec::{ParamSpec, ParamSpecSet};
-use limbact_safety::GateParams;
 use std::process::ExitCode;
 
-fn spec() -> Result<ParamSpecSet, String> {
-    let set = spec_for(
-        &DiagnosticControllerParams::default(),
-        vec![
-            time_mode_spec(),
-            limbact_node::realtime::thread_priority_spec(),
-            ParamSpec::string("joint_prefix", "elbow_")
-                .read_only()
-                .describe("expected joint names: <prefix>actuator, <prefix>load"),
-        ]
-        .into_iter()
-        .chain(limbact_node::spec::group_specs(
-            "safety",
-            &position_gate_defaults(),
-            &FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit("rad")),
-        )?)
-        .collect(),
-        |p: &DiagnosticControllerParams| p.validate().map_err(|e| e.to_string()),
-    )?;
-    Ok(set.rule("safety parameters consistent", |v| {
-        v.deserialize_group::<GateParams>("safety")?
-            .validate()
-            .map_err(|e| e.to_string())
-    }))
-}
-
 fn main() -> ExitCode {
-    let result = runner::run_controller::<DiagnosticLaw>(spec());
-    runner::exit_code("diagnostic_controller", result)
+    runner::exit_code(
+        "diagnostic_controller",
+        runner::run_controller::<DiagnosticLaw>(diagnostic_controller::spec()),
+    )
 }

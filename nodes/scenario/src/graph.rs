@@ -17,6 +17,8 @@ use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
 use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
+use limbact_node::runner::local::{LoopInput, LoopOutput};
+use limbact_node::runner::LocalBus;
 use limbact_node::stamps::{ns_from_time, time_from_ns};
 use limbact_node::{topics, TimeMode};
 use limbact_recording::run::{RunRecording, Topic};
@@ -25,7 +27,7 @@ use limbact_ros::RosNode;
 use limbact_scenario::{
     Event, ParameterSet, Prepare, Recorded, ReferenceOut, RunOutcome, RunStatus, ScenarioCore,
 };
-use ros2_client::{Client, Name, Publisher, ServiceMapping, ServiceTypeName, Subscription};
+use ros2_client::{Client, Name, ServiceMapping, ServiceTypeName, Subscription};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -33,26 +35,44 @@ use std::time::{Duration, Instant};
 /// How long one service call may take (resent every `SERVICE_RESEND`).
 pub const SERVICE_TIMEOUT: Duration = Duration::from_secs(30);
 const SERVICE_RESEND: Duration = Duration::from_millis(500);
+/// The scenario node's name (the node kind on the in-process bus).
+const NAME: &str = "scenario";
+/// The longest wait for an in-process `joint_states` before the other topics are polled again.
+const IN_PROCESS_WAIT: Duration = Duration::from_millis(1);
+/// The sleep between two polls of the DDS readers when nothing arrived.
+const DDS_POLL: Duration = Duration::from_micros(20);
 
 struct Subs {
-    joints: Subscription<JointState>,
-    chamber_a: Subscription<FluidPressure>,
-    chamber_b: Subscription<FluidPressure>,
-    supply: Subscription<FluidPressure>,
-    hydraulic: Subscription<HydraulicState>,
-    valve: Subscription<ValveCommand>,
-    torque_reference: Subscription<TorqueReference>,
-    torque_state: Subscription<TorqueControllerState>,
-    position_state: Subscription<PositionControllerState>,
+    joints: LoopInput<JointState>,
+    chamber_a: LoopInput<FluidPressure>,
+    chamber_b: LoopInput<FluidPressure>,
+    supply: LoopInput<FluidPressure>,
+    hydraulic: LoopInput<HydraulicState>,
+    valve: LoopInput<ValveCommand>,
+    torque_reference: LoopInput<TorqueReference>,
+    torque_state: LoopInput<TorqueControllerState>,
+    position_state: LoopInput<PositionControllerState>,
     clock: Subscription<Clock>,
+}
+
+/// The scenario's node with its publishers, before its subscriptions ([`Graph::publishers`]).
+pub struct Unconnected {
+    node: RosNode,
+    time_mode: TimeMode,
+    torque_out: LoopOutput<TorqueReference>,
+    position_out: LoopOutput<PositionReference>,
 }
 
 pub struct Graph {
     node: RosNode,
     ns: String,
     subs: Subs,
-    torque_out: Publisher<TorqueReference>,
-    position_out: Publisher<PositionReference>,
+    torque_out: LoopOutput<TorqueReference>,
+    position_out: LoopOutput<PositionReference>,
+    /// waits for the next in-process `joint_states` (when the plant is hosted beside the scenario)
+    waiter: Option<tokio::runtime::Runtime>,
+    /// a `joint_states` the waiter took
+    waited: Option<JointState>,
     set_clients: BTreeMap<String, Client<SetParametersRequest, SetParametersResponse>>,
     reset_clients: BTreeMap<String, Client<TriggerRequest, TriggerResponse>>,
 }
@@ -61,7 +81,15 @@ fn stamp_ns(t: &limbact_msgs::builtin_interfaces::Time) -> u64 {
     ns_from_time(t).unwrap_or(0)
 }
 
-fn drain<M: RosMessage>(s: &Subscription<M>, stamp: impl Fn(&M) -> u64) -> Vec<u64> {
+fn drain<M: RosMessage + 'static>(s: &LoopInput<M>, stamp: impl Fn(&M) -> u64) -> Vec<u64> {
+    let mut stamps = Vec::new();
+    while let Ok(Some(m)) = s.try_take() {
+        stamps.push(stamp(&m));
+    }
+    stamps
+}
+
+fn drain_dds<M: RosMessage>(s: &Subscription<M>, stamp: impl Fn(&M) -> u64) -> Vec<u64> {
     let mut stamps = Vec::new();
     while let Ok(Some((m, _))) = s.take() {
         stamps.push(stamp(&m));
@@ -71,7 +99,24 @@ fn drain<M: RosMessage>(s: &Subscription<M>, stamp: impl Fn(&M) -> u64) -> Vec<u
 
 /// Takes everything waiting on `s` into `topic` (first copy of each stamp) and tells the core;
 /// returns how many arrived.
-fn collect<M: RosMessage + Serialize>(
+fn collect<M: RosMessage + Serialize + 'static>(
+    s: &LoopInput<M>,
+    topic: &mut Topic<M>,
+    core: &mut ScenarioCore,
+    which: Recorded,
+    stamp: impl Fn(&M) -> u64,
+) -> usize {
+    let mut n = 0;
+    while let Ok(Some(m)) = s.try_take() {
+        n += 1;
+        let t = stamp(&m);
+        core.recorded(which, t);
+        topic.insert(t, m);
+    }
+    n
+}
+
+fn collect_dds<M: RosMessage + Serialize>(
     s: &Subscription<M>,
     topic: &mut Topic<M>,
     core: &mut ScenarioCore,
@@ -89,36 +134,74 @@ fn collect<M: RosMessage + Serialize>(
 }
 
 impl Graph {
-    pub fn new(mut node: RosNode, time_mode: TimeMode) -> anyhow::Result<Self> {
+    /// The scenario's publishers (the references), on DDS and on `bus`.
+    pub fn publishers(
+        mut node: RosNode,
+        time_mode: TimeMode,
+        bus: &LocalBus,
+    ) -> anyhow::Result<Unconnected> {
+        let qos = time_mode.stream_publisher_qos();
+        let torque_out = bus.publisher(&mut node, NAME, topics::TORQUE_REFERENCE, qos)?;
+        let position_out = bus.publisher(&mut node, NAME, topics::POSITION_REFERENCE, qos)?;
+        Ok(Unconnected {
+            node,
+            time_mode,
+            torque_out,
+            position_out,
+        })
+    }
+}
+
+impl Unconnected {
+    /// The subscriptions to every recorded topic: in-process from the nodes on `bus`, DDS from the
+    /// others (`/clock`, best effort, always DDS).
+    pub fn connect(self, bus: &LocalBus) -> anyhow::Result<Graph> {
+        let Unconnected {
+            mut node,
+            time_mode,
+            torque_out,
+            position_out,
+        } = self;
         let rec = time_mode.recorder_qos();
+        let n = &mut node;
         let subs = Subs {
-            joints: node.subscription(topics::JOINT_STATES, rec)?,
-            chamber_a: node.subscription(topics::CHAMBER_A_PRESSURE, rec)?,
-            chamber_b: node.subscription(topics::CHAMBER_B_PRESSURE, rec)?,
-            supply: node.subscription(topics::SUPPLY_PRESSURE, rec)?,
-            hydraulic: node.subscription(topics::HYDRAULIC_STATE, rec)?,
-            valve: node.subscription(topics::VALVE_COMMAND, rec)?,
-            torque_reference: node.subscription(topics::TORQUE_REFERENCE, rec)?,
-            torque_state: node.subscription("torque_controller/state", rec)?,
-            position_state: node.subscription("position_controller/state", rec)?,
+            joints: bus.subscription(n, topics::JOINT_STATES, rec)?,
+            chamber_a: bus.subscription(n, topics::CHAMBER_A_PRESSURE, rec)?,
+            chamber_b: bus.subscription(n, topics::CHAMBER_B_PRESSURE, rec)?,
+            supply: bus.subscription(n, topics::SUPPLY_PRESSURE, rec)?,
+            hydraulic: bus.subscription(n, topics::HYDRAULIC_STATE, rec)?,
+            valve: bus.subscription(n, topics::VALVE_COMMAND, rec)?,
+            torque_reference: bus.subscription(n, topics::TORQUE_REFERENCE, rec)?,
+            torque_state: bus.subscription(n, topics::TORQUE_CONTROLLER_STATE, rec)?,
+            position_state: bus.subscription(n, topics::POSITION_CONTROLLER_STATE, rec)?,
             clock: node.subscription("/clock", TopicQos::Clock)?,
         };
-        let torque_out =
-            node.publisher(topics::TORQUE_REFERENCE, time_mode.stream_publisher_qos())?;
-        let position_out =
-            node.publisher(topics::POSITION_REFERENCE, time_mode.stream_publisher_qos())?;
+        let waiter = if subs.joints.in_process_only() {
+            Some(
+                tokio::runtime::Builder::new_current_thread()
+                    .enable_time()
+                    .build()
+                    .context("the scenario's waiter runtime")?,
+            )
+        } else {
+            None
+        };
         let ns = node.namespace().trim_end_matches('/').to_string();
-        Ok(Self {
+        Ok(Graph {
             node,
             ns,
             subs,
             torque_out,
             position_out,
+            waiter,
+            waited: None,
             set_clients: BTreeMap::new(),
             reset_clients: BTreeMap::new(),
         })
     }
+}
 
+impl Graph {
     pub fn namespace(&self) -> &str {
         if self.ns.is_empty() {
             "/"
@@ -139,7 +222,7 @@ impl Graph {
     ) -> anyhow::Result<()> {
         let start = Instant::now();
         while start.elapsed() < timeout {
-            if let Ok(Some((js, _))) = self.subs.joints.take() {
+            if let Ok(Some(js)) = self.subs.joints.try_take() {
                 core.plant_seen(stamp_ns(&js.header.stamp));
                 return Ok(());
             }
@@ -326,7 +409,7 @@ impl Graph {
                 Recorded::PositionState,
                 drain(&s.position_state, |m| stamp_ns(&m.header.stamp)),
             ),
-            (Recorded::Clock, drain(&s.clock, |m| stamp_ns(&m.clock))),
+            (Recorded::Clock, drain_dds(&s.clock, |m| stamp_ns(&m.clock))),
         ]
     }
 
@@ -340,9 +423,7 @@ impl Graph {
                     torque_rate_nm_s: r.rate,
                 };
                 rec.torque_reference.insert(r.stamp_ns, m.clone());
-                self.torque_out
-                    .publish(m)
-                    .map_err(|e| anyhow!("publishing torque_reference: {e:?}"))
+                self.torque_out.publish(m).map_err(|e| anyhow!("{e}"))
             }
             LoopKind::Position => {
                 let m = PositionReference {
@@ -352,9 +433,7 @@ impl Graph {
                     acceleration_rad_s2: 0.0,
                 };
                 rec.position_reference.insert(r.stamp_ns, m.clone());
-                self.position_out
-                    .publish(m)
-                    .map_err(|e| anyhow!("publishing position_reference: {e:?}"))
+                self.position_out.publish(m).map_err(|e| anyhow!("{e}"))
             }
         }
     }
@@ -407,7 +486,7 @@ impl Graph {
                 Recorded::PositionState,
                 |m| stamp_ns(&m.header.stamp),
             )
-            + collect(&s.clock, &mut rec.clock, core, Recorded::Clock, |m| {
+            + collect_dds(&s.clock, &mut rec.clock, core, Recorded::Clock, |m| {
                 stamp_ns(&m.clock)
             })
     }
@@ -423,7 +502,7 @@ impl Graph {
         let mut rec = RunRecording::new(spec.clone(), self.namespace(), Vec::new());
         loop {
             let mut busy = false;
-            while let Ok(Some((js, _))) = self.subs.joints.take() {
+            while let Some(js) = self.next_joint_state() {
                 busy = true;
                 let stamp = stamp_ns(&js.header.stamp);
                 let seen = core.joint_state(stamp, Instant::now())?;
@@ -444,8 +523,32 @@ impl Graph {
                 return Ok((rec, outcome));
             }
             if !busy {
-                std::thread::sleep(Duration::from_micros(20));
+                self.idle();
             }
+        }
+    }
+
+    fn next_joint_state(&mut self) -> Option<JointState> {
+        match self.waited.take() {
+            Some(js) => Some(js),
+            None => self.subs.joints.try_take().ok().flatten(),
+        }
+    }
+
+    /// Nothing arrived: with the plant in this process, waits for its next `joint_states` (at most
+    /// [`IN_PROCESS_WAIT`], so the side topics and the core's timers are looked at again); over
+    /// DDS, sleeps [`DDS_POLL`].
+    fn idle(&mut self) {
+        match &self.waiter {
+            Some(rt) => {
+                let joints = &self.subs.joints;
+                let next = rt
+                    .block_on(async { tokio::time::timeout(IN_PROCESS_WAIT, joints.take()).await });
+                if let Ok(Ok(js)) = next {
+                    self.waited = Some(js);
+                }
+            }
+            None => std::thread::sleep(DDS_POLL),
         }
     }
 }

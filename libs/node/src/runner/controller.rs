@@ -191,7 +191,7 @@ pub fn prepare_controller<L: ControllerIo + 'static>(
     let core = ControllerCore::new(law, gate_from(&values)?, shell.pacing());
     let outputs = L::advertise(&mut shell, bus)?;
     let qos = shell.time_mode.stream_publisher_qos();
-    let state = bus.publisher(&mut shell, L::NAME, topics::CONTROLLER_STATE, qos)?;
+    let state = bus.publisher(&mut shell.node, L::NAME, topics::CONTROLLER_STATE, qos)?;
     let c = Controller::<L> {
         core,
         outputs,
@@ -314,10 +314,10 @@ impl ControllerIo for TorqueLaw {
     fn subscribe(shell: &mut Shell, bus: &LocalBus) -> Result<TorqueSubscriptions, RunnerError> {
         let qos = shell.time_mode.control_input_qos();
         Ok(TorqueSubscriptions {
-            joints: bus.subscription(shell, topics::JOINT_STATES, qos)?,
-            pressure_a: bus.subscription(shell, topics::CHAMBER_A_PRESSURE, qos)?,
-            pressure_b: bus.subscription(shell, topics::CHAMBER_B_PRESSURE, qos)?,
-            reference: bus.subscription(shell, topics::TORQUE_REFERENCE, qos)?,
+            joints: bus.subscription(&mut shell.node, topics::JOINT_STATES, qos)?,
+            pressure_a: bus.subscription(&mut shell.node, topics::CHAMBER_A_PRESSURE, qos)?,
+            pressure_b: bus.subscription(&mut shell.node, topics::CHAMBER_B_PRESSURE, qos)?,
+            reference: bus.subscription(&mut shell.node, topics::TORQUE_REFERENCE, qos)?,
         })
     }
     fn advertise(
@@ -325,7 +325,7 @@ impl ControllerIo for TorqueLaw {
         bus: &LocalBus,
     ) -> Result<LoopOutput<ValveCommand>, RunnerError> {
         let qos = shell.time_mode.stream_publisher_qos();
-        bus.publisher(shell, Self::NAME, topics::VALVE_COMMAND, qos)
+        bus.publisher(&mut shell.node, Self::NAME, topics::VALVE_COMMAND, qos)
     }
     async fn next(s: &TorqueSubscriptions, names: &JointNames) -> Event<TorqueInput> {
         const A: &str = "chamber_a/pressure";
@@ -391,16 +391,16 @@ impl ControllerIo for PositionLaw {
     fn subscribe(shell: &mut Shell, bus: &LocalBus) -> Result<PositionSubscriptions, RunnerError> {
         let qos = shell.time_mode.control_input_qos();
         Ok(PositionSubscriptions {
-            joints: bus.subscription(shell, topics::JOINT_STATES, qos)?,
-            reference: bus.subscription(shell, topics::POSITION_REFERENCE, qos)?,
-            inner: bus.subscription(shell, topics::TORQUE_CONTROLLER_STATE, qos)?,
+            joints: bus.subscription(&mut shell.node, topics::JOINT_STATES, qos)?,
+            reference: bus.subscription(&mut shell.node, topics::POSITION_REFERENCE, qos)?,
+            inner: bus.subscription(&mut shell.node, topics::TORQUE_CONTROLLER_STATE, qos)?,
         })
     }
     fn advertise(shell: &mut Shell, bus: &LocalBus) -> Result<PositionPublishers, RunnerError> {
         let qos = shell.time_mode.stream_publisher_qos();
         Ok(PositionPublishers {
-            torque: bus.publisher(shell, Self::NAME, topics::TORQUE_REFERENCE, qos)?,
-            valve: bus.publisher(shell, Self::NAME, topics::VALVE_COMMAND, qos)?,
+            torque: bus.publisher(&mut shell.node, Self::NAME, topics::TORQUE_REFERENCE, qos)?,
+            valve: bus.publisher(&mut shell.node, Self::NAME, topics::VALVE_COMMAND, qos)?,
         })
     }
     async fn next(s: &PositionSubscriptions, names: &JointNames) -> Event<PositionInput> {

@@ -110,11 +110,11 @@ impl ControllerIo for DiagnosticLaw {
     ) -> Result<DiagnosticSubscriptions, RunnerError> {
         let qos = shell.time_mode.control_input_qos();
         Ok(DiagnosticSubscriptions {
-            joints: bus.subscription(shell, topics::JOINT_STATES, qos)?,
-            pressure_a: bus.subscription(shell, topics::CHAMBER_A_PRESSURE, qos)?,
-            pressure_b: bus.subscription(shell, topics::CHAMBER_B_PRESSURE, qos)?,
-            interaction: bus.subscription(shell, topics::INTERACTION_TORQUE, qos)?,
-            command: bus.subscription(shell, topics::DIAGNOSTIC_COMMAND, qos)?,
+            joints: bus.subscription(&mut shell.node, topics::JOINT_STATES, qos)?,
+            pressure_a: bus.subscription(&mut shell.node, topics::CHAMBER_A_PRESSURE, qos)?,
+            pressure_b: bus.subscription(&mut shell.node, topics::CHAMBER_B_PRESSURE, qos)?,
+            interaction: bus.subscription(&mut shell.node, topics::INTERACTION_TORQUE, qos)?,
+            command: bus.subscription(&mut shell.node, topics::DIAGNOSTIC_COMMAND, qos)?,
         })
     }
     fn advertise(
@@ -122,7 +122,7 @@ impl ControllerIo for DiagnosticLaw {
         bus: &LocalBus,
     ) -> Result<LoopOutput<ValveCommand>, RunnerError> {
         let qos = shell.time_mode.stream_publisher_qos();
-        bus.publisher(shell, Self::NAME, topics::VALVE_COMMAND, qos)
+        bus.publisher(&mut shell.node, Self::NAME, topics::VALVE_COMMAND, qos)
     }
     async fn next(s: &DiagnosticSubscriptions, names: &JointNames) -> Event<DiagnosticInput> {
         const A: &str = "chamber_a/pressure";

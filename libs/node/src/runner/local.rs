@@ -14,9 +14,10 @@
 //! A process that hosts one node uses [`LocalBus::none`]: every input is its DDS reader.
 
 use super::controller::PublishFailed;
-use super::{RunnerError, Shell};
+use super::RunnerError;
 use limbact_msgs::RosMessage;
 use limbact_ros::qos::TopicQos;
+use limbact_ros::RosNode;
 use ros2_client::{Gid, Publisher, Subscription};
 use std::any::Any;
 use std::collections::HashMap;
@@ -29,9 +30,17 @@ pub const LOOP_TOPIC_PUBLISHERS: &[(&str, &[&str])] = &[
     (crate::topics::JOINT_STATES, &["plant_sim"]),
     (crate::topics::CHAMBER_A_PRESSURE, &["plant_sim"]),
     (crate::topics::CHAMBER_B_PRESSURE, &["plant_sim"]),
+    (crate::topics::SUPPLY_PRESSURE, &["plant_sim"]),
+    (crate::topics::HYDRAULIC_STATE, &["plant_sim"]),
+    (crate::topics::INTERACTION_TORQUE, &["plant_sim"]),
+    (crate::topics::ARM_STATE, &["plant_sim"]),
     (
         crate::topics::VALVE_COMMAND,
-        &["torque_controller", "position_controller"],
+        &[
+            "torque_controller",
+            "position_controller",
+            "diagnostic_controller",
+        ],
     ),
     (
         crate::topics::TORQUE_REFERENCE,
@@ -41,6 +50,15 @@ pub const LOOP_TOPIC_PUBLISHERS: &[(&str, &[&str])] = &[
     (
         crate::topics::TORQUE_CONTROLLER_STATE,
         &["torque_controller"],
+    ),
+    (
+        crate::topics::POSITION_CONTROLLER_STATE,
+        &["position_controller"],
+    ),
+    (crate::topics::DIAGNOSTIC_COMMAND, &["scenario"]),
+    (
+        crate::topics::DIAGNOSTIC_CONTROLLER_STATE,
+        &["diagnostic_controller"],
     ),
 ];
 
@@ -107,16 +125,16 @@ impl LocalBus {
     /// A publisher of node `kind` on `topic`: DDS with `qos`, and the hosted subscribers.
     pub fn publisher<M: RosMessage + Clone + Send + 'static>(
         &self,
-        shell: &mut Shell,
+        node: &mut RosNode,
         kind: &str,
         topic: &'static str,
         qos: TopicQos,
     ) -> Result<LoopOutput<M>, RunnerError> {
-        let dds: Publisher<M> = shell.node.publisher(topic, qos)?;
+        let dds: Publisher<M> = node.publisher(topic, qos)?;
         let local = match &self.state {
             None => None,
             Some(state) => {
-                let resolved = shell.node.resolve(topic)?;
+                let resolved = node.resolve(topic)?;
                 let mut s = lock(state);
                 s.published.push((kind.to_string(), resolved.clone()));
                 let t = Self::topic::<M>(&mut s, &resolved);
@@ -132,18 +150,18 @@ impl LocalBus {
     /// publishers.
     pub fn subscription<M: RosMessage + Clone + Send + 'static>(
         &self,
-        shell: &mut Shell,
+        node: &mut RosNode,
         topic: &'static str,
         qos: TopicQos,
     ) -> Result<LoopInput<M>, RunnerError> {
         let Some(state) = &self.state else {
             return Ok(LoopInput {
-                dds: Some(shell.node.subscription(topic, qos)?),
+                dds: Some(node.subscription(topic, qos)?),
                 local: None,
                 skip: Vec::new(),
             });
         };
-        let resolved = shell.node.resolve(topic)?;
+        let resolved = node.resolve(topic)?;
         let (t, closed) = {
             let mut s = lock(state);
             let closed = Self::covered(&s, topic, &resolved);
@@ -160,11 +178,10 @@ impl LocalBus {
         let dds = if closed && local.is_some() {
             None
         } else {
-            Some(shell.node.subscription(topic, qos)?)
+            Some(node.subscription(topic, qos)?)
         };
         let input = LoopInput { dds, local, skip };
-        shell
-            .logger
+        node.logger()
             .info(&format!("input {resolved}: {}", input.paths()));
         Ok(input)
     }
@@ -239,6 +256,33 @@ impl<M: RosMessage + 'static> LoopInput<M> {
             m = local => Ok(m),
             r = dds => r,
         }
+    }
+
+    /// The next message waiting on either path, without waiting (for a node whose loop polls,
+    /// the scenario): the in-process one first.
+    pub fn try_take(&self) -> Result<Option<M>, ros2_client::ReadError> {
+        if let Some(rx) = &self.local {
+            if let Ok(mut rx) = rx.try_lock() {
+                if let Ok(m) = rx.try_recv() {
+                    return Ok(Some(m));
+                }
+            }
+        }
+        let Some(sub) = &self.dds else {
+            return Ok(None);
+        };
+        loop {
+            match sub.take()? {
+                Some((_, info)) if self.skip.contains(&info.publisher_gid()) => continue,
+                Some((m, _)) => return Ok(Some(m)),
+                None => return Ok(None),
+            }
+        }
+    }
+
+    /// Whether every sample of this input comes in-process (no DDS reader).
+    pub fn in_process_only(&self) -> bool {
+        self.local.is_some() && self.dds.is_none()
     }
 
     /// How this input is fed (for the start-up log): `in-process`, `DDS` or both.

@@ -65,6 +65,8 @@ pub enum RunnerError {
     Runtime(std::io::Error),
     #[error(transparent)]
     Plant(#[from] limbact_cores::plant::PlantCoreError),
+    #[error("{node}: {reason}")]
+    Hosted { node: &'static str, reason: String },
     #[error("the node's clock is not a time: {0}")]
     Clock(#[from] InvalidStamp),
 }

@@ -57,13 +57,13 @@ impl Outputs {
         let qos = shell.time_mode.stream_publisher_qos();
         let names = shell.joint_names()?;
         Ok(Self {
-            joints: bus.publisher(shell, NAME, topics::JOINT_STATES, qos)?,
-            chamber_a: bus.publisher(shell, NAME, topics::CHAMBER_A_PRESSURE, qos)?,
-            chamber_b: bus.publisher(shell, NAME, topics::CHAMBER_B_PRESSURE, qos)?,
-            supply: bus.publisher(shell, NAME, topics::SUPPLY_PRESSURE, qos)?,
-            hydraulic: bus.publisher(shell, NAME, topics::HYDRAULIC_STATE, qos)?,
-            interaction: bus.publisher(shell, NAME, topics::INTERACTION_TORQUE, qos)?,
-            arm: bus.publisher(shell, NAME, topics::ARM_STATE, qos)?,
+            joints: bus.publisher(&mut shell.node, NAME, topics::JOINT_STATES, qos)?,
+            chamber_a: bus.publisher(&mut shell.node, NAME, topics::CHAMBER_A_PRESSURE, qos)?,
+            chamber_b: bus.publisher(&mut shell.node, NAME, topics::CHAMBER_B_PRESSURE, qos)?,
+            supply: bus.publisher(&mut shell.node, NAME, topics::SUPPLY_PRESSURE, qos)?,
+            hydraulic: bus.publisher(&mut shell.node, NAME, topics::HYDRAULIC_STATE, qos)?,
+            interaction: bus.publisher(&mut shell.node, NAME, topics::INTERACTION_TORQUE, qos)?,
+            arm: bus.publisher(&mut shell.node, NAME, topics::ARM_STATE, qos)?,
             clock: match shell.time_mode {
                 TimeMode::Lockstep => Some(shell.node.clock_publisher()?),
                 TimeMode::Realtime => None,
@@ -285,7 +285,7 @@ fn connect(
     // lockstep must not lose a command: reliable with history; realtime wants the newest only
     let qos = shell.time_mode.control_input_qos();
     let commands: LoopInput<ValveCommand> =
-        bus.subscription(&mut shell, topics::VALVE_COMMAND, qos)?;
+        bus.subscription(&mut shell.node, topics::VALVE_COMMAND, qos)?;
     let estop = shell
         .node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
