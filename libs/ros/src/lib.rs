@@ -25,4 +25,4 @@ pub mod spec;
 pub mod wire;
 
 pub use limbact_msgs as msgs;
-pub use node::{NodeError, RosNode};
+pub use node::{NodeError, ReaderWatch, RosNode};

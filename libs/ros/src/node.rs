@@ -294,6 +294,15 @@ impl RosNode {
         create_subscription::<M>(&self.context, &mut self.node, &resolved, qos)
     }
 
+    /// Whether any DDS reader of `topic` (resolved and remapped) is known outside this node's
+    /// participant, looked up again at most every `refresh` (see [`ReaderWatch`]).
+    pub fn reader_watch(&self, topic: &str) -> Result<ReaderWatch, NodeError> {
+        Ok(ReaderWatch::new(
+            self.context.domain_participant(),
+            format!("rt{}", self.resolve(topic)?),
+        ))
+    }
+
     /// A `/clock` publisher (for the simulator).
     pub fn clock_publisher(&mut self) -> Result<Publisher<Clock>, NodeError> {
         create_publisher::<Clock>(&self.context, &mut self.node, "/clock", TopicQos::Clock)
@@ -404,4 +413,58 @@ fn parameter_services(fq: &str, params: &Params) -> Vec<ServiceDef> {
         move |r: &rcl::DescribeParametersRequest| p.describe_parameters(r),
     );
     vec![get, types, set, atomic, list, describe]
+}
+
+/// Whether a DDS topic has a reader anywhere but in this participant: a publisher whose every
+/// subscriber takes its samples another way (in-process, decision 0017) skips the DDS write when
+/// nobody on DDS would take it, as rclcpp does with intra-process publishing. The answer comes from
+/// the participant's discovery database, looked up again every [`ReaderWatch::RECHECK_NONE`] while
+/// no reader is known (a reader discovered now gets the samples from then on; a volatile writer
+/// delivers nothing written before its reader matched anyway) and every
+/// [`ReaderWatch::RECHECK_SOME`] while one is (a reader gone costs only the writes meanwhile).
+pub struct ReaderWatch {
+    participant: rustdds::DomainParticipant,
+    dds_topic: String,
+    /// when the database was read, and what it said
+    last: std::cell::Cell<Option<(std::time::Instant, bool)>>,
+}
+
+impl ReaderWatch {
+    pub const RECHECK_NONE: std::time::Duration = std::time::Duration::from_millis(10);
+    pub const RECHECK_SOME: std::time::Duration = std::time::Duration::from_millis(200);
+
+    fn new(participant: rustdds::DomainParticipant, dds_topic: String) -> Self {
+        Self {
+            participant,
+            dds_topic,
+            last: std::cell::Cell::new(None),
+        }
+    }
+
+    /// Whether a reader of the topic is known (cheap between two lookups).
+    pub fn has_readers(&self) -> bool {
+        let now = std::time::Instant::now();
+        if let Some((at, known)) = self.last.get() {
+            let recheck = if known {
+                Self::RECHECK_SOME
+            } else {
+                Self::RECHECK_NONE
+            };
+            if now.duration_since(at) < recheck {
+                return known;
+            }
+        }
+        let known = self
+            .participant
+            .discovered_readers()
+            .iter()
+            .any(|r| r.subscription_topic_data.topic_name() == &self.dds_topic);
+        self.last.set(Some((now, known)));
+        known
+    }
+
+    /// The DDS topic name watched (`rt/elbow/joint_states`).
+    pub fn dds_topic(&self) -> &str {
+        &self.dds_topic
+    }
 }

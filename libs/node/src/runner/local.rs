@@ -11,13 +11,17 @@
 //!   its own process) it keeps its DDS reader and drops the samples of the co-located writers
 //!   (their GUIDs), so each sample reaches it exactly once.
 //!
-//! A process that hosts one node uses [`LocalBus::none`]: every input is its DDS reader.
+//! A process that hosts one node uses [`LocalBus::none`]: every input is its DDS reader, every
+//! sample is written on DDS. In a container a loop publisher skips the DDS write while no DDS
+//! reader of its topic is known anywhere ([`ReaderWatch`], as rclcpp skips the inter-process
+//! publish when every subscription is intra-process): an observer that appears gets the samples
+//! from its discovery on, as a volatile reader gets them from its match on.
 
 use super::controller::PublishFailed;
 use super::RunnerError;
 use limbact_msgs::RosMessage;
 use limbact_ros::qos::TopicQos;
-use limbact_ros::RosNode;
+use limbact_ros::{ReaderWatch, RosNode};
 use ros2_client::{Gid, Publisher, Subscription};
 use std::any::Any;
 use std::collections::HashMap;
@@ -142,7 +146,18 @@ impl LocalBus {
                 Some(t)
             }
         };
-        Ok(LoopOutput { dds, local, topic })
+        // with no in-process subscriber possible (one node in its process) every sample goes on
+        // DDS, as before; in a container a sample nobody on DDS would take is not written there
+        let readers = match &local {
+            Some(_) => Some(node.reader_watch(topic)?),
+            None => None,
+        };
+        Ok(LoopOutput {
+            dds,
+            local,
+            topic,
+            readers,
+        })
     }
 
     /// A subscription on `topic`: the hosted publishers' values in-process, and DDS with `qos`
@@ -198,19 +213,27 @@ impl LocalBus {
     }
 }
 
-/// A loop topic's publisher: DDS always, the hosted subscribers in-process.
+/// A loop topic's publisher: the hosted subscribers in-process, and DDS for every reader there.
 pub struct LoopOutput<M: RosMessage> {
     dds: Publisher<M>,
     local: Option<Arc<Topic<M>>>,
     topic: &'static str,
+    /// in a container: whether any DDS reader of the topic is known (none: the write is skipped)
+    readers: Option<ReaderWatch>,
 }
 
 impl<M: RosMessage + Clone> LoopOutput<M> {
-    /// To the hosted subscribers first (a clone each), then on DDS.
+    /// To the hosted subscribers first (a clone each), then on DDS (in a container only while a
+    /// DDS reader of the topic is known: [`ReaderWatch`]).
     pub fn publish(&self, m: M) -> Result<(), PublishFailed> {
         if let Some(t) = &self.local {
             // a receiver gone (its node stopped) is no error of this publisher
             lock(&t.subscribers).retain(|s| s.send(m.clone()).is_ok());
+        }
+        if let Some(watch) = &self.readers {
+            if !watch.has_readers() {
+                return Ok(());
+            }
         }
         self.dds.publish(m).map_err(|e| PublishFailed {
             topic: self.topic,
