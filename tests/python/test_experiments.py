@@ -294,8 +294,8 @@ def test_a_killed_run_leaves_no_process_behind(tmp_path, sig):
                 break
             time.sleep(0.1)
         assert job.poll() is None, "the job ended before it could be killed"
-        # the script, limbact_container (plant and controllers: the lockstep default, decision 0017)
-        # and the scenario
+        # the script (outside and inside the namespace) and limbact_container (every node, the
+        # scenario too: the lockstep default, decision 0017)
         running = marked_processes(marker)
         assert len(running) >= 3 and any("limbact_container" in p for p in running), running
         job.send_signal(sig)
