@@ -3,7 +3,7 @@
 <package format="3">
   <name>limbact_container</name>
   <version>0.1.0</version>
-  <description>Hosts plant_sim, torque_controller and position_controller in one process as separate ROS 2 nodes (each with its own name, parameters, services, lifecycle); the loop topics between them take an in-process path and are still published on DDS.</description>
+  <description>Hosts any set of plant_sim, torque_controller, position_controller, diagnostic_controller and scenario in one process as separate ROS 2 nodes (each with its own name, parameters, services, lifecycle); the loop topics between them take an in-process path and are still published on DDS for every DDS subscriber.</description>
   <maintainer email="limbact@example.invalid">limbact</maintainer>
   <license>Apache-2.0</license>
 

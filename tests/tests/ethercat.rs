@@ -481,16 +481,20 @@ impl FaultRig {
     }
 
     /// Follows until the last 20 frames drove the valve (resetting a bus fault of the VM's own
-    /// first, as [`Self::running`]).
+    /// first, as [`Self::running`]), at most 10 times in one call: the faults of the VM's own
+    /// before each injection are counted apart (a loaded VM had 18 over the whole test), they do
+    /// not add up to a failure.
     fn driving(&mut self) {
+        let spurious_before = self.spurious;
         loop {
             let before = self.follow(Duration::from_millis(200));
             if before.len() > 20 && before.iter().rev().take(20).all(|s| s.applied_u_v != 0.0) {
                 return;
             }
             assert!(
-                self.spurious <= 10,
-                "the valve was not driven ({} resets)\n{}",
+                self.spurious - spurious_before <= 10,
+                "the valve was not driven ({} resets before this injection, {} in all)\n{}",
+                self.spurious - spurious_before,
                 self.spurious,
                 self.graph.logs()
             );

@@ -81,17 +81,28 @@ fn stamp_ns(t: &limbact_msgs::builtin_interfaces::Time) -> u64 {
     ns_from_time(t).unwrap_or(0)
 }
 
-fn drain<M: RosMessage + 'static>(s: &LoopInput<M>, stamp: impl Fn(&M) -> u64) -> Vec<u64> {
-    let mut stamps = Vec::new();
-    while let Ok(Some(m)) = s.try_take() {
-        stamps.push(stamp(&m));
-    }
-    stamps
+/// Where a recorded topic's samples come from: a loop input (in-process or DDS) or a plain DDS
+/// subscription (`/clock`).
+trait Source<M> {
+    /// The next waiting sample, if any (a read error ends the draining like an empty queue).
+    fn next_waiting(&self) -> Option<M>;
 }
 
-fn drain_dds<M: RosMessage>(s: &Subscription<M>, stamp: impl Fn(&M) -> u64) -> Vec<u64> {
+impl<M: RosMessage + 'static> Source<M> for LoopInput<M> {
+    fn next_waiting(&self) -> Option<M> {
+        self.try_take().ok().flatten()
+    }
+}
+
+impl<M: RosMessage> Source<M> for Subscription<M> {
+    fn next_waiting(&self) -> Option<M> {
+        self.take().ok().flatten().map(|(m, _)| m)
+    }
+}
+
+fn drain<M>(s: &impl Source<M>, stamp: impl Fn(&M) -> u64) -> Vec<u64> {
     let mut stamps = Vec::new();
-    while let Ok(Some((m, _))) = s.take() {
+    while let Some(m) = s.next_waiting() {
         stamps.push(stamp(&m));
     }
     stamps
@@ -99,32 +110,15 @@ fn drain_dds<M: RosMessage>(s: &Subscription<M>, stamp: impl Fn(&M) -> u64) -> V
 
 /// Takes everything waiting on `s` into `topic` (first copy of each stamp) and tells the core;
 /// returns how many arrived.
-fn collect<M: RosMessage + Serialize + 'static>(
-    s: &LoopInput<M>,
+fn collect<M: RosMessage + Serialize>(
+    s: &impl Source<M>,
     topic: &mut Topic<M>,
     core: &mut ScenarioCore,
     which: Recorded,
     stamp: impl Fn(&M) -> u64,
 ) -> usize {
     let mut n = 0;
-    while let Ok(Some(m)) = s.try_take() {
-        n += 1;
-        let t = stamp(&m);
-        core.recorded(which, t);
-        topic.insert(t, m);
-    }
-    n
-}
-
-fn collect_dds<M: RosMessage + Serialize>(
-    s: &Subscription<M>,
-    topic: &mut Topic<M>,
-    core: &mut ScenarioCore,
-    which: Recorded,
-    stamp: impl Fn(&M) -> u64,
-) -> usize {
-    let mut n = 0;
-    while let Ok(Some((m, _))) = s.take() {
+    while let Some(m) = s.next_waiting() {
         n += 1;
         let t = stamp(&m);
         core.recorded(which, t);
@@ -409,7 +403,7 @@ impl Graph {
                 Recorded::PositionState,
                 drain(&s.position_state, |m| stamp_ns(&m.header.stamp)),
             ),
-            (Recorded::Clock, drain_dds(&s.clock, |m| stamp_ns(&m.clock))),
+            (Recorded::Clock, drain(&s.clock, |m| stamp_ns(&m.clock))),
         ]
     }
 
@@ -486,7 +480,7 @@ impl Graph {
                 Recorded::PositionState,
                 |m| stamp_ns(&m.header.stamp),
             )
-            + collect_dds(&s.clock, &mut rec.clock, core, Recorded::Clock, |m| {
+            + collect(&s.clock, &mut rec.clock, core, Recorded::Clock, |m| {
                 stamp_ns(&m.clock)
             })
     }
