@@ -340,6 +340,12 @@ fn driver_and_emulator_match_plant_sim_on_the_mb_chirp_and_the_mbff_step_in_real
 // ---------------------------------------------------------------------------------------------
 // faults
 
+/// How many bus faults of the VM's own (a stall beyond the 0.9 ms frame deadline before any
+/// injection, each a real fault the driver handles) one injection may wait through: 9 before the
+/// first injection were seen on an idle VM. The bound only keeps a driver that never drives from
+/// looping for ever.
+const VM_FAULTS_PER_INJECTION: usize = 25;
+
 /// The driver on the emulated blocked rigid plant with the MB torque loop following a 10 N·m,
 /// 2 Hz sine, with the shipped frame deadline; the guard's command timeout is longer than
 /// shipped (200 ms) so that only the bus fault under test makes the safe state.
@@ -395,20 +401,21 @@ impl FaultRig {
 
     /// Follows until the loop drives the valve (non-zero output frames). A driver that does not
     /// drive for 2 s had a bus fault of the VM's own (a stall beyond the frame deadline before
-    /// any injection): it is reset, counted in `spurious`, at most 10 times.
+    /// any injection): it is reset, counted in `spurious`, at most [`VM_FAULTS_PER_INJECTION`]
+    /// times.
     fn running(&mut self) {
         let t0 = self.t_start;
         warm_up(&mut self.probe, &mut self.graph, |_, _| {
             sine(t0.elapsed().as_secs_f64())
         });
-        for attempt in 0..11 {
+        for attempt in 0..=VM_FAULTS_PER_INJECTION {
             for _ in 0..8 {
                 let seen = self.follow(Duration::from_millis(250));
                 if seen.len() > 100 && seen.iter().rev().take(50).all(|s| s.applied_u_v != 0.0) {
                     return;
                 }
             }
-            if attempt < 10 {
+            if attempt < VM_FAULTS_PER_INJECTION {
                 self.spurious += 1;
                 eprintln!("the driver does not drive (a bus fault of this VM's own stalls before any injection); reset and again");
                 self.reset_and_rescan();
@@ -481,9 +488,9 @@ impl FaultRig {
     }
 
     /// Follows until the last 20 frames drove the valve (resetting a bus fault of the VM's own
-    /// first, as [`Self::running`]), at most 10 times in one call: the faults of the VM's own
-    /// before each injection are counted apart (a loaded VM had 18 over the whole test), they do
-    /// not add up to a failure.
+    /// first, as [`Self::running`]), at most [`VM_FAULTS_PER_INJECTION`] times in one call: the
+    /// faults of the VM's own before each injection are counted apart (a loaded VM had 18 over the
+    /// whole test), they do not add up to a failure.
     fn driving(&mut self) {
         let spurious_before = self.spurious;
         loop {
@@ -492,7 +499,7 @@ impl FaultRig {
                 return;
             }
             assert!(
-                self.spurious - spurious_before <= 10,
+                self.spurious - spurious_before <= VM_FAULTS_PER_INJECTION,
                 "the valve was not driven ({} resets before this injection, {} in all)\n{}",
                 self.spurious - spurious_before,
                 self.spurious,
