@@ -14,10 +14,9 @@
 //! `scenario` hosted, the other arguments before `--ros-args` are the scenario's own (`scenario
 //! --help`), the container ends `--linger-s` (default 1 s: reliable subscribers outside the
 //! process may still be taking the last samples) after the scenario is done and exits with its
-//! result; the scenario
-//! runs on a thread of its own (its loop polls and waits, the hosted loops must not wait for it)
-//! and takes the hosted nodes' topics in-process too. The `--ros-args`
-//! are the process's, as ROS 2 reads them for a process with several nodes: a rule with a
+//! result. The scenario runs on the hosted loops' thread and each of its waits runs the loops
+//! (`scenario::Waits`), so a lockstep period passes through every node without a thread switch;
+//! it takes the hosted nodes' topics in-process too. The `--ros-args` are the process's, as ROS 2 reads them for a process with several nodes: a rule with a
 //! `NODE:` prefix (the node's default name) applies to that node only, one without to all; each
 //! node takes its own section of the parameter files. Each hosted node has its own DDS participant,
 //! name, namespace, parameters and parameter services, lifecycle, `~/reset`, `/rosout` and
@@ -35,6 +34,7 @@ use limbact_ros::args::RosArgs;
 use limbact_ros::env::DdsEnv;
 use limbact_ros::{NodeError, RosNode};
 use std::process::ExitCode;
+use std::rc::Rc;
 use std::time::Duration;
 
 const NAME: &str = "limbact_container";
@@ -165,50 +165,18 @@ fn scenario_failed(e: anyhow::Error) -> RunnerError {
     }
 }
 
-/// The hosted scenario: its publishers now; its subscriptions and its run (on a thread of its own,
-/// the loop ends `linger` after the scenario is done) at the connect. `None` when it only printed
-/// its help.
+/// The hosted scenario with its publishers; `None` when it only printed its help.
 fn prepare_scenario(
     own: Vec<String>,
-    linger: Duration,
     args: RosArgs,
     env: DdsEnv,
     bus: &LocalBus,
-) -> Result<Option<runner::Connect>, RunnerError> {
+) -> Result<Option<scenario::Started>, RunnerError> {
     let Some(plan) = scenario::plan(own).map_err(scenario_failed)? else {
         return Ok(None);
     };
     let node = RosNode::new(SCENARIO, "/", scenario::param_spec(), args, env)?;
-    let started = plan.start(node, bus).map_err(scenario_failed)?;
-    Ok(Some(Box::new(move |bus: &LocalBus| {
-        let connected = started.connect(bus).map_err(scenario_failed)?;
-        let (done, result) = tokio::sync::oneshot::channel();
-        std::thread::Builder::new()
-            .name(SCENARIO.into())
-            .spawn(move || {
-                // the receiver is gone only when the container ends anyway
-                let _ = done.send(connected.run());
-            })
-            .map_err(|e| RunnerError::Setup {
-                what: "the scenario's thread",
-                reason: e.to_string(),
-            })?;
-        let node_loop: runner::NodeLoop = Box::pin(async move {
-            match result.await {
-                Ok(Ok(())) => {
-                    // the other hosted loops go on meanwhile (the same thread)
-                    tokio::time::sleep(linger).await;
-                    Ok(())
-                }
-                Ok(Err(e)) => Err(scenario_failed(e)),
-                Err(_) => Err(RunnerError::Hosted {
-                    node: SCENARIO,
-                    reason: "its thread ended without a result (it panicked)".into(),
-                }),
-            }
-        });
-        Ok(node_loop)
-    })))
+    Ok(Some(plan.start(node, bus).map_err(scenario_failed)?))
 }
 
 fn run() -> Result<(), RunnerError> {
@@ -222,6 +190,7 @@ fn run() -> Result<(), RunnerError> {
     let bus = LocalBus::shared();
     // every node's publishers first, so each subscription knows what is in-process
     let mut connects = Vec::new();
+    let mut scenario = None;
     for kind in kinds {
         let (a, e) = (args.clone(), env.clone());
         connects.push(match kind {
@@ -240,17 +209,30 @@ fn run() -> Result<(), RunnerError> {
                 Shell::hosted(kind, diagnostic_controller::spec(), a, e)?,
                 &bus,
             )?,
-            _ => match prepare_scenario(scenario_args.clone(), linger, a, e, &bus)? {
-                Some(connect) => connect,
-                None => return Ok(()),
-            },
+            _ => {
+                match prepare_scenario(scenario_args.clone(), a, e, &bus)? {
+                    Some(started) => scenario = Some(started),
+                    None => return Ok(()),
+                }
+                continue;
+            }
         });
     }
     let loops = connects
         .into_iter()
         .map(|connect| connect(&bus))
         .collect::<Result<Vec<_>, _>>()?;
-    runner::run_hosted(loops)
+    let Some(started) = scenario else {
+        return runner::run_hosted(loops);
+    };
+    // the scenario on the loops' thread: its waits run them
+    let connected = started.connect(&bus).map_err(scenario_failed)?;
+    let loops = Rc::new(runner::HostedLoops::start(NAME, loops)?);
+    connected
+        .run(scenario::Waits::driving(loops.clone()))
+        .map_err(scenario_failed)?;
+    loops.run_for(linger);
+    Ok(())
 }
 
 fn main() -> ExitCode {

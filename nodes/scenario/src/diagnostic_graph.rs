@@ -13,7 +13,7 @@
 //! a trial ends when every topic has every period. Lockstep only: the trials must be the same
 //! periods as in-process, which the wall clock cannot promise.
 
-use crate::graph::Graph;
+use crate::graph::{Graph, Waits};
 use anyhow::{anyhow, bail, Context};
 use limbact_control::{DiagnosticControllerParams, DiagnosticFamily};
 use limbact_experiments::diagnostic::{
@@ -96,6 +96,8 @@ pub struct DiagnosticGraph {
     newest_ns: Option<u64>,
     /// the plant's period expected next (the one after the last trial's last period)
     expect_ns: Option<u64>,
+    /// how to wait (the scenario's)
+    waits: Waits,
 }
 
 #[derive(Default)]
@@ -110,6 +112,7 @@ struct Trial {
 impl DiagnosticGraph {
     pub fn new(graph: &mut Graph, period_ns: u64, stall_timeout: Duration) -> anyhow::Result<Self> {
         let rec = TimeMode::Lockstep.recorder_qos();
+        let waits = graph.waits();
         let node = graph.ros_node();
         Ok(Self {
             joints: node.subscription(topics::JOINT_STATES, rec)?,
@@ -126,6 +129,7 @@ impl DiagnosticGraph {
             stall_timeout,
             newest_ns: None,
             expect_ns: None,
+            waits,
         })
     }
 
@@ -159,7 +163,7 @@ impl DiagnosticGraph {
                     self.stall_timeout
                 );
             }
-            std::thread::sleep(Duration::from_millis(2));
+            self.waits.pause(Duration::from_millis(2));
         }
     }
 
@@ -323,7 +327,7 @@ impl DiagnosticGraph {
                 );
             }
             if !busy {
-                std::thread::sleep(Duration::from_micros(20));
+                self.waits.pause(Duration::from_micros(20));
             }
         }
         self.expect_ns = sent.last().map(|s| s.0 + self.period_ns);

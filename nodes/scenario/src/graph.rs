@@ -18,7 +18,7 @@ use limbact_msgs::std_msgs::Header;
 use limbact_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use limbact_msgs::RosMessage;
 use limbact_node::runner::local::{LoopInput, LoopOutput};
-use limbact_node::runner::LocalBus;
+use limbact_node::runner::{HostedLoops, LocalBus};
 use limbact_node::stamps::{ns_from_time, time_from_ns};
 use limbact_node::{topics, TimeMode};
 use limbact_recording::run::{RunRecording, Topic};
@@ -30,6 +30,7 @@ use limbact_scenario::{
 use ros2_client::{Client, Name, ServiceMapping, ServiceTypeName, Subscription};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 /// How long one service call may take (resent every `SERVICE_RESEND`).
@@ -41,6 +42,34 @@ const NAME: &str = "scenario";
 const IN_PROCESS_WAIT: Duration = Duration::from_millis(1);
 /// The sleep between two polls of the DDS readers when nothing arrived.
 const DDS_POLL: Duration = Duration::from_micros(20);
+
+/// How the scenario waits: sleeping (in its own process), or running the hosted nodes' loops (in
+/// the container, on their thread: a lockstep period then passes through every node without a
+/// thread switch).
+#[derive(Clone, Default)]
+pub struct Waits {
+    loops: Option<Rc<HostedLoops>>,
+}
+
+impl Waits {
+    /// Waits are sleeps.
+    pub fn sleeping() -> Self {
+        Self { loops: None }
+    }
+
+    /// Waits run `loops` (the nodes hosted with the scenario, on this thread).
+    pub fn driving(loops: Rc<HostedLoops>) -> Self {
+        Self { loops: Some(loops) }
+    }
+
+    /// Waits `d`: sleeping, or running the hosted loops.
+    pub fn pause(&self, d: Duration) {
+        match &self.loops {
+            Some(loops) => loops.run_for(d),
+            None => std::thread::sleep(d),
+        }
+    }
+}
 
 struct Subs {
     joints: LoopInput<JointState>,
@@ -69,9 +98,9 @@ pub struct Graph {
     subs: Subs,
     torque_out: LoopOutput<TorqueReference>,
     position_out: LoopOutput<PositionReference>,
-    /// waits for the next in-process `joint_states` (when the plant is hosted beside the scenario)
-    waiter: Option<tokio::runtime::Runtime>,
-    /// a `joint_states` the waiter took
+    /// how the scenario waits (sleeping, or running the hosted nodes' loops)
+    waits: Waits,
+    /// a `joint_states` taken while waiting
     waited: Option<JointState>,
     set_clients: BTreeMap<String, Client<SetParametersRequest, SetParametersResponse>>,
     reset_clients: BTreeMap<String, Client<TriggerRequest, TriggerResponse>>,
@@ -170,16 +199,6 @@ impl Unconnected {
             position_state: bus.subscription(n, topics::POSITION_CONTROLLER_STATE, rec)?,
             clock: node.subscription("/clock", TopicQos::Clock)?,
         };
-        let waiter = if subs.joints.in_process_only() {
-            Some(
-                tokio::runtime::Builder::new_current_thread()
-                    .enable_time()
-                    .build()
-                    .context("the scenario's waiter runtime")?,
-            )
-        } else {
-            None
-        };
         let ns = node.namespace().trim_end_matches('/').to_string();
         Ok(Graph {
             node,
@@ -187,7 +206,7 @@ impl Unconnected {
             subs,
             torque_out,
             position_out,
-            waiter,
+            waits: Waits::sleeping(),
             waited: None,
             set_clients: BTreeMap::new(),
             reset_clients: BTreeMap::new(),
@@ -220,7 +239,7 @@ impl Graph {
                 core.plant_seen(stamp_ns(&js.header.stamp));
                 return Ok(());
             }
-            std::thread::sleep(Duration::from_millis(5));
+            self.waits.pause(Duration::from_millis(5));
         }
         Err(anyhow!("no joint_states from {}/plant_sim within {timeout:?}: is plant_sim running in this namespace and network?", self.ns))
     }
@@ -251,6 +270,7 @@ impl Graph {
         client: &Client<Req, Resp>,
         service: &str,
         req: Req,
+        waits: &Waits,
     ) -> anyhow::Result<Resp> {
         let start = Instant::now();
         while start.elapsed() < SERVICE_TIMEOUT {
@@ -261,7 +281,7 @@ impl Graph {
             while sent.elapsed() < SERVICE_RESEND {
                 match client.receive_response() {
                     Ok(Some((rid, resp))) if rid == id => return Ok(resp),
-                    Ok(_) => std::thread::sleep(Duration::from_millis(1)),
+                    Ok(_) => waits.pause(Duration::from_millis(1)),
                     Err(e) => return Err(anyhow!("{service}: bad response: {e:?}")),
                 }
             }
@@ -304,7 +324,7 @@ impl Graph {
         let client = self.set_clients.get(&service).context("client vanished")?;
         let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
         let req = SetParametersRequest { parameters };
-        let resp = Self::call(client, &service, req)?;
+        let resp = Self::call(client, &service, req, &self.waits)?;
         for (name, r) in names.iter().zip(&resp.results) {
             if !r.successful {
                 return Err(anyhow!(
@@ -341,7 +361,7 @@ impl Graph {
             .reset_clients
             .get(&service)
             .context("client vanished")?;
-        let r = Self::call(client, &service, TriggerRequest::default())?;
+        let r = Self::call(client, &service, TriggerRequest::default(), &self.waits)?;
         if r.success {
             Ok(r.message)
         } else {
@@ -362,7 +382,7 @@ impl Graph {
                     self.reset(node)?;
                 }
                 Prepare::Settle(d) => {
-                    std::thread::sleep(*d);
+                    self.waits.pause(*d);
                     let taken = self.drain_all();
                     core.drained(step, taken);
                 }
@@ -529,20 +549,27 @@ impl Graph {
         }
     }
 
-    /// Nothing arrived: with the plant in this process, waits for its next `joint_states` (at most
-    /// [`IN_PROCESS_WAIT`], so the side topics and the core's timers are looked at again); over
-    /// DDS, sleeps [`DDS_POLL`].
+    /// Nothing arrived: with the plant's loop run by this thread (the container), runs the hosted
+    /// loops until the plant's next `joint_states` (at most [`IN_PROCESS_WAIT`], so the side topics
+    /// and the core's timers are looked at again); otherwise waits [`DDS_POLL`].
     fn idle(&mut self) {
-        match &self.waiter {
-            Some(rt) => {
-                let joints = &self.subs.joints;
-                let next = rt
-                    .block_on(async { tokio::time::timeout(IN_PROCESS_WAIT, joints.take()).await });
-                if let Ok(Ok(js)) = next {
+        match &self.waits.loops {
+            Some(loops) if self.subs.joints.in_process_only() => {
+                if let Some(Ok(js)) = loops.run_until(self.subs.joints.take(), IN_PROCESS_WAIT) {
                     self.waited = Some(js);
                 }
             }
-            None => std::thread::sleep(DDS_POLL),
+            _ => self.waits.pause(DDS_POLL),
         }
+    }
+
+    /// How the scenario waits from now on.
+    pub fn wait_by(&mut self, waits: Waits) {
+        self.waits = waits;
+    }
+
+    /// How the scenario waits (for the diagnostic sequences on the graph).
+    pub fn waits(&self) -> Waits {
+        self.waits.clone()
     }
 }

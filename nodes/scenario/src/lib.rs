@@ -23,8 +23,8 @@
 //! The scenario is a library too, so that `limbact_container` can host it beside the nodes it
 //! drives: [`plan`] reads the command line (no DDS), [`Plan::start`] makes the node's publishers,
 //! [`Started::connect`] its subscriptions (in-process where the [`LocalBus`] says so) and
-//! [`Connected::run`] runs the matrix on the calling thread (the container gives it one of its own:
-//! the scenario's loop polls and sleeps, the hosted nodes' loops must not wait for it).
+//! [`Connected::run`] runs the matrix on the calling thread. In the container that is the hosted
+//! nodes' thread, and every wait of the scenario runs their loops ([`Waits`]).
 
 mod diagnostic;
 mod diagnostic_graph;
@@ -34,6 +34,7 @@ mod status;
 use anyhow::{anyhow, bail, Context};
 use clap::Parser;
 use graph::Graph;
+pub use graph::Waits;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use limbact_experiments::closed_loop::period_count;
 use limbact_experiments::{evaluate, ControllerFamily, ExperimentResult, MatrixConfig, Setup};
@@ -362,9 +363,11 @@ impl Started {
 }
 
 impl Connected {
-    /// Waits for the plant, runs the matrix, writes the results folder; blocks until done.
-    pub fn run(self) -> anyhow::Result<()> {
+    /// Waits for the plant, runs the matrix, writes the results folder; blocks until done. Its
+    /// waits are `waits`: sleeps in its own process, the hosted nodes' loops in the container.
+    pub fn run(self, waits: Waits) -> anyhow::Result<()> {
         let Connected { started, mut graph } = self;
+        graph.wait_by(waits);
         let Started {
             plan,
             time_mode,

@@ -23,7 +23,7 @@
 use limbact_node::runner::LocalBus;
 use limbact_ros::args::RosArgs;
 use limbact_ros::RosNode;
-use scenario::{param_spec, plan};
+use scenario::{param_spec, plan, Waits};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -46,5 +46,7 @@ fn run() -> anyhow::Result<()> {
     };
     let (node, _) = RosNode::from_command_line("scenario", "/", param_spec())?;
     let bus = LocalBus::none();
-    plan.start(node, &bus)?.connect(&bus)?.run()
+    plan.start(node, &bus)?
+        .connect(&bus)?
+        .run(Waits::sleeping())
 }

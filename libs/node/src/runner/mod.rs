@@ -238,6 +238,47 @@ pub fn run_hosted(loops: Vec<NodeLoop>) -> Result<(), RunnerError> {
     })
 }
 
+/// The hosted nodes' loops on the process's one thread, run while the caller waits: the hosted
+/// scenario waits by running them (decision 0017), so a lockstep period passes from the plant
+/// through the controllers to the scenario and back without a thread switch. A loop that fails
+/// ends the process with its error, as a node process that fails would.
+pub struct HostedLoops {
+    rt: tokio::runtime::Runtime,
+    local: tokio::task::LocalSet,
+}
+
+impl HostedLoops {
+    /// Takes the loops; they run only inside [`Self::run_for`] and [`Self::run_until`].
+    pub fn start(process: &'static str, loops: Vec<NodeLoop>) -> Result<Self, RunnerError> {
+        let local = tokio::task::LocalSet::new();
+        for l in loops {
+            local.spawn_local(async move {
+                if let Err(e) = l.await {
+                    eprintln!("{process}: {e}");
+                    std::process::exit(1);
+                }
+            });
+        }
+        Ok(Self {
+            rt: runtime()?,
+            local,
+        })
+    }
+
+    /// Runs the loops for `d`.
+    pub fn run_for(&self, d: std::time::Duration) {
+        self.local
+            .block_on(&self.rt, async { tokio::time::sleep(d).await });
+    }
+
+    /// Runs the loops until `f` is done (its output) or `timeout` has passed (`None`).
+    pub fn run_until<F: Future>(&self, f: F, timeout: std::time::Duration) -> Option<F::Output> {
+        self.local
+            .block_on(&self.rt, async { tokio::time::timeout(timeout, f).await })
+            .ok()
+    }
+}
+
 /// `main` of a node: runs `run`, prints the error on failure.
 pub fn exit_code(name: &str, result: Result<(), RunnerError>) -> ExitCode {
     match result {
