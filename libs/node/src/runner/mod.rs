@@ -289,3 +289,59 @@ pub fn exit_code(name: &str, result: Result<(), RunnerError>) -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::Cell;
+    use std::rc::Rc;
+    use std::time::Duration;
+
+    /// A loop that sends `n` numbers, one per loop turn, then waits for ever.
+    fn counting_loop(n: u32, tx: tokio::sync::mpsc::UnboundedSender<u32>) -> NodeLoop {
+        Box::pin(async move {
+            for k in 0..n {
+                let _ = tx.send(k);
+                tokio::task::yield_now().await;
+            }
+            std::future::pending().await
+        })
+    }
+
+    #[test]
+    fn the_hosted_loops_run_only_while_the_caller_waits_and_hand_over_without_a_thread() {
+        let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+        let loops = HostedLoops::start("test", vec![counting_loop(3, tx)]).unwrap();
+        // nothing ran before the first wait
+        assert!(rx.try_recv().is_err());
+        // each wait returns with the loop's next value, taken on this thread
+        for k in 0..3 {
+            assert_eq!(
+                loops.run_until(rx.recv(), Duration::from_secs(5)),
+                Some(Some(k))
+            );
+        }
+        // a wait for what never comes ends at its timeout
+        assert_eq!(loops.run_until(rx.recv(), Duration::from_millis(20)), None);
+    }
+
+    #[test]
+    fn a_pause_runs_the_loops_for_its_length() {
+        let turns = Rc::new(Cell::new(0u32));
+        let seen = turns.clone();
+        let ticking: NodeLoop = Box::pin(async move {
+            loop {
+                seen.set(seen.get() + 1);
+                tokio::time::sleep(Duration::from_millis(1)).await;
+            }
+        });
+        let loops = HostedLoops::start("test", vec![ticking]).unwrap();
+        let t0 = std::time::Instant::now();
+        loops.run_for(Duration::from_millis(30));
+        assert!(t0.elapsed() >= Duration::from_millis(30));
+        assert!(turns.get() >= 2, "the loop ran {} times", turns.get());
+        let after = turns.get();
+        std::thread::sleep(Duration::from_millis(20));
+        assert_eq!(turns.get(), after, "the loop ran outside a wait");
+    }
+}
