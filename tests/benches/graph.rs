@@ -570,7 +570,7 @@ fn hosted_scenario_row(r: &HostedRun, pp: &PingPong, bound: f64) -> Row {
                 .unwrap_or_default()
         ),
         format!(
-            "ping-pong {:.0} round trips/s → {:.2}× for 2 round trips per period",
+            "ping-pong {:.0} round trips/s → {:.2}× for 3 hops per period (1.5 round trips)",
             pp.flat_rate, bound
         ),
         "≥ 50× real time",
@@ -605,7 +605,7 @@ fn lockstep_recorded_row(
             recorded
         ),
         format!(
-            "ping-pong {:.0} round trips/s → {:.2}× for 2 round trips per period",
+            "ping-pong {:.0} round trips/s → {:.2}× for 3 hops per period (1.5 round trips)",
             pp.flat_rate, bound
         ),
         target,
