@@ -12,20 +12,21 @@
 //! `--nodes` (default: plant_sim, torque_controller and position_controller) chooses the hosted
 //! nodes among those and `diagnostic_controller` and `scenario`, at most one of each. With
 //! `scenario` hosted, the other arguments before `--ros-args` are the scenario's own (`scenario
-//! --help`), the container ends `--linger-s` (default 1 s: reliable subscribers outside the
-//! process may still be taking the last samples) after the scenario is done and exits with its
-//! result. The scenario runs on the hosted loops' thread and each of its waits runs the loops
-//! (`scenario::Waits`), so a lockstep period passes through every node without a thread switch;
-//! it takes the hosted nodes' topics in-process too. The `--ros-args` are the process's, as ROS 2 reads them for a process with several nodes: a rule with a
-//! `NODE:` prefix (the node's default name) applies to that node only, one without to all; each
-//! node takes its own section of the parameter files. Each hosted node has its own DDS participant,
-//! name, namespace, parameters and parameter services, lifecycle, `~/reset`, `/rosout` and
-//! `/diagnostics`, exactly as when it runs alone. Between hosted nodes the loop topics go
-//! in-process (`limbact_node::runner::local`): the message value is handed over, never serialized,
-//! and the subscriber takes no DDS copy of it; every topic is still published on DDS with the QoS
-//! of its table row for observers and recorders. All hosted loops run on one thread, so a lockstep
-//! period passes from the plant through the controllers and back without a thread switch or a DDS
-//! hop (decision 0017).
+//! --help`), the container ends `--linger-s` (default 1 s: reliable subscribers outside the process
+//! may still be taking the last samples) after the scenario is done and exits with its result. The
+//! scenario runs on the hosted loops' thread and each of its waits runs the loops
+//! (`scenario::Waits`), so a lockstep period passes through every node without a thread switch; it
+//! takes the hosted nodes' topics in-process too. The `--ros-args` are the process's, as ROS 2
+//! reads them for a process with several nodes: a rule with a `NODE:` prefix (the node's default
+//! name) applies to that node only, one without to all; each node takes its own section of the
+//! parameter files. Each hosted node has its own DDS participant, name, namespace, parameters and
+//! parameter services, lifecycle, `~/reset`, `/rosout` and `/diagnostics`, exactly as when it runs
+//! alone. Between hosted nodes the loop topics go in-process (`limbact_node::runner::local`): the
+//! message value is handed over, never serialized, and the subscriber takes no DDS copy of it;
+//! every topic is still published on DDS with the QoS of its table row for observers and recorders
+//! (a loop topic with no DDS reader anywhere is not written: `limbact_ros::ReaderWatch`). All
+//! hosted loops run on one thread, so a lockstep period passes from the plant through the
+//! controllers and back without a thread switch or a DDS hop (decision 0017).
 
 use limbact_cores::controller::{PositionLaw, TorqueLaw};
 use limbact_cores::diagnostic::DiagnosticLaw;
