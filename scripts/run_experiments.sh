@@ -7,19 +7,18 @@
 #                 figures/, runs/<id>/{signals.csv,bag/,messages.json}, logs/
 #   --realtime    run on the wall clock (1 kHz timers) instead of lockstep simulation
 #   --quick       reduced matrix (1 s chirps at 5 and 50 N·m, steps of 10 and 50 mrad)
-#   --container   plant_sim, torque_controller, position_controller, diagnostic_controller and the
-#                 scenario as nodes of one process (limbact_container; the loop topics in-process, every topic still on
-#                 DDS); the default in lockstep (docs/decisions/0017-container.md)
+#   --container   plant_sim, the three controllers and the scenario as nodes of one process
+#                 (limbact_container; the loop topics in-process, on DDS for every DDS subscriber);
+#                 the default in lockstep (docs/decisions/0017-container.md)
 #   --separate    every node its own process (the default in realtime)
 #   after --       passed to the scenario node (e.g. --only T-MB-50,P-MB-50; see `scenario --help`)
 #
 # Builds the nodes in release mode if needed (or uses $LIMBACT_BIN_DIR), makes a loopback-only
 # network namespace (DDS traffic never leaves the machine; needs root) unless it already runs in
-# one, starts plant_sim, torque_controller, position_controller and scenario (as nodes of one
-# container, with diagnostic_controller; or as separate processes, diagnostic_controller only with
-# `-- --diagnostic-graph`) in
-# namespace /elbow with the parameter files of params/, and stops every process it started on exit,
-# Ctrl-C or failure.
+# one, starts plant_sim, torque_controller, position_controller and scenario in namespace /elbow
+# with the parameter files of params/ (as nodes of one container, with diagnostic_controller; or as
+# separate processes, diagnostic_controller only with `-- --diagnostic-graph`), and stops every
+# process it started on exit, Ctrl-C or failure.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 
