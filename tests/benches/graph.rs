@@ -367,38 +367,26 @@ fn loadavg() -> String {
 
 /// The 3-node cascade of [`start_graph`] in one `limbact_container` process (issue 13).
 fn start_container_graph(graph: &mut Graph, ns: &str) {
-    let files = [
-        "plant_sim.yaml",
-        "torque_controller.yaml",
-        "position_controller.yaml",
-    ]
-    .map(params_file);
-    let ns_arg = format!("__ns:={ns}");
     let period = format!("period_s:={PERIOD_S}");
-    let mut args = vec!["-r", &ns_arg];
-    for f in &files {
-        args.extend(["--params-file", f.as_str()]);
-    }
-    args.extend([
-        "-p",
-        "time_mode:=lockstep",
-        "-p",
-        &period,
-        "-p",
-        "thread_priority:=0",
-        "-p",
-        "plant_sim:mechanics:=rigid",
-        "-p",
-        "plant_sim:load:=free",
-        "-p",
-        "torque_controller:mode:=mb",
-        "-p",
-        "position_controller:mode:=mb_cascade",
-    ]);
-    graph.start_with_own_args(
-        "limbact_container",
-        &["--nodes", "plant_sim,torque_controller,position_controller"],
-        &args,
+    graph.start_container(
+        "plant_sim,torque_controller,position_controller",
+        ns,
+        &[
+            "-p",
+            "time_mode:=lockstep",
+            "-p",
+            &period,
+            "-p",
+            "thread_priority:=0",
+            "-p",
+            "plant_sim:mechanics:=rigid",
+            "-p",
+            "plant_sim:load:=free",
+            "-p",
+            "torque_controller:mode:=mb",
+            "-p",
+            "position_controller:mode:=mb_cascade",
+        ],
     );
 }
 
@@ -474,35 +462,22 @@ fn hosted_scenario_run(recorder: bool, duration: Duration) -> Result<HostedRun, 
     ));
     let _ = std::fs::remove_dir_all(&out);
     let log = out.with_extension("log");
+    let nodes = "plant_sim,torque_controller,position_controller,diagnostic_controller,scenario";
     let mut cmd = Command::new(limbact_tests::graph::node_exe("limbact_container"));
-    cmd.args([
-        "--nodes",
-        "plant_sim,torque_controller,position_controller,diagnostic_controller,scenario",
-        "--out",
-    ])
-    .arg(&out)
-    .args(["--only", "T-MB-5,T-MB-50", "--no-report", "--no-diagnostic"])
-    .args(["--chirp-duration-s", &format!("{}", duration.as_secs_f64())]);
-    let mut files = Vec::new();
+    cmd.args(["--nodes", nodes, "--out"])
+        .arg(&out)
+        .args(["--only", "T-MB-5,T-MB-50", "--no-report", "--no-diagnostic"])
+        .args(["--chirp-duration-s", &format!("{}", duration.as_secs_f64())]);
     for f in [
         "plant_sim.yaml",
         "torque_controller.yaml",
         "position_controller.yaml",
     ] {
         cmd.args(["--params", &params_file(f)]);
-        files.push(params_file(f));
     }
-    files.push(params_file("diagnostic_controller.yaml"));
-    cmd.args([
-        "--ros-args",
-        "-r",
-        &format!("__ns:={ns}"),
-        "-p",
-        "time_mode:=lockstep",
-    ]);
-    for f in &files {
-        cmd.args(["--params-file", f]);
-    }
+    cmd.arg("--ros-args")
+        .args(limbact_tests::graph::container_ros_args(nodes, ns))
+        .args(["-p", "time_mode:=lockstep"]);
     let started = Instant::now();
     let status = cmd
         .stdout(Stdio::null())

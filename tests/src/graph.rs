@@ -31,6 +31,18 @@ pub fn params_file(name: &str) -> String {
     params_dir().join(name).display().to_string()
 }
 
+/// The `--ros-args` of a `limbact_container` hosting `nodes` (comma-separated) in namespace `ns`:
+/// the namespace rule and the parameter file of every hosted node but the scenario (which has no
+/// section of its own).
+pub fn container_ros_args(nodes: &str, ns: &str) -> Vec<String> {
+    let mut args = vec!["-r".to_string(), format!("__ns:={ns}")];
+    for node in nodes.split(',').filter(|n| *n != "scenario") {
+        args.push("--params-file".into());
+        args.push(params_file(&format!("{node}.yaml")));
+    }
+    args
+}
+
 /// Node processes, killed when dropped; their stderr goes to log files for the failure message.
 pub struct Graph {
     children: Vec<(String, Child, PathBuf)>,
@@ -103,6 +115,15 @@ impl Graph {
             .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
         self.children.push((tag, child, log));
         self
+    }
+
+    /// Starts `limbact_container --nodes NODES` in `ns` ([`container_ros_args`]) with `extra`
+    /// ROS arguments after them.
+    pub fn start_container(&mut self, nodes: &str, ns: &str, extra: &[&str]) -> &mut Self {
+        let mut args = container_ros_args(nodes, ns);
+        args.extend(extra.iter().map(|a| a.to_string()));
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        self.start_with_own_args("limbact_container", &["--nodes", nodes], &refs)
     }
 
     /// Starts a node with its parameter file from `params/` (`<exe>.yaml`), in namespace `ns`, with

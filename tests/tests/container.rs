@@ -9,7 +9,7 @@ use limbact_control::{PositionMode, TorqueMode};
 use limbact_experiments::LoopKind;
 use limbact_hydraulics::{LoadCondition, Mechanics};
 use limbact_node::TimeMode;
-use limbact_tests::graph::params_file;
+use limbact_tests::graph::{container_ros_args, params_file};
 use limbact_tests::lockstep::{assert_bit_identical, in_process, reference_setup, torque_step};
 use limbact_tests::probe::Reference;
 use limbact_tests::{isolate, Graph, Probe};
@@ -22,23 +22,6 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// `limbact_container --nodes NODES --ros-args` in `ns` with every node's parameter file and `extra`.
-fn start_container(graph: &mut Graph, nodes: &str, ns: &str, extra: &[&str]) {
-    let files = [
-        "plant_sim.yaml",
-        "torque_controller.yaml",
-        "position_controller.yaml",
-    ]
-    .map(params_file);
-    let ns_rule = format!("__ns:={ns}");
-    let mut args = vec!["-r", &ns_rule];
-    for f in &files {
-        args.extend(["--params-file", f.as_str()]);
-    }
-    args.extend(extra);
-    graph.start_with_own_args("limbact_container", &["--nodes", nodes], &args);
 }
 
 /// Waits until the container's log says how `input` of `node` is fed, and returns that.
@@ -70,8 +53,7 @@ fn container_lockstep_position_cascade_equals_the_in_process_loop_bit_for_bit() 
     let mut graph = Graph::new("container-pos");
     // node-prefixed rules reach one hosted node each; the torque mode comes over its own
     // parameter service below
-    start_container(
-        &mut graph,
+    graph.start_container(
         "plant_sim,torque_controller,position_controller",
         ns,
         &[
@@ -143,8 +125,7 @@ fn container_with_plant_and_torque_controller_equals_the_in_process_torque_loop(
     }
     let ns = "/t";
     let mut graph = Graph::new("container-torque");
-    start_container(
-        &mut graph,
+    graph.start_container(
         "plant_sim,torque_controller",
         ns,
         &[
@@ -184,8 +165,7 @@ fn container_and_a_separate_position_controller_equal_the_in_process_loop() {
     }
     let ns = "/t";
     let mut graph = Graph::new("container-mixed");
-    start_container(
-        &mut graph,
+    graph.start_container(
         "plant_sim,torque_controller",
         ns,
         &[
@@ -273,21 +253,13 @@ fn scenario_runs(
             c
         }
         ScenarioHosting::InContainer => {
+            let nodes =
+                "plant_sim,torque_controller,position_controller,diagnostic_controller,scenario";
             let mut c = Command::new(node_exe("limbact_container"));
-            c.args([
-                "--nodes",
-                "plant_sim,torque_controller,position_controller,diagnostic_controller,scenario",
-            ])
-            .args(scenario_options(&out))
-            .args(["--ros-args", "-r", &ns_rule]);
-            for f in [
-                "plant_sim.yaml",
-                "torque_controller.yaml",
-                "position_controller.yaml",
-                "diagnostic_controller.yaml",
-            ] {
-                c.args(["--params-file", &params_file(f)]);
-            }
+            c.args(["--nodes", nodes])
+                .args(scenario_options(&out))
+                .arg("--ros-args")
+                .args(container_ros_args(nodes, ns));
             c
         }
     };
@@ -331,12 +303,7 @@ fn the_scenario_records_the_same_runs_on_the_container_as_on_separate_processes(
         }
     });
     let (container, _) = scenario_runs("scenario-container", "/c", ScenarioHosting::Alone, |g| {
-        start_container(
-            g,
-            "plant_sim,torque_controller,position_controller",
-            "/c",
-            &[],
-        )
+        g.start_container("plant_sim,torque_controller,position_controller", "/c", &[]);
     });
     let (hosted, log) = scenario_runs(
         "scenario-hosted",

@@ -462,9 +462,4 @@ impl ReaderWatch {
         self.last.set(Some((now, known)));
         known
     }
-
-    /// The DDS topic name watched (`rt/elbow/joint_states`).
-    pub fn dds_topic(&self) -> &str {
-        &self.dds_topic
-    }
 }

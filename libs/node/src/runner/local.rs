@@ -59,7 +59,6 @@ pub const LOOP_TOPIC_PUBLISHERS: &[(&str, &[&str])] = &[
         crate::topics::POSITION_CONTROLLER_STATE,
         &["position_controller"],
     ),
-    (crate::topics::DIAGNOSTIC_COMMAND, &["scenario"]),
     (
         crate::topics::DIAGNOSTIC_CONTROLLER_STATE,
         &["diagnostic_controller"],
