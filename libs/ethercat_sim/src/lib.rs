@@ -258,10 +258,27 @@ pub fn run(
                     );
                 }
                 if let Ok(reply) = answer {
-                    sock.send(&reply).map_err(|source| EmulatorError::Send {
-                        interface: cfg.interface.clone(),
-                        source,
-                    })?;
+                    match sock.send(&reply) {
+                        Ok(_) => {}
+                        // the link is down (a test's `ip link set … down`) or its queue full: the
+                        // reply is lost on the wire, as a real segment would lose it
+                        Err(e)
+                            if matches!(e.raw_os_error(), Some(libc::ENOBUFS | libc::ENETDOWN)) =>
+                        {
+                            let _ = writeln!(
+                                log,
+                                "t={:.6} frame {}: reply lost: {e}",
+                                start.elapsed().as_secs_f64(),
+                                seg.stats.frames
+                            );
+                        }
+                        Err(source) => {
+                            return Err(EmulatorError::Send {
+                                interface: cfg.interface.clone(),
+                                source,
+                            })
+                        }
+                    }
                 }
             }
             Ok(None) => {}
