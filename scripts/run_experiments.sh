@@ -13,12 +13,13 @@
 #   --separate    every node its own process (the default in realtime)
 #   after --       passed to the scenario node (e.g. --only T-MB-50,P-MB-50; see `scenario --help`)
 #
-# Builds the nodes in release mode if needed (or uses $LIMBACT_BIN_DIR), makes a loopback-only
-# network namespace (DDS traffic never leaves the machine; needs root) unless it already runs in
-# one, starts plant_sim, torque_controller, position_controller and scenario in namespace /elbow
-# with the parameter files of params/ (as nodes of one container, with diagnostic_controller; or as
-# separate processes, diagnostic_controller only with `-- --diagnostic-graph`), and stops every
-# process it started on exit, Ctrl-C or failure.
+# Builds the nodes with scripts/build.sh, the test command's own build, so that after the tests it
+# compiles nothing (or uses $LIMBACT_BIN_DIR); makes a loopback-only network namespace (DDS traffic
+# never leaves the machine; needs root) unless it already runs in one; starts plant_sim,
+# torque_controller, position_controller and scenario in namespace /elbow with the parameter files
+# of params/ (as nodes of one container, with diagnostic_controller; or as separate processes,
+# diagnostic_controller only with `-- --diagnostic-graph`); stops every process it started on exit,
+# Ctrl-C or failure.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 
@@ -36,7 +37,7 @@ while [ "$#" -gt 0 ]; do
         --container) hosting="container"; shift ;;
         --separate) hosting="separate"; shift ;;
         --) shift; scenario_extra=("$@"); break ;;
-        -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "$0: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -76,8 +77,9 @@ if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
         [ -n "$bin_dir" ] && [ -x "$bin_dir/$n" ] || missing=1
     done
     if [ "$missing" = 1 ]; then
-        echo "== building the nodes (release)" >&2
-        (cd "$repo" && cargo build --release --locked -p plant_sim -p torque_controller -p position_controller -p limbact_container -p diagnostic_controller -p scenario)
+        # the workspace's one build (decision 0019): after scripts/test.sh it compiles nothing
+        echo "== building the nodes (release, scripts/build.sh)" >&2
+        "$repo/scripts/build.sh" >&2
         target_dir=$(cd "$repo" && cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])' 2>/dev/null || echo "$repo/target")
         bin_dir="$target_dir/release"
     fi

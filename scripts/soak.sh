@@ -25,8 +25,8 @@ while [ "$#" -gt 0 ]; do
         *) echo "$0: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
-cargo build --release --locked -p plant_sim -p torque_controller -p position_controller >&2
-cargo build --release --locked -p limbact_tests --example soak --example graph_bench --example reference_source >&2
+# the workspace's one build (decision 0019): after scripts/test.sh it compiles nothing
+scripts/build.sh >&2
 target_dir=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 exec "$target_dir/release/examples/soak" --duration-s "$duration" --loop-cpu "$loop_cpu"

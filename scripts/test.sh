@@ -34,7 +34,7 @@ echo "== gate: cargo fmt --check, cargo clippy -D warnings"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo build (release: nodes, tools, examples)"
-cargo build --release --workspace --locked --bins --examples
+scripts/build.sh   # the one build: cargo build --release --workspace --locked --bins --examples
 echo "== cargo test"
 # normally about 5 minutes
 bounded "${LIMBACT_TEST_TIMEOUT_S:-2700}" cargo test --release --workspace --locked

@@ -150,6 +150,52 @@ impl Graph {
         let _ = child.wait();
     }
 
+    /// Sends `signal` (e.g. `libc::SIGINT`) to one process (by start order).
+    pub fn signal(&mut self, index: usize, signal: i32) {
+        let (tag, child, _) = &self.children[index];
+        let pid = child.id() as libc::pid_t;
+        // SAFETY: kill(2) with the pid of a child this graph started and has not reaped
+        let r = unsafe { libc::kill(pid, signal) };
+        assert_eq!(r, 0, "kill({tag}, {signal}) failed");
+    }
+
+    /// Waits up to `timeout` for one process (by start order) to exit; its status, or `None` if
+    /// it still runs.
+    pub fn wait_exit(
+        &mut self,
+        index: usize,
+        timeout: std::time::Duration,
+    ) -> Option<std::process::ExitStatus> {
+        let start = std::time::Instant::now();
+        let (_, child, _) = &mut self.children[index];
+        loop {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Some(status);
+            }
+            if start.elapsed() >= timeout {
+                return None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+    }
+
+    /// The log (stderr) of one process so far.
+    pub fn log(&self, index: usize) -> String {
+        std::fs::read_to_string(&self.children[index].2).unwrap_or_default()
+    }
+
+    /// Waits up to `timeout` until the log of one process contains `what`.
+    pub fn wait_for_log(&self, index: usize, what: &str, timeout: std::time::Duration) -> bool {
+        let start = std::time::Instant::now();
+        while start.elapsed() < timeout {
+            if self.log(index).contains(what) {
+                return true;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        false
+    }
+
     /// Every process still running? Returns the first that exited, with its log.
     pub fn check_alive(&mut self) -> Result<(), String> {
         for (tag, child, log) in &mut self.children {

@@ -12,6 +12,7 @@ pub mod graph;
 pub mod link;
 pub mod lockstep;
 pub mod loop_cpu;
+pub mod managed;
 pub mod netns;
 pub mod observers;
 pub mod probe;

@@ -293,6 +293,31 @@ impl<L: Law> ControllerCore<L> {
         self.last_answer = None;
     }
 
+    /// The last answer before the controller stops answering (deactivate, shutdown, SIGINT or
+    /// SIGTERM; a controlled stop, decision 0010): the safe output (0 V, or 0 N·m from the
+    /// cascade) stamped with the newest state received (`fallback_ns` before any), integrators
+    /// cleared; the core is then reset as by `~/reset`, so that a later activate starts disarmed.
+    pub fn stop_answer(&mut self, fallback_ns: StampNs) -> Answer<L::Output> {
+        let stamp_ns = self
+            .inbox
+            .get(L::JOINTS)
+            .map(|(t, _)| *t)
+            .into_iter()
+            .chain(self.last_answer.map(|(t, _)| t))
+            .max()
+            .unwrap_or(fallback_ns);
+        self.law.reset();
+        let (output, state) = self.law.held(&self.inbox.present_values());
+        self.hold_reason = "stopped (controlled stop)".into();
+        self.reset();
+        Answer {
+            stamp_ns,
+            output,
+            state: Some(state),
+            mode: self.law.mode_name(),
+        }
+    }
+
     /// The `/diagnostics` status.
     pub fn report(&self) -> Report {
         let mode = self.law.mode_name();
@@ -710,6 +735,21 @@ mod tests {
         // a reference for period 1 before its state: nothing yet
         assert_eq!(c.input(MS, reference(1.0)), None);
         assert_eq!(c.samples(), 1);
+    }
+
+    #[test]
+    fn the_stop_answer_is_the_safe_output_at_the_newest_state_and_disarms() {
+        let mut c = torque(Pacing::Lockstep, TorqueMode::SehaPi);
+        // before any state: the caller's stamp
+        assert_eq!(c.stop_answer(7 * MS).stamp_ns, 7 * MS);
+        let a = period(&mut c, 0, 0.0, 1.0).unwrap();
+        assert!(a.output > 0.0);
+        // the state of period 1 is in, its reference is not
+        assert_eq!(c.input(MS, joints(0.0)), None);
+        let stop = c.stop_answer(0);
+        assert_eq!((stop.stamp_ns, stop.output), (MS, 0.0));
+        assert!(stop.state.is_some());
+        assert!(!c.armed(), "a later activate starts at the safe output");
     }
 
     #[test]

@@ -192,6 +192,9 @@ pub struct PlantCore {
     period_index: u64,
     current: PlantSample,
     answered: bool,
+    /// the valve's controller stopped cleanly (its last command said so): the periods after it
+    /// are not missed ones, nobody is commanding
+    commands_ended: bool,
     last_command_age_s: f64,
     /// realtime: wall clock of the last advance; a later one more than a period late is the
     /// plant's own stall
@@ -232,6 +235,7 @@ impl PlantCore {
             period_index: 0,
             current,
             answered: false,
+            commands_ended: false,
             last_command_age_s: f64::NAN,
             last_advance_ns: None,
             stats: Stats::default(),
@@ -347,9 +351,12 @@ impl PlantCore {
             }
         };
         let now = self.now(wall_ns);
-        if let Err(reason) = self.guard.offer(now, stamp, u_v) {
-            self.stats.last_error =
-                format!("valve_command {u_v} V stamped {stamp} ns dropped: {reason:?}");
+        match self.guard.offer(now, stamp, u_v) {
+            Ok(()) => self.commands_ended = false,
+            Err(reason) => {
+                self.stats.last_error =
+                    format!("valve_command {u_v} V stamped {stamp} ns dropped: {reason:?}")
+            }
         }
         if stamp != self.current.stamp_ns {
             if self.pacing == Pacing::Realtime {
@@ -371,6 +378,23 @@ impl PlantCore {
         }
     }
 
+    /// The command stamped `stamp_ns` (already offered through [`Self::command`]) was its sender's
+    /// last: a controller's clean shutdown or deactivate (decision 0010). The safe state from now
+    /// on, nothing latched, the node stays armed and applies the next controller's commands; true
+    /// when the guard took it (an accepted command), false for a marker on a dropped command.
+    pub fn controlled_stop(&mut self, stamp_ns: StampNs) -> bool {
+        let ended = self.guard.end_of_commands(stamp_ns);
+        if ended {
+            self.commands_ended = true;
+            self.logs.push(Log::Info(
+                "the valve's controller stopped cleanly (its last command said so): safe state \
+                 (0 V) until the next controller's commands, nothing latched"
+                    .into(),
+            ));
+        }
+        ended
+    }
+
     /// Realtime: a tick of the wall-clock timer that stands for `elapsed` periods (1, or more when
     /// the timer woke up late; 0 does nothing). Every elapsed period is simulated with the command
     /// held, none is replayed later.
@@ -378,7 +402,7 @@ impl PlantCore {
         if elapsed == 0 {
             return Ok(&self.current);
         }
-        let answered = self.answered || self.period_index == 0;
+        let answered = self.answered || self.period_index == 0 || self.commands_ended;
         self.stats
             .missed
             .on_tick(self.current.stamp_ns, answered, elapsed);
@@ -561,6 +585,10 @@ impl PlantCore {
                     s.cavitation_periods
                 ),
             ),
+            (None, lifecycle::ACTIVE) if self.commands_ended => (
+                Level::Ok,
+                "armed, safe state: the valve's controller stopped cleanly".to_string(),
+            ),
             (None, lifecycle::ACTIVE) => (Level::Ok, "armed".to_string()),
             (None, st) => (
                 Level::Warn,
@@ -592,6 +620,7 @@ impl PlantCore {
             .value("dropped_out_of_range", c.dropped_out_of_range)
             .value("dropped_stale", c.dropped_stale)
             .value("own_stalls_excused", c.own_stalls)
+            .value("controlled_stops", c.controlled_stops)
             .value("dropped_future", c.dropped_future)
             .value("limit_hits", c.limit_hits())
             .value("torque_limit_hits", c.torque_limit_hits)

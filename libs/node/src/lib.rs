@@ -4,6 +4,7 @@
 //! ([`spec`]), and the one runner ([`runner`]) that puts a core of `limbact_cores` on DDS.
 
 pub mod convert;
+pub mod shutdown;
 pub mod spec;
 pub mod stamps;
 
@@ -39,6 +40,11 @@ pub mod topics {
     pub const POSITION_CONTROLLER_STATE: &str = "position_controller/state";
     /// private reset service (`std_srvs/srv/Trigger`)
     pub const RESET: &str = "~/reset";
+    /// `header.frame_id` of a controller's last output before it stops answering (deactivate,
+    /// shutdown, SIGINT/SIGTERM): 0 V or 0 N·m, stamped; the plant or driver holds the safe state
+    /// after it without latching a command timeout (a controlled stop, decision 0010). Every other
+    /// command has an empty `frame_id`.
+    pub const CONTROLLED_STOP_FRAME_ID: &str = "controlled_stop";
     /// joint names in `joint_states`
     pub const ACTUATOR_JOINT: &str = "actuator";
     pub const LOAD_JOINT: &str = "load";

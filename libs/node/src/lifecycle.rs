@@ -94,6 +94,14 @@ pub fn resolve(current: u8, t: &Transition) -> Option<(u8, &'static str, u8)> {
         .map(|(id, label, _, to)| (*id, *label, *to))
 }
 
+/// The `shutdown` transition from `current` (id, label, goal): `None` once finalized.
+pub fn shutdown_from(current: u8) -> Option<(u8, &'static str, u8)> {
+    TRANSITIONS
+        .iter()
+        .find(|(_, label, from, _)| *from == current && *label == "shutdown")
+        .map(|(id, label, _, to)| (*id, *label, *to))
+}
+
 /// A change asked for through `~/change_state`, resolved against the current state.
 pub struct ChangeRequest {
     pub transition_id: u8,
@@ -237,5 +245,10 @@ mod tests {
             label: "shutdown".into(),
         };
         assert_eq!(resolve(ACTIVE, &shutdown).map(|t| t.2), Some(FINALIZED));
+        assert_eq!(
+            shutdown_from(INACTIVE),
+            Some((Transition::TRANSITION_INACTIVE_SHUTDOWN, "shutdown", FINALIZED))
+        );
+        assert_eq!(shutdown_from(FINALIZED), None);
     }
 }

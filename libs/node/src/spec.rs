@@ -236,6 +236,9 @@ where
         ParamSpec::string("joint_prefix", "elbow_")
             .read_only()
             .describe("expected joint names: <prefix>actuator, <prefix>load"),
+        ParamSpec::bool("autostart", true).read_only().describe(
+            "configure and activate at start; false: wait for `ros2 lifecycle set … configure`, then `activate` (an ordered bring-up)",
+        ),
     ]
     .into_iter()
     .chain(

@@ -155,6 +155,8 @@ pub struct GuardCounters {
     pub faults: u64,
     /// stalls of the actuator side itself (its loop ran late), excused from the command age
     pub own_stalls: u64,
+    /// controlled stops of the command's sender ([`ActuatorGuard::end_of_commands`])
+    pub controlled_stops: u64,
 }
 
 impl GuardCounters {
@@ -200,6 +202,9 @@ pub struct ActuatorGuard {
     estop_input: bool,
     armed_at_ns: Option<u64>,
     command: Option<(u64, f64)>,
+    /// the stamp of the last command a sender marked as its last (a controlled stop): commands
+    /// stamped up to it are stale
+    stopped_at_ns: Option<u64>,
     counters: GuardCounters,
     /// recent intervals `[from, to)` (ns) in which the actuator side itself did not run
     own_stalls: std::collections::VecDeque<(u64, u64)>,
@@ -223,6 +228,7 @@ impl ActuatorGuard {
             estop_input: false,
             armed_at_ns: None,
             command: None,
+            stopped_at_ns: None,
             counters: GuardCounters::default(),
             own_stalls: std::collections::VecDeque::new(),
         }
@@ -336,6 +342,7 @@ impl ActuatorGuard {
         } else if stamp_ns as f64 > now_ns as f64 + self.params.future_stamp_tolerance_s * 1e9 {
             Some(Dropped::Future)
         } else if self.armed_at_ns.is_some_and(|a| stamp_ns < a)
+            || self.stopped_at_ns.is_some_and(|t| stamp_ns <= t)
             || self.command_age_s(now_ns, stamp_ns) > self.params.command_timeout_s
         {
             Some(Dropped::Stale)
@@ -359,6 +366,22 @@ impl ActuatorGuard {
                 Ok(())
             }
         }
+    }
+
+    /// The sender of the command stamped `stamp_ns` stopped cleanly and said so with that command
+    /// (a controller's deactivate or shutdown, decision 0010): from now on the guard holds the safe
+    /// state as before a first command (no command, no timeout, nothing latched) and stays armed;
+    /// commands stamped up to `stamp_ns` still in flight are stale, and the next sender's
+    /// commands are applied as they come. Only a command the guard accepted (valid and fresh) can
+    /// end the commands: true when this one did.
+    pub fn end_of_commands(&mut self, stamp_ns: u64) -> bool {
+        if self.command.is_none_or(|(s, _)| s != stamp_ns) {
+            return false;
+        }
+        self.command = None;
+        self.stopped_at_ns = Some(stamp_ns);
+        self.counters.controlled_stops += 1;
+        true
     }
 
     /// The command to apply over the period starting at `now_ns`, given the measured state.
@@ -708,6 +731,43 @@ mod tests {
         assert_eq!(g.offer(32 * MS, 31 * MS, 1.0), Err(Dropped::Stale));
         g.offer(33 * MS, 33 * MS, 1.0).unwrap();
         assert_eq!(g.applied(33 * MS, &GuardInputs::default()).u_v, 1.0);
+    }
+
+    #[test]
+    fn a_controlled_stop_holds_the_safe_state_without_a_timeout_and_the_next_sender_is_applied() {
+        let mut g = armed();
+        g.offer(MS, MS, 2.0).unwrap();
+        assert_eq!(g.applied(MS, &GuardInputs::default()).u_v, 2.0);
+        // the controller's last command: 0 V, marked as its last
+        g.offer(2 * MS, 2 * MS, 0.0).unwrap();
+        assert!(g.end_of_commands(2 * MS));
+        // long after the timeout: the safe state, nothing latched, still armed
+        let a = g.applied(500 * MS, &GuardInputs::default());
+        assert!(a.safe_state && a.u_v == 0.0);
+        assert_eq!(g.latched(), None);
+        assert!(g.is_active());
+        assert_eq!(g.counters().controlled_stops, 1);
+        assert_eq!(g.counters().faults, 0);
+        // a command of the stopped sender still in flight is stale
+        assert_eq!(g.offer(500 * MS, 2 * MS, 1.0), Err(Dropped::Stale));
+        // a restarted controller's commands are applied (its own gate decides what it sends)
+        g.offer(501 * MS, 501 * MS, 1.0).unwrap();
+        assert_eq!(g.applied(501 * MS, &GuardInputs::default()).u_v, 1.0);
+        // and a timeout after those latches as before
+        g.applied(530 * MS, &GuardInputs::default());
+        assert!(matches!(g.latched(), Some(Fault::CommandTimeout { .. })));
+    }
+
+    #[test]
+    fn only_an_accepted_command_ends_the_commands() {
+        let mut g = armed();
+        g.offer(MS, MS, 2.0).unwrap();
+        // a stop marker on a command that was dropped (stale) or never offered does nothing
+        assert_eq!(g.offer(40 * MS, 2 * MS, 0.0), Err(Dropped::Stale));
+        assert!(!g.end_of_commands(2 * MS));
+        assert!(!g.end_of_commands(7 * MS));
+        g.applied(40 * MS, &GuardInputs::default());
+        assert!(matches!(g.latched(), Some(Fault::CommandTimeout { .. })));
     }
 
     #[test]

@@ -39,15 +39,10 @@ use limbact_ros::RosNode;
 use limbact_safety::GuardParams;
 use ros2_client::Publisher;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
+use limbact_node::shutdown::Stop;
+use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::SeqCst);
-}
 
 /// Any error of a library (typed or text) as an `anyhow` error that keeps its message.
 trait OrMsg<T> {
@@ -217,6 +212,7 @@ fn spawn_cycle(
     period: Duration,
     deadline: Duration,
     tx: tokio::sync::mpsc::UnboundedSender<CycleSample>,
+    stop: Stop,
 ) -> anyhow::Result<()> {
     std::thread::Builder::new()
         .name("joint_driver-cycle".into())
@@ -248,6 +244,9 @@ fn spawn_cycle(
                 }
                 last_start = Some(start);
                 let Some(bus) = sh.bus.as_mut() else {
+                    if stop.now().is_some() {
+                        return; // no bus to leave
+                    }
                     last_command_ns = None;
                     continue;
                 };
@@ -283,8 +282,8 @@ fn spawn_cycle(
                     reading,
                     u_v: out.u_v,
                 });
-                if STOP.load(Ordering::SeqCst) {
-                    // shutdown: 0 V and enable off first, then leave OP
+                if stop.now().is_some() {
+                    // shutdown (SIGINT/SIGTERM): 0 V and enable off first, then leave OP
                     if let Some(b) = sh.bus.take() {
                         sh.core.guard.deactivate();
                         let _ = b.shutdown(deadline, Duration::from_secs(1));
@@ -344,11 +343,8 @@ fn run() -> anyhow::Result<()> {
         params.f64("velocity_filter_hz").or_msg()?,
         vr,
     )?;
-    // SAFETY: the handler only stores to an atomic.
-    unsafe {
-        libc::signal(libc::SIGINT, on_signal as *const () as usize);
-        libc::signal(libc::SIGTERM, on_signal as *const () as usize);
-    }
+    // SIGINT/SIGTERM: the runner's one shutdown path (decision 0019)
+    let stop = limbact_node::shutdown::install().context("SIGINT/SIGTERM handling")?;
 
     let qos = TimeMode::Realtime.stream_publisher_qos();
     let outputs = Outputs {
@@ -453,7 +449,7 @@ fn run() -> anyhow::Result<()> {
         }
     }
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-    spawn_cycle(shared.clone(), period, deadline, tx)?;
+    spawn_cycle(shared.clone(), period, deadline, tx, stop.clone())?;
     // after the cycle and EtherCAT TX/RX threads exist: every thread of the process at SCHED_FIFO
     let scheduling = limbact_node::realtime::schedule_node(
         TimeMode::Realtime,
@@ -476,18 +472,31 @@ fn run() -> anyhow::Result<()> {
         let mut last_error = String::new();
         let mut last_sample: Option<CycleSample> = None;
         loop {
-            if STOP.load(Ordering::SeqCst) {
-                // the cycle thread leaves OP; give it a moment
-                tokio::time::sleep(Duration::from_millis(50)).await;
-                return Ok(());
-            }
             tokio::select! {
+                signal = stop.requested() => {
+                    logger.info(&format!("shutting down on {signal}: 0 V and enable off, then leaving OP"));
+                    // the cycle thread sees the same request: its last frames carry 0 V and enable
+                    // off, then it leaves OP and ends (its channel closes)
+                    let _ = tokio::time::timeout(release_budget + Duration::from_secs(1), async {
+                        while rx.recv().await.is_some() {}
+                    })
+                    .await;
+                    if let Some((id, label, goal)) = lifecycle::shutdown_from(life_state.get()) {
+                        take(label, id, goal);
+                    }
+                    tokio::time::sleep(limbact_node::shutdown::LINGER).await;
+                    return Ok(());
+                },
                 taken = commands.async_take() => match taken {
                     Ok((cmd, _)) => match ns_from_time(&cmd.header.stamp) {
                         Some(s) => {
                             let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
                             if let Err(reason) = sh.core.guard.offer(now_ns(), s, cmd.u_v) {
                                 last_error = format!("valve_command {} V dropped: {reason:?}", cmd.u_v);
+                            }
+                            // the controller's last command before a controlled stop (decision 0010)
+                            if cmd.header.frame_id == topics::CONTROLLED_STOP_FRAME_ID && sh.core.guard.end_of_commands(s) {
+                                logger.info("the valve's controller stopped cleanly (its last command said so): 0 V until the next controller's commands, nothing latched");
                             }
                         }
                         None => { undecodable += 1; last_error = format!("valve_command with an invalid stamp {:?}", cmd.header.stamp); }

@@ -7,6 +7,8 @@ use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
 use crate::spec::values_as;
 use crate::stamps::time_from_ns;
+use crate::lifecycle;
+use crate::shutdown::StopSignal;
 use crate::topics;
 use limbact_control::{
     JointFeedback, LoopState, PositionCommand, PositionControllerParams, TorqueControllerParams,
@@ -14,7 +16,9 @@ use limbact_control::{
 use limbact_cores::controller::{
     Answer, ControllerCore, Law, PositionInput, PositionLaw, TorqueInput, TorqueLaw,
 };
-use limbact_cores::{InvalidStamp, StampNs};
+use limbact_cores::{InvalidStamp, Report, StampNs};
+use limbact_msgs::lifecycle_msgs::TransitionEvent;
+use ros2_client::Publisher;
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::{
     PositionControllerState, PositionReference, TorqueControllerState, TorqueReference,
@@ -111,70 +115,230 @@ fn estop_event<I>(r: Result<(Bool, ros2_client::MessageInfo), ros2_client::ReadE
     }
 }
 
-/// A controller node: its core and the DDS side around it.
+/// A controller node: its core (once configured) and the DDS side around it. A managed node
+/// (REP-2005, decision 0019): configure builds the law from the parameters (refused, with the
+/// reason logged, when they do not make one), activate starts answering (disarmed: the safe
+/// output until a fresh reference near the measured value), deactivate and shutdown send the last
+/// safe output marked as a controlled stop and stop answering, cleanup drops the law. The
+/// publishers exist from the start (the container wires its in-process paths before any node
+/// configures, decision 0017); they carry nothing while the node is not active.
 struct Controller<L: ControllerIo> {
-    core: ControllerCore<L>,
+    core: Option<ControllerCore<L>>,
     outputs: L::Publishers,
     state: LoopOutput<L::State>,
+    events: Publisher<TransitionEvent>,
+    life: u8,
+    shared: Option<lifecycle::SharedState>,
+}
+
+/// The law and core of the node's current parameters: what configure does.
+fn build_core<L: ControllerIo>(shell: &Shell) -> Result<ControllerCore<L>, RunnerError> {
+    let values = shell.params.values();
+    let law = L::build(L::params_from(&values)?)?;
+    Ok(ControllerCore::new(law, gate_from(&values)?, shell.pacing()))
 }
 
 impl<L: ControllerIo> Controller<L> {
     fn event(&mut self, event: Event<L::Input>) {
+        let active = self.life == lifecycle::ACTIVE;
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
         match event {
-            Event::Input(t, input) => {
-                if let Some(a) = self.core.input_stamped(t, input) {
-                    self.answer(a);
+            // only an active node answers; an inactive one drops its inputs
+            Event::Input(t, input) if active => {
+                if let Some(a) = core.input_stamped(t, input) {
+                    self.answer(a, "");
                 }
             }
-            Event::Refused(what) => self.core.refuse(what),
-            Event::Estop(pressed) => self.core.set_estop(pressed),
+            Event::Input(..) => {}
+            Event::Refused(what) => core.refuse(what),
+            // the gate keeps the e-stop in any state: a later activate still waits for its release
+            Event::Estop(pressed) => core.set_estop(pressed),
         }
     }
 
     /// The command first (the loop waits for it), the loop state after (only observers read it).
-    fn answer(&mut self, a: Answer<L::Output>) {
+    fn answer(&mut self, a: Answer<L::Output>, frame_id: &str) {
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
         let stamp = time_from_ns(a.stamp_ns);
-        if let Err(e) = L::publish(&self.outputs, Header::new(stamp, ""), a.output) {
-            self.core.publish_failed(e.to_string());
+        if let Err(e) = L::publish(&self.outputs, Header::new(stamp, frame_id), a.output) {
+            core.publish_failed(e.to_string());
         }
         if let Some(s) = a.state {
-            let msg = self.core.law().state(&s, stamp);
+            let msg = core.law().state(&s, stamp);
             if let Err(e) = self.state.publish(msg) {
-                self.core.publish_failed(e.to_string());
+                core.publish_failed(e.to_string());
             }
         }
     }
 
-    /// Parameter changes and resets that arrived before a message act on it.
-    fn requests(&mut self, shell: &Shell) {
+    /// The last safe output, marked as a controlled stop (decision 0010), then no more answers.
+    fn stop_output(&mut self, shell: &Shell) {
+        let fallback = shell.now_ns().unwrap_or(0);
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
+        let a = core.stop_answer(fallback);
+        shell.logger.info(&format!(
+            "last safe output {:?} stamped {:.6} s (controlled stop)",
+            a.output,
+            a.stamp_ns as f64 * 1e-9
+        ));
+        self.answer(a, topics::CONTROLLED_STOP_FRAME_ID);
+    }
+
+    /// A lifecycle transition towards `goal`; true when taken (REP-2005's primary transitions).
+    fn transition(&mut self, shell: &Shell, id: u8, label: &'static str, goal: u8) -> bool {
+        let from = self.life;
+        let ok = match (from, goal) {
+            // a law built at prepare (autostart) is taken as it is
+            (lifecycle::UNCONFIGURED, lifecycle::INACTIVE) if self.core.is_some() => true,
+            (lifecycle::UNCONFIGURED, lifecycle::INACTIVE) => match build_core::<L>(shell) {
+                Ok(core) => {
+                    self.core = Some(core);
+                    true
+                }
+                Err(e) => {
+                    shell.logger.error(&format!("configure refused: {e}"));
+                    false
+                }
+            },
+            (lifecycle::INACTIVE, lifecycle::UNCONFIGURED) => {
+                self.core = None;
+                true
+            }
+            (lifecycle::INACTIVE, lifecycle::ACTIVE) => match self.core.as_mut() {
+                Some(core) => {
+                    // as after a reset: the safe output until a fresh reference near the state
+                    core.reset();
+                    true
+                }
+                None => false,
+            },
+            (lifecycle::ACTIVE, lifecycle::INACTIVE) => {
+                self.stop_output(shell);
+                true
+            }
+            (f, lifecycle::FINALIZED) if f != lifecycle::FINALIZED => {
+                if f == lifecycle::ACTIVE {
+                    self.stop_output(shell);
+                }
+                true
+            }
+            _ => false,
+        };
+        if ok {
+            self.life = goal;
+            if let Some(s) = &self.shared {
+                s.set(goal);
+            }
+            let now = shell.now_ns().unwrap_or(0);
+            if let Err(e) = self
+                .events
+                .publish(lifecycle::event(now, id, label, from, goal))
+            {
+                shell
+                    .logger
+                    .warn(&format!("cannot publish transition_event: {e:?}"));
+            }
+            shell.logger.info(&format!(
+                "lifecycle: {label}: {} → {}",
+                lifecycle::state_label(from),
+                lifecycle::state_label(goal)
+            ));
+        }
+        ok
+    }
+
+    /// configure and activate, as far as they go (`autostart`).
+    fn autostart(&mut self, shell: &Shell) {
+        use limbact_msgs::lifecycle_msgs::Transition as T;
+        if self.life == lifecycle::UNCONFIGURED {
+            self.transition(shell, T::TRANSITION_CONFIGURE, "configure", lifecycle::INACTIVE);
+        }
+        if self.life == lifecycle::INACTIVE {
+            self.transition(shell, T::TRANSITION_ACTIVATE, "activate", lifecycle::ACTIVE);
+        }
+    }
+
+    /// SIGINT/SIGTERM: the last safe output (when active), the `shutdown` transition, the reason.
+    fn shut_down(&mut self, shell: &Shell, signal: StopSignal) {
+        shell.logger.info(&format!(
+            "shutting down on {signal} ({})",
+            lifecycle::state_label(self.life)
+        ));
+        if let Some((id, label, goal)) = lifecycle::shutdown_from(self.life) {
+            self.transition(shell, id, label, goal);
+        }
+    }
+
+    /// Parameter changes, resets and lifecycle requests that arrived before a message act on it.
+    fn requests(
+        &mut self,
+        shell: &Shell,
+        lifecycle_requests: &std::sync::mpsc::Receiver<lifecycle::ChangeRequest>,
+    ) {
         while let Ok(change) = shell.changes.try_recv() {
             self.change(shell, &change);
         }
         while let Ok(request) = shell.resets.try_recv() {
-            self.core.reset();
-            request.done(true, L::RESET_DONE);
+            match self.core.as_mut() {
+                Some(core) => {
+                    core.reset();
+                    request.done(true, L::RESET_DONE);
+                }
+                None => request.done(false, "not configured: nothing to reset"),
+            }
+        }
+        while let Ok(request) = lifecycle_requests.try_recv() {
+            let ok = self.transition(shell, request.transition_id, request.label, request.goal);
+            request.done(ok);
         }
     }
 
     fn change(&mut self, shell: &Shell, change: &ParamChange) {
+        let Some(core) = self.core.as_mut() else {
+            shell.logger.info(&format!(
+                "parameters changed: {} (in force from configure)",
+                change.changed.join(", ")
+            ));
+            return;
+        };
         let applied = L::params_from(&change.values).and_then(|p| {
             let gate = gate_from(&change.values)?;
-            Ok(self.core.set_params(p, gate)?)
+            Ok(core.set_params(p, gate)?)
         });
         match applied {
             Ok(()) => shell.logger.info(&format!(
                 "parameters changed: {} (mode {})",
                 change.changed.join(", "),
-                self.core.mode_name()
+                core.mode_name()
             )),
             Err(e) => shell
                 .logger
                 .error(&format!("accepted parameters could not be applied: {e}")),
         }
     }
+
+    /// `/diagnostics`: the core's status while active, the lifecycle state otherwise.
+    fn report(&self, shell: &Shell) {
+        let label = lifecycle::state_label(self.life);
+        let report = match &self.core {
+            Some(core) if self.life == lifecycle::ACTIVE => core.report(),
+            _ => Report::new(
+                limbact_cores::Level::Warn,
+                "loop",
+                format!("{label}: not answering"),
+            ),
+        };
+        shell.report(report.value("lifecycle_state", label));
+    }
 }
 
-/// Runs a controller node alone in its process until it fails.
+/// Runs a controller node alone in its process until it fails or is stopped (SIGINT/SIGTERM).
 pub fn run_controller<L: ControllerIo + 'static>(
     spec: Result<ParamSpecSet, impl std::fmt::Display>,
 ) -> Result<(), RunnerError> {
@@ -182,56 +346,98 @@ pub fn run_controller<L: ControllerIo + 'static>(
 }
 
 /// A controller node's publishers (on `bus` too); the [`Connect`] makes its subscriptions and loop.
+/// With `autostart` the parameters must make a law now (the node does not start otherwise, as
+/// before lifecycle); without, configure judges them later.
 pub fn prepare_controller<L: ControllerIo + 'static>(
     mut shell: Shell,
     bus: &LocalBus,
 ) -> Result<Connect, RunnerError> {
-    let values = shell.params.values();
-    let law = L::build(L::params_from(&values)?)?;
-    let core = ControllerCore::new(law, gate_from(&values)?, shell.pacing());
+    let autostart = shell.params.bool("autostart")?;
+    let core = if autostart {
+        Some(build_core::<L>(&shell)?)
+    } else {
+        None
+    };
     let outputs = L::advertise(&mut shell, bus)?;
     let qos = shell.time_mode.stream_publisher_qos();
     let state = bus.publisher(&mut shell.node, L::NAME, topics::CONTROLLER_STATE, qos)?;
+    let events = shell
+        .node
+        .publisher("~/transition_event", TopicQos::Events)?;
     let c = Controller::<L> {
         core,
         outputs,
         state,
+        events,
+        life: lifecycle::UNCONFIGURED,
+        shared: None,
     };
-    Ok(Box::new(move |bus: &LocalBus| connect(shell, bus, c)))
+    Ok(Box::new(move |bus: &LocalBus| {
+        connect(shell, bus, c, autostart)
+    }))
+}
+
+/// What woke a controller's loop.
+enum Wake<I> {
+    Event(Event<I>),
+    Stop(StopSignal),
+    Idle,
 }
 
 fn connect<L: ControllerIo + 'static>(
     mut shell: Shell,
     bus: &LocalBus,
     mut c: Controller<L>,
+    autostart: bool,
 ) -> Result<NodeLoop, RunnerError> {
     let names = shell.joint_names()?;
     let subs = L::subscribe(&mut shell, bus)?;
     let estop = shell
         .node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
+    let (lifecycle_server, shared, lifecycle_requests) = lifecycle::serve(&mut shell.node)
+        .map_err(|e| RunnerError::Setup {
+            what: "lifecycle services",
+            reason: e.to_string(),
+        })?;
+    c.shared = Some(shared);
+    if autostart {
+        c.autostart(&shell);
+    }
     shell.logger.info(&format!(
-        "{} running, {:?}, mode {}",
+        "{} running, {:?}, mode {}, {}",
         shell.node.fully_qualified_name(),
         shell.time_mode,
-        c.core.mode_name()
+        c.core.as_ref().map_or("(not configured)", |core| core.mode_name()),
+        lifecycle::state_label(c.life)
     ));
     Ok(Box::pin(async move {
+        let _lifecycle_server = lifecycle_server;
         let mut last_diagnostics = Instant::now();
         loop {
-            let event = tokio::select! {
-                e = L::next(&subs, &names) => Some(e),
-                r = estop.async_take() => Some(estop_event(r)),
-                _ = tokio::time::sleep(Duration::from_millis(200)) => None,
+            let wake = tokio::select! {
+                e = L::next(&subs, &names) => Wake::Event(e),
+                r = estop.async_take() => Wake::Event(estop_event(r)),
+                signal = shell.stop.requested() => Wake::Stop(signal),
+                _ = tokio::time::sleep(Duration::from_millis(100)) => Wake::Idle,
             };
-            c.requests(&shell);
-            if let Some(e) = event {
-                c.event(e);
+            c.requests(&shell, &lifecycle_requests);
+            match wake {
+                Wake::Event(e) => c.event(e),
+                Wake::Stop(signal) => {
+                    c.shut_down(&shell, signal);
+                    // the writes go out from DDS's own thread: keep the participant a moment
+                    tokio::time::sleep(crate::shutdown::LINGER).await;
+                    return Ok(());
+                }
+                Wake::Idle => {}
             }
-            shell.log(c.core.take_logs());
+            if let Some(core) = c.core.as_mut() {
+                shell.log(core.take_logs());
+            }
             if last_diagnostics.elapsed() >= Duration::from_secs(1) {
                 last_diagnostics = Instant::now();
-                shell.report(c.core.report());
+                c.report(&shell);
             }
         }
     }))

@@ -33,6 +33,7 @@ use limbact_ros::RosNode;
 use std::future::Future;
 use std::pin::Pin;
 use std::process::ExitCode;
+use std::rc::Rc;
 use std::sync::mpsc::Receiver;
 
 /// A node's loop, owning everything it needs (run on the process's one thread).
@@ -81,6 +82,8 @@ pub struct Shell {
     diagnostics: Diagnostics,
     pub changes: Receiver<ParamChange>,
     pub resets: Receiver<ResetRequest>,
+    /// SIGINT/SIGTERM of the process (decision 0019)
+    pub stop: crate::shutdown::Stop,
     _reset_server: ServiceServer,
 }
 
@@ -115,6 +118,10 @@ impl Shell {
     }
 
     fn around(mut node: RosNode) -> Result<Self, RunnerError> {
+        let stop = crate::shutdown::install().map_err(|e| RunnerError::Setup {
+            what: "SIGINT/SIGTERM handling",
+            reason: e.to_string(),
+        })?;
         let params = node.params().clone();
         let time_mode: TimeMode = params.str("time_mode")?.parse()?;
         let priority = params.i64("thread_priority")?;
@@ -137,6 +144,7 @@ impl Shell {
             diagnostics,
             changes,
             resets,
+            stop,
             _reset_server: reset_server,
         })
     }
@@ -218,7 +226,8 @@ pub fn run_alone(
 }
 
 /// Runs the loops of the nodes hosted in one process on one thread (each its own task; a lockstep
-/// period then passes from node to node without a thread switch) until one fails.
+/// period then passes from node to node without a thread switch) until one fails or every one has
+/// shut down (SIGINT/SIGTERM: each hosted node takes its own shutdown path).
 pub fn run_hosted(loops: Vec<NodeLoop>) -> Result<(), RunnerError> {
     let rt = runtime()?;
     let local = tokio::task::LocalSet::new();
@@ -227,14 +236,19 @@ pub fn run_hosted(loops: Vec<NodeLoop>) -> Result<(), RunnerError> {
         set.spawn_local_on(l, &local);
     }
     local.block_on(&rt, async {
-        match set.join_next().await {
-            Some(Ok(r)) => r,
-            Some(Err(e)) => Err(RunnerError::Setup {
-                what: "a hosted node's loop",
-                reason: e.to_string(),
-            }),
-            None => Ok(()),
+        while let Some(done) = set.join_next().await {
+            match done {
+                Ok(Ok(())) => {}
+                Ok(Err(e)) => return Err(e),
+                Err(e) => {
+                    return Err(RunnerError::Setup {
+                        what: "a hosted node's loop",
+                        reason: e.to_string(),
+                    })
+                }
+            }
         }
+        Ok(())
     })
 }
 
@@ -248,14 +262,28 @@ pub struct HostedLoops {
 }
 
 impl HostedLoops {
-    /// Takes the loops; they run only inside [`Self::run_for`] and [`Self::run_until`].
+    /// Takes the loops; they run only inside [`Self::run_for`] and [`Self::run_until`]. Once every
+    /// loop has shut down on SIGINT/SIGTERM the process ends with 128 + the signal's number: the
+    /// nodes stopped cleanly, but the job the caller was running (the scenario) did not finish.
     pub fn start(process: &'static str, loops: Vec<NodeLoop>) -> Result<Self, RunnerError> {
         let local = tokio::task::LocalSet::new();
+        let running = Rc::new(std::cell::Cell::new(loops.len()));
         for l in loops {
+            let running = running.clone();
             local.spawn_local(async move {
                 if let Err(e) = l.await {
                     eprintln!("{process}: {e}");
                     std::process::exit(1);
+                }
+                running.set(running.get() - 1);
+                if running.get() == 0 {
+                    let signal = crate::shutdown::install().ok().and_then(|s| s.now());
+                    let status = signal.map_or(0, |s| s.immediate_exit_status());
+                    eprintln!(
+                        "{process}: every hosted node shut down{}; the job is interrupted (status {status})",
+                        signal.map(|s| format!(" on {s}")).unwrap_or_default()
+                    );
+                    std::process::exit(status);
                 }
             });
         }

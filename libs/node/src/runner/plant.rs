@@ -8,6 +8,7 @@ use super::local::{LoopInput, LoopOutput};
 use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
 use crate::lifecycle;
+use crate::shutdown::StopSignal;
 use crate::spec::values_as;
 use crate::stamps::time_from_ns;
 use crate::tick::{TickHandoff, TickSchedule, TickTaker};
@@ -156,10 +157,30 @@ impl Plant {
 
     fn command(&mut self, wall_ns: u64, cmd: ValveCommand) -> Result<(), RunnerError> {
         // the stamp is checked by the core
-        if self.core.command(wall_ns, ns(&cmd.header.stamp), cmd.u_v) == CommandEffect::Advance {
+        let effect = self.core.command(wall_ns, ns(&cmd.header.stamp), cmd.u_v);
+        if cmd.header.frame_id == topics::CONTROLLED_STOP_FRAME_ID {
+            if let Ok(stamp) = ns(&cmd.header.stamp) {
+                self.core.controlled_stop(stamp);
+            }
+        }
+        if effect == CommandEffect::Advance {
             self.advance(wall_ns)?;
         }
         Ok(())
+    }
+
+    /// SIGINT/SIGTERM: the safe state (the guard disarmed: 0 V from now on), the lifecycle
+    /// `shutdown` transition on `~/transition_event`, the last state published, the reason logged.
+    fn shut_down(&mut self, shell: &Shell, wall_ns: u64, signal: StopSignal) {
+        shell.logger.info(&format!(
+            "shutting down on {signal}: safe state (0 V), lifecycle shutdown"
+        ));
+        let from = self.core.lifecycle_state();
+        if let Some((id, label, goal)) = lifecycle::shutdown_from(from) {
+            self.core.change_state(wall_ns, id, label, goal);
+        }
+        self.publish_current();
+        self.flush(shell);
     }
 
     fn advance(&mut self, wall_ns: u64) -> Result<(), RunnerError> {
@@ -198,7 +219,7 @@ impl Plant {
             Wake::Estop(Err(e)) => self.core.undecodable(format!("estop: {e:?}")),
             Wake::Republish => self.publish_current(),
             Wake::Tick(elapsed) => self.tick(wall_ns, elapsed)?,
-            Wake::Idle => {}
+            Wake::Idle | Wake::Stop(_) => {}
         }
         Ok(())
     }
@@ -248,6 +269,8 @@ enum Wake {
     /// a realtime tick standing for this many periods
     Tick(u64),
     Idle,
+    /// SIGINT/SIGTERM
+    Stop(StopSignal),
 }
 
 /// The node kind (default node name) of the plant.
@@ -336,8 +359,15 @@ fn connect(
                 _ = tokio::time::sleep_until(deadline), if !realtime => Wake::Republish,
                 elapsed = Ticker::next(ticks.as_mut()) => Wake::Tick(elapsed),
                 _ = tokio::time::sleep(Duration::from_secs(1)) => Wake::Idle,
+                signal = shell.stop.requested() => Wake::Stop(signal),
             };
             let wall_ns = shell.now_ns()?;
+            if let Wake::Stop(signal) = wake {
+                plant.shut_down(&shell, wall_ns, signal);
+                // the writes go out from DDS's own thread: keep the participant a moment
+                tokio::time::sleep(crate::shutdown::LINGER).await;
+                return Ok(());
+            }
             plant.wake(wall_ns, wake)?;
             plant.changes(&shell);
             plant.requests(&shell, wall_ns, &lifecycle_requests);
