@@ -66,13 +66,27 @@ impl Events {
         }
     }
 
-    fn take(&mut self) {
+    /// Waits until the probe knows the node's `transition_event` writer (discovery done), then a
+    /// little more for the writer to know the probe's reader.
+    pub fn wait_for_writer(&self, probe: &Probe, timeout: Duration) {
+        let topic = format!("{}/transition_event", self.node);
+        let start = Instant::now();
+        while !probe.node.writer_known(&topic).unwrap_or(false) {
+            assert!(
+                start.elapsed() < timeout,
+                "no writer of {topic} discovered within {timeout:?}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(300));
+    }
+
+    /// Takes what arrived (call it while the node still runs: the samples of a writer whose
+    /// participant has left are gone from the reader).
+    pub fn take(&mut self) {
         while let Ok(Some((e, _))) = self.sub.take() {
-            self.seen.push((
-                e.transition.label,
-                e.start_state.label,
-                e.goal_state.label,
-            ));
+            self.seen
+                .push((e.transition.label, e.start_state.label, e.goal_state.label));
         }
     }
 
@@ -130,7 +144,8 @@ impl Commands {
         }
     }
 
-    /// Takes what arrived.
+    /// Takes what arrived (call it while the senders still run: the samples of a writer whose
+    /// participant has left are gone from the reader).
     pub fn take(&mut self) {
         while let Ok(Some((c, _))) = self.valve.take() {
             self.valve_seen.push(Command {

@@ -20,11 +20,7 @@ fn an_ordered_bring_up_configures_all_then_activates_all_and_the_loop_runs() {
     }
     let mut graph = Graph::new("lifecycle-ordered");
     for n in NODES {
-        graph.start_node(
-            n,
-            NS,
-            &[("time_mode", "realtime"), ("autostart", "false")],
-        );
+        graph.start_node(n, NS, &[("time_mode", "realtime"), ("autostart", "false")]);
     }
     let mut probe = Probe::new(NS, TimeMode::Realtime);
     let names: Vec<String> = NODES.iter().map(|n| format!("{NS}/{n}")).collect();
@@ -43,7 +39,10 @@ fn an_ordered_bring_up_configures_all_then_activates_all_and_the_loop_runs() {
         commands.valve_seen.last(),
         commands.torque_seen.last()
     );
-    assert!(!change_state(&mut probe, &names[1], "activate"), "activate before configure");
+    assert!(
+        !change_state(&mut probe, &names[1], "activate"),
+        "activate before configure"
+    );
     // configure all, then activate all
     for n in &names {
         assert!(change_state(&mut probe, n, "configure"), "configure {n}");
@@ -58,7 +57,12 @@ fn an_ordered_bring_up_configures_all_then_activates_all_and_the_loop_runs() {
     }
     for (e, n) in events.iter_mut().zip(&names) {
         assert!(
-            e.wait_for("configure", "unconfigured", "inactive", Duration::from_secs(5)),
+            e.wait_for(
+                "configure",
+                "unconfigured",
+                "inactive",
+                Duration::from_secs(5)
+            ),
             "{n}"
         );
         assert!(
@@ -91,7 +95,7 @@ fn an_ordered_bring_up_configures_all_then_activates_all_and_the_loop_runs() {
     let diagnostics = DiagnosticsReader::new(&mut probe);
     probe.follow(Duration::from_millis(500), |_, _| None);
     commands.take();
-    let kv = diagnostics.wait_for("actuator", Duration::from_secs(10), |kv| {
+    let kv = diagnostics.wait_for("plant_sim: actuator", Duration::from_secs(10), |kv| {
         kv.get("controlled_stops").is_some_and(|c| c != "0")
     });
     assert_eq!(kv.get("faults").map(String::as_str), Some("0"), "{kv:?}");
@@ -106,13 +110,19 @@ fn an_ordered_bring_up_configures_all_then_activates_all_and_the_loop_runs() {
             .is_none(),
         "no valve command after the deactivated controller's last"
     );
-    // cleanup: back to unconfigured; configure and activate again drive the valve, no reset
+    // cleanup: back to unconfigured; configure and activate again drive the plant with no reset
+    // of the plant (the position loop, whose integrator ran on alone, is re-activated too: a
+    // re-activated torque loop follows only a reference near the measured torque, decision 0007)
     assert!(change_state(&mut probe, &names[1], "cleanup"));
     assert_eq!(get_state(&mut probe, &names[1]), "unconfigured");
+    assert!(change_state(&mut probe, &names[2], "deactivate"));
     assert!(change_state(&mut probe, &names[1], "configure"));
     assert!(change_state(&mut probe, &names[1], "activate"));
+    assert!(change_state(&mut probe, &names[2], "activate"));
     let (_, valve) = probe.follow(Duration::from_millis(1000), |_, js| {
-        js.position.get(1).map(|&q| Reference::Position { position_rad: q })
+        js.position
+            .get(1)
+            .map(|&q| Reference::Position { position_rad: q })
     });
     assert!(
         valve.iter().any(|(_, u)| *u != 0.0),

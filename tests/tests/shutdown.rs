@@ -33,11 +33,34 @@ const SIGNALS: [(i32, &str); 2] = [(libc::SIGINT, "SIGINT"), (libc::SIGTERM, "SI
 const REALTIME: (&str, &str) = ("time_mode", "realtime");
 
 /// Sends `signal` to process `index` and checks the clean end: status 0 and the reason logged.
-fn stop_cleanly(graph: &mut Graph, index: usize, signal: i32, name: &str) -> String {
+/// The events and commands are taken while the process still runs (a reader loses the samples of
+/// a participant that has left).
+fn stop_cleanly(
+    graph: &mut Graph,
+    index: usize,
+    signal: i32,
+    name: &str,
+    events: &mut [&mut Events],
+    mut commands: Option<&mut Commands>,
+) -> String {
     graph.signal(index, signal);
-    let status = graph
-        .wait_exit(index, Duration::from_secs(10))
-        .unwrap_or_else(|| panic!("still running 10 s after {name}\n{}", graph.logs()));
+    let start = std::time::Instant::now();
+    let status = loop {
+        for e in events.iter_mut() {
+            e.take();
+        }
+        if let Some(c) = commands.as_mut() {
+            c.take();
+        }
+        if let Some(status) = graph.wait_exit(index, Duration::from_millis(2)) {
+            break status;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "still running 10 s after {name}\n{}",
+            graph.logs()
+        );
+    };
     let log = graph.log(index);
     assert_eq!(status.code(), Some(0), "{name}: {status}\n{log}");
     assert!(
@@ -69,12 +92,14 @@ fn torque_sine(t: f64) -> Option<Reference> {
 
 /// A position reference at the measured load angle (within the re-arm window).
 fn at_rest(js: &limbact_msgs::sensor_msgs::JointState) -> Option<Reference> {
-    js.position.get(1).map(|&q| Reference::Position { position_rad: q })
+    js.position
+        .get(1)
+        .map(|&q| Reference::Position { position_rad: q })
 }
 
 /// The plant's (driver's) `/diagnostics` say: nothing latched, still armed, `stops` controlled stops.
 fn nothing_latched(probe: &mut Probe, diagnostics: &DiagnosticsReader, node: &str, stops: u64) {
-    let kv = diagnostics.wait_for("actuator", Duration::from_secs(10), |kv| {
+    let kv = diagnostics.wait_for("plant_sim: actuator", Duration::from_secs(10), |kv| {
         kv.get("controlled_stops").map(String::as_str) == Some(&stops.to_string())
             || kv.get("faults").is_some_and(|f| f != "0")
     });
@@ -123,7 +148,15 @@ fn controller_stops(label: &str, exe: &str, overrides: &[(&str, &str)], valve: b
             }
         });
         commands.take();
-        let log = stop_cleanly(&mut graph, index, signal, name);
+        events.wait_for_writer(&probe, Duration::from_secs(20));
+        let log = stop_cleanly(
+            &mut graph,
+            index,
+            signal,
+            name,
+            &mut [&mut events],
+            Some(&mut commands),
+        );
         assert!(
             events.wait_for("shutdown", "active", "finalized", Duration::from_secs(5)),
             "{log}"
@@ -143,13 +176,22 @@ fn controller_stops(label: &str, exe: &str, overrides: &[(&str, &str)], valve: b
         eprintln!("FIGURE {exe} {name}: last command {last:?}");
         // long after the plant's 20 ms command timeout: nothing latched
         std::thread::sleep(Duration::from_millis(500));
-        nothing_latched(&mut probe, &diagnostics, &plant, n as u64 + 1);
+        // the cascade's torque loop keeps commanding the valve: no controlled stop at the plant
+        let stops = if valve { n as u64 + 1 } else { 0 };
+        nothing_latched(&mut probe, &diagnostics, &plant, stops);
         index += 1;
     }
     // the plant itself, on SIGINT
     let mut events = Events::new(&mut probe, &plant);
-    std::thread::sleep(Duration::from_millis(500));
-    stop_cleanly(&mut graph, 0, libc::SIGINT, "SIGINT");
+    events.wait_for_writer(&probe, Duration::from_secs(20));
+    stop_cleanly(
+        &mut graph,
+        0,
+        libc::SIGINT,
+        "SIGINT",
+        &mut [&mut events],
+        None,
+    );
     assert!(events.wait_for("shutdown", "active", "finalized", Duration::from_secs(5)));
 }
 
@@ -182,12 +224,7 @@ fn the_diagnostic_controller_stops_cleanly_on_sigint_and_sigterm() {
     if !isolate("the_diagnostic_controller_stops_cleanly_on_sigint_and_sigterm") {
         return;
     }
-    controller_stops(
-        "shutdown-diagnostic",
-        "diagnostic_controller",
-        &[],
-        true,
-    );
+    controller_stops("shutdown-diagnostic", "diagnostic_controller", &[], true);
 }
 
 #[test]
@@ -201,19 +238,29 @@ fn the_plant_stops_cleanly_on_sigterm_and_a_second_signal_ends_it_at_once() {
     let mut probe = Probe::new(NS, TimeMode::Realtime);
     probe.wait_for_plant(Duration::from_secs(30));
     let mut events = Events::new(&mut probe, &format!("{NS}/plant_sim"));
-    std::thread::sleep(Duration::from_millis(500));
-    stop_cleanly(&mut graph, 0, libc::SIGTERM, "SIGTERM");
+    events.wait_for_writer(&probe, Duration::from_secs(20));
+    stop_cleanly(
+        &mut graph,
+        0,
+        libc::SIGTERM,
+        "SIGTERM",
+        &mut [&mut events],
+        None,
+    );
     assert!(events.wait_for("shutdown", "active", "finalized", Duration::from_secs(5)));
     // a second signal during the shutdown (it lingers 200 ms for DDS): at once, 128 + SIGINT
     graph.start_node("plant_sim", NS, &[REALTIME]);
-    probe.wait_for_plant(Duration::from_secs(30));
+    assert!(graph.wait_for_log(1, "running", Duration::from_secs(10)));
     graph.signal(1, libc::SIGINT);
     assert!(graph.wait_for_log(1, "shutting down on SIGINT", Duration::from_secs(5)));
     graph.signal(1, libc::SIGINT);
     let status = graph.wait_exit(1, Duration::from_secs(5)).expect("exited");
     let log = graph.log(1);
     assert_eq!(status.code(), Some(130), "{status}\n{log}");
-    assert!(log.contains("SIGINT during the shutdown: exiting at once (status 130)"), "{log}");
+    assert!(
+        log.contains("SIGINT during the shutdown: exiting at once (status 130)"),
+        "{log}"
+    );
     eprintln!("--- second SIGINT: exit status {status}");
 }
 
@@ -236,7 +283,11 @@ fn the_container_stops_every_hosted_node_cleanly() {
         let mut commands = Commands::new(&mut probe, TimeMode::Realtime.recorder_qos());
         std::thread::sleep(Duration::from_millis(1000));
         probe.follow(Duration::from_millis(1000), |_, js| at_rest(js));
-        let log = stop_cleanly(&mut graph, n, signal, name);
+        for e in &events {
+            e.wait_for_writer(&probe, Duration::from_secs(20));
+        }
+        let mut refs: Vec<&mut Events> = events.iter_mut().collect();
+        let log = stop_cleanly(&mut graph, n, signal, name, &mut refs, Some(&mut commands));
         for (e, h) in events.iter_mut().zip(hosted) {
             assert!(
                 e.wait_for("shutdown", "active", "finalized", Duration::from_secs(5)),
@@ -287,17 +338,32 @@ fn the_driver_on_the_emulator_stops_cleanly_and_latches_nothing_for_a_controller
         probe.follow(Duration::from_millis(1500), |_, _| {
             torque_sine(t0.elapsed().as_secs_f64())
         });
-        stop_cleanly(&mut graph, driver_index + 1, signal, name);
+        events.wait_for_writer(&probe, Duration::from_secs(20));
+        stop_cleanly(
+            &mut graph,
+            driver_index + 1,
+            signal,
+            name,
+            &mut [],
+            Some(&mut commands),
+        );
         let (last, _) = commands
             .wait_for_stop(true, Duration::from_secs(5))
             .expect("the controller's last safe output");
         assert_eq!(last.value, 0.0);
         std::thread::sleep(Duration::from_millis(500));
-        let kv = diagnostics.wait_for("actuator", Duration::from_secs(10), |_| true);
+        let kv = diagnostics.wait_for("joint_driver: actuator", Duration::from_secs(10), |_| true);
         assert_eq!(kv.get("faults").map(String::as_str), Some("0"), "{kv:?}");
         assert_eq!(get_state(&mut probe, &driver), "active", "{kv:?}");
         // the driver itself: 0 V and enable off, then out of OP
-        stop_cleanly(&mut graph, driver_index, signal, name);
+        stop_cleanly(
+            &mut graph,
+            driver_index,
+            signal,
+            name,
+            &mut [&mut events],
+            None,
+        );
         assert!(events.wait_for("shutdown", "active", "finalized", Duration::from_secs(5)));
         assert!(
             emulator

@@ -247,7 +247,11 @@ mod tests {
         assert_eq!(resolve(ACTIVE, &shutdown).map(|t| t.2), Some(FINALIZED));
         assert_eq!(
             shutdown_from(INACTIVE),
-            Some((Transition::TRANSITION_INACTIVE_SHUTDOWN, "shutdown", FINALIZED))
+            Some((
+                Transition::TRANSITION_INACTIVE_SHUTDOWN,
+                "shutdown",
+                FINALIZED
+            ))
         );
         assert_eq!(shutdown_from(FINALIZED), None);
     }

@@ -57,7 +57,7 @@ impl std::fmt::Display for StopSignal {
 /// How long a node keeps its participant after its last messages (the lifecycle event, the last
 /// safe output) before the process ends: the writes are handed to DDS, which sends them from its
 /// own thread; a process that exited at once could take them along unsent.
-pub const LINGER: Duration = Duration::from_millis(200);
+pub const LINGER: Duration = Duration::from_millis(500);
 
 /// The process's stop request, shared by every node loop (clone freely).
 #[derive(Clone)]

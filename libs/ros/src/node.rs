@@ -303,6 +303,18 @@ impl RosNode {
         ))
     }
 
+    /// Whether a DDS writer of `topic` (resolved and remapped) is known to this node's participant
+    /// (a test waits with it until discovery has matched a node it started).
+    pub fn writer_known(&self, topic: &str) -> Result<bool, NodeError> {
+        let dds_topic = format!("rt{}", self.resolve(topic)?);
+        Ok(self
+            .context
+            .domain_participant()
+            .discovered_writers()
+            .iter()
+            .any(|w| w.publication_topic_data.topic_name() == &dds_topic))
+    }
+
     /// A `/clock` publisher (for the simulator).
     pub fn clock_publisher(&mut self) -> Result<Publisher<Clock>, NodeError> {
         create_publisher::<Clock>(&self.context, &mut self.node, "/clock", TopicQos::Clock)

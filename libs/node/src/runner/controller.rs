@@ -5,10 +5,10 @@
 use super::local::{LoopInput, LoopOutput};
 use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
-use crate::spec::values_as;
-use crate::stamps::time_from_ns;
 use crate::lifecycle;
 use crate::shutdown::StopSignal;
+use crate::spec::values_as;
+use crate::stamps::time_from_ns;
 use crate::topics;
 use limbact_control::{
     JointFeedback, LoopState, PositionCommand, PositionControllerParams, TorqueControllerParams,
@@ -17,9 +17,8 @@ use limbact_cores::controller::{
     Answer, ControllerCore, Law, PositionInput, PositionLaw, TorqueInput, TorqueLaw,
 };
 use limbact_cores::{InvalidStamp, Report, StampNs};
-use limbact_msgs::lifecycle_msgs::TransitionEvent;
-use ros2_client::Publisher;
 use limbact_msgs::builtin_interfaces::Time;
+use limbact_msgs::lifecycle_msgs::TransitionEvent;
 use limbact_msgs::limbact_interfaces::{
     PositionControllerState, PositionReference, TorqueControllerState, TorqueReference,
     ValveCommand,
@@ -31,6 +30,7 @@ use limbact_ros::params::ParamChange;
 use limbact_ros::qos::TopicQos;
 use limbact_ros::spec::{ParamSpecSet, ParamValues};
 use limbact_safety::GateParams;
+use ros2_client::Publisher;
 use std::convert::Infallible;
 use std::future::Future;
 use std::time::{Duration, Instant};
@@ -135,7 +135,11 @@ struct Controller<L: ControllerIo> {
 fn build_core<L: ControllerIo>(shell: &Shell) -> Result<ControllerCore<L>, RunnerError> {
     let values = shell.params.values();
     let law = L::build(L::params_from(&values)?)?;
-    Ok(ControllerCore::new(law, gate_from(&values)?, shell.pacing()))
+    Ok(ControllerCore::new(
+        law,
+        gate_from(&values)?,
+        shell.pacing(),
+    ))
 }
 
 impl<L: ControllerIo> Controller<L> {
@@ -257,7 +261,12 @@ impl<L: ControllerIo> Controller<L> {
     fn autostart(&mut self, shell: &Shell) {
         use limbact_msgs::lifecycle_msgs::Transition as T;
         if self.life == lifecycle::UNCONFIGURED {
-            self.transition(shell, T::TRANSITION_CONFIGURE, "configure", lifecycle::INACTIVE);
+            self.transition(
+                shell,
+                T::TRANSITION_CONFIGURE,
+                "configure",
+                lifecycle::INACTIVE,
+            );
         }
         if self.life == lifecycle::INACTIVE {
             self.transition(shell, T::TRANSITION_ACTIVATE, "activate", lifecycle::ACTIVE);
@@ -408,7 +417,9 @@ fn connect<L: ControllerIo + 'static>(
         "{} running, {:?}, mode {}, {}",
         shell.node.fully_qualified_name(),
         shell.time_mode,
-        c.core.as_ref().map_or("(not configured)", |core| core.mode_name()),
+        c.core
+            .as_ref()
+            .map_or("(not configured)", |core| core.mode_name()),
         lifecycle::state_label(c.life)
     ));
     Ok(Box::pin(async move {
