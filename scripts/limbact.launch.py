@@ -9,6 +9,7 @@ For users with ROS 2 installed and the packages built by colcon (README "Running
     ros2 launch scripts/limbact.launch.py scenario:=true scenario_out:=/tmp/limbact-results scenario_args:=--quick
     ros2 launch scripts/limbact.launch.py actuator:=joint_driver interface:=enp3s0 time_mode:=realtime
     ros2 launch scripts/limbact.launch.py container:=true
+    ros2 launch scripts/limbact.launch.py ordered:=true
 
 container:=true starts the nodes in one limbact_container process (the loop topics between them
 in-process, every topic still on DDS, each node still its own ROS 2 node with its own name,
@@ -25,6 +26,16 @@ launch arguments time_mode, torque_mode and position_mode override the files' va
 relative, so everything lives under the namespace (/elbow/joint_states, …) except /clock,
 /diagnostics, /rosout and /parameter_events. Two joints: launch twice with different namespaces.
 
+ordered:=true is an ordered bring-up: every node of the joint starts with autostart:=false
+(unconfigured, answering nothing), then `ros2 lifecycle set` configures all of them (actuator,
+torque loop, position loop) and then activates all of them, each step once the previous one has
+succeeded; a step that fails ends the launch. Every node is a managed node (REP-2005), so a
+lifecycle manager can do the same (docs/decisions/0019-shutdown-lifecycle-one-build.md).
+
+Ctrl-C (SIGINT) or SIGTERM ends every node cleanly: the controllers send their last safe output,
+the actuator goes to its safe state, each node publishes its lifecycle `shutdown` transition and
+exits with status 0 (`ros2 launch`: "process has finished cleanly").
+
 With scenario:=true the scenario node runs the experiment matrix (it sets modes and gains through
 the parameter services itself), writes its results folder and then ends the launch.
 """
@@ -33,8 +44,10 @@ import os
 import shlex
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.actions import (DeclareLaunchArgument, ExecuteProcess, OpaqueFunction,
+                            RegisterEventHandler, Shutdown, TimerAction)
 from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 
@@ -46,6 +59,41 @@ TIME_MODES = ['lockstep', 'realtime']
 ACTUATORS = ['plant_sim', 'joint_driver']
 TORQUE_MODES = ['seha_pi', 'mb', 'mb_feedforward']
 POSITION_MODES = ['seha_pi', 'seha_cascade', 'mb_cascade', 'mb_trajectory']
+
+
+def bring_up_order(names):
+    """The ordered bring-up's steps: configure every node in `names` (in that order), then
+    activate every one of them."""
+    return [(name, transition) for transition in ('configure', 'activate') for name in names]
+
+
+def autostart(context):
+    """The nodes' autostart: false for the ordered bring-up (the launch file drives them)."""
+    return LaunchConfiguration('ordered').perform(context) != 'true'
+
+
+def ordered_bring_up(context, names):
+    """`ros2 lifecycle set` for each step of bring_up_order(names), one after the other; each
+    step retries until the node is discovered (10 s), a step that fails ends the launch."""
+    namespace = LaunchConfiguration('namespace').perform(context).rstrip('/')
+    steps = []
+    for name, transition in bring_up_order(names):
+        node = f'{namespace}/{name}'
+        script = (f'for i in $(seq 50); do ros2 lifecycle set {node} {transition} && exit 0; '
+                  f'sleep 0.2; done; echo "{transition} {node} failed" >&2; exit 1')
+        steps.append(ExecuteProcess(cmd=['sh', '-c', script], name=f'{transition}_{name}',
+                                    output='screen'))
+
+    def then(step):
+        return lambda event, _context: (
+            [step] if event.returncode == 0
+            else [Shutdown(reason=f'ordered bring-up: {event.action.name} failed')])
+
+    actions = [TimerAction(period=1.0, actions=[steps[0]])]
+    for previous, step in zip(steps, steps[1:]):
+        actions.append(RegisterEventHandler(OnProcessExit(target_action=previous,
+                                                          on_exit=then(step))))
+    return actions
 
 
 def params_file(node_name):
@@ -67,7 +115,7 @@ def scenario_node(context):
         on_exit=Shutdown(reason='scenario finished'))]
 
 
-def container_node(hosted):
+def container_node(context, hosted):
     """limbact_container hosting `hosted`: each node takes its section of its parameter file; the
     modes go to one node each (a `node:` prefix), time_mode to all."""
     files = {'plant_sim': params_file('plant_sim'),
@@ -80,33 +128,43 @@ def container_node(hosted):
         parameters=[files[n] for n in hosted]
         + [{'time_mode': LaunchConfiguration('time_mode')}],
         ros_arguments=['-p', ['torque_controller:mode:=', LaunchConfiguration('torque_mode')],
-                       '-p', ['position_controller:mode:=', LaunchConfiguration('position_mode')]])
+                       '-p', ['position_controller:mode:=', LaunchConfiguration('position_mode')],
+                       '-p', f'autostart:={str(autostart(context)).lower()}'])
 
 
 def loop_nodes(context):
-    """The actuator and the two controllers: separate processes, or the container."""
-    if LaunchConfiguration('container').perform(context) != 'true':
-        return actuator_node(context) + controller_nodes()
+    """The actuator and the two controllers: separate processes, or the container; with
+    ordered:=true, and the ordered bring-up of all three."""
     controllers = ['torque_controller', 'position_controller']
-    if LaunchConfiguration('actuator').perform(context) == 'joint_driver':
-        return actuator_node(context) + [container_node(controllers)]
-    return [container_node(['plant_sim'] + controllers)]
+    actuator = LaunchConfiguration('actuator').perform(context)
+    if LaunchConfiguration('container').perform(context) != 'true':
+        nodes = actuator_node(context) + controller_nodes(context)
+    elif actuator == 'joint_driver':
+        nodes = actuator_node(context) + [container_node(context, controllers)]
+    else:
+        nodes = [container_node(context, ['plant_sim'] + controllers)]
+    if autostart(context):
+        return nodes
+    return nodes + ordered_bring_up(context, [actuator] + controllers)
 
 
-def controller_nodes():
+def controller_nodes(context):
     namespace = LaunchConfiguration('namespace')
     time_mode = LaunchConfiguration('time_mode')
+    start = autostart(context)
     return [
         Node(
             package='torque_controller', executable='torque_controller', name='torque_controller',
             namespace=namespace, output='screen',
             parameters=[params_file('torque_controller'),
-                        {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode')}]),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode'),
+                         'autostart': start}]),
         Node(
             package='position_controller', executable='position_controller',
             name='position_controller', namespace=namespace, output='screen',
             parameters=[params_file('position_controller'),
-                        {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode')}]),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode'),
+                         'autostart': start}]),
     ]
 
 
@@ -123,11 +181,13 @@ def actuator_node(context):
             # launch_ros passes the file as --params-file: joint_driver reads its bus layout (the
             # read-only bus.* group) from it before the node starts
             parameters=[params_file('joint_driver'),
-                        {'interface': LaunchConfiguration('interface')}])]
+                        {'interface': LaunchConfiguration('interface'),
+                         'autostart': autostart(context)}])]
     return [Node(
         package='plant_sim', executable='plant_sim', name='plant_sim',
         namespace=namespace, output='screen',
-        parameters=[params_file('plant_sim'), {'time_mode': time_mode}])]
+        parameters=[params_file('plant_sim'),
+                    {'time_mode': time_mode, 'autostart': autostart(context)}])]
 
 
 def generate_launch_description():
@@ -159,6 +219,10 @@ def generate_launch_description():
             'container', default_value='false', choices=['true', 'false'],
             description='true: the actuator and the controllers as nodes of one limbact_container '
                         'process (loop topics in-process); false: one process per node'),
+        DeclareLaunchArgument(
+            'ordered', default_value='false', choices=['true', 'false'],
+            description='true: the nodes start unconfigured (autostart:=false); the launch file '
+                        'configures all of them, then activates all of them (ros2 lifecycle set)'),
         DeclareLaunchArgument(
             'scenario', default_value='false', choices=['true', 'false'],
             description='also start the scenario node (runs the experiment matrix, then ends the launch)'),
