@@ -27,8 +27,8 @@ cd "$repo"
 colcon_pins=(colcon-common-extensions==0.3.0 colcon-cargo==0.2.0 colcon-ros-cargo==0.2.0)
 ament_build_version=0.1.11
 packages=(plant_sim torque_controller position_controller diagnostic_controller)
-# The cargo selection of scripts/test.sh step 1, so each package's `cargo build` resolves the same
-# features and finds everything fresh in the target dir. A ROS user's plain `--cargo-args --release`
+# The cargo selection of scripts/build.sh (scripts/test.sh step 1; decision 0019), so each
+# package's `cargo build` resolves the same features and finds everything fresh in the target dir. A ROS user's plain `--cargo-args --release`
 # resolves features per package and compiles most dependencies once more (measured: 3 min 23 s for
 # the four packages here); LIMBACT_COLCON_CARGO_ARGS="--release --locked" runs exactly that.
 read -r -a cargo_args <<< "${LIMBACT_COLCON_CARGO_ARGS:---release --locked --workspace --bins --examples}"

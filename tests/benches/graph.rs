@@ -2,8 +2,8 @@
 //! a baseline measured in the same run, and nothing fails on a number.
 //!
 //! ```text
-//! cargo build --release --workspace            # the node executables, started from target/release
-//! cargo bench -p limbact_tests --bench graph [-- --quick] [-- --realtime-secs 60 --memory-secs 600 --parts 1,2,3,4,5]
+//! scripts/build.sh                              # the node executables (the one build), from target/release
+//! cargo bench --workspace --bench graph [-- --quick] [-- --realtime-secs 60 --memory-secs 600 --parts 1,2,3,4,5]
 //! ```
 //!
 //! 0. baseline: a bare ros2-client ping-pong (this program re-executed as the pong peer), 2-joint

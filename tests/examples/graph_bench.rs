@@ -1,6 +1,6 @@
 //! The node-graph benchmark program (`benches/graph.rs`) as an example, so that `cargo test` and CI
 //! build it and `tests/bench_smoke.rs` can run it in quick mode. Run it with
-//! `cargo bench -p limbact_tests --bench graph` instead.
+//! `cargo bench --workspace --bench graph` instead.
 
 #[path = "../benches/graph.rs"]
 mod graph;

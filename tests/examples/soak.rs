@@ -80,10 +80,7 @@ fn soak(cli: &Cli) -> Result<bool, String> {
     let source_exe = examples.join("reference_source");
     for exe in [&observer_exe, &source_exe] {
         if !exe.exists() {
-            return Err(format!(
-                "{} not built (cargo build --release -p limbact_tests --examples)",
-                exe.display()
-            ));
+            return Err(format!("{} not built (scripts/build.sh)", exe.display()));
         }
     }
     let mut graph = Graph::new("soak");

@@ -64,7 +64,8 @@ fn the_main_job_after_the_workspace_build_compiles_nothing() {
         "Cargo compiled {} crates again after the workspace build:\n{text}",
         compiled.len()
     );
-    let built = built.unwrap_or_else(|| panic!("the job did not build (no Finished line):\n{text}"));
+    let built =
+        built.unwrap_or_else(|| panic!("the job did not build (no Finished line):\n{text}"));
     let first_run = first_run.unwrap_or_else(|| panic!("no run done:\n{text}"));
     eprintln!(
         "FIGURE from the end of the workspace build: the job's build check done in {built:.1} s, \

@@ -896,6 +896,40 @@ mod tests {
     }
 
     #[test]
+    fn a_controllers_controlled_stop_latches_nothing_and_the_next_controller_drives() {
+        // decision 0010: the last command (0 V) marked as the controller's last
+        let mut p = PlantCore::new(config(Pacing::Realtime, true), 0).unwrap();
+        p.tick(MS, 1).unwrap();
+        p.command(MS, Ok(MS), 1.0);
+        p.tick(2 * MS, 1).unwrap();
+        p.command(2 * MS, Ok(2 * MS), 0.0);
+        assert!(p.controlled_stop(2 * MS));
+        // half a second without commands: no timeout, no missed periods, still armed
+        for k in 3..=500 {
+            p.tick(k * MS, 1).unwrap();
+        }
+        assert_eq!(p.guard().latched(), None);
+        assert_eq!(p.lifecycle_state(), lifecycle::ACTIVE);
+        assert_eq!(p.current().truth.u_v, 0.0, "the safe state");
+        let r = p.report();
+        assert_eq!(r.get("controlled_stops"), Some("1"));
+        assert_eq!(r.get("missed_periods"), Some("0"));
+        assert_eq!(r.get("faults"), Some("0"));
+        // a marker on a command the guard dropped (from before the stop) does nothing
+        p.command(500 * MS, Ok(2 * MS), 0.0);
+        assert!(!p.controlled_stop(2 * MS));
+        // a restarted controller drives it with no reset
+        p.command(500 * MS, Ok(500 * MS), 2.0);
+        p.tick(501 * MS, 1).unwrap();
+        assert_eq!(p.current().truth.u_v, 2.0);
+        // and a timeout after that is a fault again (Stop 0)
+        for k in 502..=530 {
+            p.tick(k * MS, 1).unwrap();
+        }
+        assert!(p.guard().latched().is_some());
+    }
+
+    #[test]
     fn the_lowest_pressure_and_cavitation_are_reported() {
         let mut p = PlantCore::new(config(Pacing::Lockstep, true), 0).unwrap();
         for k in 0..5 {

@@ -473,6 +473,9 @@ fn run() -> anyhow::Result<()> {
         let mut last_sample: Option<CycleSample> = None;
         loop {
             tokio::select! {
+                // the stop first: the cycle thread ends on the same request, and its closed channel
+                // must not be read as a failure
+                biased;
                 signal = stop.requested() => {
                     logger.info(&format!("shutting down on {signal}: 0 V and enable off, then leaving OP"));
                     // the cycle thread sees the same request: its last frames carry 0 V and enable
@@ -509,7 +512,12 @@ fn run() -> anyhow::Result<()> {
                     if b.data { logger.error("e-stop pressed: safe state latched"); }
                 },
                 s = rx.recv() => {
-                    let Some(s) = s else { return Err(anyhow!("the cycle thread ended")) };
+                    let Some(s) = s else {
+                        if stop.now().is_some() {
+                            continue; // the stop arm takes it from here
+                        }
+                        return Err(anyhow!("the cycle thread ended"));
+                    };
                     let r = s.reading;
                     let torque_act = vr * (r.chamber_pressure_a_pa - r.chamber_pressure_b_pa);
                     let load_torque = if rigid { torque_act } else { k_spring * (r.q_act_rad - r.q_load_rad) };
