@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: the paper's experiment matrix on the ROS 2 node graph, recorded and reported.
 #
-#   scripts/run_experiments.sh [--out DIR] [--realtime] [--quick] [--container|--separate] [-- SCENARIO_OPTIONS...]
+#   scripts/run_experiments.sh [--out DIR] [--realtime] [--quick] [--container|--separate] [--secure] [-- SCENARIO_OPTIONS...]
 #
 #   --out DIR     results folder (default: results/); summary.json, report.md, index.html,
 #                 figures/, runs/<id>/{signals.csv,bag/,messages.json}, logs/
@@ -11,6 +11,8 @@
 #                 (limbact_container; the loop topics in-process, on DDS for every DDS subscriber);
 #                 the default in lockstep (docs/decisions/0017-container.md)
 #   --separate    every node its own process (the default in realtime)
+#   --secure      DDS Security, enforced: every node with its SROS2 enclave of the keystore
+#                 $LIMBACT_KEYSTORE (made by scripts/keystore.sh if missing; default DIR/keystore)
 #   after --       passed to the scenario node (e.g. --only T-MB-50,P-MB-50; see `scenario --help`)
 #
 # Builds the nodes in release mode if needed (or uses $LIMBACT_BIN_DIR), makes a loopback-only
@@ -27,6 +29,7 @@ time_mode="lockstep"
 quick=()
 scenario_extra=()
 hosting=""  # container | separate; empty: the default of the time mode
+secure=0
 while [ "$#" -gt 0 ]; do
     case "$1" in
         --out) [ "$#" -ge 2 ] || { echo "$0: --out needs a folder" >&2; exit 2; }; out=$2; shift 2 ;;
@@ -36,7 +39,8 @@ while [ "$#" -gt 0 ]; do
         --container) hosting="container"; shift ;;
         --separate) hosting="separate"; shift ;;
         --) shift; scenario_extra=("$@"); break ;;
-        -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        --secure) secure=1; shift ;;
+        -h|--help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "$0: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -83,6 +87,13 @@ if [ "${LIMBACT_EXPERIMENTS_INSIDE:-0}" != 1 ]; then
     fi
     export LIMBACT_BIN_DIR=$bin_dir
     export LIMBACT_EXPERIMENTS_INSIDE=1
+    if [ "$secure" = 1 ]; then
+        keystore=${LIMBACT_KEYSTORE:-$out/keystore}
+        [ -d "$keystore/enclaves" ] || "$repo/scripts/keystore.sh" create "$keystore" --namespace /elbow >&2
+        export ROS_SECURITY_KEYSTORE=$(cd "$keystore" && pwd)
+        export ROS_SECURITY_ENABLE=true
+        export ROS_SECURITY_STRATEGY=Enforce
+    fi
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
     export ROS_LOCALHOST_ONLY=1
     if in_loopback_namespace; then
@@ -154,9 +165,12 @@ trap cleanup EXIT
 trap 'cleanup; exit 130' INT
 trap 'cleanup; exit 143' TERM
 
+# --secure: each process its enclave (ROS_SECURITY_* come from outside)
+enclave() { [ "${ROS_SECURITY_ENABLE:-}" = true ] && echo "--enclave $ros_ns/$1" || true; }
 start_node() {
     local name=$1 params=$2
-    setpriv --pdeathsig TERM -- "$bin_dir/$name" --ros-args --params-file "$repo/params/$params" -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" \
+    # shellcheck disable=SC2046
+    setpriv --pdeathsig TERM -- "$bin_dir/$name" --ros-args --params-file "$repo/params/$params" -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" $(enclave "$name") \
         >"$log_dir/$name.log" 2>&1 &
     pids+=("$!")
 }
@@ -176,7 +190,7 @@ if [ "$hosting" = container ]; then
         --params-file "$repo/params/position_controller.yaml" --params-file "$repo/params/diagnostic_controller.yaml")
     setpriv --pdeathsig TERM -- "$bin_dir/limbact_container" \
         --nodes plant_sim,torque_controller,position_controller,diagnostic_controller,scenario "${scenario_args[@]}" \
-        --ros-args "${files[@]}" -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" >"$out/metrics.md" \
+        --ros-args "${files[@]}" -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" $(enclave limbact_container) >"$out/metrics.md" \
         2> >(tee "$log_dir/limbact_container.log" | grep --line-buffered -v '^\[INFO\] \[' >&2) &
     pids+=("$!")
 else
@@ -187,7 +201,7 @@ else
         start_node diagnostic_controller diagnostic_controller.yaml
     fi
     setpriv --pdeathsig TERM -- "$bin_dir/scenario" "${scenario_args[@]}" \
-        --ros-args -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" >"$out/metrics.md" &
+        --ros-args -r "__ns:=$ros_ns" -p "time_mode:=$time_mode" $(enclave scenario) >"$out/metrics.md" &
     pids+=("$!")
 fi
 scenario_pid=$!

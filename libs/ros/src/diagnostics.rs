@@ -64,6 +64,7 @@ pub struct Diagnostics {
     publisher: Publisher<DiagnosticArray>,
     node_name: String,
     clock: NodeClock,
+    security: crate::security::Security,
 }
 
 impl Diagnostics {
@@ -71,15 +72,18 @@ impl Diagnostics {
         publisher: Publisher<DiagnosticArray>,
         node_name: &str,
         clock: NodeClock,
+        security: crate::security::Security,
     ) -> Self {
         Self {
             publisher,
             node_name: node_name.to_string(),
             clock,
+            security,
         }
     }
 
-    /// The message that [`Self::publish`] sends (names prefixed with the node name).
+    /// The message that [`Self::publish`] sends (names prefixed with the node name); the last
+    /// status is always the node's DDS security (secured or not, the enclave, refused endpoints).
     pub fn message(&self, statuses: impl IntoIterator<Item = Status>) -> DiagnosticArray {
         DiagnosticArray {
             header: Header {
@@ -88,6 +92,7 @@ impl Diagnostics {
             },
             status: statuses
                 .into_iter()
+                .chain(std::iter::once(self.security.status()))
                 .map(|s| {
                     let mut m = s.into_msg();
                     m.name = format!("{}: {}", self.node_name, m.name);

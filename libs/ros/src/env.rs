@@ -90,7 +90,21 @@ impl DdsEnv {
 
     /// Builds the DDS participant these variables ask for.
     pub fn build_participant(&self) -> Result<rustdds::DomainParticipant, EnvError> {
+        self.build_participant_secured(&crate::security::Security::Off)
+    }
+
+    /// Builds the participant with DDS Security when `security` is [`Security::Secured`]
+    /// (the built-in plugins with the enclave's files).
+    ///
+    /// [`Security::Secured`]: crate::security::Security::Secured
+    pub fn build_participant_secured(
+        &self,
+        security: &crate::security::Security,
+    ) -> Result<rustdds::DomainParticipant, EnvError> {
         let mut b = rustdds::DomainParticipantBuilder::new(self.domain_id);
+        if let Some(files) = security.config_files() {
+            b = b.builtin_security(files);
+        }
         if self.localhost_only() {
             if self.discovery_range == DiscoveryRange::Off {
                 log::warn!("ROS_AUTOMATIC_DISCOVERY_RANGE=OFF is treated as LOCALHOST: discovery stays on 127.0.0.1");

@@ -7,6 +7,7 @@
 //!   [`params`]: the live parameters of a node and the six parameter services' logic.
 //! * [`services`]: services answering both Fast-DDS-style and rmw_cyclonedds-style requests.
 //! * [`env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`, `ROS_LOCALHOST_ONLY`.
+//! * [`security`]: DDS Security from `ROS_SECURITY_*` and `--enclave` (SROS2 enclaves).
 //! * [`qos`]: the project's QoS table. [`clock`]: `/clock` and `use_sim_time`.
 //! * [`rosout`]: logging to `/rosout`. [`diagnostics`]: `/diagnostics` helper.
 pub mod args;
@@ -20,6 +21,7 @@ pub mod node;
 pub mod params;
 pub mod qos;
 pub mod rosout;
+pub mod security;
 pub mod services;
 pub mod spec;
 pub mod wire;

@@ -21,6 +21,7 @@ use crate::names::NameResolver;
 use crate::params::{DeclareError, Params};
 use crate::qos::TopicQos;
 use crate::rosout::Logger;
+use crate::security::{Security, SecurityEnv};
 use crate::services::{ServiceDef, ServiceServer};
 use crate::spec::ParamSpecSet;
 use limbact_msgs::rcl_interfaces as rcl;
@@ -50,6 +51,9 @@ pub enum NodeError {
     Env(#[source] crate::env::EnvError),
     #[error("DDS: {0}")]
     Participant(#[source] crate::env::EnvError),
+    /// `ROS_SECURITY_*` / `--enclave` cannot be honoured (names the file and what is wrong).
+    #[error(transparent)]
+    Security(#[from] crate::security::SecurityError),
     /// A DDS entity (`what`: e.g. `publisher /elbow/valve_command`) cannot be made; `detail` is the
     /// DDS library's reason.
     #[error("DDS: {what}: {detail}")]
@@ -84,6 +88,7 @@ pub struct RosNode {
     context: Context,
     args: RosArgs,
     env: DdsEnv,
+    security: Security,
 }
 
 impl RosNode {
@@ -133,6 +138,7 @@ impl RosNode {
         Ok(true)
     }
 
+    /// A node with the DDS security the process environment asks for (`ROS_SECURITY_*`, as rcl).
     pub fn new(
         default_name: &str,
         default_namespace: &str,
@@ -140,6 +146,26 @@ impl RosNode {
         args: RosArgs,
         env: DdsEnv,
     ) -> Result<Self, NodeError> {
+        Self::with_security(
+            default_name,
+            default_namespace,
+            spec,
+            args,
+            env,
+            &SecurityEnv::from_env(),
+        )
+    }
+
+    /// A node with the given security variables (the enclave from them or from `--enclave`).
+    pub fn with_security(
+        default_name: &str,
+        default_namespace: &str,
+        spec: ParamSpecSet,
+        args: RosArgs,
+        env: DdsEnv,
+        security_env: &SecurityEnv,
+    ) -> Result<Self, NodeError> {
+        let security = security_env.resolve(args.enclave.as_deref())?;
         let node_name = args.resolved_node_name(default_name);
         let namespace = args.resolved_namespace(default_name, default_namespace);
         let names = NameResolver::new(&namespace, &node_name, &args.remaps)?;
@@ -153,7 +179,21 @@ impl RosNode {
         let cli: Vec<_> = args.params_for(&node_name).cloned().collect();
         let params = Params::declare(spec, &fq, &files, &cli)?;
 
-        let participant = env.build_participant().map_err(NodeError::Participant)?;
+        let participant = match env.build_participant_secured(&security) {
+            Ok(p) => p,
+            Err(e) => {
+                return Err(match &security {
+                    Security::Secured { dir, .. } => {
+                        crate::security::SecurityError::Participant {
+                            dir: dir.clone(),
+                            detail: e.to_string(),
+                        }
+                        .into()
+                    }
+                    _ => NodeError::Participant(e),
+                })
+            }
+        };
         let context = Context::from_domain_participant(participant.clone())
             .map_err(|e| dds("context", format!("{e:?}")))?;
         let ros_name = NodeName::new(&namespace, &node_name).map_err(|e| NodeError::NodeName {
@@ -200,6 +240,22 @@ impl RosNode {
             clock.clone(),
         );
 
+        match &security {
+            Security::Unsecured { warning, .. } => {
+                logger.warn(warning);
+                if args.stdout_logs == Some(false) {
+                    eprintln!("[WARN] [{fq}]: {warning}");
+                }
+            }
+            Security::Secured { enclave, .. } => {
+                logger.info(&format!("DDS security on: enclave {enclave}"));
+                // rustdds reports refused remote endpoints only in its log: count them
+                // (diagnostics); the first node of a process installs the backend
+                let _ = logger.install_as_log_backend(args.external_lib_logs.unwrap_or(false));
+            }
+            Security::Off => {}
+        }
+
         let events = create_publisher::<rcl::ParameterEvent>(
             &context,
             &mut node,
@@ -228,7 +284,13 @@ impl RosNode {
             context,
             args,
             env,
+            security,
         })
+    }
+
+    /// The DDS security this node runs with.
+    pub fn security(&self) -> &Security {
+        &self.security
     }
 
     pub fn params(&self) -> &Params {
@@ -320,6 +382,7 @@ impl RosNode {
             p,
             self.names.node_name(),
             self.clock.clone(),
+            self.security.clone(),
         ))
     }
 

@@ -110,11 +110,21 @@ impl log::Log for LogBridge {
         }
     }
     fn log(&self, record: &log::Record) {
+        let msg = record.args().to_string();
+        if let Some(topic) =
+            crate::security::SecurityEvents::global().observe(record.target(), &msg)
+        {
+            // a security event is never filtered out (stderr only: see below)
+            eprintln!(
+                "[WARN] [{}]: DDS security refused a remote endpoint on {topic}: {msg}",
+                self.logger.name
+            );
+            return;
+        }
         if !self.enabled(record.metadata()) {
             return;
         }
         let level = from_log_level(record.level());
-        let msg = record.args().to_string();
         if record.target().starts_with("limbact") {
             self.logger.log(
                 level,
