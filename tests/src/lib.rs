@@ -15,6 +15,7 @@ pub mod loop_cpu;
 pub mod netns;
 pub mod observers;
 pub mod probe;
+pub mod security;
 pub mod timer_baseline;
 
 pub use graph::Graph;

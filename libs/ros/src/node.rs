@@ -183,13 +183,11 @@ impl RosNode {
             Ok(p) => p,
             Err(e) => {
                 return Err(match &security {
-                    Security::Secured { dir, .. } => {
-                        crate::security::SecurityError::Participant {
-                            dir: dir.clone(),
-                            detail: e.to_string(),
-                        }
-                        .into()
+                    Security::Secured { dir, .. } => crate::security::SecurityError::Participant {
+                        dir: dir.clone(),
+                        detail: e.to_string(),
                     }
+                    .into(),
                     _ => NodeError::Participant(e),
                 })
             }

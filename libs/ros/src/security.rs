@@ -157,10 +157,7 @@ impl SecurityEnv {
             if enforce {
                 return Err(SecurityError::file(
                     first,
-                    format!(
-                        "missing (an enclave holds {})",
-                        ENCLAVE_FILES.join(", ")
-                    ),
+                    format!("missing (an enclave holds {})", ENCLAVE_FILES.join(", ")),
                 ));
             }
             let names: Vec<_> = missing.iter().map(|p| p.display().to_string()).collect();
@@ -177,8 +174,14 @@ pub enum Security {
     /// `ROS_SECURITY_ENABLE` is not `true`.
     Off,
     /// Asked for, but the enclave is missing and the strategy is permissive.
-    Unsecured { enclave: String, warning: String },
-    Secured { enclave: String, dir: PathBuf },
+    Unsecured {
+        enclave: String,
+        warning: String,
+    },
+    Secured {
+        enclave: String,
+        dir: PathBuf,
+    },
 }
 
 impl Security {
@@ -215,12 +218,14 @@ impl Security {
                     .value("secured", false)
                     .value("enclave", enclave)
             }
-            Security::Secured { enclave, dir } => {
-                Status::new(Level::Ok, "dds security", format!("secured, enclave {enclave}"))
-                    .value("secured", true)
-                    .value("enclave", enclave)
-                    .value("enclave_dir", dir.display())
-            }
+            Security::Secured { enclave, dir } => Status::new(
+                Level::Ok,
+                "dds security",
+                format!("secured, enclave {enclave}"),
+            )
+            .value("secured", true)
+            .value("enclave", enclave)
+            .value("enclave_dir", dir.display()),
         };
         s.value("refused_remote_writers", events.refused_writers())
             .value("refused_remote_readers", events.refused_readers())
@@ -237,9 +242,12 @@ pub fn check_enclave(dir: &Path) -> Result<(), SecurityError> {
     let permissions_ca = read_cert(&path("permissions_ca.cert.pem"))?;
     let cert_path = path("cert.pem");
     let cert = read_cert(&cert_path)?;
-    let ca_key = identity_ca
-        .public_key()
-        .map_err(|e| SecurityError::file(&path("identity_ca.cert.pem"), format!("no usable public key: {e}")))?;
+    let ca_key = identity_ca.public_key().map_err(|e| {
+        SecurityError::file(
+            &path("identity_ca.cert.pem"),
+            format!("no usable public key: {e}"),
+        )
+    })?;
     if !cert.verify(&ca_key).unwrap_or(false) {
         return Err(SecurityError::file(
             &cert_path,
@@ -310,8 +318,8 @@ fn check_signed(p: &Path, ca: &X509) -> Result<(), SecurityError> {
             "S/MIME without the signed text part (sign with `openssl smime -sign -text`)",
         ));
     };
-    let mut store = X509StoreBuilder::new()
-        .map_err(|e| SecurityError::file(p, format!("openssl: {e}")))?;
+    let mut store =
+        X509StoreBuilder::new().map_err(|e| SecurityError::file(p, format!("openssl: {e}")))?;
     store
         .add_cert(ca.clone())
         .map_err(|e| SecurityError::file(p, format!("openssl: {e}")))?;
@@ -319,7 +327,13 @@ fn check_signed(p: &Path, ca: &X509) -> Result<(), SecurityError> {
     let none = Stack::new().map_err(|e| SecurityError::file(p, format!("openssl: {e}")))?;
     let mut out = Vec::new();
     pkcs7
-        .verify(&none, &store, Some(&content), Some(&mut out), Pkcs7Flags::TEXT)
+        .verify(
+            &none,
+            &store,
+            Some(&content),
+            Some(&mut out),
+            Pkcs7Flags::TEXT,
+        )
         .map_err(|e| {
             let reason = e.to_string();
             let what = if reason.contains("digest failure") || reason.contains("signature failure")
@@ -453,7 +467,10 @@ mod tests {
             keystore: None,
             ..enforce.clone()
         };
-        assert!(matches!(no_ks.resolve(None), Err(SecurityError::NoKeystore)));
+        assert!(matches!(
+            no_ks.resolve(None),
+            Err(SecurityError::NoKeystore)
+        ));
         // no enclave folder
         let e = enforce.resolve(Some("/elbow/nobody")).unwrap_err();
         assert!(e.to_string().contains("elbow/nobody"), "{e}");
@@ -466,7 +483,8 @@ mod tests {
         // a folder without the files: the first one is named
         let e = enforce.resolve(Some("/elbow/plant_sim")).unwrap_err();
         assert!(
-            e.to_string().contains("plant_sim/identity_ca.cert.pem: missing"),
+            e.to_string()
+                .contains("plant_sim/identity_ca.cert.pem: missing"),
             "{e}"
         );
         // a broken file is refused in both strategies
