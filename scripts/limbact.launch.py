@@ -25,6 +25,10 @@ launch arguments time_mode, torque_mode and position_mode override the files' va
 relative, so everything lives under the namespace (/elbow/joint_states, …) except /clock,
 /diagnostics, /rosout and /parameter_events. Two joints: launch twice with different namespaces.
 
+keystore:=DIR runs every node secured (DDS Security, ROS_SECURITY_STRATEGY=Enforce) with its enclave
+<namespace>/<node> of the SROS2 keystore DIR made by scripts/keystore.sh (README "Running secured");
+each node gets its --enclave always, which nodes ignore while security is off.
+
 With scenario:=true the scenario node runs the experiment matrix (it sets modes and gains through
 the parameter services itself), writes its results folder and then ends the launch.
 """
@@ -33,9 +37,9 @@ import os
 import shlex
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable, Shutdown
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 
 # scripts/ and params/ are siblings in the repository
@@ -53,6 +57,20 @@ def params_file(node_name):
     return PathJoinSubstitution([LaunchConfiguration('params_dir'), node_name + '.yaml'])
 
 
+def enclave(node_name):
+    """--enclave <namespace>/<node>: the node's enclave of the keystore (used with keystore:=DIR)."""
+    return ['--enclave', [LaunchConfiguration('namespace'), '/' + node_name]]
+
+
+def secure_env():
+    """keystore:=DIR: ROS_SECURITY_* for every process of the launch."""
+    on = IfCondition(PythonExpression(["'", LaunchConfiguration('keystore'), "' != ''"]))
+    return [SetEnvironmentVariable('ROS_SECURITY_ENABLE', 'true', condition=on),
+            SetEnvironmentVariable('ROS_SECURITY_STRATEGY', 'Enforce', condition=on),
+            SetEnvironmentVariable('ROS_SECURITY_KEYSTORE', LaunchConfiguration('keystore'),
+                                   condition=on)]
+
+
 def scenario_node(context):
     """The scenario node; scenario_args is split like a shell command line."""
     extra = shlex.split(LaunchConfiguration('scenario_args').perform(context))
@@ -64,6 +82,7 @@ def scenario_node(context):
                    '--params', params_file('torque_controller'),
                    '--params', params_file('position_controller')] + extra,
         parameters=[{'time_mode': LaunchConfiguration('time_mode')}],
+        ros_arguments=enclave('scenario'),
         on_exit=Shutdown(reason='scenario finished'))]
 
 
@@ -80,7 +99,8 @@ def container_node(hosted):
         parameters=[files[n] for n in hosted]
         + [{'time_mode': LaunchConfiguration('time_mode')}],
         ros_arguments=['-p', ['torque_controller:mode:=', LaunchConfiguration('torque_mode')],
-                       '-p', ['position_controller:mode:=', LaunchConfiguration('position_mode')]])
+                       '-p', ['position_controller:mode:=', LaunchConfiguration('position_mode')]]
+        + enclave('limbact_container'))
 
 
 def loop_nodes(context):
@@ -101,12 +121,14 @@ def controller_nodes():
             package='torque_controller', executable='torque_controller', name='torque_controller',
             namespace=namespace, output='screen',
             parameters=[params_file('torque_controller'),
-                        {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode')}]),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode')}],
+            ros_arguments=enclave('torque_controller')),
         Node(
             package='position_controller', executable='position_controller',
             name='position_controller', namespace=namespace, output='screen',
             parameters=[params_file('position_controller'),
-                        {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode')}]),
+                        {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode')}],
+            ros_arguments=enclave('position_controller')),
     ]
 
 
@@ -123,11 +145,13 @@ def actuator_node(context):
             # launch_ros passes the file as --params-file: joint_driver reads its bus layout (the
             # read-only bus.* group) from it before the node starts
             parameters=[params_file('joint_driver'),
-                        {'interface': LaunchConfiguration('interface')}])]
+                        {'interface': LaunchConfiguration('interface')}],
+            ros_arguments=enclave('joint_driver'))]
     return [Node(
         package='plant_sim', executable='plant_sim', name='plant_sim',
         namespace=namespace, output='screen',
-        parameters=[params_file('plant_sim'), {'time_mode': time_mode}])]
+        parameters=[params_file('plant_sim'), {'time_mode': time_mode}],
+        ros_arguments=enclave('plant_sim'))]
 
 
 def generate_launch_description():
@@ -169,6 +193,12 @@ def generate_launch_description():
             'scenario_args', default_value='',
             description='further scenario options, e.g. "--quick" or "--only T-MB-50,P-MB-50" '
                         '(empty: the whole matrix)'),
+
+        DeclareLaunchArgument(
+            'keystore', default_value='',
+            description='an SROS2 keystore (scripts/keystore.sh create DIR): every node secured with '
+                        'its enclave <namespace>/<node>, strategy Enforce; empty: unsecured'),
+        *secure_env(),
 
         OpaqueFunction(function=loop_nodes),
         OpaqueFunction(function=scenario_node,
