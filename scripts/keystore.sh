@@ -46,9 +46,9 @@ grants() {
     local role=$1 node=${2##*/}
     case "$role" in
         plant_sim|joint_driver)
-            echo "$common_pub $(own_pub "$node") $plant_out|$common_sub $(own_sub "$node") rt/*/valve_command rt/*/estop" ;;
+            echo "$common_pub $(own_pub "$node") $plant_out|$common_sub $(own_sub "$node") rt/*/valve_command" ;;
         torque_controller)
-            echo "$common_pub $(own_pub "$node") rt/*/valve_command|$common_sub $(own_sub "$node") rt/*/joint_states rt/*/chamber_a/pressure rt/*/chamber_b/pressure rt/*/torque_reference rt/*/estop" ;;
+            echo "$common_pub $(own_pub "$node") rt/*/valve_command|$common_sub $(own_sub "$node") rt/*/joint_states rt/*/chamber_a/pressure rt/*/chamber_b/pressure rt/*/torque_reference" ;;
         position_controller)
             # valve_command only for mode seha_pi (the topic table); no other command
             echo "$common_pub $(own_pub "$node") rt/*/torque_reference rt/*/valve_command|$common_sub $(own_sub "$node") rt/*/joint_states rt/*/position_reference rt/*/torque_controller/state" ;;
