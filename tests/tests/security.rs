@@ -443,3 +443,61 @@ fn a_cyclone_peer_without_credentials_gets_nothing_from_the_secured_plant() {
         "the known handshake gap should be the reason: {logs}"
     );
 }
+
+/// Counts `joint_states` a node of the test process receives in `secs`.
+fn joint_states_received(node: &mut RosNode, secs: f64) -> usize {
+    let sub = node
+        .subscription::<limbact_msgs::sensor_msgs::JointState>(
+            "joint_states",
+            TopicQos::MonitorSubscription,
+        )
+        .expect("subscription");
+    let start = Instant::now();
+    let mut n = 0;
+    while start.elapsed().as_secs_f64() < secs {
+        while let Ok(Some(_)) = sub.take() {
+            n += 1;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    n
+}
+
+/// Over the wire: a rustdds peer with the observer enclave reads the secured plant's
+/// `joint_states`; a peer whose credentials come from another CA (a consistent keystore of its
+/// own, so it passes its own checks) fails the handshake and receives nothing.
+#[test]
+fn an_observer_reads_the_secured_plant_and_a_peer_from_another_ca_is_refused() {
+    let _s = serial();
+    if !isolate("an_observer_reads_the_secured_plant_and_a_peer_from_another_ca_is_refused") {
+        return;
+    }
+    let ks = Keystore::create("wire");
+    let foreign = Keystore::create("wire-foreign");
+    ks.export("Enforce");
+    let mut graph = Graph::new("sec-wire");
+    graph.start(
+        "plant_sim",
+        &refs(&plant_args("realtime", Some("/elbow/plant_sim"))),
+    );
+    let observer_env = SecurityEnv {
+        enclave_override: Some("/observer".into()),
+        ..SecurityEnv::from_env()
+    };
+    let mut observer = test_node("observer", &observer_env);
+    // discovery and the handshake first, then count
+    let warm = joint_states_received(&mut observer, 5.0);
+    let observed = joint_states_received(&mut observer, 3.0);
+    let foreign_env = SecurityEnv {
+        keystore: Some(foreign.dir.clone()),
+        enclave_override: Some("/observer".into()),
+        ..SecurityEnv::from_env()
+    };
+    let mut intruder = test_node("observer", &foreign_env);
+    let stolen = joint_states_received(&mut intruder, 8.0);
+    println!("observer enclave: {warm} + {observed} joint_states; peer from another CA: {stolen}");
+    assert!(observed > 100, "the observer reads the secured plant");
+    assert_eq!(stolen, 0, "a peer from another CA must receive nothing");
+    // rustdds logs the failed handshake below warning level: the plant's log does not name the peer
+    graph.check_alive().expect("the plant keeps running");
+}
