@@ -1,7 +1,7 @@
 """Starts the limbact node graph of one joint: plant_sim, torque_controller, position_controller
 (and, on request, the scenario node that runs the experiment matrix on it).
 
-For users with ROS 2 installed and the packages built by colcon (README "Running the node graph"):
+For users with ROS 2 installed and the packages built by colcon (docs/running-the-graph.md):
 
     ros2 launch scripts/limbact.launch.py
     ros2 launch scripts/limbact.launch.py namespace:=/shoulder params_dir:=/path/to/shoulder/params
@@ -18,7 +18,7 @@ stays a process of its own. The default is separate processes (docs/decisions/00
 actuator:=joint_driver starts the EtherCAT hardware driver (params/joint_driver.yaml, the bus on the
 network interface `interface`) instead of plant_sim, with the same topics and services, so the
 controllers and the scenario run unchanged; the driver runs in realtime only, so it needs
-time_mode:=realtime (the launch refuses lockstep with it). README "Running on the real joint".
+time_mode:=realtime (the launch refuses lockstep with it). docs/ethercat.md.
 
 Each node reads its file params/<node>.yaml (keys `/**/<node>`, so any namespace matches); the
 launch arguments time_mode, torque_mode and position_mode override the files' values. Topics are

@@ -31,15 +31,18 @@ from test_lifecycle import (Bool, ChangeStateRequest, ChangeStateResponse, GetSt
 from test_nodes import node_binary
 
 README = REPO / "README.md"
+# the README and the pages its commands moved to (issue 24): every `ros2 …` command a user is told to
+# type, wherever it is written
+COMMAND_PAGES = [README] + [REPO / "docs" / f for f in ("running-the-graph.md", "safety.md", "ethercat.md")]
 NS = "/elbow"
 
 
 def readme_commands() -> list[str]:
     """`ros2 …` commands in code blocks and inline code (inline code may wrap over lines); bare
     mentions of a verb (no node, topic or file argument) are not commands."""
-    text = README.read_text(encoding="utf-8")
+    text = "\n".join(p.read_text(encoding="utf-8") for p in COMMAND_PAGES)
     found = []
-    blocks = re.findall(r"```(?:sh|bash)?\n(.*?)```", text, flags=re.S)
+    blocks = re.findall(r"```[a-z]*\n(.*?)```", text, flags=re.S)
     for b in blocks:
         joined = b.replace("\\\n", " ")
         for line in joined.splitlines():
