@@ -1,4 +1,5 @@
-# Position controller gains (ROS 2 parameter file); see docs/tuning.md. Tuned once on the 200 mrad step.
+# Position controller gains (ROS 2 parameter file); see docs/tuning.md. mb_cascade and mb_trajectory are tuned on
+# every step size at once (issue 23); the paper's mb_cascade set is position_controller_paper_mb.yaml.
 /**/position_controller:
   ros__parameters:
     mode: mb_cascade         # seha_pi | seha_cascade | mb_cascade | mb_trajectory
@@ -21,15 +22,18 @@
       antiwindup_strategy: conditional_integration
       tracking_time_constant: 0.0
       d_filter_time_constant_s: 0.002
-    mb_cascade:              # PI (+ D on the measurement) → MB torque loop (Fig. 7)
-      p: 200.0               # N·m/rad
+    mb_cascade:              # PI (+ D on the measurement) → MB torque loop (Fig. 7); issue 23 gains, tuned on every step size
+      p: 600.0               # N·m/rad
       i: 500.0               # N·m/(rad·s)
-      d: 10.0                # N·m·s/rad
+      d: 25.0                # N·m·s/rad
       u_clamp_max: 60.0      # N·m
       u_clamp_min: -60.0
       antiwindup_strategy: conditional_integration
       tracking_time_constant: 0.0
       d_filter_time_constant_s: 0.002
+    mb_cascade_friction:     # T̂_f·tanh(e/e_f) added to mb_cascade's torque reference (0 N·m = the paper's cascade)
+      torque_nm: 3.0         # N·m, between the Coulomb (2.3) and breakaway (3.5) torque of the reference plant
+      error_band_rad: 0.005  # rad
     mb_trajectory:           # beyond the paper (docs/beyond-the-paper.md): trajectory + inverse-model FF → mb_feedforward
       pid:                   # on the tracking error q_ref(t − τ_d) − q_load (D on its rate)
         p: 600.0             # N·m/rad

@@ -6,6 +6,7 @@
 pub mod cascade;
 pub mod diagnostic;
 pub mod feedback;
+pub mod friction;
 pub mod mb;
 pub mod mb_feedforward;
 pub mod mb_trajectory;
@@ -20,6 +21,7 @@ pub use diagnostic::{
     DiagnosticGains, FamilyGains,
 };
 pub use feedback::{JointFeedback, LoopState};
+pub use friction::FrictionCompensation;
 pub use mb::{MbModel, MbParams, MbTorqueController};
 pub use mb_feedforward::{MbFeedforwardController, MbFeedforwardParams};
 pub use mb_trajectory::{MbTrajectoryLoop, MbTrajectoryParams};

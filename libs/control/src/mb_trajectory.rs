@@ -27,6 +27,7 @@
 //! so the D term damps the tracking error and does not brake the planned motion.
 
 use crate::feedback::{JointFeedback, LoopState};
+use crate::friction::FrictionCompensation;
 use crate::pid::{GainError, Pid, PidGains};
 use crate::trajectory::{
     SetpointTrajectory, ShaperParams, TrajectoryHistory, TrajectoryLimits, TrajectoryPoint,
@@ -86,6 +87,9 @@ pub struct MbTrajectoryParams {
     /// share of the feedback part's rate (backward difference) added to the torque rate
     #[param(min = 0.0, max = 1.0)]
     pub feedback_rate_fraction: f64,
+    /// friction compensation on the tracking error: T̂_f·tanh(e/e_f) added to the torque reference
+    /// (issue 23; torque_nm 0 = off), for the breakaway of short steps
+    pub friction_compensation: FrictionCompensation,
 }
 
 impl Default for MbTrajectoryParams {
@@ -116,6 +120,7 @@ impl Default for MbTrajectoryParams {
             displacement_lead_weight: 1.0,
             hose_compliance_fraction: 1.0,
             feedback_rate_fraction: 0.0,
+            friction_compensation: FrictionCompensation::default(),
         }
     }
 }
@@ -193,6 +198,8 @@ impl MbTrajectoryParams {
                 ),
             );
         }
+        self.friction_compensation
+            .validate(&format!("{group}.friction_compensation"))?;
         let f = self.feedback_rate_fraction;
         if !(f.is_finite() && (0.0..=1.0).contains(&f)) {
             return err(
@@ -317,9 +324,13 @@ impl MbTrajectoryLoop {
         } else {
             now.velocity_rad_s
         };
+        let friction = self
+            .params
+            .friction_compensation
+            .torque_for_error(delayed.position_rad - fb.q_load_rad);
         let terms = self
             .pid
-            .update(0.0, fb.q_load_rad - delayed.position_rad, ff);
+            .update(0.0, fb.q_load_rad - delayed.position_rad, ff + friction);
         let feedback_part = terms.output - ff;
         let feedback_rate = self
             .previous_feedback_nm

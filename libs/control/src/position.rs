@@ -12,6 +12,7 @@
 //!   ([`crate::mb_trajectory`]).
 
 use crate::feedback::{JointFeedback, LoopState};
+use crate::friction::FrictionCompensation;
 use crate::mb_trajectory::{MbTrajectoryLoop, MbTrajectoryParams};
 use crate::pid::{GainError, Pid, PidGains};
 use limbact_param_doc::ParamDoc;
@@ -65,6 +66,9 @@ pub struct PositionControllerParams {
         leaf("u_clamp_min", unit = "N·m", min = -500.0, max = 500.0)
     )]
     pub mb_cascade: PidGains,
+    /// friction compensation of mb_cascade: T̂_f·tanh(e/e_f) added to the PID's torque reference
+    /// (issue 23; torque_nm 0 is the paper's cascade, params/position_controller_paper_mb.yaml)
+    pub mb_cascade_friction: FrictionCompensation,
     /// beyond the paper: minimum-jerk trajectory with inverse-model feed-forward into mb_feedforward
     pub mb_trajectory: MbTrajectoryParams,
 }
@@ -89,13 +93,19 @@ impl Default for PositionControllerParams {
                 u_clamp_min: -60.0,
                 ..PidGains::default()
             },
+            // issue 23: tuned on every step size at once with the friction compensation on
+            // (docs/tuning.md); the paper's set is params/position_controller_paper_mb.yaml
             mb_cascade: PidGains {
-                p: 200.0,
+                p: 600.0,
                 i: 500.0,
-                d: 10.0,
+                d: 25.0,
                 u_clamp_max: 60.0,
                 u_clamp_min: -60.0,
                 ..PidGains::default()
+            },
+            mb_cascade_friction: FrictionCompensation {
+                torque_nm: 3.0,
+                error_band_rad: 5.0e-3,
             },
             mb_trajectory: MbTrajectoryParams::default(),
         }
@@ -113,6 +123,7 @@ impl PositionControllerParams {
         self.seha_pi.validate("seha_pi")?;
         self.seha_cascade.validate("seha_cascade")?;
         self.mb_cascade.validate("mb_cascade")?;
+        self.mb_cascade_friction.validate("mb_cascade_friction")?;
         self.mb_trajectory.validate("mb_trajectory")
     }
 }
@@ -264,7 +275,17 @@ impl PositionController {
                 out.state,
             );
         }
-        let terms = self.pid.update(position_reference_rad, fb.q_load_rad, 0.0);
+        // the friction compensation enters as the PID's feed-forward, inside its clamps
+        let friction_nm = if self.params.mode == PositionMode::MbCascade {
+            self.params
+                .mb_cascade_friction
+                .torque_for_error(position_reference_rad - fb.q_load_rad)
+        } else {
+            0.0
+        };
+        let terms = self
+            .pid
+            .update(position_reference_rad, fb.q_load_rad, friction_nm);
         let state = LoopState::from_terms(position_reference_rad, fb.q_load_rad, &terms);
         let command = match self.params.mode {
             PositionMode::SehaPi => PositionCommand::Valve { u_v: terms.output },

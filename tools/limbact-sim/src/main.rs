@@ -55,8 +55,10 @@ enum Command {
         #[arg(long, default_value = "seha_pi")]
         seha_position_mode: limbact_control::PositionMode,
     },
-    /// Grid-search gains on one experiment (how the gains in params/ were found).
+    /// Grid-search gains on one experiment (how the gains in params/ were found), or on several
+    /// position steps at once (comma-separated ids, ranked by their worst step).
     Tune {
+        /// experiment id, or several position-step ids separated by commas
         #[arg(long)]
         id: String,
         #[arg(long = "params")]
@@ -67,6 +69,9 @@ enum Command {
         /// position steps: candidates above this overshoot ratio rank last
         #[arg(long, default_value_t = 1.2)]
         max_overshoot: f64,
+        /// several position steps: candidates with a step rising slower than this rank last, ms
+        #[arg(long, default_value_t = 100.0)]
+        max_rise_ms: f64,
         #[arg(long)]
         chirp_duration: Option<f64>,
         #[arg(long, default_value = "seha_pi")]
@@ -159,13 +164,14 @@ fn main() -> ExitCode {
             params,
             set,
             max_overshoot,
+            max_rise_ms,
             chirp_duration,
             seha_position_mode,
         } => tune_cmd(
             &id,
             &params,
             &set,
-            max_overshoot,
+            (max_overshoot, max_rise_ms * 1e-3),
             matrix_config(chirp_duration, seha_position_mode),
         ),
         Command::Robustness { params, out } => {
@@ -242,19 +248,31 @@ fn tune_cmd(
     id: &str,
     params: &[PathBuf],
     set: &[String],
-    max_overshoot: f64,
+    (max_overshoot, max_rise_s): (f64, f64),
     matrix: anyhow::Result<MatrixConfig>,
 ) -> anyhow::Result<()> {
     let setup = load_setup(params)?;
     let matrix = matrix?;
-    let spec = matrix
-        .find(id)
-        .ok_or_else(|| anyhow!("unknown experiment id '{id}'"))?;
+    let specs = id
+        .split(',')
+        .map(|one| {
+            matrix
+                .find(one.trim())
+                .ok_or_else(|| anyhow!("unknown experiment id '{one}'"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let axes = set
         .iter()
         .map(|s| tune::parse_axis(s))
         .collect::<Result<Vec<_>, _>>()?;
-    print!("{}", tune::run(&spec, &setup, &axes, max_overshoot)?);
+    if let [spec] = specs.as_slice() {
+        print!("{}", tune::run(spec, &setup, &axes, max_overshoot)?);
+    } else {
+        print!(
+            "{}",
+            tune::run_many(&specs, &setup, &axes, max_overshoot, max_rise_s)?
+        );
+    }
     Ok(())
 }
 

@@ -131,3 +131,84 @@ pub fn run(
     }
     Ok(s)
 }
+
+/// Every combination of `axes` on several position steps at once (`--id P-MB-10,P-MB-25,…`):
+/// a candidate's cost is the number of steps that break a bound (overshoot above `max_overshoot`,
+/// no 5 % settling, no 90 % rise or a rise above `max_rise_s`) times 10⁶ plus its longest rise in
+/// seconds, so the best candidate is the fastest worst step among those that keep every bound.
+pub fn run_many(
+    specs: &[ExperimentSpec],
+    base: &Setup,
+    axes: &[Axis],
+    max_overshoot: f64,
+    max_rise_s: f64,
+) -> anyhow::Result<String> {
+    let mut combos: Vec<Vec<f64>> = vec![vec![]];
+    for a in axes {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| a.values.iter().map(move |v| [c.clone(), vec![*v]].concat()))
+            .collect();
+    }
+    let mut rows = Vec::new();
+    for combo in &combos {
+        let mut setup = base.clone();
+        for (a, v) in axes.iter().zip(combo) {
+            setup = set_field(&setup, &a.path, *v)?;
+        }
+        if let Err(e) = setup
+            .torque
+            .validate()
+            .and_then(|_| setup.position.validate())
+        {
+            return Err(anyhow!("{combo:?}: {e}"));
+        }
+        let mut broken = 0u32;
+        let mut worst_rise: f64 = 0.0;
+        let mut cells = Vec::new();
+        for spec in specs {
+            let run = run_experiment(spec, &setup, |_, _| {})?;
+            let ResultMetrics::Position(m) = run.result.metrics else {
+                return Err(anyhow!("{}: several ids are for position steps only", spec.id));
+            };
+            let rise = m.rise_time_s.unwrap_or(f64::INFINITY);
+            if m.overshoot_ratio > max_overshoot || m.settling_time_s.is_none() || rise > max_rise_s
+            {
+                broken += 1;
+            }
+            worst_rise = worst_rise.max(rise.min(10.0));
+            cells.push(format!(
+                "{} {}/{:.3}/{}",
+                spec.id,
+                m.rise_time_s
+                    .map_or("-".into(), |v| format!("{:.1}", v * 1e3)),
+                m.overshoot_ratio,
+                m.settling_time_s
+                    .map_or("-".into(), |v| format!("{:.0}", v * 1e3)),
+            ));
+        }
+        rows.push((
+            f64::from(broken) * 1.0e6 + worst_rise,
+            combo.clone(),
+            cells,
+        ));
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let ids: Vec<&str> = specs.iter().map(|s| s.id.as_str()).collect();
+    let mut s = format!(
+        "{} candidates on {}, best first (per step: rise ms / overshoot / settling ms)\n",
+        rows.len(),
+        ids.join(",")
+    );
+    let names: Vec<&str> = axes.iter().map(|a| a.path.as_str()).collect();
+    s.push_str(&format!("{:>12}  {}  metrics\n", "cost", names.join("  ")));
+    for (c, combo, cells) in rows {
+        let vals: Vec<String> = combo.iter().map(|v| format!("{v}")).collect();
+        s.push_str(&format!(
+            "{c:>12.4}  {}  {}\n",
+            vals.join("  "),
+            cells.join("  ")
+        ));
+    }
+    Ok(s)
+}
