@@ -95,16 +95,22 @@ pub struct MbTrajectoryParams {
 impl Default for MbTrajectoryParams {
     fn default() -> Self {
         Self {
+            // issue 23: tuned on every step size at once (docs/tuning.md): 36 ms minimum segment,
+            // a_max 280 rad/s², Coulomb feed-forward 1.75 N·m, PID p 750 / d 20
             pid: PidGains {
-                p: 600.0,
+                p: 750.0,
                 i: 500.0,
-                d: 15.0,
+                d: 20.0,
                 u_clamp_max: 65.0,
                 u_clamp_min: -65.0,
                 d_filter_time_constant_s: 2.0e-3,
                 ..PidGains::default()
             },
-            trajectory: TrajectoryLimits::default(),
+            trajectory: TrajectoryLimits {
+                min_duration_s: 0.036,
+                max_acceleration_rad_s2: 280.0,
+                ..TrajectoryLimits::default()
+            },
             // measured: with the transmission-line inverse the shaper only slows the step down
             // (docs/beyond-the-paper.md), so it ships switched off
             shaper: ShaperParams {
@@ -113,7 +119,7 @@ impl Default for MbTrajectoryParams {
             },
             feedback_delay_s: 0.007,
             inertia_kg_m2: 0.102,
-            coulomb_torque_nm: 2.3,
+            coulomb_torque_nm: 1.75,
             viscous_nm_s_per_rad: 0.12,
             friction_smoothing_velocity_rad_s: 0.05,
             displacement_flow_gain_nm_per_rad: 664.0,

@@ -24,6 +24,44 @@ pub struct StepFigure {
     pub metrics: StepMetrics,
     /// peak-to-peak q_load over the last 0.5 s (a limit cycle shows here), rad
     pub tail_peak_to_peak_rad: f64,
+    /// reversals of the motion of q_load over the last 0.5 s, each after a travel of at least
+    /// [`REVERSAL_TRAVEL_RAD`] ([`motion_reversals`]): 0 or 1 for a joint that lands or makes one
+    /// late correction, 2 or more for a limit cycle
+    #[serde(default)]
+    pub tail_reversals: usize,
+}
+
+/// Travel that counts as a motion for [`motion_reversals`]: 2 encoder counts of the reference
+/// encoder (2¹⁶ per revolution), rad.
+pub const REVERSAL_TRAVEL_RAD: f64 = 2.0 * 2.0 * std::f64::consts::PI / 65536.0;
+
+/// How often a signal turns back after moving at least `travel` in one direction (a hysteresis
+/// counter: quantisation steps and one-way creep count 0, an oscillation 2 per period).
+pub fn motion_reversals(x: &[f64], travel: f64) -> usize {
+    let Some(&first) = x.first() else {
+        return 0;
+    };
+    // direction of the current motion (0 until the first travel), and its extreme so far
+    let (mut dir, mut extreme, mut anchor, mut count) = (0.0f64, first, first, 0usize);
+    for &v in &x[1..] {
+        if dir == 0.0 {
+            if (v - anchor).abs() >= travel {
+                dir = (v - anchor).signum();
+                extreme = v;
+            }
+            continue;
+        }
+        if (v - extreme) * dir > 0.0 {
+            extreme = v;
+        } else if (extreme - v) * dir >= travel {
+            count += 1;
+            dir = -dir;
+            extreme = v;
+            anchor = v;
+        }
+    }
+    let _ = anchor;
+    count
 }
 
 /// One chirp of the matrix at 5 Hz.
@@ -129,6 +167,7 @@ pub fn family_figures(
                     amplitude_rad: spec.amplitude,
                     metrics: *sm,
                     tail_peak_to_peak_rad: if tail.is_empty() { 0.0 } else { hi - lo },
+                    tail_reversals: motion_reversals(&tail, REVERSAL_TRAVEL_RAD),
                 });
             }
             ResultMetrics::Torque { rms_error, bode } => {
@@ -226,6 +265,90 @@ pub fn robustness_variations(base: &Setup) -> Vec<PlantVariation> {
     out
 }
 
+/// Issue 23 item 4, the gain-change sweep: the reference plant, the supply pressure at ×0.8 and
+/// ×1.2, the hose length ×1.5 and every friction torque ×1.5 (vane and bearing: T_s, T_c, f_v). Only
+/// the plant changes (the controllers keep their gains and their own model), as in
+/// [`robustness_variations`].
+pub fn gain_change_variations(base: &Setup) -> Vec<PlantVariation> {
+    let mut out = vec![PlantVariation {
+        name: "reference".into(),
+        setup: base.clone(),
+    }];
+    for (name, factor) in [("P_S -20%", 0.8), ("P_S +20%", 1.2)] {
+        let mut s = base.clone();
+        s.plant.supply_pressure_pa *= factor;
+        out.push(PlantVariation {
+            name: name.into(),
+            setup: s,
+        });
+    }
+    let mut s = base.clone();
+    s.plant.hose.length_m *= 1.5;
+    out.push(PlantVariation {
+        name: "hose x1.5".into(),
+        setup: s,
+    });
+    let mut s = base.clone();
+    for f in [
+        &mut s.plant.actuator.friction,
+        &mut s.plant.load_body.friction,
+    ] {
+        f.static_torque_nm *= 1.5;
+        f.coulomb_torque_nm *= 1.5;
+        f.viscous_nm_s_per_rad *= 1.5;
+    }
+    out.push(PlantVariation {
+        name: "friction x1.5".into(),
+        setup: s,
+    });
+    out
+}
+
+/// Peak-to-peak motion over a step record's last 0.5 s that counts as a limit cycle: 4 encoder
+/// counts of the reference encoder (2¹⁶ per revolution), rad.
+pub const LIMIT_CYCLE_P2P_RAD: f64 = 4.0 * 2.0 * std::f64::consts::PI / 65536.0;
+/// A chirp gain above this at 5 Hz counts as an unstable torque loop, dB.
+pub const UNSTABLE_CHIRP_GAIN_DB: f64 = 6.0;
+
+/// One family on one plant variation of [`gain_change_variations`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepRow {
+    pub variation: String,
+    pub figures: FamilyFigures,
+}
+
+impl SweepRow {
+    /// No limit cycle at the end of any step (over the last 0.5 s, fewer than 4 encoder counts
+    /// peak to peak or fewer than two reversals of the motion: a late one-way landing is not a
+    /// cycle) and no chirp gain above +6 dB at 5 Hz: the family is stable on this plant.
+    pub fn stable(&self) -> bool {
+        self.figures
+            .steps
+            .iter()
+            .all(|s| s.tail_peak_to_peak_rad < LIMIT_CYCLE_P2P_RAD || s.tail_reversals < 2)
+            && self
+                .figures
+                .chirps
+                .iter()
+                .all(|c| c.at_5_hz.gain_db.is_finite() && c.at_5_hz.gain_db < UNSTABLE_CHIRP_GAIN_DB)
+    }
+}
+
+/// Every family of `matrix` on every variation of [`gain_change_variations`] (the matrix's steps
+/// and chirps, plus the resolution run).
+pub fn gain_change_sweep(base: &Setup, matrix: &MatrixConfig) -> Result<Vec<SweepRow>, LoopError> {
+    let mut rows = Vec::new();
+    for v in gain_change_variations(base) {
+        for &family in &matrix.controllers {
+            rows.push(SweepRow {
+                variation: v.name.clone(),
+                figures: family_figures(&v.setup, family, matrix)?,
+            });
+        }
+    }
+    Ok(rows)
+}
+
 /// For a hardware change (hose length or bore, supply pressure): sets the controllers' *model*
 /// parameters from the new plant — hose volume and supply pressure of both MB models and the
 /// beyond-the-paper loop's K_h = 2·V_r²/C_h — and keeps every gain. τ_d stays at 7 ms: measured, it
@@ -282,6 +405,38 @@ mod tests {
         assert!((x.feedback_delay_s - y.feedback_delay_s).abs() < 1e-12);
         // K_h of the reference model is the 664 N·m/rad of the defaults (rounded)
         assert!((x.displacement_flow_gain_nm_per_rad - 664.0).abs() < 1.0);
+    }
+
+    #[test]
+    fn reversals_count_an_oscillation_and_not_a_landing() {
+        let t = REVERSAL_TRAVEL_RAD;
+        // a one-way late correction with quantisation flicker
+        let landing = [0.0, 0.1 * t, 0.0, 3.0 * t, 6.0 * t, 5.9 * t, 6.0 * t];
+        assert_eq!(motion_reversals(&landing, t), 0);
+        // two periods of an oscillation of ±1.5 travel
+        let cycle: Vec<f64> = (0..200)
+            .map(|k| 1.5 * t * (k as f64 * 0.1).sin())
+            .collect();
+        assert!(motion_reversals(&cycle, t) >= 4, "{}", motion_reversals(&cycle, t));
+        assert_eq!(motion_reversals(&[], t), 0);
+    }
+
+    #[test]
+    fn the_gain_change_variations_change_only_the_plant() {
+        let base = Setup::default();
+        let v = gain_change_variations(&base);
+        let names: Vec<&str> = v.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["reference", "P_S -20%", "P_S +20%", "hose x1.5", "friction x1.5"]
+        );
+        for c in &v {
+            assert_eq!(c.setup.torque, base.torque, "{}", c.name);
+            assert_eq!(c.setup.position, base.position, "{}", c.name);
+        }
+        assert!((v[3].setup.plant.hose.length_m / base.plant.hose.length_m - 1.5).abs() < 1e-12);
+        let f = &v[4].setup.plant.actuator.friction;
+        assert!((f.static_torque_nm / base.plant.actuator.friction.static_torque_nm - 1.5).abs() < 1e-12);
     }
 
     #[test]

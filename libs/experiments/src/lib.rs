@@ -4,6 +4,7 @@
 //! ([`record`]).
 
 pub mod beyond;
+pub mod bound;
 pub mod closed_loop;
 pub mod diagnostic;
 pub mod identify;

@@ -5,6 +5,7 @@
 pub mod diagnostic;
 pub mod diagnostic_study;
 pub mod figures;
+pub mod robustness;
 
 use figures::{trim, Figure};
 use limbact_experiments::{ExperimentResult, ExperimentSpec, LoopKind, ResultMetrics};
@@ -36,6 +37,9 @@ pub enum ReportError {
     NoInsertionPoint(PathBuf),
     #[error("diagnostic.json: {0}")]
     Json(#[source] serde_json::Error),
+    /// the in-process robustness sweep failed
+    #[error("robustness sweep: {0}")]
+    Sweep(String),
     /// plotters' drawing error (its debug text: the backend error types carry no `Display`).
     #[error("drawing a figure: {0}")]
     Draw(String),
@@ -447,7 +451,9 @@ fn figure_files(f: &Figure) -> Vec<String> {
     v
 }
 
-/// Writes `figures/`, `report.md` and `index.html` into `out`.
+/// Writes `figures/`, `report.md` and `index.html` into `out`; when the summary carries the setup and
+/// matrix the graph ran (`params.setup`, `params.matrix`, as the scenario writes them), the
+/// gain-change robustness sweep ([`robustness`]) is run for them and appended.
 pub fn write_report(
     out: &Path,
     summary: &Value,
@@ -528,5 +534,15 @@ pub fn write_report(
     );
     html.push_str("</body>\n</html>\n");
     write("index.html", html)?;
+    // the gain-change sweep of issue 23, for the setup and matrix the graph ran
+    let setup = serde_json::from_value::<limbact_experiments::Setup>(
+        summary["params"]["setup"].clone(),
+    );
+    let matrix = serde_json::from_value::<limbact_experiments::MatrixConfig>(
+        summary["params"]["matrix"].clone(),
+    );
+    if let (Ok(setup), Ok(matrix)) = (setup, matrix) {
+        robustness::add_to_report(out, &setup, &matrix)?;
+    }
     Ok(figs)
 }

@@ -101,6 +101,24 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         supply_mpa: Option<Vec<f64>>,
     },
+    /// Issue 23 item 4: every family on the supply ±20 %, hose ×1.5 and friction ×1.5 plants (gains
+    /// and controller model kept): rise times, overshoot, 5 Hz chirp gain, stability.
+    Sweep {
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// output folder (created): sweep.md, robustness.json
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The physics bound on the step rise (issue 23): open-loop bang-bang (full valve on, then full
+    /// reverse at the latest switch that does not overshoot) on the rigid plant, per step size.
+    Bound {
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// step sizes, mrad (default 10,25,50,100,200)
+        #[arg(long, value_delimiter = ',', default_value = "10,25,50,100,200")]
+        steps_mrad: Vec<f64>,
+    },
     /// The diagnostic measurement (issue 16): a human forearm on the load, transparent reach,
     /// ramp-and-hold perturbations, identification of J, B, K and the reflex delay, per family.
     Diagnostic {
@@ -190,6 +208,8 @@ fn main() -> ExitCode {
             families,
             nominal_only,
         } => diagnostic_cmd(&params, &out, &set, &families, nominal_only),
+        Command::Bound { params, steps_mrad } => bound_cmd(&params, &steps_mrad),
+        Command::Sweep { params, out } => sweep_cmd(&params, &out),
         Command::Ethercat(args) => ethercat_cli::run(args),
         Command::Replay {
             params,
@@ -234,6 +254,41 @@ fn diagnostic_cmd(
         })
         .collect::<Result<Vec<_>, _>>()?;
     diagnostic_cli::run(&setup, out, set, &families, nominal_only)
+}
+
+fn sweep_cmd(params: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    let setup = load_setup(params)?;
+    let matrix = MatrixConfig::default();
+    let rows = limbact_experiments::beyond::gain_change_sweep(&setup, &matrix)?;
+    let md = limbact_report::robustness::sweep_table(&rows, &matrix).markdown();
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    std::fs::write(out.join("sweep.md"), &md)
+        .with_context(|| format!("{}", out.join("sweep.md").display()))?;
+    std::fs::write(
+        out.join("robustness.json"),
+        serde_json::to_string_pretty(&rows)? + "\n",
+    )
+    .with_context(|| format!("{}", out.join("robustness.json").display()))?;
+    print!("{md}");
+    println!("results in {}", out.display());
+    Ok(())
+}
+
+fn bound_cmd(params: &[PathBuf], steps_mrad: &[f64]) -> anyhow::Result<()> {
+    let setup = load_setup(params)?;
+    println!("bang-bang bound (rigid, free load; ±u_max, latest switch without overshoot)");
+    println!("{:>10}  {:>9}  {:>8}  {:>6}", "step mrad", "switch ms", "rise ms", "peak");
+    for &s in steps_mrad {
+        let b = limbact_experiments::bound::bang_bang_bound(&setup.plant, s * 1e-3)?;
+        println!(
+            "{s:>10}  {:>9.1}  {:>8}  {:>6.3}",
+            b.switch_s * 1e3,
+            b.rise_time_s
+                .map_or("-".into(), |r| format!("{:.1}", r * 1e3)),
+            b.peak_ratio
+        );
+    }
+    Ok(())
 }
 
 pub fn load_setup(params: &[PathBuf]) -> anyhow::Result<Setup> {

@@ -134,7 +134,8 @@ pub fn run(
 
 /// Every combination of `axes` on several position steps at once (`--id P-MB-10,P-MB-25,…`):
 /// a candidate's cost is the number of steps that break a bound (overshoot above `max_overshoot`,
-/// no 5 % settling, no 90 % rise or a rise above `max_rise_s`) times 10⁶ plus its longest rise in
+/// no 5 % settling, no 90 % rise or a rise above `max_rise_s`, a limit cycle over the last 0.5 s:
+/// 4 encoder counts or more and two reversals, marked `~`) times 10⁶ plus its longest rise in
 /// seconds, so the best candidate is the fastest worst step among those that keep every bound.
 pub fn run_many(
     specs: &[ExperimentSpec],
@@ -172,13 +173,34 @@ pub fn run_many(
                 return Err(anyhow!("{}: several ids are for position steps only", spec.id));
             };
             let rise = m.rise_time_s.unwrap_or(f64::INFINITY);
-            if m.overshoot_ratio > max_overshoot || m.settling_time_s.is_none() || rise > max_rise_s
+            // a limit cycle: 4 encoder counts or more peak to peak over the last 0.5 s
+            use limbact_experiments::beyond as b;
+            let end = run.samples.last().map_or(0.0, |s| s.time_s);
+            let tail: Vec<f64> = run
+                .samples
+                .iter()
+                .filter(|s| s.time_s >= end - b::LIMIT_CYCLE_WINDOW_S)
+                .map(|s| s.truth.q_load_rad)
+                .collect();
+            let (lo, hi) = tail
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+                    (lo.min(*q), hi.max(*q))
+                });
+            // the limit-cycle test of the robustness sweep (beyond::SweepRow::stable)
+            let cycling = hi - lo >= b::LIMIT_CYCLE_P2P_RAD
+                && b::motion_reversals(&tail, b::REVERSAL_TRAVEL_RAD) >= 2;
+            if m.overshoot_ratio > max_overshoot
+                || m.settling_time_s.is_none()
+                || rise > max_rise_s
+                || cycling
             {
                 broken += 1;
             }
             worst_rise = worst_rise.max(rise.min(10.0));
             cells.push(format!(
-                "{} {}/{:.3}/{}",
+                "{}{} {}/{:.3}/{}",
+                if cycling { "~" } else { "" },
                 spec.id,
                 m.rise_time_s
                     .map_or("-".into(), |v| format!("{:.1}", v * 1e3)),

@@ -1,0 +1,96 @@
+//! The gain-change robustness sweep of issue 23 in the report: every family on the reference plant,
+//! the supply pressure ±20 %, the hose ×1.5 and the friction ×1.5 (plant only; controllers keep
+//! their gains and model). Run in-process on the cores the graph runs (the graph and the in-process
+//! loop give the same numbers), with the setup the graph ran.
+
+use crate::{ReportError, Table};
+use limbact_experiments::beyond::{gain_change_sweep, SweepRow};
+use limbact_experiments::{MatrixConfig, Setup};
+use std::path::Path;
+
+fn ms(v: Option<f64>) -> String {
+    v.map_or("–".into(), |s| format!("{:.1}", s * 1e3))
+}
+
+/// One row per (variation, family): rise per step size, the largest overshoot, 50 N·m at 5 Hz,
+/// stability.
+pub fn sweep_table(rows: &[SweepRow], matrix: &MatrixConfig) -> Table {
+    let mut header: Vec<String> = vec!["plant".into(), "family".into()];
+    for a in &matrix.step_amplitudes_rad {
+        header.push(format!("rise {} mrad (ms)", crate::figures::trim(a * 1e3)));
+    }
+    header.extend(
+        [
+            "max overshoot",
+            "50 N·m at 5 Hz: gain / phase",
+            "stable",
+        ]
+        .map(String::from),
+    );
+    let body = rows
+        .iter()
+        .map(|r| {
+            let f = &r.figures;
+            let mut cells = vec![r.variation.clone(), f.family.tag().to_string()];
+            for a in &matrix.step_amplitudes_rad {
+                cells.push(ms(f.step(*a).and_then(|s| s.metrics.rise_time_s)));
+            }
+            cells.push(format!("{:.3}", f.max_overshoot_ratio()));
+            let top = matrix
+                .chirp_amplitudes_nm
+                .iter()
+                .cloned()
+                .fold(f64::NEG_INFINITY, f64::max);
+            cells.push(f.chirp(top).map_or("–".into(), |c| {
+                format!("{:+.2} dB / {:+.1}°", c.at_5_hz.gain_db, c.at_5_hz.phase_deg)
+            }));
+            cells.push(if r.stable() { "yes" } else { "**no**" }.into());
+            cells
+        })
+        .collect();
+    Table { header, rows: body }
+}
+
+/// Runs the sweep for `setup` over `matrix` and appends it to `report.md` and `index.html` in
+/// `out` (before the figure check script); writes `robustness.json` with every figure.
+pub fn add_to_report(out: &Path, setup: &Setup, matrix: &MatrixConfig) -> Result<(), ReportError> {
+    let rows = gain_change_sweep(setup, matrix).map_err(|e| ReportError::Sweep(e.to_string()))?;
+    let table = sweep_table(&rows, matrix);
+    let intro = "Issue 23 item 4: every family with the shipped gains on plants that differ from the reference (supply pressure ±20 %, hose length ×1.5, every friction torque ×1.5); the controllers keep their own model. Run in-process on the same cores as the graph (`robustness.json`). Stable: no step moves 4 encoder counts or more over its last 0.5 s and no 5 Hz chirp gain exceeds +6 dB.";
+    let md = format!(
+        "\n## Robustness of the gains (supply, hose, friction)\n\n{intro}\n\n{}\n",
+        table.markdown()
+    );
+    let html = format!(
+        "<h2>Robustness of the gains (supply, hose, friction)</h2>\n<p>{}</p>\n{}",
+        intro.replace('`', "").replace('<', "&lt;"),
+        table.html()
+    );
+    let json = serde_json::to_string_pretty(&rows).map_err(ReportError::Json)?;
+    let path = out.join("robustness.json");
+    std::fs::write(&path, json + "\n").map_err(|source| ReportError::Write { path, source })?;
+    let report = out.join("report.md");
+    let mut text = std::fs::read_to_string(&report).map_err(|source| ReportError::Read {
+        path: report.clone(),
+        source,
+    })?;
+    text.push_str(&md);
+    std::fs::write(&report, text).map_err(|source| ReportError::Write {
+        path: report.clone(),
+        source,
+    })?;
+    let index = out.join("index.html");
+    let text = std::fs::read_to_string(&index).map_err(|source| ReportError::Read {
+        path: index.clone(),
+        source,
+    })?;
+    let at = text
+        .find("<script>")
+        .or_else(|| text.find("</body>"))
+        .ok_or_else(|| ReportError::NoInsertionPoint(index.clone()))?;
+    let text = format!("{}{html}{}", &text[..at], &text[at..]);
+    std::fs::write(&index, text).map_err(|source| ReportError::Write {
+        path: index.clone(),
+        source,
+    })
+}
