@@ -324,14 +324,17 @@ impl Default for DiagnosticGains {
                     ..TrackingGains::default()
                 },
             },
+            // issue 23: retuned on the relaxed and the co-contracted arm together (docs/tuning.md):
+            // the stiffer arm needs the integral of τ_int (i 500; 1200 oscillates), and the MB
+            // loop does best without the lagging inertia compensation
             mb: FamilyGains {
                 transparent: TransparentGains {
                     compensation: Compensation {
-                        inertia_kg_m2: 0.05,
+                        inertia_kg_m2: 0.0,
                         ..rigid_body_model()
                     },
-                    interaction_p: 0.8,
-                    interaction_i: 100.0,
+                    interaction_p: 0.5,
+                    interaction_i: 500.0,
                     ..TransparentGains::default()
                 },
                 tracking: TrackingGains {
@@ -348,8 +351,8 @@ impl Default for DiagnosticGains {
                         inertia_kg_m2: 0.05,
                         ..rigid_body_model()
                     },
-                    interaction_p: 0.8,
-                    interaction_i: 100.0,
+                    interaction_p: 0.3,
+                    interaction_i: 300.0,
                     ..TransparentGains::default()
                 },
                 tracking: TrackingGains {
