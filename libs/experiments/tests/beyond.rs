@@ -70,8 +70,9 @@ fn every_step_size_settles_without_overshoot_or_limit_cycle() {
 #[test]
 fn the_200_mrad_step_is_slower_and_lands_outside_half_a_milliradian() {
     // the honest figures for the largest step (a miss that issue 7 does not require at this size):
-    // its rise is longer than 20 ms because the trajectory keeps the acceleration ≤ 250 rad/s²
-    // (≈ 25 N·m plus friction; 450 rad/s² makes the 100 mrad step ring), and its steady-state error
+    // its rise is longer than 20 ms because the trajectory keeps the acceleration ≤ 280 rad/s²
+    // (≈ 29 N·m plus friction; 320 rad/s² overshoots the 100 mrad step, 360 makes it ring; the
+    // bang-bang bound at 200 mrad is 24 ms, tests/control_quality.rs), and its steady-state error
     // is a stiction landing (breakaway 3.5 N·m) that the slow integrator does not clear in 1.5 s
     let s = mbff().step(0.200).expect("200 mrad step");
     let rise = s.metrics.rise_time_s.expect("rises");
@@ -122,8 +123,10 @@ fn the_paper_controllers_on_the_same_plant_miss_what_mbff_meets() {
     let mb = family_figures(&setup, ControllerFamily::Mb, &matrix).unwrap();
     let ours = mbff();
     let rise = |f: &FamilyFigures| f.step(0.050).unwrap().metrics.rise_time_s.unwrap();
+    // with the friction compensation of issue 23 the MB cascade rises in 25 ms at 50 mrad: still
+    // above the paper's 20 ms, which MBFF meets (14.7 ms, ×0.58 of MB's)
     assert!(rise(&mb) > 0.020, "MB rise {}", rise(&mb));
-    assert!(rise(ours) < 0.5 * rise(&mb));
+    assert!(rise(ours) <= 0.020 && rise(ours) < 0.65 * rise(&mb));
     let phase = |f: &FamilyFigures| f.chirp(50.0).unwrap().at_5_hz.phase_deg;
     assert!(phase(&mb) < -30.0, "MB phase {}", phase(&mb));
     assert!(phase(ours) > -30.0);

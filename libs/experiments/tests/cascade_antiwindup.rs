@@ -17,6 +17,16 @@ fn step(amplitude_rad: f64, antiwindup: bool, torque: TorqueMode, position: Posi
     setup.plant.load = LoadCondition::Free;
     setup.torque.mode = torque;
     setup.position.mode = position;
+    if position == PositionMode::MbCascade {
+        // the paper's cascade as decision 0013 measured it (params/position_controller_paper_mb.yaml:
+        // p 200, i 500, d 10, no friction compensation). With the issue-23 gains (p 600, d 25,
+        // friction compensation) the 1 rad step overshoots 1.0067 without and 1.0038 with the
+        // wiring, peak |i term| 6.26 → 4.52 N·m: the same effect on a loop that hardly overshoots
+        setup.position.mb_cascade.p = 200.0;
+        setup.position.mb_cascade.d = 10.0;
+        setup.position.mb_cascade.i = 500.0;
+        setup.position.mb_cascade_friction.torque_nm = 0.0;
+    }
     let mut cl = ClosedLoop::new(&setup, LoopKind::Position).unwrap();
     cl.cascade_antiwindup = antiwindup;
     let n = 1500;
@@ -42,8 +52,8 @@ fn step(amplitude_rad: f64, antiwindup: bool, torque: TorqueMode, position: Posi
     }
 }
 
-/// A 1 rad step of the paper's cascade (mb_cascade into the MB torque loop, rigid mechanics, free
-/// load) asks for more flow than the valve gives: the MB loop saturates for tens of periods. Without
+/// A 1 rad step of the paper's cascade (mb_cascade with the paper's gains into the MB torque loop,
+/// rigid mechanics, free load) asks for more flow than the valve gives: the MB loop saturates for tens of periods. Without
 /// the wiring the position PID (i = 500) integrates behind it and the step overshoots more.
 #[test]
 fn the_position_integrator_holds_while_the_mb_torque_loop_saturates_and_the_overshoot_drops() {
