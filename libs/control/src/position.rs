@@ -113,6 +113,17 @@ impl Default for PositionControllerParams {
 }
 
 impl PositionControllerParams {
+    /// These parameters with the paper's MB cascade (Fig. 7 as tuned once on the 200 mrad step
+    /// before issue 23: p 200 N·m/rad, i 500 N·m/(rad·s), d 10 N·m·s/rad, no friction compensation),
+    /// the set `params/position_controller_paper_mb.yaml` holds; everything else unchanged.
+    pub fn with_paper_mb_cascade(mut self) -> Self {
+        self.mb_cascade.p = 200.0;
+        self.mb_cascade.i = 500.0;
+        self.mb_cascade.d = 10.0;
+        self.mb_cascade_friction.torque_nm = 0.0;
+        self
+    }
+
     pub fn validate(&self) -> Result<(), GainError> {
         if !(self.period_s.is_finite() && self.period_s > 0.0) {
             return Err(GainError {

@@ -22,7 +22,8 @@ pub struct StepFigure {
     pub amplitude_rad: f64,
     #[serde(flatten)]
     pub metrics: StepMetrics,
-    /// peak-to-peak q_load over the last 0.5 s (a limit cycle shows here), rad
+    /// peak-to-peak q_load over the last 0.5 s (the last third of a shorter record; a limit cycle
+    /// shows here), rad
     pub tail_peak_to_peak_rad: f64,
     /// reversals of the motion of q_load over the last 0.5 s, each after a travel of at least
     /// [`REVERSAL_TRAVEL_RAD`] ([`motion_reversals`]): 0 or 1 for a joint that lands or makes one
@@ -155,10 +156,13 @@ pub fn family_figures(
         match &run.result.metrics {
             ResultMetrics::Position(sm) => {
                 let end = run.samples.last().map_or(0.0, |s| s.time_s);
+                // the last 0.5 s, or the last third of a shorter step record (the quick matrix's
+                // 0.3 s), so the window never reaches back into the rise
+                let window = LIMIT_CYCLE_WINDOW_S.min(m.step_duration_s / 3.0);
                 let tail: Vec<f64> = run
                     .samples
                     .iter()
-                    .filter(|s| s.time_s >= end - LIMIT_CYCLE_WINDOW_S)
+                    .filter(|s| s.time_s >= end - window)
                     .map(|s| s.truth.q_load_rad)
                     .collect();
                 let hi = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max);

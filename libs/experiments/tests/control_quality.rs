@@ -100,6 +100,11 @@ fn the_papers_mb_gains_still_run_as_they_did() {
     let setup = Setup::load(&files).unwrap();
     assert_eq!(setup.position.mb_cascade.p, 200.0);
     assert_eq!(setup.position.mb_cascade_friction.torque_nm, 0.0);
+    // the file and the report's in-process paper row are the same set
+    assert_eq!(
+        setup.position,
+        Setup::default().position.with_paper_mb_cascade()
+    );
     let spec = MatrixConfig::default().find("P-MB-10").unwrap();
     let ResultMetrics::Position(m) = run_experiment(&spec, &setup, |_, _| {}).unwrap().result.metrics
     else {

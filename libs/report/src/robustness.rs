@@ -1,11 +1,12 @@
-//! The gain-change robustness sweep of issue 23 in the report: every family on the reference plant,
+//! The paper's MB gains beside the shipped ones, and the gain-change robustness sweep of issue 23,
+//! in the report. The sweep: every family on the reference plant,
 //! the supply pressure ±20 %, the hose ×1.5 and the friction ×1.5 (plant only; controllers keep
 //! their gains and model). Run in-process on the cores the graph runs (the graph and the in-process
 //! loop give the same numbers), with the setup the graph ran.
 
 use crate::{ReportError, Table};
 use limbact_experiments::beyond::{gain_change_sweep, SweepRow};
-use limbact_experiments::{MatrixConfig, Setup};
+use limbact_experiments::{run_experiment, ControllerFamily, MatrixConfig, ResultMetrics, Setup};
 use std::path::Path;
 
 fn ms(v: Option<f64>) -> String {
@@ -51,18 +52,64 @@ pub fn sweep_table(rows: &[SweepRow], matrix: &MatrixConfig) -> Table {
     Table { header, rows: body }
 }
 
+/// The MB column's steps of `matrix` run in-process twice: with `setup` (the gains the graph ran)
+/// and with the paper's MB cascade ([`limbact_control::PositionControllerParams::with_paper_mb_cascade`],
+/// `params/position_controller_paper_mb.yaml`), side by side, with the paper's figures.
+pub fn paper_mb_table(setup: &Setup, matrix: &MatrixConfig) -> Result<Table, ReportError> {
+    let mut paper = setup.clone();
+    paper.position = paper.position.with_paper_mb_cascade();
+    let m = MatrixConfig {
+        controllers: vec![ControllerFamily::Mb],
+        ..matrix.clone()
+    };
+    let mut rows = Vec::new();
+    for spec in m.experiments().into_iter().filter(|s| {
+        s.loop_kind == limbact_experiments::LoopKind::Position
+    }) {
+        let mut cells = vec![spec.id.clone()];
+        for s in [setup, &paper] {
+            let r = run_experiment(&spec, s, |_, _| {})
+                .map_err(|e| ReportError::Sweep(format!("{}: {e}", spec.id)))?;
+            if let ResultMetrics::Position(p) = r.result.metrics {
+                cells.push(format!(
+                    "{} / {:.3} / {}",
+                    ms(p.rise_time_s),
+                    p.overshoot_ratio,
+                    ms(p.settling_time_s)
+                ));
+            }
+        }
+        rows.push(cells);
+    }
+    Ok(Table {
+        header: [
+            "id",
+            "shipped gains (issue 23): rise ms / overshoot / settling ms",
+            "the paper's MB gains: rise ms / overshoot / settling ms",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    })
+}
+
 /// Runs the sweep for `setup` over `matrix` and appends it to `report.md` and `index.html` in
 /// `out` (before the figure check script); writes `robustness.json` with every figure.
 pub fn add_to_report(out: &Path, setup: &Setup, matrix: &MatrixConfig) -> Result<(), ReportError> {
     let rows = gain_change_sweep(setup, matrix).map_err(|e| ReportError::Sweep(e.to_string()))?;
     let table = sweep_table(&rows, matrix);
-    let intro = "Issue 23 item 4: every family with the shipped gains on plants that differ from the reference (supply pressure ±20 %, hose length ×1.5, every friction torque ×1.5); the controllers keep their own model. Run in-process on the same cores as the graph (`robustness.json`). Stable: no step moves 4 encoder counts or more over its last 0.5 s and no 5 Hz chirp gain exceeds +6 dB.";
+    let intro = "Issue 23 item 4: every family with the shipped gains on plants that differ from the reference (supply pressure ±20 %, hose length ×1.5, every friction torque ×1.5); the controllers keep their own model. Run in-process on the same cores as the graph (`robustness.json`). Stable: no step moves 4 encoder counts or more and reverses its motion twice over its last 0.5 s (the last third of a shorter record), and no 5 Hz chirp gain exceeds +6 dB.";
+    let paper = paper_mb_table(setup, matrix)?;
+    let paper_intro = "The MB position steps with the shipped gains (error-driven friction compensation, tuned on every step size; docs/tuning.md) and with the paper's MB gains (`params/position_controller_paper_mb.yaml`), in-process on the graph's setup; the paper reports 81 ± 13 ms rise and 1.11 ± 0.10 overshoot for its MB controller.";
     let md = format!(
-        "\n## Robustness of the gains (supply, hose, friction)\n\n{intro}\n\n{}\n",
+        "\n## The paper's MB gains beside the shipped ones\n\n{paper_intro}\n\n{}\n## Robustness of the gains (supply, hose, friction)\n\n{intro}\n\n{}\n",
+        paper.markdown(),
         table.markdown()
     );
     let html = format!(
-        "<h2>Robustness of the gains (supply, hose, friction)</h2>\n<p>{}</p>\n{}",
+        "<h2>The paper's MB gains beside the shipped ones</h2>\n<p>{}</p>\n{}<h2>Robustness of the gains (supply, hose, friction)</h2>\n<p>{}</p>\n{}",
+        paper_intro.replace('`', "").replace('<', "&lt;"),
+        paper.html(),
         intro.replace('`', "").replace('<', "&lt;"),
         table.html()
     );
