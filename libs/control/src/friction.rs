@@ -19,7 +19,6 @@
 //! little push while moving. The amplitude and the band are parameters; T̂_f = 0 switches it off (the
 //! paper's cascade).
 
-
 use crate::pid::GainError;
 use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};

@@ -330,11 +330,9 @@ impl SweepRow {
             .steps
             .iter()
             .all(|s| s.tail_peak_to_peak_rad < LIMIT_CYCLE_P2P_RAD || s.tail_reversals < 2)
-            && self
-                .figures
-                .chirps
-                .iter()
-                .all(|c| c.at_5_hz.gain_db.is_finite() && c.at_5_hz.gain_db < UNSTABLE_CHIRP_GAIN_DB)
+            && self.figures.chirps.iter().all(|c| {
+                c.at_5_hz.gain_db.is_finite() && c.at_5_hz.gain_db < UNSTABLE_CHIRP_GAIN_DB
+            })
     }
 }
 
@@ -418,10 +416,12 @@ mod tests {
         let landing = [0.0, 0.1 * t, 0.0, 3.0 * t, 6.0 * t, 5.9 * t, 6.0 * t];
         assert_eq!(motion_reversals(&landing, t), 0);
         // two periods of an oscillation of ±1.5 travel
-        let cycle: Vec<f64> = (0..200)
-            .map(|k| 1.5 * t * (k as f64 * 0.1).sin())
-            .collect();
-        assert!(motion_reversals(&cycle, t) >= 4, "{}", motion_reversals(&cycle, t));
+        let cycle: Vec<f64> = (0..200).map(|k| 1.5 * t * (k as f64 * 0.1).sin()).collect();
+        assert!(
+            motion_reversals(&cycle, t) >= 4,
+            "{}",
+            motion_reversals(&cycle, t)
+        );
         assert_eq!(motion_reversals(&[], t), 0);
     }
 
@@ -432,7 +432,13 @@ mod tests {
         let names: Vec<&str> = v.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(
             names,
-            ["reference", "P_S -20%", "P_S +20%", "hose x1.5", "friction x1.5"]
+            [
+                "reference",
+                "P_S -20%",
+                "P_S +20%",
+                "hose x1.5",
+                "friction x1.5"
+            ]
         );
         for c in &v {
             assert_eq!(c.setup.torque, base.torque, "{}", c.name);
@@ -440,7 +446,10 @@ mod tests {
         }
         assert!((v[3].setup.plant.hose.length_m / base.plant.hose.length_m - 1.5).abs() < 1e-12);
         let f = &v[4].setup.plant.actuator.friction;
-        assert!((f.static_torque_nm / base.plant.actuator.friction.static_torque_nm - 1.5).abs() < 1e-12);
+        assert!(
+            (f.static_torque_nm / base.plant.actuator.friction.static_torque_nm - 1.5).abs()
+                < 1e-12
+        );
     }
 
     #[test]

@@ -82,7 +82,10 @@ fn respond(p: &PlantParams, amplitude_rad: f64, switch_s: f64) -> Result<Respons
 }
 
 /// The bang-bang bound of a step of `amplitude_rad` on `plant` (rigid, free load).
-pub fn bang_bang_bound(plant: &PlantParams, amplitude_rad: f64) -> Result<BangBangBound, LoopError> {
+pub fn bang_bang_bound(
+    plant: &PlantParams,
+    amplitude_rad: f64,
+) -> Result<BangBangBound, LoopError> {
     if !(amplitude_rad.is_finite() && amplitude_rad != 0.0) {
         return Err(LoopError::Setup(format!(
             "bang-bang bound: the step must be finite and non-zero, got {amplitude_rad}"

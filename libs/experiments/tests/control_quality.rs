@@ -57,13 +57,19 @@ fn check_steps(tag: &str, table: &[(f64, f64, f64, f64)], max_overshoot: f64) {
         let id = format!("P-{tag}-{mrad}");
         let m = step(&id);
         let rise = m.rise_time_s.unwrap_or_else(|| panic!("{id} never rises")) * 1e3;
-        assert!(rise <= 1.1 * rise_ms, "{id}: rise {rise:.1} ms, measured {rise_ms} ms");
+        assert!(
+            rise <= 1.1 * rise_ms,
+            "{id}: rise {rise:.1} ms, measured {rise_ms} ms"
+        );
         assert!(
             m.overshoot_ratio <= max_overshoot.min(overshoot_bound(overshoot)),
             "{id}: overshoot {:.3}, measured {overshoot}, target {max_overshoot}",
             m.overshoot_ratio
         );
-        let settling = m.settling_time_s.unwrap_or_else(|| panic!("{id} never settles")) * 1e3;
+        let settling = m
+            .settling_time_s
+            .unwrap_or_else(|| panic!("{id} never settles"))
+            * 1e3;
         assert!(
             settling <= 1.1 * settling_ms,
             "{id}: settling {settling:.0} ms, measured {settling_ms} ms"
@@ -106,7 +112,10 @@ fn the_papers_mb_gains_still_run_as_they_did() {
         Setup::default().position.with_paper_mb_cascade()
     );
     let spec = MatrixConfig::default().find("P-MB-10").unwrap();
-    let ResultMetrics::Position(m) = run_experiment(&spec, &setup, |_, _| {}).unwrap().result.metrics
+    let ResultMetrics::Position(m) = run_experiment(&spec, &setup, |_, _| {})
+        .unwrap()
+        .result
+        .metrics
     else {
         panic!("a step")
     };
@@ -136,7 +145,10 @@ fn the_bang_bang_bound_is_what_the_plant_allows_and_no_loop_beats_it() {
         );
         assert!(b.peak_ratio <= 1.0 && b.peak_ratio > 0.97, "{b:?}");
         // a closed loop that lands without overshoot cannot rise faster than bang-bang
-        assert!(mbff_ms >= rise, "{mrad} mrad: MBFF {mbff_ms} ms < bound {rise:.1} ms");
+        assert!(
+            mbff_ms >= rise,
+            "{mrad} mrad: MBFF {mbff_ms} ms < bound {rise:.1} ms"
+        );
     }
     // 15 ms at 100 mrad is below the bound: the issue's aim there is not physically reachable
     assert!(BOUND[3].1 > 15.0);
@@ -145,13 +157,23 @@ fn the_bang_bang_bound_is_what_the_plant_allows_and_no_loop_beats_it() {
 #[test]
 fn mbff_torque_chirps_keep_the_5_hz_target() {
     for a in [5.0, 15.0, 50.0] {
-        let spec = MatrixConfig::default().find(&format!("T-MBFF-{a}")).unwrap();
-        let r = run_experiment(&spec, &Setup::default(), |_, _| {}).unwrap().result;
+        let spec = MatrixConfig::default()
+            .find(&format!("T-MBFF-{a}"))
+            .unwrap();
+        let r = run_experiment(&spec, &Setup::default(), |_, _| {})
+            .unwrap()
+            .result;
         let ResultMetrics::Torque { bode, .. } = r.metrics else {
             panic!("a chirp")
         };
-        let p5 = bode.iter().find(|b| (b.freq_hz - 5.0).abs() < 1e-9).unwrap();
-        assert!(p5.gain_db.abs() <= 1.0 && p5.phase_deg >= -30.0, "{a} N·m: {p5:?}");
+        let p5 = bode
+            .iter()
+            .find(|b| (b.freq_hz - 5.0).abs() < 1e-9)
+            .unwrap();
+        assert!(
+            p5.gain_db.abs() <= 1.0 && p5.phase_deg >= -30.0,
+            "{a} N·m: {p5:?}"
+        );
         if a == 50.0 {
             // measured +0.18 dB / −2.5°
             assert!(p5.gain_db.abs() <= 1.1 * 0.18 + 0.005, "{p5:?}");
@@ -170,7 +192,12 @@ fn the_gain_changes_are_stable_on_every_plant_of_the_sweep() {
             ControllerFamily::Mb | ControllerFamily::Mbff => {
                 assert!(r.stable(), "{} {:?} is not stable", r.variation, f.family);
                 for c in &f.chirps {
-                    assert!(c.at_5_hz.gain_db.abs() < 2.0, "{} {:?}: {c:?}", r.variation, f.family);
+                    assert!(
+                        c.at_5_hz.gain_db.abs() < 2.0,
+                        "{} {:?}: {c:?}",
+                        r.variation,
+                        f.family
+                    );
                 }
             }
             // the paper's SEHA PI (gains unchanged by issue 23) limit-cycles at 200 mrad with the
@@ -193,7 +220,10 @@ fn transparency_on_the_co_contracted_arm_is_within_half_a_newton_metre() {
         .find(|c| c.id == "COCONTRACTED")
         .unwrap();
     // (family, measured RMS N·m)
-    for (family, measured) in [(DiagnosticFamily::Mb, 0.142), (DiagnosticFamily::Mbff, 0.286)] {
+    for (family, measured) in [
+        (DiagnosticFamily::Mb, 0.142),
+        (DiagnosticFamily::Mbff, 0.286),
+    ] {
         let r = run_family(
             &setup,
             &DiagnosticGains::default(),

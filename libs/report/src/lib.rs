@@ -535,9 +535,8 @@ pub fn write_report(
     html.push_str("</body>\n</html>\n");
     write("index.html", html)?;
     // the gain-change sweep of issue 23, for the setup and matrix the graph ran
-    let setup = serde_json::from_value::<limbact_experiments::Setup>(
-        summary["params"]["setup"].clone(),
-    );
+    let setup =
+        serde_json::from_value::<limbact_experiments::Setup>(summary["params"]["setup"].clone());
     let matrix = serde_json::from_value::<limbact_experiments::MatrixConfig>(
         summary["params"]["matrix"].clone(),
     );

@@ -20,14 +20,7 @@ pub fn sweep_table(rows: &[SweepRow], matrix: &MatrixConfig) -> Table {
     for a in &matrix.step_amplitudes_rad {
         header.push(format!("rise {} mrad (ms)", crate::figures::trim(a * 1e3)));
     }
-    header.extend(
-        [
-            "max overshoot",
-            "50 N·m at 5 Hz: gain / phase",
-            "stable",
-        ]
-        .map(String::from),
-    );
+    header.extend(["max overshoot", "50 N·m at 5 Hz: gain / phase", "stable"].map(String::from));
     let body = rows
         .iter()
         .map(|r| {
@@ -43,7 +36,10 @@ pub fn sweep_table(rows: &[SweepRow], matrix: &MatrixConfig) -> Table {
                 .cloned()
                 .fold(f64::NEG_INFINITY, f64::max);
             cells.push(f.chirp(top).map_or("–".into(), |c| {
-                format!("{:+.2} dB / {:+.1}°", c.at_5_hz.gain_db, c.at_5_hz.phase_deg)
+                format!(
+                    "{:+.2} dB / {:+.1}°",
+                    c.at_5_hz.gain_db, c.at_5_hz.phase_deg
+                )
             }));
             cells.push(if r.stable() { "yes" } else { "**no**" }.into());
             cells
@@ -63,9 +59,11 @@ pub fn paper_mb_table(setup: &Setup, matrix: &MatrixConfig) -> Result<Table, Rep
         ..matrix.clone()
     };
     let mut rows = Vec::new();
-    for spec in m.experiments().into_iter().filter(|s| {
-        s.loop_kind == limbact_experiments::LoopKind::Position
-    }) {
+    for spec in m
+        .experiments()
+        .into_iter()
+        .filter(|s| s.loop_kind == limbact_experiments::LoopKind::Position)
+    {
         let mut cells = vec![spec.id.clone()];
         for s in [setup, &paper] {
             let r = run_experiment(&spec, s, |_, _| {})

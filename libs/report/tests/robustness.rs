@@ -25,10 +25,19 @@ fn the_sweep_is_run_for_the_graphs_setup_and_lands_in_both_pages() {
     .unwrap();
     add_to_report(&out, &Setup::default(), &matrix).unwrap();
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    for plant in ["reference", "P_S -20%", "P_S +20%", "hose x1.5", "friction x1.5"] {
+    for plant in [
+        "reference",
+        "P_S -20%",
+        "P_S +20%",
+        "hose x1.5",
+        "friction x1.5",
+    ] {
         assert!(md.contains(&format!("| {plant} | MB |")), "{plant}: {md}");
     }
-    assert!(md.contains("rise 10 mrad (ms)") && md.contains("50 N·m at 5 Hz"), "{md}");
+    assert!(
+        md.contains("rise 10 mrad (ms)") && md.contains("50 N·m at 5 Hz"),
+        "{md}"
+    );
     // the paper's MB row beside the shipped one: P-MB-10 waits for the integrator with the paper's
     // gains (590.2 ms; the 0.3 s record of this matrix ends before it rises: "–")
     let row = md
@@ -37,8 +46,13 @@ fn the_sweep_is_run_for_the_graphs_setup_and_lands_in_both_pages() {
         .expect("P-MB-10 row");
     assert!(row.contains("| – / "), "{row}");
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
-    let table = html.find("Robustness of the gains").expect("section in index.html");
-    assert!(table < html.find("<script>").unwrap(), "before the figure check");
+    let table = html
+        .find("Robustness of the gains")
+        .expect("section in index.html");
+    assert!(
+        table < html.find("<script>").unwrap(),
+        "before the figure check"
+    );
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("robustness.json")).unwrap())
             .unwrap();

@@ -277,7 +277,10 @@ fn sweep_cmd(params: &[PathBuf], out: &Path) -> anyhow::Result<()> {
 fn bound_cmd(params: &[PathBuf], steps_mrad: &[f64]) -> anyhow::Result<()> {
     let setup = load_setup(params)?;
     println!("bang-bang bound (rigid, free load; ±u_max, latest switch without overshoot)");
-    println!("{:>10}  {:>9}  {:>8}  {:>6}", "step mrad", "switch ms", "rise ms", "peak");
+    println!(
+        "{:>10}  {:>9}  {:>8}  {:>6}",
+        "step mrad", "switch ms", "rise ms", "peak"
+    );
     for &s in steps_mrad {
         let b = limbact_experiments::bound::bang_bang_bound(&setup.plant, s * 1e-3)?;
         println!(

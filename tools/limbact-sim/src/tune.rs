@@ -170,7 +170,10 @@ pub fn run_many(
         for spec in specs {
             let run = run_experiment(spec, &setup, |_, _| {})?;
             let ResultMetrics::Position(m) = run.result.metrics else {
-                return Err(anyhow!("{}: several ids are for position steps only", spec.id));
+                return Err(anyhow!(
+                    "{}: several ids are for position steps only",
+                    spec.id
+                ));
             };
             let rise = m.rise_time_s.unwrap_or(f64::INFINITY);
             // a limit cycle: 4 encoder counts or more peak to peak over the last 0.5 s
@@ -209,11 +212,7 @@ pub fn run_many(
                     .map_or("-".into(), |v| format!("{:.0}", v * 1e3)),
             ));
         }
-        rows.push((
-            f64::from(broken) * 1.0e6 + worst_rise,
-            combo.clone(),
-            cells,
-        ));
+        rows.push((f64::from(broken) * 1.0e6 + worst_rise, combo.clone(), cells));
     }
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     let ids: Vec<&str> = specs.iter().map(|s| s.id.as_str()).collect();
