@@ -27,6 +27,7 @@
 //! so the D term damps the tracking error and does not brake the planned motion.
 
 use crate::feedback::{JointFeedback, LoopState};
+use crate::friction::FrictionCompensation;
 use crate::pid::{GainError, Pid, PidGains};
 use crate::trajectory::{
     SetpointTrajectory, ShaperParams, TrajectoryHistory, TrajectoryLimits, TrajectoryPoint,
@@ -86,21 +87,30 @@ pub struct MbTrajectoryParams {
     /// share of the feedback part's rate (backward difference) added to the torque rate
     #[param(min = 0.0, max = 1.0)]
     pub feedback_rate_fraction: f64,
+    /// friction compensation on the tracking error: T̂_f·tanh(e/e_f) added to the torque reference
+    /// (issue 23; torque_nm 0 = off), for the breakaway of short steps
+    pub friction_compensation: FrictionCompensation,
 }
 
 impl Default for MbTrajectoryParams {
     fn default() -> Self {
         Self {
+            // issue 23: tuned on every step size at once (docs/tuning.md): 36 ms minimum segment,
+            // a_max 280 rad/s², Coulomb feed-forward 1.75 N·m, PID p 750 / d 20
             pid: PidGains {
-                p: 600.0,
+                p: 750.0,
                 i: 500.0,
-                d: 15.0,
+                d: 20.0,
                 u_clamp_max: 65.0,
                 u_clamp_min: -65.0,
                 d_filter_time_constant_s: 2.0e-3,
                 ..PidGains::default()
             },
-            trajectory: TrajectoryLimits::default(),
+            trajectory: TrajectoryLimits {
+                min_duration_s: 0.036,
+                max_acceleration_rad_s2: 280.0,
+                ..TrajectoryLimits::default()
+            },
             // measured: with the transmission-line inverse the shaper only slows the step down
             // (docs/beyond-the-paper.md), so it ships switched off
             shaper: ShaperParams {
@@ -109,13 +119,14 @@ impl Default for MbTrajectoryParams {
             },
             feedback_delay_s: 0.007,
             inertia_kg_m2: 0.102,
-            coulomb_torque_nm: 2.3,
+            coulomb_torque_nm: 1.75,
             viscous_nm_s_per_rad: 0.12,
             friction_smoothing_velocity_rad_s: 0.05,
             displacement_flow_gain_nm_per_rad: 664.0,
             displacement_lead_weight: 1.0,
             hose_compliance_fraction: 1.0,
             feedback_rate_fraction: 0.0,
+            friction_compensation: FrictionCompensation::default(),
         }
     }
 }
@@ -193,6 +204,8 @@ impl MbTrajectoryParams {
                 ),
             );
         }
+        self.friction_compensation
+            .validate(&format!("{group}.friction_compensation"))?;
         let f = self.feedback_rate_fraction;
         if !(f.is_finite() && (0.0..=1.0).contains(&f)) {
             return err(
@@ -317,9 +330,13 @@ impl MbTrajectoryLoop {
         } else {
             now.velocity_rad_s
         };
+        let friction = self
+            .params
+            .friction_compensation
+            .torque_for_error(delayed.position_rad - fb.q_load_rad);
         let terms = self
             .pid
-            .update(0.0, fb.q_load_rad - delayed.position_rad, ff);
+            .update(0.0, fb.q_load_rad - delayed.position_rad, ff + friction);
         let feedback_part = terms.output - ff;
         let feedback_rate = self
             .previous_feedback_nm

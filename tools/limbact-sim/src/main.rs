@@ -55,8 +55,10 @@ enum Command {
         #[arg(long, default_value = "seha_pi")]
         seha_position_mode: limbact_control::PositionMode,
     },
-    /// Grid-search gains on one experiment (how the gains in params/ were found).
+    /// Grid-search gains on one experiment (how the gains in params/ were found), or on several
+    /// position steps at once (comma-separated ids, ranked by their worst step).
     Tune {
+        /// experiment id, or several position-step ids separated by commas
         #[arg(long)]
         id: String,
         #[arg(long = "params")]
@@ -67,6 +69,9 @@ enum Command {
         /// position steps: candidates above this overshoot ratio rank last
         #[arg(long, default_value_t = 1.2)]
         max_overshoot: f64,
+        /// several position steps: candidates with a step rising slower than this rank last, ms
+        #[arg(long, default_value_t = 100.0)]
+        max_rise_ms: f64,
         #[arg(long)]
         chirp_duration: Option<f64>,
         #[arg(long, default_value = "seha_pi")]
@@ -95,6 +100,24 @@ enum Command {
         /// supply pressures, MPa (default 5,7,10,14)
         #[arg(long, value_delimiter = ',')]
         supply_mpa: Option<Vec<f64>>,
+    },
+    /// Issue 23 item 4: every family on the supply ±20 %, hose ×1.5 and friction ×1.5 plants (gains
+    /// and controller model kept): rise times, overshoot, 5 Hz chirp gain, stability.
+    Sweep {
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// output folder (created): sweep.md, robustness.json
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The physics bound on the step rise (issue 23): open-loop bang-bang (full valve on, then full
+    /// reverse at the latest switch that does not overshoot) on the rigid plant, per step size.
+    Bound {
+        #[arg(long = "params")]
+        params: Vec<PathBuf>,
+        /// step sizes, mrad (default 10,25,50,100,200)
+        #[arg(long, value_delimiter = ',', default_value = "10,25,50,100,200")]
+        steps_mrad: Vec<f64>,
     },
     /// The diagnostic measurement (issue 16): a human forearm on the load, transparent reach,
     /// ramp-and-hold perturbations, identification of J, B, K and the reflex delay, per family.
@@ -159,13 +182,14 @@ fn main() -> ExitCode {
             params,
             set,
             max_overshoot,
+            max_rise_ms,
             chirp_duration,
             seha_position_mode,
         } => tune_cmd(
             &id,
             &params,
             &set,
-            max_overshoot,
+            (max_overshoot, max_rise_ms * 1e-3),
             matrix_config(chirp_duration, seha_position_mode),
         ),
         Command::Robustness { params, out } => {
@@ -184,6 +208,8 @@ fn main() -> ExitCode {
             families,
             nominal_only,
         } => diagnostic_cmd(&params, &out, &set, &families, nominal_only),
+        Command::Bound { params, steps_mrad } => bound_cmd(&params, &steps_mrad),
+        Command::Sweep { params, out } => sweep_cmd(&params, &out),
         Command::Ethercat(args) => ethercat_cli::run(args),
         Command::Replay {
             params,
@@ -230,6 +256,44 @@ fn diagnostic_cmd(
     diagnostic_cli::run(&setup, out, set, &families, nominal_only)
 }
 
+fn sweep_cmd(params: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    let setup = load_setup(params)?;
+    let matrix = MatrixConfig::default();
+    let rows = limbact_experiments::beyond::gain_change_sweep(&setup, &matrix)?;
+    let md = limbact_report::robustness::sweep_table(&rows, &matrix).markdown();
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    std::fs::write(out.join("sweep.md"), &md)
+        .with_context(|| format!("{}", out.join("sweep.md").display()))?;
+    std::fs::write(
+        out.join("robustness.json"),
+        serde_json::to_string_pretty(&rows)? + "\n",
+    )
+    .with_context(|| format!("{}", out.join("robustness.json").display()))?;
+    print!("{md}");
+    println!("results in {}", out.display());
+    Ok(())
+}
+
+fn bound_cmd(params: &[PathBuf], steps_mrad: &[f64]) -> anyhow::Result<()> {
+    let setup = load_setup(params)?;
+    println!("bang-bang bound (rigid, free load; ±u_max, latest switch without overshoot)");
+    println!(
+        "{:>10}  {:>9}  {:>8}  {:>6}",
+        "step mrad", "switch ms", "rise ms", "peak"
+    );
+    for &s in steps_mrad {
+        let b = limbact_experiments::bound::bang_bang_bound(&setup.plant, s * 1e-3)?;
+        println!(
+            "{s:>10}  {:>9.1}  {:>8}  {:>6.3}",
+            b.switch_s * 1e3,
+            b.rise_time_s
+                .map_or("-".into(), |r| format!("{:.1}", r * 1e3)),
+            b.peak_ratio
+        );
+    }
+    Ok(())
+}
+
 pub fn load_setup(params: &[PathBuf]) -> anyhow::Result<Setup> {
     let files = params
         .iter()
@@ -242,19 +306,31 @@ fn tune_cmd(
     id: &str,
     params: &[PathBuf],
     set: &[String],
-    max_overshoot: f64,
+    (max_overshoot, max_rise_s): (f64, f64),
     matrix: anyhow::Result<MatrixConfig>,
 ) -> anyhow::Result<()> {
     let setup = load_setup(params)?;
     let matrix = matrix?;
-    let spec = matrix
-        .find(id)
-        .ok_or_else(|| anyhow!("unknown experiment id '{id}'"))?;
+    let specs = id
+        .split(',')
+        .map(|one| {
+            matrix
+                .find(one.trim())
+                .ok_or_else(|| anyhow!("unknown experiment id '{one}'"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let axes = set
         .iter()
         .map(|s| tune::parse_axis(s))
         .collect::<Result<Vec<_>, _>>()?;
-    print!("{}", tune::run(&spec, &setup, &axes, max_overshoot)?);
+    if let [spec] = specs.as_slice() {
+        print!("{}", tune::run(spec, &setup, &axes, max_overshoot)?);
+    } else {
+        print!(
+            "{}",
+            tune::run_many(&specs, &setup, &axes, max_overshoot, max_rise_s)?
+        );
+    }
     Ok(())
 }
 
