@@ -1,7 +1,7 @@
 """Starts the limbact node graph of one joint: plant_sim, torque_controller, position_controller
 (and, on request, the scenario node that runs the experiment matrix on it).
 
-For users with ROS 2 installed and the packages built by colcon (README "Running the node graph"):
+For users with ROS 2 installed and the packages built by colcon (docs/running-the-graph.md):
 
     ros2 launch scripts/limbact.launch.py
     ros2 launch scripts/limbact.launch.py namespace:=/shoulder params_dir:=/path/to/shoulder/params
@@ -19,7 +19,7 @@ stays a process of its own. The default is separate processes (docs/decisions/00
 actuator:=joint_driver starts the EtherCAT hardware driver (params/joint_driver.yaml, the bus on the
 network interface `interface`) instead of plant_sim, with the same topics and services, so the
 controllers and the scenario run unchanged; the driver runs in realtime only, so it needs
-time_mode:=realtime (the launch refuses lockstep with it). README "Running on the real joint".
+time_mode:=realtime (the launch refuses lockstep with it). docs/ethercat.md.
 
 Each node reads its file params/<node>.yaml (keys `/**/<node>`, so any namespace matches); the
 launch arguments time_mode, torque_mode and position_mode override the files' values. Topics are
@@ -36,6 +36,10 @@ Ctrl-C (SIGINT) or SIGTERM ends every node cleanly: the controllers send their l
 the actuator goes to its safe state, each node publishes its lifecycle `shutdown` transition and
 exits with status 0 (`ros2 launch`: "process has finished cleanly").
 
+keystore:=DIR runs every node secured (DDS Security, ROS_SECURITY_STRATEGY=Enforce) with its enclave
+<namespace>/<node> of the SROS2 keystore DIR made by scripts/keystore.sh (README "Running secured");
+each node gets its --enclave always, which nodes ignore while security is off.
+
 With scenario:=true the scenario node runs the experiment matrix (it sets modes and gains through
 the parameter services itself), writes its results folder and then ends the launch.
 """
@@ -45,10 +49,10 @@ import shlex
 
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, ExecuteProcess, OpaqueFunction,
-                            RegisterEventHandler, Shutdown, TimerAction)
+                            RegisterEventHandler, SetEnvironmentVariable, Shutdown, TimerAction)
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 
 # scripts/ and params/ are siblings in the repository
@@ -101,6 +105,20 @@ def params_file(node_name):
     return PathJoinSubstitution([LaunchConfiguration('params_dir'), node_name + '.yaml'])
 
 
+def enclave(node_name):
+    """--enclave <namespace>/<node>: the node's enclave of the keystore (used with keystore:=DIR)."""
+    return ['--enclave', [LaunchConfiguration('namespace'), '/' + node_name]]
+
+
+def secure_env():
+    """keystore:=DIR: ROS_SECURITY_* for every process of the launch."""
+    on = IfCondition(PythonExpression(["'", LaunchConfiguration('keystore'), "' != ''"]))
+    return [SetEnvironmentVariable('ROS_SECURITY_ENABLE', 'true', condition=on),
+            SetEnvironmentVariable('ROS_SECURITY_STRATEGY', 'Enforce', condition=on),
+            SetEnvironmentVariable('ROS_SECURITY_KEYSTORE', LaunchConfiguration('keystore'),
+                                   condition=on)]
+
+
 def scenario_node(context):
     """The scenario node; scenario_args is split like a shell command line."""
     extra = shlex.split(LaunchConfiguration('scenario_args').perform(context))
@@ -112,6 +130,7 @@ def scenario_node(context):
                    '--params', params_file('torque_controller'),
                    '--params', params_file('position_controller')] + extra,
         parameters=[{'time_mode': LaunchConfiguration('time_mode')}],
+        ros_arguments=enclave('scenario'),
         on_exit=Shutdown(reason='scenario finished'))]
 
 
@@ -129,7 +148,8 @@ def container_node(context, hosted):
         + [{'time_mode': LaunchConfiguration('time_mode')}],
         ros_arguments=['-p', ['torque_controller:mode:=', LaunchConfiguration('torque_mode')],
                        '-p', ['position_controller:mode:=', LaunchConfiguration('position_mode')],
-                       '-p', f'autostart:={str(autostart(context)).lower()}'])
+                       '-p', f'autostart:={str(autostart(context)).lower()}']
+        + enclave('limbact_container'))
 
 
 def loop_nodes(context):
@@ -158,13 +178,15 @@ def controller_nodes(context):
             namespace=namespace, output='screen',
             parameters=[params_file('torque_controller'),
                         {'time_mode': time_mode, 'mode': LaunchConfiguration('torque_mode'),
-                         'autostart': start}]),
+                         'autostart': start}],
+            ros_arguments=enclave('torque_controller')),
         Node(
             package='position_controller', executable='position_controller',
             name='position_controller', namespace=namespace, output='screen',
             parameters=[params_file('position_controller'),
                         {'time_mode': time_mode, 'mode': LaunchConfiguration('position_mode'),
-                         'autostart': start}]),
+                         'autostart': start}],
+            ros_arguments=enclave('position_controller')),
     ]
 
 
@@ -182,12 +204,14 @@ def actuator_node(context):
             # read-only bus.* group) from it before the node starts
             parameters=[params_file('joint_driver'),
                         {'interface': LaunchConfiguration('interface'),
-                         'autostart': autostart(context)}])]
+                         'autostart': autostart(context)}],
+            ros_arguments=enclave('joint_driver'))]
     return [Node(
         package='plant_sim', executable='plant_sim', name='plant_sim',
         namespace=namespace, output='screen',
         parameters=[params_file('plant_sim'),
-                    {'time_mode': time_mode, 'autostart': autostart(context)}])]
+                    {'time_mode': time_mode, 'autostart': autostart(context)}],
+        ros_arguments=enclave('plant_sim'))]
 
 
 def generate_launch_description():
@@ -233,6 +257,12 @@ def generate_launch_description():
             'scenario_args', default_value='',
             description='further scenario options, e.g. "--quick" or "--only T-MB-50,P-MB-50" '
                         '(empty: the whole matrix)'),
+
+        DeclareLaunchArgument(
+            'keystore', default_value='',
+            description='an SROS2 keystore (scripts/keystore.sh create DIR): every node secured with '
+                        'its enclave <namespace>/<node>, strategy Enforce; empty: unsecured'),
+        *secure_env(),
 
         OpaqueFunction(function=loop_nodes),
         OpaqueFunction(function=scenario_node,

@@ -16,6 +16,7 @@ pub mod managed;
 pub mod netns;
 pub mod observers;
 pub mod probe;
+pub mod security;
 pub mod timer_baseline;
 
 pub use graph::Graph;
