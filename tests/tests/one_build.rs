@@ -23,8 +23,21 @@ fn the_main_job_after_the_workspace_build_compiles_nothing() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let out = std::env::temp_dir().join(format!("limbact-one-build-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
+    let mut command = Command::new(repo.join("scripts/run_experiments.sh"));
+    // as from a shell: without what `cargo test` sets for its test programs (CARGO_PKG_NAME, …).
+    // Build scripts that read them (ring's) declare them with rerun-if-env-changed, so under their
+    // values here Cargo would run those build scripts again and compile what depends on them
+    for (name, _) in std::env::vars_os() {
+        let name = name.to_string_lossy().into_owned();
+        let cargo_set = name == "CARGO"
+            || (name.starts_with("CARGO_")
+                && !matches!(name.as_str(), "CARGO_HOME" | "CARGO_TARGET_DIR"));
+        if cargo_set || name == "OUT_DIR" {
+            command.env_remove(&name);
+        }
+    }
     let start = Instant::now();
-    let mut child = Command::new(repo.join("scripts/run_experiments.sh"))
+    let mut child = command
         .args(["--quick", "--out"])
         .arg(&out)
         .args(["--", "--only", "T-MB-5", "--no-report", "--no-diagnostic"])
