@@ -1,13 +1,17 @@
-//! Our CDR bytes against the bytes rclpy (ROS 2 Jazzy) serialised for the same values
-//! (`tests/data/rclpy-cdr-vectors.json`, a copy of `shared/design/cdr-vectors.json`).
+//! Our CDR bytes against the bytes rclpy (ROS 2 Jazzy) serialised for the same values:
+//! `tests/data/rclpy-cdr-vectors.json`, written by `tests/python/gen_cdr_vectors.py` with real
+//! rclpy (every ROS type this crate defines or uses; the rclpy suite checks that the committed file
+//! is what rclpy makes); its first cases are those of `shared/design/cdr-vectors.json`, whose copy
+//! is `tests/data/rclpy-cdr-vectors.seed.json`.
 
 use limbact_msgs::{
-    builtin_interfaces, cdr, diagnostic_msgs, rcl_interfaces, rosgraph_msgs, sensor_msgs, std_msgs,
-    std_srvs, RosMessage,
+    builtin_interfaces, cdr, diagnostic_msgs, lifecycle_msgs, limbact_interfaces, rcl_interfaces,
+    rosgraph_msgs, sensor_msgs, std_msgs, std_srvs, RosMessage,
 };
 use serde_json::Value;
 
 const VECTORS: &str = include_str!("data/rclpy-cdr-vectors.json");
+const SEED: &str = include_str!("data/rclpy-cdr-vectors.seed.json");
 
 fn hex_to_bytes(hex: &str) -> Vec<u8> {
     assert!(hex.len().is_multiple_of(2), "odd hex length");
@@ -60,40 +64,162 @@ fn every_rclpy_vector_encodes_and_decodes_byte_for_byte() {
         let ty = case["type"].as_str().expect("type");
         let name = match ty {
             "builtin_interfaces/msg/Time" => check::<builtin_interfaces::Time>(case),
-            "std_msgs/msg/Float64" => check::<std_msgs::Float64>(case),
-            "std_msgs/msg/String" => check::<std_msgs::StringMsg>(case),
-            "std_msgs/msg/Bool" => check::<std_msgs::Bool>(case),
-            "std_msgs/msg/Header" => check::<std_msgs::Header>(case),
-            "std_msgs/msg/Float64MultiArray" => check::<std_msgs::Float64MultiArray>(case),
-            "sensor_msgs/msg/JointState" => check::<sensor_msgs::JointState>(case),
-            "sensor_msgs/msg/FluidPressure" => check::<sensor_msgs::FluidPressure>(case),
-            "rosgraph_msgs/msg/Clock" => check::<rosgraph_msgs::Clock>(case),
+            "builtin_interfaces/msg/Duration" => check::<builtin_interfaces::Duration>(case),
+            "diagnostic_msgs/msg/KeyValue" => check::<diagnostic_msgs::KeyValue>(case),
+            "diagnostic_msgs/msg/DiagnosticStatus" => {
+                check::<diagnostic_msgs::DiagnosticStatus>(case)
+            }
             "diagnostic_msgs/msg/DiagnosticArray" => {
                 check::<diagnostic_msgs::DiagnosticArray>(case)
             }
+            "lifecycle_msgs/msg/State" => check::<lifecycle_msgs::State>(case),
+            "lifecycle_msgs/msg/Transition" => check::<lifecycle_msgs::Transition>(case),
+            "lifecycle_msgs/msg/TransitionDescription" => {
+                check::<lifecycle_msgs::TransitionDescription>(case)
+            }
+            "lifecycle_msgs/msg/TransitionEvent" => check::<lifecycle_msgs::TransitionEvent>(case),
+            "lifecycle_msgs/srv/ChangeState_Request" => {
+                check::<lifecycle_msgs::ChangeStateRequest>(case)
+            }
+            "lifecycle_msgs/srv/ChangeState_Response" => {
+                check::<lifecycle_msgs::ChangeStateResponse>(case)
+            }
+            "lifecycle_msgs/srv/GetState_Request" => check::<lifecycle_msgs::GetStateRequest>(case),
+            "lifecycle_msgs/srv/GetState_Response" => {
+                check::<lifecycle_msgs::GetStateResponse>(case)
+            }
+            "lifecycle_msgs/srv/GetAvailableStates_Request" => {
+                check::<lifecycle_msgs::GetAvailableStatesRequest>(case)
+            }
+            "lifecycle_msgs/srv/GetAvailableStates_Response" => {
+                check::<lifecycle_msgs::GetAvailableStatesResponse>(case)
+            }
+            "lifecycle_msgs/srv/GetAvailableTransitions_Request" => {
+                check::<lifecycle_msgs::GetAvailableTransitionsRequest>(case)
+            }
+            "lifecycle_msgs/srv/GetAvailableTransitions_Response" => {
+                check::<lifecycle_msgs::GetAvailableTransitionsResponse>(case)
+            }
+            "limbact_interfaces/msg/ValveCommand" => {
+                check::<limbact_interfaces::ValveCommand>(case)
+            }
+            "limbact_interfaces/msg/TorqueReference" => {
+                check::<limbact_interfaces::TorqueReference>(case)
+            }
+            "limbact_interfaces/msg/PositionReference" => {
+                check::<limbact_interfaces::PositionReference>(case)
+            }
+            "limbact_interfaces/msg/HydraulicState" => {
+                check::<limbact_interfaces::HydraulicState>(case)
+            }
+            "limbact_interfaces/msg/TorqueControllerState" => {
+                check::<limbact_interfaces::TorqueControllerState>(case)
+            }
+            "limbact_interfaces/msg/PositionControllerState" => {
+                check::<limbact_interfaces::PositionControllerState>(case)
+            }
+            "limbact_interfaces/msg/InteractionTorque" => {
+                check::<limbact_interfaces::InteractionTorque>(case)
+            }
+            "limbact_interfaces/msg/ArmState" => check::<limbact_interfaces::ArmState>(case),
+            "limbact_interfaces/msg/DiagnosticCommand" => {
+                check::<limbact_interfaces::DiagnosticCommand>(case)
+            }
+            "limbact_interfaces/msg/DiagnosticControllerState" => {
+                check::<limbact_interfaces::DiagnosticControllerState>(case)
+            }
+            "rcl_interfaces/msg/ParameterValue" => check::<rcl_interfaces::ParameterValue>(case),
             "rcl_interfaces/msg/Parameter" => check::<rcl_interfaces::Parameter>(case),
+            "rcl_interfaces/msg/FloatingPointRange" => {
+                check::<rcl_interfaces::FloatingPointRange>(case)
+            }
+            "rcl_interfaces/msg/IntegerRange" => check::<rcl_interfaces::IntegerRange>(case),
+            "rcl_interfaces/msg/ParameterDescriptor" => {
+                check::<rcl_interfaces::ParameterDescriptor>(case)
+            }
             "rcl_interfaces/msg/SetParametersResult" => {
                 check::<rcl_interfaces::SetParametersResult>(case)
             }
+            "rcl_interfaces/msg/ParameterEvent" => check::<rcl_interfaces::ParameterEvent>(case),
+            "rcl_interfaces/msg/ListParametersResult" => {
+                check::<rcl_interfaces::ListParametersResult>(case)
+            }
+            "rcl_interfaces/msg/Log" => check::<rcl_interfaces::Log>(case),
+            "rcl_interfaces/srv/GetParameters_Request" => {
+                check::<rcl_interfaces::GetParametersRequest>(case)
+            }
+            "rcl_interfaces/srv/GetParameters_Response" => {
+                check::<rcl_interfaces::GetParametersResponse>(case)
+            }
+            "rcl_interfaces/srv/GetParameterTypes_Request" => {
+                check::<rcl_interfaces::GetParameterTypesRequest>(case)
+            }
+            "rcl_interfaces/srv/GetParameterTypes_Response" => {
+                check::<rcl_interfaces::GetParameterTypesResponse>(case)
+            }
+            "rcl_interfaces/srv/SetParameters_Request" => {
+                check::<rcl_interfaces::SetParametersRequest>(case)
+            }
+            "rcl_interfaces/srv/SetParameters_Response" => {
+                check::<rcl_interfaces::SetParametersResponse>(case)
+            }
+            "rcl_interfaces/srv/SetParametersAtomically_Request" => {
+                check::<rcl_interfaces::SetParametersAtomicallyRequest>(case)
+            }
+            "rcl_interfaces/srv/SetParametersAtomically_Response" => {
+                check::<rcl_interfaces::SetParametersAtomicallyResponse>(case)
+            }
+            "rcl_interfaces/srv/ListParameters_Request" => {
+                check::<rcl_interfaces::ListParametersRequest>(case)
+            }
+            "rcl_interfaces/srv/ListParameters_Response" => {
+                check::<rcl_interfaces::ListParametersResponse>(case)
+            }
+            "rcl_interfaces/srv/DescribeParameters_Request" => {
+                check::<rcl_interfaces::DescribeParametersRequest>(case)
+            }
+            "rcl_interfaces/srv/DescribeParameters_Response" => {
+                check::<rcl_interfaces::DescribeParametersResponse>(case)
+            }
+            "rosgraph_msgs/msg/Clock" => check::<rosgraph_msgs::Clock>(case),
+            "sensor_msgs/msg/JointState" => check::<sensor_msgs::JointState>(case),
+            "sensor_msgs/msg/FluidPressure" => check::<sensor_msgs::FluidPressure>(case),
+            "std_msgs/msg/Header" => check::<std_msgs::Header>(case),
+            "std_msgs/msg/Bool" => check::<std_msgs::Bool>(case),
+            "std_msgs/msg/Float64" => check::<std_msgs::Float64>(case),
+            "std_msgs/msg/String" => check::<std_msgs::StringMsg>(case),
+            "std_msgs/msg/MultiArrayDimension" => check::<std_msgs::MultiArrayDimension>(case),
+            "std_msgs/msg/MultiArrayLayout" => check::<std_msgs::MultiArrayLayout>(case),
+            "std_msgs/msg/Float64MultiArray" => check::<std_msgs::Float64MultiArray>(case),
+            "std_srvs/srv/Trigger_Request" => check::<std_srvs::TriggerRequest>(case),
             "std_srvs/srv/Trigger_Response" => check::<std_srvs::TriggerResponse>(case),
             other => panic!("no Rust type mapped for vector type {other}"),
         };
         checked.push(name);
     }
-    assert_eq!(checked.len(), 13, "all vectors checked: {checked:?}");
+    // one case per ROS type the crate defines or uses (tests/python/gen_cdr_vectors.py), plus the
+    // design file's cases of types that have two
+    assert!(checked.len() >= 60, "all vectors checked: {checked:?}");
 }
 
 #[test]
-fn the_copy_of_the_vectors_matches_the_shared_design_file_when_present() {
+fn the_design_files_cases_come_first_unchanged_and_its_copy_is_current() {
+    let seed: Value = serde_json::from_str(SEED).expect("seed vectors are JSON");
+    let all: Value = serde_json::from_str(VECTORS).expect("vectors are JSON");
+    let seed_cases = seed["cases"].as_array().expect("cases");
+    assert_eq!(
+        &all["cases"].as_array().expect("cases")[..seed_cases.len()],
+        &seed_cases[..],
+        "rclpy re-serialised the design file's values differently"
+    );
     let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../shared/design/cdr-vectors.json");
     if let Ok(text) = std::fs::read_to_string(&shared) {
         let a: Value = serde_json::from_str(&text).expect("shared vectors are JSON");
-        let b: Value = serde_json::from_str(VECTORS).expect("vector copy is JSON");
         assert_eq!(
             a,
-            b,
-            "tests/data/rclpy-cdr-vectors.json is out of date with {}",
+            seed,
+            "tests/data/rclpy-cdr-vectors.seed.json is out of date with {}",
             shared.display()
         );
     }
