@@ -87,10 +87,12 @@ class Graph:
 
     def loop(self, ns: str = "/elbow", time_mode: str = "realtime", torque_mode: str = "mb",
              position_mode: str = "mb_cascade", plant: Optional[dict] = None) -> list[Proc]:
-        """The three-node loop: plant_sim, torque_controller, position_controller."""
+        """The three-node loop: plant_sim, torque_controller, position_controller (the plant rigid
+        with a free load unless `plant` says otherwise; `plant={}` keeps params/plant_sim.yaml's)."""
         common = {"time_mode": time_mode}
+        plant = {"mechanics": "rigid", "load": "free"} if plant is None else plant
         return [
-            self.node("plant_sim", ns, {**common, "mechanics": "rigid", "load": "free", **(plant or {})}),
+            self.node("plant_sim", ns, {**common, **plant}),
             self.node("torque_controller", ns, {**common, "mode": torque_mode}),
             self.node("position_controller", ns, {**common, "mode": position_mode}),
         ]
