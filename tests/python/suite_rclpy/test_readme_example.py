@@ -1,5 +1,4 @@
-# The README's "Testing from rclpy" example, verbatim (tests/python/test_readme_commands.py keeps the
-# copy in the README equal to this file's body).
+# The README's "Testing from rclpy" example (README.md shows this test).
 from sensor_msgs.msg import JointState
 
 from limbact_testing.fixtures import *  # noqa: F401,F403  ros, graph, plant, …
