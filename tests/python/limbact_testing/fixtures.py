@@ -50,13 +50,8 @@ def module_graph(ros):
     g.close()
 
 
-def _up(ros, g: Graph, names, timeout_s: float = 30.0) -> None:
-    try:
-        for n in names:
-            ros.wait_for_services(n, PARAMETER_SERVICES, timeout_s)
-    except AssertionError:
-        raise AssertionError(f"graph did not come up:\n{g.logs()}") from None
-    g.check_alive()
+def _up(ros, g: Graph, names=None, timeout_s: float = 15.0) -> None:
+    g.wait_up(ros, timeout_s)
 
 
 @pytest.fixture(scope="module")

@@ -60,11 +60,18 @@ class Graph:
         self.procs: list[Proc] = []
         self._links: list[str] = []
         self._dir = pathlib.Path(tempfile.mkdtemp(prefix="limbact-graph-"))
+        # what was started, in order, to start it again (wait_up); a veth pair is ("link", name)
+        self._plan: list[tuple] = []
+        self.restarts = 0
 
     # ------------------------------------------------------------------ starting
     def start(self, exe: str, args: Iterable[str], label: Optional[str] = None, node_names=(),
               stdin: bool = False) -> Proc:
         label = label or exe
+        self._plan.append(("proc", exe, list(args), label, list(node_names), stdin))
+        return self._launch(exe, args, label, node_names, stdin)
+
+    def _launch(self, exe, args, label, node_names, stdin) -> Proc:
         log = self._dir / f"{len(self.procs):02d}-{label.replace('/', '_')}.log"
         env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         with open(log, "w") as f:
@@ -115,16 +122,59 @@ class Graph:
         (inside the caller's own namespace, no address on either end), `limbact-sim ethercat` on
         one end, the driver on the other. Needs root."""
         master, slave = f"{link}m", f"{link}s"
-        _sh("ip", "link", "add", master, "type", "veth", "peer", "name", slave)
-        self._links.append(master)
-        _sh("ip", "link", "set", master, "up")
-        _sh("ip", "link", "set", slave, "up")
+        self._plan.append(("link", master, slave))
+        self._link(master, slave)
         self.start("limbact-sim", ["ethercat", "--interface", slave, "--mechanics", "rigid", "--load", "blocked"],
                    label="ethercat-emulator", stdin=True)
         time.sleep(0.3)
         # the safe state must not depend on this VM's stalls while nobody commands the driver
         return self.node("joint_driver", ns, {"interface": master, "mechanics": "rigid", "frame_deadline_s": 0.05,
                                               **(params or {})})
+
+    def _link(self, master: str, slave: str) -> None:
+        _sh("ip", "link", "add", master, "type", "veth", "peer", "name", slave)
+        self._links.append(master)
+        _sh("ip", "link", "set", master, "up")
+        _sh("ip", "link", "set", slave, "up")
+
+    def node_names(self) -> list[str]:
+        return [n for p in self.procs for n in p.node_names]
+
+    def wait_up(self, ros, timeout_s: float = 15.0, attempts: int = 3) -> list[str]:
+        """Waits until rclpy sees every node started here with its parameter services (and the
+        lifecycle services of a managed node); returns their names.
+
+        Fast DDS sometimes does not learn some of a node's endpoints from rustdds's discovery for
+        a long time (decision 0020): then every process is stopped and started again, at most
+        `attempts` times in all; each restart is printed (`FIGURE discovery stall`) and counted in
+        `restarts`. Fails the test if the last attempt stalls too."""
+        from .ros import LIFECYCLE_SERVICES, PARAMETER_SERVICES
+        for attempt in range(attempts):
+            try:
+                for n in self.node_names():
+                    managed = n.rsplit("/", 1)[1] in LIFECYCLE_NODES
+                    ros.wait_for_services(n, PARAMETER_SERVICES + (LIFECYCLE_SERVICES if managed else ()), timeout_s)
+                self.check_alive()
+                return self.node_names()
+            except AssertionError as e:
+                if attempt + 1 == attempts:
+                    raise AssertionError(f"{e}\n{self.logs()}") from None
+                print(f"FIGURE discovery stall (attempt {attempt + 1}, starting the graph again): {e}")
+                self.restarts += 1
+                self._relaunch()
+        return []
+
+    def _relaunch(self) -> None:
+        plan = list(self._plan)
+        self.close()
+        for step in plan:
+            if step[0] == "link":
+                self._link(step[1], step[2])
+            else:
+                _, exe, args, label, names, stdin = step
+                self._launch(exe, args, label, names, stdin)
+                if exe == "limbact-sim":
+                    time.sleep(0.3)
 
     # ------------------------------------------------------------------ checks
     def check_alive(self) -> None:

@@ -30,7 +30,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from limbact_testing.processes import Graph
-from limbact_testing.ros import PARAMETER_SERVICES, rise_time_s, wait_until
+from limbact_testing.ros import rise_time_s, wait_until
 
 STEP_RAD = 0.05
 
@@ -39,9 +39,8 @@ def scenario_run(ros, tmp: pathlib.Path) -> tuple[float, list[dict]]:
     """P-MB-50 (quick) by the scenario node on a lockstep graph: (rise time s, signals.csv rows)."""
     g = Graph()
     try:
-        procs = g.loop("/lsc", "lockstep", plant={})
-        for p in procs:
-            ros.wait_for_services(p.node_names[0], PARAMETER_SERVICES, 30.0)
+        g.loop("/lsc", "lockstep", plant={})
+        g.wait_up(ros)
         sc = g.start("scenario", ["--out", str(tmp / "scenario"), "--quick", "--only", "P-MB-50", "--no-report",
                                   "--no-diagnostic", "--ros-args", "-r", "__ns:=/lsc"])
         assert sc.popen.wait(timeout=120) == 0, sc.log_text()
@@ -57,9 +56,8 @@ def scenario_run(ros, tmp: pathlib.Path) -> tuple[float, list[dict]]:
 def realtime_step(ros, ns: str) -> tuple[float | None, dict]:
     g = Graph()
     try:
-        g.loop(ns, "realtime", plant={})
-        for n in ("plant_sim", "torque_controller", "position_controller"):
-            ros.wait_for_services(f"{ns}/{n}", PARAMETER_SERVICES, 30.0)
+        g.loop(ns, "realtime")  # rigid, free load: what the scenario sets for a position step
+        g.wait_up(ros)
         pub = ros.node.create_publisher(PositionReference, f"{ns}/position_reference", qos_profile_sensor_data)
         samples: list = []
         sub = ros.node.create_subscription(JointState, f"{ns}/joint_states", samples.append, qos_profile_sensor_data)
@@ -98,7 +96,6 @@ def _header(stamp):
     return Header(stamp=stamp)
 
 
-@pytest.mark.skip(reason="issue 22 item 4 not finished: the loop does not follow the PositionReference rclpy publishes (q_load stays 0 in both modes); under investigation")
 def test_realtime_step_rises_like_lockstep_and_latches_nothing(ros, check):
     with tempfile.TemporaryDirectory() as d:
         lockstep_rise, _ = scenario_run(ros, pathlib.Path(d))
@@ -115,42 +112,48 @@ def test_realtime_step_rises_like_lockstep_and_latches_nothing(ros, check):
           f"realtime rise times {runs} vs lockstep {lockstep_rise:.4f} s (±30 %)")
 
 
-@pytest.mark.skip(reason="issue 22 item 4 not finished: the loop does not follow the PositionReference rclpy publishes (q_load stays 0 in both modes); under investigation")
 def test_lockstep_step_driven_from_rclpy_equals_the_scenario_node(ros, check):
     with tempfile.TemporaryDirectory() as d:
         _, rows = scenario_run(ros, pathlib.Path(d))
-    reference = {int(r["stamp_ns"]): float(r["reference"]) for r in rows}
-    expected_q = {int(r["stamp_ns"]): float(r["meas_q_load_rad"]) for r in rows}
+    # period k of the scenario's run is row k (its plant was reset first, so its stamps start one
+    # period later than a fresh plant's; the states are the same)
+    reference = [float(r["reference"]) for r in rows]
+    expected_q = [float(r["meas_q_load_rad"]) for r in rows]
     ns = "/lsr"
     g = Graph()
     try:
-        g.loop(ns, "lockstep", plant={})
-        for n in ("plant_sim", "torque_controller", "position_controller"):
-            ros.wait_for_services(f"{ns}/{n}", PARAMETER_SERVICES, 30.0)
+        g.loop(ns, "lockstep")
+        g.wait_up(ros)
         ros.node.set_parameters([Parameter("use_sim_time", value=True)])
         pub = ros.node.create_publisher(PositionReference, f"{ns}/position_reference", QoSProfile(depth=100))
-        seen: dict[int, float] = {}
+        seen: list[tuple[int, float]] = []  # (stamp ns, q_load) of each new period
         lock = threading.Lock()
 
         def on_state(m: JointState):
             s = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
             with lock:
-                seen[s] = m.position[1]
-            # before the scenario's first recorded period (stamp 0) the reference is 0, as the scenario's
-            pub.publish(PositionReference(header=m.header.__class__(stamp=m.header.stamp),
-                                          position_rad=reference.get(s, 0.0)))
+                if not seen or s > seen[-1][0]:
+                    if len(seen) >= len(reference):
+                        return
+                    seen.append((s, m.position[1]))
+                elif s != seen[-1][0]:
+                    return  # an older period
+                k = len(seen) - 1  # a new period, or the plant re-publishing the current one
+            pub.publish(PositionReference(header=m.header.__class__(stamp=m.header.stamp), position_rad=reference[k]))
 
         sub = ros.node.create_subscription(JointState, f"{ns}/joint_states", on_state, QoSProfile(depth=100))
         assert wait_until(lambda: pub.get_subscription_count() > 0, 15.0), "position_controller not matched"
-        done = wait_until(lambda: set(expected_q) <= set(seen) or None, 120.0, 0.05)
+        done = wait_until(lambda: len(seen) >= len(reference), 120.0, 0.05)
+        time.sleep(0.2)
         now = ros.node.get_clock().now().nanoseconds
         ros.node.destroy_subscription(sub)
         ros.node.destroy_publisher(pub)
-        check("lockstep", done, f"{len(set(expected_q) & set(seen))} of {len(expected_q)} periods driven")
-        diff = [s for s in expected_q if seen.get(s) != expected_q[s]]
-        check("lockstep", not diff, f"{len(diff)} samples differ from the scenario's, first at {diff[:3]}: "
-              f"{[(seen.get(s), expected_q[s]) for s in diff[:3]]}")
-        check("lockstep", 0 < now <= max(seen) + 10_000_000, f"use_sim_time: rclpy clock {now} ns, last stamp {max(seen)}")
+        check("lockstep", done, f"{len(seen)} of {len(reference)} periods driven")
+        diff = [k for k, (_, q) in enumerate(seen) if q != expected_q[k]]
+        check("lockstep", not diff, f"{len(diff)} of {len(seen)} samples differ from the scenario's, first periods "
+              f"{diff[:3]}: {[(seen[k][1], expected_q[k]) for k in diff[:3]]}")
+        check("lockstep", 0 < seen[-1][0] - 10_000_000 <= now <= seen[-1][0] + 10_000_000,
+              f"use_sim_time: rclpy's clock {now} ns, last state stamped {seen[-1][0]} ns")
         print(f"FIGURE lockstep from rclpy: {len(expected_q)} periods equal the scenario node's bit for bit")
     finally:
         ros.node.set_parameters([Parameter("use_sim_time", value=False)])

@@ -27,23 +27,14 @@ RCLPY_DEFAULT = QoSProfile(depth=10)  # what create_subscription(…, 10) asks f
 
 @pytest.fixture(scope="module", params=GROUPS)
 def hosted(request, ros):
-    """One group of nodes, up with all their parameter services. Fast DDS sometimes does not learn
-    some of a node's service endpoints from rustdds's discovery for more than 30 s (their DDS
-    topics stay unknown; decision 0020): then the group is started once more, said in the output
-    as `FIGURE discovery stall`, and the test fails if the second start stalls too."""
-    for attempt in range(2):
-        g = Graph()
-        nodes = start_group(g, request.param)
-        try:
-            for h in nodes:
-                ros.wait_for_services(h.fqn, PARAMETER_SERVICES, 30.0)
-            g.check_alive()
-            break
-        except AssertionError as e:
-            g.close()
-            if attempt == 1:
-                raise AssertionError(f"{e}\n{g.logs()}") from None
-            print(f"FIGURE discovery stall ({request.param}, started again): {e}")
+    """One group of nodes, up with all their parameter services (Graph.wait_up)."""
+    g = Graph()
+    nodes = start_group(g, request.param)
+    try:
+        g.wait_up(ros)
+    except AssertionError:
+        g.close()
+        raise
     yield nodes
     g.check_alive()
     g.close()

@@ -14,7 +14,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from limbact_testing.processes import LIFECYCLE_NODES, Graph
-from limbact_testing.ros import LIFECYCLE_SERVICES, PARAMETER_SERVICES, wait_until
+from limbact_testing.ros import wait_until
 
 
 @pytest.fixture(scope="module", params=LIFECYCLE_NODES)
@@ -26,10 +26,10 @@ def managed(request, ros):
         p = g.node(request.param, "/lc", {"time_mode": "realtime", "mechanics": "rigid"})
     fqn = p.node_names[0]
     try:
-        ros.wait_for_services(fqn, PARAMETER_SERVICES + LIFECYCLE_SERVICES, 30.0)
-    except AssertionError as e:
+        g.wait_up(ros)
+    except AssertionError:
         g.close()
-        raise AssertionError(f"{e}\n{g.logs()}") from None
+        raise
     yield fqn
     g.close()
 

@@ -8,7 +8,7 @@ def test_my_gain_change(ros, graph):
     graph.node("plant_sim", "/elbow", {"time_mode": "realtime", "mechanics": "rigid"})
     graph.node("torque_controller", "/elbow", {"time_mode": "realtime"})
     node = "/elbow/torque_controller"
-    ros.wait_for_services(node)                       # fails the test if the node never shows up
+    graph.wait_up(ros)                                # fails the test if a node never shows up
     assert ros.get(node, "seha_pi.p") == 0.5
     assert ros.set(node, "seha_pi.p", 0.8).successful
     assert ros.get(node, "seha_pi.p") == 0.8
