@@ -256,3 +256,46 @@ def rise_time_s(t_s: list[float], y: list[float], y0: float, y1: float, t_step_s
 
     t10, t90 = reach(0.1 * size), reach(0.9 * size)
     return None if t10 is None or t90 is None else t90 - t10
+
+
+class ReferenceStream:
+    """Publishes PositionReference at `rate_hz` from a background thread with fresh stamps;
+    `value_rad` and `stamp_offset_s` (negative: a stale stamp) can be changed while it runs."""
+
+    def __init__(self, session: "RosSession", topic: str, rate_hz: float = 100.0, value_rad: float = 0.0):
+        from limbact_interfaces.msg import PositionReference
+        from std_msgs.msg import Header
+        self._msg, self._header = PositionReference, Header
+        self.session, self.period_s = session, 1.0 / rate_hz
+        self.value_rad, self.stamp_offset_s, self.sent = value_rad, 0.0, 0
+        self.pub = session.node.create_publisher(PositionReference, topic, qos_profile_sensor_data)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        start = time.monotonic()
+        while not self._stop.is_set():
+            t = self.session.node.get_clock().now().nanoseconds + int(self.stamp_offset_s * 1e9)
+            stamp = self._header().stamp.__class__(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+            self.pub.publish(self._msg(header=self._header(stamp=stamp), position_rad=self.value_rad))
+            self.sent += 1
+            time.sleep(max(0.0, start + self.sent * self.period_s - time.monotonic()))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.session.node.destroy_publisher(self.pub)
+
+
+def latest_status(session: "RosSession", name_prefix: str, timeout_s: float = 10.0):
+    """The newest /diagnostics status whose name starts with `name_prefix` (within `timeout_s`),
+    as (message, {key: value}); raises NotFound when none came."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    got = session.collect("/diagnostics", DiagnosticArray, count=1000, timeout_s=timeout_s, qos=10,
+                          until=lambda ms: any(s.name.startswith(name_prefix) for m in ms for s in m.status))
+    found = [s for _, m in got for s in m.status if s.name.startswith(name_prefix)]
+    if not found:
+        raise NotFound(f"/diagnostics: no status named {name_prefix}… within {timeout_s} s")
+    s = found[-1]
+    return s.message, {kv.key: kv.value for kv in s.values}

@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""Benchmark (issue 22, item 6), run by hand; figures go to docs/benchmarks.md, none is asserted:
+
+  1. time from a node's process start until rclpy sees the node, and until it lists the node's
+     parameter services (and lifecycle services of a managed node);
+  2. 20 fresh rclpy get_parameters calls in a row against each node (a new client each, as each
+     `ros2 param get` is), each answered: p50 and max;
+with the same figures for a plain rclpy node in its own process as the same-run baseline.
+
+    scripts/netns_run.sh bench -- .venv/bin/python tests/python/bench_rclpy.py
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from limbact_testing.processes import Graph  # noqa: E402
+from limbact_testing.ros import LIFECYCLE_SERVICES, PARAMETER_SERVICES, RosSession  # noqa: E402
+from rcl_interfaces.srv import GetParameters  # noqa: E402
+
+CALLS = 20
+BASELINE = """
+import signal, rclpy
+signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+rclpy.init()
+n = rclpy.create_node("rclpy_baseline", namespace="/base")
+n.declare_parameter("gain", 1.0)
+try:
+    rclpy.spin(n)
+except Exception:
+    pass
+"""
+
+
+def seen_times(ros: RosSession, fqn: str, t0: float, managed: bool) -> tuple[float, float]:
+    ros.wait_for_node(fqn, 60.0)
+    t_node = time.monotonic() - t0
+    ros.wait_for_services(fqn, PARAMETER_SERVICES + (LIFECYCLE_SERVICES if managed else ()), 60.0)
+    return t_node, time.monotonic() - t0
+
+
+def fresh_calls(ros: RosSession, fqn: str, name: str) -> tuple[int, list[float]]:
+    times, answered = [], 0
+    for _ in range(CALLS):
+        t = time.monotonic()
+        try:
+            r = ros.call(GetParameters, f"{fqn}/get_parameters", GetParameters.Request(names=[name]), timeout_s=20.0)
+            answered += bool(r.values)
+        except AssertionError:
+            pass
+        times.append(time.monotonic() - t)
+    return answered, times
+
+
+def row(label: str, seen: tuple[float, float], answered: int, times: list[float]) -> str:
+    return (f"| {label} | {seen[0] * 1e3:.0f} | {seen[1] * 1e3:.0f} | {answered}/{CALLS} | "
+            f"{statistics.median(times) * 1e3:.1f} | {max(times) * 1e3:.1f} |")
+
+
+def main() -> int:
+    ros = RosSession("bench_rclpy")
+    print("| node | seen by rclpy, ms | services listed, ms | fresh get_parameters answered | p50 ms | max ms |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    t0 = time.monotonic()
+    base = subprocess.Popen([sys.executable, "-c", BASELINE])
+    try:
+        seen = seen_times(ros, "/base/rclpy_baseline", t0, False)
+        print(row("rclpy node (baseline, own process)", seen, *fresh_calls(ros, "/base/rclpy_baseline", "gain")), flush=True)
+    finally:
+        base.terminate()
+        base.wait(timeout=10)
+    starts = [
+        ("plant_sim", lambda g: g.node("plant_sim", "/b1", {"time_mode": "realtime", "mechanics": "rigid"})),
+        ("torque_controller", lambda g: g.node("torque_controller", "/b2", {"time_mode": "realtime"})),
+        ("position_controller", lambda g: g.node("position_controller", "/b3", {"time_mode": "realtime"})),
+        ("diagnostic_controller", lambda g: g.node("diagnostic_controller", "/b4", {"time_mode": "realtime"})),
+        ("limbact_container (plant_sim of 3)", lambda g: g.container(["plant_sim", "torque_controller", "position_controller"],
+                                                                    "/b5", {"time_mode": "realtime"})),
+    ]
+    if os.geteuid() == 0:
+        starts.append(("joint_driver (emulated segment)", lambda g: g.emulated_driver("/b6", link="bn")))
+    for label, start in starts:
+        g = Graph()
+        try:
+            t0 = time.monotonic()
+            p = start(g)
+            fqn = p.node_names[0]
+            seen = seen_times(ros, fqn, t0, fqn.rsplit("/", 1)[1] in ("plant_sim", "joint_driver"))
+            print(row(label, seen, *fresh_calls(ros, fqn, "use_sim_time")), flush=True)
+        except AssertionError as e:
+            print(f"| {label} | stalled: {str(e)[:160]} | | | | |", flush=True)
+        finally:
+            g.close()
+    ros.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
