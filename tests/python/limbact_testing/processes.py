@@ -140,7 +140,7 @@ class Graph:
     def node_names(self) -> list[str]:
         return [n for p in self.procs for n in p.node_names]
 
-    def wait_up(self, ros, timeout_s: float = 15.0, attempts: int = 3) -> list[str]:
+    def wait_up(self, ros, timeout_s: float = 15.0, attempts: int = 4) -> list[str]:
         """Waits until rclpy sees every node started here with its parameter services (and the
         lifecycle services of a managed node); returns their names.
 
