@@ -78,16 +78,27 @@ class RosSession:
         self.node: Node = rclpy.create_node(name, context=self.context)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.executor.add_node(self.node)
+        self._closing = False
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:  # the context was shut down
-            pass
+        """Spins until close(); an exception from one callback or wait (e.g. an entity destroyed
+        while the executor waited on it) is printed and spinning goes on, so that the session
+        never goes deaf for the rest of a run."""
+        import sys
+        import traceback
+        while self.context.ok() and not self._closing:
+            try:
+                self.executor.spin_once(timeout_sec=0.1)
+            except Exception:
+                if self._closing or not self.context.ok():
+                    break
+                sys.stderr.write("limbact_testing: the executor raised, spinning on:\n" + traceback.format_exc())
 
     def close(self) -> None:
+        self._closing = True
+        self._thread.join(timeout=5)
         self.executor.shutdown(timeout_sec=2)
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
