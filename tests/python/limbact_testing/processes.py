@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import pathlib
 import subprocess
@@ -63,6 +64,8 @@ class Graph:
         # what was started, in order, to start it again (wait_up); a veth pair is ("link", name)
         self._plan: list[tuple] = []
         self.restarts = 0
+        # a script that dies before close() must not leave 1 kHz nodes running
+        atexit.register(self.close)
 
     # ------------------------------------------------------------------ starting
     def start(self, exe: str, args: Iterable[str], label: Optional[str] = None, node_names=(),
