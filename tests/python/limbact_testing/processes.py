@@ -15,9 +15,10 @@ from .env import DOMAIN_ID
 
 REPO = pathlib.Path(__file__).resolve().parents[3]
 PARAMS = REPO / "params"
-# the nodes that are managed (lifecycle) nodes today; a node that gains lifecycle services is one
-# more name here (issue 29 adds the controllers)
-LIFECYCLE_NODES = ("plant_sim", "joint_driver")
+# the nodes that are managed (lifecycle) nodes: every node of the joint since issue 29 (decision 0019)
+LIFECYCLE_NODES = ("plant_sim", "joint_driver", "torque_controller", "position_controller", "diagnostic_controller")
+# the managed nodes next to the actuator: active = armed, the e-stop disarms them (decision 0007)
+ACTUATORS = ("plant_sim", "joint_driver")
 
 
 def binary(name: str) -> pathlib.Path:

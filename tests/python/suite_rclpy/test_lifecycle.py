@@ -1,7 +1,8 @@
 """Lifecycle, ~/reset and the e-stop of every managed node from rclpy (issue 22, item 2 and bad
 input): get_state, get_available_states/transitions, change_state, ~/transition_event, a transition
 that does not exist refused, the latched e-stop. The managed nodes are
-limbact_testing.processes.LIFECYCLE_NODES: a node that gains lifecycle services is one more name there."""
+limbact_testing.processes.ACTUATORS (the controllers' lifecycle: tests/tests/lifecycle.rs,
+tests/python/test_ordered_bringup.py)."""
 
 from __future__ import annotations
 
@@ -13,11 +14,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from limbact_testing.processes import LIFECYCLE_NODES, Graph
+from limbact_testing.processes import ACTUATORS, Graph
 from limbact_testing.ros import wait_until
 
 
-@pytest.fixture(scope="module", params=LIFECYCLE_NODES)
+@pytest.fixture(scope="module", params=ACTUATORS)
 def managed(request, ros):
     g = Graph()
     if request.param == "joint_driver":
