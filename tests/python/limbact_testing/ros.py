@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import queue
 import threading
 import time
 from typing import Any, Callable, Iterable, Optional, TypeVar
@@ -79,8 +80,40 @@ class RosSession:
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.executor.add_node(self.node)
         self._closing = False
+        # entities are destroyed on the spinner thread, between two waits: destroyed from another
+        # thread while the executor waits on it, an entity's event handler stays in the wait set
+        # and every later wait raises InvalidHandle (a hot loop that starved the whole session)
+        self._pending: queue.SimpleQueue = queue.SimpleQueue()
+        for name in ("destroy_subscription", "destroy_publisher", "destroy_client", "destroy_service",
+                     "destroy_timer"):
+            setattr(self.node, name, self._on_spinner_thread(getattr(self.node, name)))
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
+
+    def _on_spinner_thread(self, destroy):
+        def call(entity):
+            if threading.current_thread() is self._thread or not self._thread.is_alive():
+                return destroy(entity)
+            done, box = threading.Event(), {}
+            self._pending.put((lambda: destroy(entity), done, box))
+            if not done.wait(10.0):
+                raise TimeoutError(f"the spinner did not run {destroy.__name__} within 10 s")
+            if "error" in box:
+                raise box["error"]
+            return box.get("result")
+        return call
+
+    def _run_pending(self) -> None:
+        while True:
+            try:
+                fn, done, box = self._pending.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                box["result"] = fn()
+            except Exception as e:  # handed back to the caller
+                box["error"] = e
+            done.set()
 
     def _spin(self) -> None:
         """Spins until close(); an exception from one callback or wait (e.g. an entity destroyed
@@ -89,12 +122,15 @@ class RosSession:
         import sys
         import traceback
         while self.context.ok() and not self._closing:
+            self._run_pending()
             try:
-                self.executor.spin_once(timeout_sec=0.1)
+                self.executor.spin_once(timeout_sec=0.05)
             except Exception:
                 if self._closing or not self.context.ok():
                     break
                 sys.stderr.write("limbact_testing: the executor raised, spinning on:\n" + traceback.format_exc())
+                time.sleep(0.01)  # never a hot loop
+        self._run_pending()
 
     def close(self) -> None:
         self._closing = True
@@ -305,7 +341,11 @@ def latest_status(session: "RosSession", name_prefix: str, timeout_s: float = 10
     from diagnostic_msgs.msg import DiagnosticArray
     got = session.collect("/diagnostics", DiagnosticArray, count=1000, timeout_s=timeout_s, qos=10,
                           until=lambda ms: any(s.name.startswith(name_prefix) for m in ms for s in m.status))
-    found = [s for _, m in got for s in m.status if s.name.startswith(name_prefix)]
+    # a node's /diagnostics also carries its `<node>: dds security` status (decision 0022); that one
+    # only when asked for by name
+    own = "dds security" in name_prefix
+    found = [s for _, m in got for s in m.status
+             if s.name.startswith(name_prefix) and (own or not s.name.endswith("dds security"))]
     if not found:
         raise NotFound(f"/diagnostics: no status named {name_prefix}… within {timeout_s} s")
     s = found[-1]
