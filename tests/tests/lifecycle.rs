@@ -119,14 +119,19 @@ fn an_ordered_bring_up_configures_all_then_activates_all_and_the_loop_runs() {
     assert!(change_state(&mut probe, &names[1], "configure"));
     assert!(change_state(&mut probe, &names[1], "activate"));
     assert!(change_state(&mut probe, &names[2], "activate"));
-    let (_, valve) = probe.follow(Duration::from_millis(1000), |_, js| {
-        js.position
-            .get(1)
-            .map(|&q| Reference::Position { position_rad: q })
+    // up to 5 s: on a loaded VM the first second after the re-activation can pass before the
+    // cascade has re-armed on a reference near the measured state (CI saw one such run)
+    let driven = (0..5).any(|_| {
+        let (_, valve) = probe.follow(Duration::from_millis(1000), |_, js| {
+            js.position
+                .get(1)
+                .map(|&q| Reference::Position { position_rad: q })
+        });
+        valve.iter().any(|(_, u)| *u != 0.0)
     });
     assert!(
-        valve.iter().any(|(_, u)| *u != 0.0),
-        "the re-activated torque loop drives the plant without a reset"
+        driven,
+        "the re-activated torque loop drives the plant without a reset (within 5 s)"
     );
     assert_eq!(get_state(&mut probe, &names[0]), "active");
     graph.check_alive().unwrap();
