@@ -15,6 +15,10 @@ pub const RESOLUTION_RUN_S: f64 = 1.0;
 pub const RESOLUTION_SETTLE_S: f64 = 0.3;
 /// Limit cycles are looked for over the last this-long of a step record, s.
 pub const LIMIT_CYCLE_WINDOW_S: f64 = 0.5;
+/// A step whose record ends in what looks like a cycle is run again with this long a record after
+/// the step, and judged on that record's last [`LIMIT_CYCLE_WINDOW_S`]: a limit cycle is still there
+/// then, a slow decay or a stick-slip creep towards the reference is not, s.
+pub const LONG_HOLD_S: f64 = 6.0;
 
 /// One step of the matrix, with the peak-to-peak motion over the record's last 0.5 s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -30,6 +34,59 @@ pub struct StepFigure {
     /// late correction, 2 or more for a limit cycle
     #[serde(default)]
     pub tail_reversals: usize,
+    /// measured only when the record's tail looks like a cycle ([`Tail::looks_like_a_cycle`]): the
+    /// same tail figures over the last 0.5 s of a [`LONG_HOLD_S`] record of the same step
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub long_hold_tail: Option<Tail>,
+}
+
+/// The motion of q_load over the end of a step record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tail {
+    /// peak to peak, rad
+    pub peak_to_peak_rad: f64,
+    /// reversals of the motion ([`motion_reversals`])
+    pub reversals: usize,
+}
+
+impl Tail {
+    /// The tail figures over the last [`LIMIT_CYCLE_WINDOW_S`] (at most `max_window_s`) of `q_load_rad`
+    /// sampled at `times_s`.
+    pub fn of(times_s: &[f64], q_load_rad: &[f64], max_window_s: f64) -> Self {
+        let end = times_s.last().copied().unwrap_or(0.0);
+        let window = LIMIT_CYCLE_WINDOW_S.min(max_window_s);
+        let tail: Vec<f64> = times_s
+            .iter()
+            .zip(q_load_rad)
+            .filter(|(t, _)| **t >= end - window)
+            .map(|(_, q)| *q)
+            .collect();
+        let hi = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let lo = tail.iter().cloned().fold(f64::INFINITY, f64::min);
+        Self {
+            peak_to_peak_rad: if tail.is_empty() { 0.0 } else { hi - lo },
+            reversals: motion_reversals(&tail, REVERSAL_TRAVEL_RAD),
+        }
+    }
+
+    /// At least [`LIMIT_CYCLE_P2P_RAD`] peak to peak and two reversals: a cycle, or a decay not
+    /// over yet.
+    pub fn looks_like_a_cycle(&self) -> bool {
+        self.peak_to_peak_rad >= LIMIT_CYCLE_P2P_RAD && self.reversals >= 2
+    }
+}
+
+impl StepFigure {
+    /// The joint is still cycling at the end of the step: the long-hold tail where it was
+    /// measured, else the record's own.
+    pub fn limit_cycle(&self) -> bool {
+        self.long_hold_tail
+            .unwrap_or(Tail {
+                peak_to_peak_rad: self.tail_peak_to_peak_rad,
+                reversals: self.tail_reversals,
+            })
+            .looks_like_a_cycle()
+    }
 }
 
 /// Travel that counts as a motion for [`motion_reversals`]: 2 encoder counts of the reference
@@ -139,6 +196,12 @@ pub fn resolution_error_nm(
         .fold(0.0, f64::max))
 }
 
+fn step_tail(samples: &[crate::closed_loop::Sample], max_window_s: f64) -> Tail {
+    let times: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
+    let q: Vec<f64> = samples.iter().map(|s| s.truth.q_load_rad).collect();
+    Tail::of(&times, &q, max_window_s)
+}
+
 /// Runs the matrix column of `family` (every chirp and step of `matrix`) and the resolution run.
 pub fn family_figures(
     setup: &Setup,
@@ -155,23 +218,25 @@ pub fn family_figures(
         let run = run_experiment(&spec, setup, |_, _| {})?;
         match &run.result.metrics {
             ResultMetrics::Position(sm) => {
-                let end = run.samples.last().map_or(0.0, |s| s.time_s);
                 // the last 0.5 s, or the last third of a shorter step record (the quick matrix's
                 // 0.3 s), so the window never reaches back into the rise
-                let window = LIMIT_CYCLE_WINDOW_S.min(m.step_duration_s / 3.0);
-                let tail: Vec<f64> = run
-                    .samples
-                    .iter()
-                    .filter(|s| s.time_s >= end - window)
-                    .map(|s| s.truth.q_load_rad)
-                    .collect();
-                let hi = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-                let lo = tail.iter().cloned().fold(f64::INFINITY, f64::min);
+                let tail = step_tail(&run.samples, m.step_duration_s / 3.0);
+                let long_hold_tail = if tail.looks_like_a_cycle() {
+                    let long = ExperimentSpec {
+                        duration_s: m.step_start_s + LONG_HOLD_S.max(m.step_duration_s),
+                        ..spec.clone()
+                    };
+                    let run = run_experiment(&long, setup, |_, _| {})?;
+                    Some(step_tail(&run.samples, LIMIT_CYCLE_WINDOW_S))
+                } else {
+                    None
+                };
                 steps.push(StepFigure {
                     amplitude_rad: spec.amplitude,
                     metrics: *sm,
-                    tail_peak_to_peak_rad: if tail.is_empty() { 0.0 } else { hi - lo },
-                    tail_reversals: motion_reversals(&tail, REVERSAL_TRAVEL_RAD),
+                    tail_peak_to_peak_rad: tail.peak_to_peak_rad,
+                    tail_reversals: tail.reversals,
+                    long_hold_tail,
                 });
             }
             ResultMetrics::Torque { rms_error, bode } => {
@@ -326,10 +391,7 @@ impl SweepRow {
     /// peak to peak or fewer than two reversals of the motion: a late one-way landing is not a
     /// cycle) and no chirp gain above +6 dB at 5 Hz: the family is stable on this plant.
     pub fn stable(&self) -> bool {
-        self.figures
-            .steps
-            .iter()
-            .all(|s| s.tail_peak_to_peak_rad < LIMIT_CYCLE_P2P_RAD || s.tail_reversals < 2)
+        self.figures.steps.iter().all(|s| !s.limit_cycle())
             && self.figures.chirps.iter().all(|c| {
                 c.at_5_hz.gain_db.is_finite() && c.at_5_hz.gain_db < UNSTABLE_CHIRP_GAIN_DB
             })
@@ -423,6 +485,49 @@ mod tests {
             motion_reversals(&cycle, t)
         );
         assert_eq!(motion_reversals(&[], t), 0);
+    }
+
+    #[test]
+    fn a_tail_is_judged_over_its_last_half_second_and_a_long_hold_overrides_it() {
+        let times: Vec<f64> = (0..=2000).map(|k| k as f64 * 1e-3).collect();
+        // 10 Hz at ±3 encoder counts in the last 0.5 s only
+        let swing = 3.0 * REVERSAL_TRAVEL_RAD;
+        let q: Vec<f64> = times
+            .iter()
+            .map(|t| {
+                if *t >= 1.5 {
+                    swing * (2.0 * std::f64::consts::PI * 10.0 * t).sin()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let tail = Tail::of(&times, &q, 1.0);
+        assert!(tail.looks_like_a_cycle(), "{tail:?}");
+        // a short window (the quick matrix: a third of its record) sees less of it
+        assert!(Tail::of(&times, &q, 0.05).reversals <= tail.reversals);
+        let still = Tail::of(&times, &vec![0.1; times.len()], 1.0);
+        assert!(!still.looks_like_a_cycle());
+        let mut step = StepFigure {
+            amplitude_rad: 0.2,
+            metrics: StepMetrics {
+                rise_time_s: Some(0.2),
+                overshoot_ratio: 1.1,
+                settling_time_s: Some(1.0),
+                steady_state_error: 0.0,
+            },
+            tail_peak_to_peak_rad: tail.peak_to_peak_rad,
+            tail_reversals: tail.reversals,
+            long_hold_tail: None,
+        };
+        assert!(step.limit_cycle());
+        step.long_hold_tail = Some(still);
+        assert!(
+            !step.limit_cycle(),
+            "a swing that is over in the long hold is no cycle"
+        );
+        step.long_hold_tail = Some(tail);
+        assert!(step.limit_cycle());
     }
 
     #[test]

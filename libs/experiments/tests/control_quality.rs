@@ -200,13 +200,25 @@ fn the_gain_changes_are_stable_on_every_plant_of_the_sweep() {
                     );
                 }
             }
-            // the paper's SEHA PI (gains unchanged by issue 23) limit-cycles at 200 mrad with the
-            // supply 20 % up: a finding reported in docs/tuning.md, asserted so a fix shows here
+            // the paper's SEHA PI (gains unchanged by issue 23): stable on every plant; at 200 mrad
+            // with the supply 20 % up its 1.5 s record ends in a decaying oscillation, so the
+            // long-hold run is made and shows no cycle (docs/tuning.md)
             ControllerFamily::Seha => {
-                let cycling = f.steps.iter().any(|s| {
-                    s.tail_peak_to_peak_rad >= LIMIT_CYCLE_P2P_RAD && s.tail_reversals >= 2
-                });
-                assert_eq!(cycling, r.variation == "P_S +20%", "{} SEHA", r.variation);
+                assert!(r.stable(), "{} SEHA is not stable", r.variation);
+                let rejudged: Vec<_> = f
+                    .steps
+                    .iter()
+                    .filter_map(|s| s.long_hold_tail.map(|t| (s.amplitude_rad, s, t)))
+                    .collect();
+                if r.variation == "P_S +20%" {
+                    assert!(
+                        rejudged.iter().any(|(a, s, t)| *a == 0.2
+                            && s.tail_peak_to_peak_rad >= LIMIT_CYCLE_P2P_RAD
+                            && s.tail_reversals >= 2
+                            && !t.looks_like_a_cycle()),
+                        "P_S +20% SEHA 200 mrad: {rejudged:?}"
+                    );
+                }
             }
         }
     }

@@ -5,7 +5,7 @@
 //! loop give the same numbers), with the setup the graph ran.
 
 use crate::{ReportError, Table};
-use limbact_experiments::beyond::{gain_change_sweep, SweepRow};
+use limbact_experiments::beyond::{gain_change_sweep, SweepRow, LONG_HOLD_S};
 use limbact_experiments::{run_experiment, ControllerFamily, MatrixConfig, ResultMetrics, Setup};
 use std::path::Path;
 
@@ -41,7 +41,13 @@ pub fn sweep_table(rows: &[SweepRow], matrix: &MatrixConfig) -> Table {
                     c.at_5_hz.gain_db, c.at_5_hz.phase_deg
                 )
             }));
-            cells.push(if r.stable() { "yes" } else { "**no**" }.into());
+            let rejudged = f.steps.iter().any(|s| s.long_hold_tail.is_some());
+            cells.push(match (r.stable(), rejudged) {
+                (true, false) => "yes".to_string(),
+                // the record's tail looked like a cycle; the long-hold record shows it decays
+                (true, true) => format!("yes (settles in a {LONG_HOLD_S} s hold)"),
+                (false, _) => "**no**".to_string(),
+            });
             cells
         })
         .collect();

@@ -51,6 +51,9 @@ enum Command {
         /// chirp length in seconds (default 10)
         #[arg(long)]
         chirp_duration: Option<f64>,
+        /// length of a position step's record after the step, s (default 1.5)
+        #[arg(long)]
+        step_duration: Option<f64>,
         /// position structure of the SEHA column: seha_pi (the paper's) or seha_cascade
         #[arg(long, default_value = "seha_pi")]
         seha_position_mode: limbact_control::PositionMode,
@@ -74,6 +77,8 @@ enum Command {
         max_rise_ms: f64,
         #[arg(long)]
         chirp_duration: Option<f64>,
+        #[arg(long)]
+        step_duration: Option<f64>,
         #[arg(long, default_value = "seha_pi")]
         seha_position_mode: limbact_control::PositionMode,
     },
@@ -170,12 +175,13 @@ fn main() -> ExitCode {
             params,
             out,
             chirp_duration,
+            step_duration,
             seha_position_mode,
         } => experiment(
             &id,
             &params,
             &out,
-            matrix_config(chirp_duration, seha_position_mode),
+            matrix_config(chirp_duration, step_duration, seha_position_mode),
         ),
         Command::Tune {
             id,
@@ -184,13 +190,14 @@ fn main() -> ExitCode {
             max_overshoot,
             max_rise_ms,
             chirp_duration,
+            step_duration,
             seha_position_mode,
         } => tune_cmd(
             &id,
             &params,
             &set,
             (max_overshoot, max_rise_ms * 1e-3),
-            matrix_config(chirp_duration, seha_position_mode),
+            matrix_config(chirp_duration, step_duration, seha_position_mode),
         ),
         Command::Robustness { params, out } => {
             load_setup(&params).and_then(|s| beyond_cli::robustness(&s, &out))
@@ -357,6 +364,7 @@ fn study_cmd(
 
 fn matrix_config(
     chirp_duration: Option<f64>,
+    step_duration: Option<f64>,
     seha_position_mode: limbact_control::PositionMode,
 ) -> anyhow::Result<MatrixConfig> {
     if matches!(
@@ -376,6 +384,12 @@ fn matrix_config(
             return Err(anyhow!("--chirp-duration must be > 0 s, got {d}"));
         }
         matrix.chirp_duration_s = d;
+    }
+    if let Some(d) = step_duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(anyhow!("--step-duration must be > 0 s, got {d}"));
+        }
+        matrix.step_duration_s = d;
     }
     Ok(matrix)
 }
