@@ -13,6 +13,8 @@ use limbact_ros::qos::TopicQos;
 /// Relative topic and service names (resolved under the node's namespace, so `/elbow/joint_states`).
 pub mod topics {
     pub const JOINT_STATES: &str = "joint_states";
+    /// the simulator's time in lockstep (`rosgraph_msgs/msg/Clock`)
+    pub const CLOCK: &str = "/clock";
     pub const CHAMBER_A_PRESSURE: &str = "chamber_a/pressure";
     pub const CHAMBER_B_PRESSURE: &str = "chamber_b/pressure";
     pub const SUPPLY_PRESSURE: &str = "supply/pressure";

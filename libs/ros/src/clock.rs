@@ -1,12 +1,29 @@
 //! The node's time source: the wall clock, or `/clock` (`rosgraph_msgs/msg/Clock`) when the
 //! parameter `use_sim_time` is true — as rclcpp: simulation time is 0 until the first `/clock`
 //! message arrives, and switching `use_sim_time` at run time takes effect at once.
+//!
+//! In a process whose nodes share their participant (the container, [`crate::participant`]) a
+//! hosted simulator also hands its `/clock` value over in-process ([`set_in_process`]), and writes
+//! it on DDS only while a reader outside the process is known (issue 25): the hosted nodes take
+//! their simulation time from the in-process value once there is one.
 
 use crate::params::{Params, WeakParams, USE_SIM_TIME};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::rosgraph_msgs::Clock;
 use ros2_client::Subscription;
 use std::sync::{Arc, Mutex};
+
+/// The last `/clock` value a simulator of this process handed over ([`set_in_process`]).
+static IN_PROCESS: Mutex<Option<Time>> = Mutex::new(None);
+
+/// Hands a `/clock` value to the nodes of this process (the simulator hosted in a container).
+pub fn set_in_process(t: Time) {
+    *IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner()) = Some(t);
+}
+
+fn in_process() -> Option<Time> {
+    *IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 struct ClockInner {
     subscription: Mutex<Subscription<Clock>>,
@@ -28,7 +45,8 @@ impl NodeClock {
         }))
     }
 
-    /// The newest `/clock` value received, after reading whatever has arrived.
+    /// The newest `/clock` value received, after reading whatever has arrived (the in-process
+    /// value of a hosted simulator once there is one).
     pub fn sim_time(&self) -> Option<Time> {
         let sub = self
             .0
@@ -46,7 +64,7 @@ impl NodeClock {
                 }
             }
         }
-        *latest
+        in_process().or(*latest)
     }
 
     pub fn use_sim_time(&self) -> bool {

@@ -1,4 +1,4 @@
-//! `ros_discovery_info` with the node's service endpoints.
+//! `ros_discovery_info` with the service endpoints of every node of a participant.
 //!
 //! `ros2 node info` lists a node's service servers from `ros_discovery_info`
 //! (`rmw_dds_common/msg/ParticipantEntitiesInfo`): every DDS reader of a `rq/<name>Request` topic
@@ -9,7 +9,9 @@
 //!
 //! So the glue publishes the participant's message itself, from a second writer of the same
 //! participant: ros2-client's node entries ([`Context::participant_entities_info`]) with the service
-//! readers and writers added to this node's entry. A reader keeps the last message it received from
+//! readers and writers added to each node's entry. One such writer per participant: the nodes
+//! hosted in one process share their participant (issue 25, `crate::participant`), and each node
+//! adds its services under its own name. A reader keeps the last message it received from
 //! the participant, so this writer republishes whenever the entries change (ros2-client published
 //! a new version then) and every [`REPUBLISH_EVERY`] (a late joiner may take the two writers'
 //! historical samples in either order; within that period ours is the last again).
@@ -44,17 +46,21 @@ pub enum DiscoveryError {
     Thread(#[source] std::io::Error),
 }
 
-/// Publishes this participant's `ros_discovery_info` with the service endpoints of one node, until
-/// dropped.
+/// The service endpoints (request reader, reply writer) of each node, by fully qualified name.
+type NodeServices = Vec<(String, Vec<(GUID, GUID)>)>;
+
+/// Publishes this participant's `ros_discovery_info` with the service endpoints of its nodes,
+/// until dropped.
 pub struct DiscoveryInfo {
-    services: Arc<Mutex<Vec<(GUID, GUID)>>>,
+    services: Arc<Mutex<NodeServices>>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl DiscoveryInfo {
-    /// Starts publishing for the node named `fully_qualified_name` (`/elbow/plant_sim`).
-    pub fn start(context: &Context, fully_qualified_name: &str) -> Result<Self, DiscoveryError> {
+    /// Starts publishing for the participant of `context` (nodes' services are added with
+    /// [`Self::add_services`]).
+    pub fn start(context: &Context) -> Result<Self, DiscoveryError> {
         let create = |what: &'static str| move |source| DiscoveryError::Create { what, source };
         let participant = context.domain_participant();
         let topic = participant
@@ -72,15 +78,10 @@ impl DiscoveryInfo {
             .map_err(create("writer"))?;
         let services = Arc::new(Mutex::new(Vec::new()));
         let stop = Arc::new(AtomicBool::new(false));
-        let (context, name, services2, stop2) = (
-            context.clone(),
-            fully_qualified_name.to_string(),
-            services.clone(),
-            stop.clone(),
-        );
+        let (context, services2, stop2) = (context.clone(), services.clone(), stop.clone());
         let thread = std::thread::Builder::new()
             .name("ros-discovery".into())
-            .spawn(move || publish_loop(&context, &name, &services2, &writer, &stop2))
+            .spawn(move || publish_loop(&context, &services2, &writer, &stop2))
             .map_err(DiscoveryError::Thread)?;
         Ok(Self {
             services,
@@ -89,11 +90,20 @@ impl DiscoveryInfo {
         })
     }
 
-    /// Adds service endpoints (request reader, reply writer) to the node's entry.
-    pub fn add_services(&self, endpoints: &[(GUID, GUID)]) {
-        if let Ok(mut s) = self.services.lock() {
-            s.extend_from_slice(endpoints);
+    /// Adds service endpoints (request reader, reply writer) to the entry of the node named
+    /// `fully_qualified_name` (`/elbow/plant_sim`).
+    pub fn add_services(&self, fully_qualified_name: &str, endpoints: &[(GUID, GUID)]) {
+        let mut s = self.services.lock().unwrap_or_else(|e| e.into_inner());
+        match s.iter_mut().find(|(n, _)| n == fully_qualified_name) {
+            Some((_, e)) => e.extend_from_slice(endpoints),
+            None => s.push((fully_qualified_name.to_string(), endpoints.to_vec())),
         }
+    }
+
+    /// Forgets the services of a node (it is gone; its entry goes from ros2-client's list too).
+    pub fn remove_node(&self, fully_qualified_name: &str) {
+        let mut s = self.services.lock().unwrap_or_else(|e| e.into_inner());
+        s.retain(|(n, _)| n != fully_qualified_name);
     }
 }
 
@@ -106,19 +116,20 @@ impl Drop for DiscoveryInfo {
     }
 }
 
-/// ros2-client's entries of this participant with `services` added to the node `name`.
+/// ros2-client's entries of this participant with each node's `services` added to its entry
+/// (by fully qualified name).
 pub fn with_services(
     info: &ParticipantEntitiesInfo,
-    name: &str,
-    services: &[(GUID, GUID)],
+    services: &[(String, Vec<(GUID, GUID)>)],
 ) -> ParticipantEntitiesInfo {
     let nodes = info
         .nodes()
         .iter()
         .map(|n| {
             let mut n: NodeEntitiesInfo = n.clone();
-            if n.fully_qualified_name() == name {
-                for (reader, writer) in services {
+            let name = n.fully_qualified_name();
+            for (_, endpoints) in services.iter().filter(|(s, _)| *s == name) {
+                for (reader, writer) in endpoints {
                     n.add_reader(Gid::from(*reader));
                     n.add_writer(Gid::from(*writer));
                 }
@@ -131,15 +142,14 @@ pub fn with_services(
 
 fn publish_loop(
     context: &Context,
-    name: &str,
-    services: &Mutex<Vec<(GUID, GUID)>>,
+    services: &Mutex<NodeServices>,
     writer: &Writer,
     stop: &AtomicBool,
 ) {
     let mut last: Option<(String, Instant)> = None;
     while !stop.load(Ordering::Relaxed) {
         let endpoints = services.lock().map(|s| s.clone()).unwrap_or_default();
-        let info = with_services(&context.participant_entities_info(), name, &endpoints);
+        let info = with_services(&context.participant_entities_info(), &endpoints);
         // ParticipantEntitiesInfo has no PartialEq: compare the printed nodes, in a fixed order
         let mut nodes: Vec<String> = info.nodes().iter().map(|n| format!("{n:?}")).collect();
         nodes.sort();

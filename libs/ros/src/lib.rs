@@ -9,6 +9,7 @@
 //! * [`env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`, `ROS_LOCALHOST_ONLY`.
 //! * [`security`]: DDS Security from `ROS_SECURITY_*` and `--enclave` (SROS2 enclaves).
 //! * [`qos`]: the project's QoS table. [`clock`]: `/clock` and `use_sim_time`.
+//! * [`participant`]: one DDS participant for the nodes hosted in one process.
 //! * [`rosout`]: logging to `/rosout`. [`diagnostics`]: `/diagnostics` helper.
 pub mod args;
 pub mod clock;
@@ -19,6 +20,7 @@ pub mod env;
 pub mod names;
 pub mod node;
 pub mod params;
+pub mod participant;
 pub mod qos;
 pub mod rosout;
 pub mod security;

@@ -15,10 +15,10 @@
 use crate::args::{LogLevel, RosArgs};
 use crate::clock::NodeClock;
 use crate::diagnostics::Diagnostics;
-use crate::discovery::DiscoveryInfo;
 use crate::env::DdsEnv;
 use crate::names::NameResolver;
 use crate::params::{DeclareError, Params};
+use crate::participant::Participant;
 use crate::qos::TopicQos;
 use crate::rosout::Logger;
 use crate::security::{Security, SecurityEnv};
@@ -29,6 +29,7 @@ use limbact_msgs::rosgraph_msgs::Clock;
 use limbact_msgs::RosMessage;
 use limbact_params::ParamsFile;
 use ros2_client::{Context, MessageTypeName, Node, NodeName, NodeOptions, Publisher, Subscription};
+use std::sync::Arc;
 
 #[derive(Debug, thiserror::Error)]
 pub enum NodeError {
@@ -78,7 +79,8 @@ impl From<NodeError> for String {
 /// Everything a node needs from ROS 2.
 pub struct RosNode {
     // field order = drop order: the service thread stops before the node and the context go
-    discovery: DiscoveryInfo,
+    /// takes the node's services out of the participant's `ros_discovery_info`
+    _listed: Listed,
     services: ServiceServer,
     params: Params,
     names: NameResolver,
@@ -89,6 +91,21 @@ pub struct RosNode {
     args: RosArgs,
     env: DdsEnv,
     security: Security,
+    /// the participant (shared with the other nodes of the process when it shares, see
+    /// [`crate::participant`])
+    participant: Arc<Participant>,
+}
+
+/// A node's entry of services in its participant's `ros_discovery_info`, removed on drop.
+struct Listed {
+    participant: Arc<Participant>,
+    name: String,
+}
+
+impl Drop for Listed {
+    fn drop(&mut self) {
+        self.participant.discovery.remove_node(&self.name);
+    }
 }
 
 impl RosNode {
@@ -179,21 +196,30 @@ impl RosNode {
         let cli: Vec<_> = args.params_for(&node_name).cloned().collect();
         let params = Params::declare(spec, &fq, &files, &cli)?;
 
-        let participant = match env.build_participant_secured(&security) {
-            Ok(p) => p,
-            Err(e) => {
-                return Err(match &security {
-                    Security::Secured { dir, .. } => crate::security::SecurityError::Participant {
-                        dir: dir.clone(),
-                        detail: e.to_string(),
-                    }
-                    .into(),
-                    _ => NodeError::Participant(e),
-                })
-            }
-        };
-        let context = Context::from_domain_participant(participant.clone())
-            .map_err(|e| dds("context", format!("{e:?}")))?;
+        let shared = crate::participant::obtain(&env, &security, || {
+            let participant = match env.build_participant_secured(&security) {
+                Ok(p) => p,
+                Err(e) => {
+                    return Err(match &security {
+                        Security::Secured { dir, .. } => {
+                            crate::security::SecurityError::Participant {
+                                dir: dir.clone(),
+                                detail: e.to_string(),
+                            }
+                            .into()
+                        }
+                        _ => NodeError::Participant(e),
+                    })
+                }
+            };
+            let context = Context::from_domain_participant(participant)
+                .map_err(|e| dds("context", format!("{e:?}")))?;
+            // `ros2 node info` finds the services in ros_discovery_info
+            let discovery = crate::discovery::DiscoveryInfo::start(&context)?;
+            Ok(Participant { discovery, context })
+        })?;
+        let context = shared.context.clone();
+        let participant = context.domain_participant();
         let ros_name = NodeName::new(&namespace, &node_name).map_err(|e| NodeError::NodeName {
             namespace: namespace.clone(),
             name: node_name.clone(),
@@ -268,11 +294,14 @@ impl RosNode {
         });
 
         let services = ServiceServer::start(&participant, parameter_services(&fq, &params))?;
-        // `ros2 node info` finds the services in ros_discovery_info
-        let discovery = DiscoveryInfo::start(&context, &fq)?;
-        discovery.add_services(services.endpoint_guids());
+        shared
+            .discovery
+            .add_services(&fq, services.endpoint_guids());
         Ok(Self {
-            discovery,
+            _listed: Listed {
+                participant: shared.clone(),
+                name: fq.clone(),
+            },
             services,
             params,
             names,
@@ -283,6 +312,7 @@ impl RosNode {
             args,
             env,
             security,
+            participant: shared,
         })
     }
 
@@ -399,7 +429,10 @@ impl RosNode {
     /// Serves more services (e.g. `std_srvs/Trigger` resets) in both RMW styles.
     pub fn serve(&mut self, defs: Vec<ServiceDef>) -> Result<ServiceServer, NodeError> {
         let server = ServiceServer::start(&self.context.domain_participant(), defs)?;
-        self.discovery.add_services(server.endpoint_guids());
+        self.participant.discovery.add_services(
+            &self.names.fully_qualified_node_name(),
+            server.endpoint_guids(),
+        );
         Ok(server)
     }
 
@@ -527,11 +560,14 @@ impl ReaderWatch {
                 return known;
             }
         }
-        let known = self
-            .participant
-            .discovered_readers()
-            .iter()
-            .any(|r| r.subscription_topic_data.topic_name() == &self.dds_topic);
+        // this participant's own readers (rustdds lists what it hears of itself too) are not
+        // counted: with the participant shared by the hosted nodes (issue 25) they are the hosted
+        // nodes', fed in-process
+        let own = rustdds::RTPSEntity::guid(&self.participant).prefix;
+        let known = self.participant.discovered_readers().iter().any(|r| {
+            r.reader_proxy.remote_reader_guid.prefix != own
+                && r.subscription_topic_data.topic_name() == &self.dds_topic
+        });
         self.last.set(Some((now, known)));
         known
     }

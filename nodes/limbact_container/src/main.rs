@@ -188,6 +188,8 @@ fn run() -> Result<(), RunnerError> {
         linger,
     } = hosted(&own)?;
     let env = DdsEnv::from_env().map_err(NodeError::Env)?;
+    // one DDS participant for every hosted node (issue 25, decision 0026)
+    limbact_ros::participant::share_in_process();
     let bus = LocalBus::shared();
     // every node's publishers first, so each subscription knows what is in-process
     let mut connects = Vec::new();

@@ -81,7 +81,7 @@ struct Subs {
     torque_reference: LoopInput<TorqueReference>,
     torque_state: LoopInput<TorqueControllerState>,
     position_state: LoopInput<PositionControllerState>,
-    clock: Subscription<Clock>,
+    clock: LoopInput<Clock>,
 }
 
 /// The scenario's node with its publishers, before its subscriptions ([`Graph::publishers`]).
@@ -197,7 +197,7 @@ impl Unconnected {
             torque_reference: bus.subscription(n, topics::TORQUE_REFERENCE, rec)?,
             torque_state: bus.subscription(n, topics::TORQUE_CONTROLLER_STATE, rec)?,
             position_state: bus.subscription(n, topics::POSITION_CONTROLLER_STATE, rec)?,
-            clock: node.subscription("/clock", TopicQos::Clock)?,
+            clock: bus.subscription(n, topics::CLOCK, TopicQos::Clock)?,
         };
         let ns = node.namespace().trim_end_matches('/').to_string();
         Ok(Graph {

@@ -31,6 +31,7 @@ use tokio::sync::mpsc::{unbounded_channel, UnboundedReceiver, UnboundedSender};
 /// The loop topics (relative names, as their subscribers name them) and the node kinds that publish each in the limbact graph.
 /// A topic not listed here keeps its DDS reader in every case.
 pub const LOOP_TOPIC_PUBLISHERS: &[(&str, &[&str])] = &[
+    (crate::topics::CLOCK, &["plant_sim"]),
     (crate::topics::JOINT_STATES, &["plant_sim"]),
     (crate::topics::CHAMBER_A_PRESSURE, &["plant_sim"]),
     (crate::topics::CHAMBER_B_PRESSURE, &["plant_sim"]),
@@ -123,6 +124,11 @@ impl LocalBus {
             // refuse to match them
             Err(_) => Arc::new(Topic::<M>::default()),
         }
+    }
+
+    /// Whether this is a container's bus (several nodes in the process).
+    pub fn is_shared(&self) -> bool {
+        self.state.is_some()
     }
 
     /// A publisher of node `kind` on `topic`: DDS with `qos`, and the hosted subscribers.

@@ -38,19 +38,11 @@ struct Outputs {
     /// `load: arm` only: the cuff sensor and the arm's truth (nothing is published without an arm)
     interaction: LoopOutput<InteractionTorque>,
     arm: LoopOutput<ArmState>,
-    clock: Option<Publisher<Clock>>,
+    /// lockstep only; in a container written on DDS only while a reader outside is known, and
+    /// handed to the hosted nodes' clocks in-process (issue 25)
+    clock: Option<LoopOutput<Clock>>,
+    hosted: bool,
     names: JointNames,
-}
-
-fn publish<M: limbact_msgs::RosMessage>(
-    p: &Publisher<M>,
-    m: M,
-    topic: &'static str,
-) -> Result<(), PublishFailed> {
-    p.publish(m).map_err(|e| PublishFailed {
-        topic,
-        detail: format!("{e:?}"),
-    })
 }
 
 impl Outputs {
@@ -66,9 +58,12 @@ impl Outputs {
             interaction: bus.publisher(&mut shell.node, NAME, topics::INTERACTION_TORQUE, qos)?,
             arm: bus.publisher(&mut shell.node, NAME, topics::ARM_STATE, qos)?,
             clock: match shell.time_mode {
-                TimeMode::Lockstep => Some(shell.node.clock_publisher()?),
+                TimeMode::Lockstep => {
+                    Some(bus.publisher(&mut shell.node, NAME, topics::CLOCK, TopicQos::Clock)?)
+                }
                 TimeMode::Realtime => None,
             },
+            hosted: bus.is_shared(),
             names,
         })
     }
@@ -81,7 +76,10 @@ impl Outputs {
         let m = &s.measured;
         let v = s.pressure_variance_pa2;
         if let Some(c) = &self.clock {
-            publish(c, Clock { clock: stamp }, "/clock")?;
+            if self.hosted {
+                limbact_ros::clock::set_in_process(stamp);
+            }
+            c.publish(Clock { clock: stamp })?;
         }
         let a = convert::fluid_pressure(m.chamber_pressure_a_pa, v, "chamber_a", stamp);
         self.chamber_a.publish(a)?;
