@@ -35,6 +35,9 @@ use std::convert::Infallible;
 use std::future::Future;
 use std::time::{Duration, Instant};
 
+/// How often a loop with nothing to do still wakes up (its logs, diagnostics, lifecycle requests).
+const IDLE: Duration = Duration::from_millis(100);
+
 /// What arrived on a controller's subscriptions.
 #[derive(Debug, Clone)]
 pub enum Event<I> {
@@ -425,12 +428,19 @@ fn connect<L: ControllerIo + 'static>(
     Ok(Box::pin(async move {
         let _lifecycle_server = lifecycle_server;
         let mut last_diagnostics = Instant::now();
+        // armed once, moved only when it fires (issue 25: no timer armed per wait)
+        let idle = tokio::time::sleep(IDLE);
+        tokio::pin!(idle);
         loop {
             let wake = tokio::select! {
+                biased;
                 e = L::next(&subs, &names) => Wake::Event(e),
                 r = estop.async_take() => Wake::Event(estop_event(r)),
                 signal = shell.stop.requested() => Wake::Stop(signal),
-                _ = tokio::time::sleep(Duration::from_millis(100)) => Wake::Idle,
+                _ = &mut idle => {
+                    idle.as_mut().reset(tokio::time::Instant::now() + IDLE);
+                    Wake::Idle
+                }
             };
             c.requests(&shell, &lifecycle_requests);
             match wake {
@@ -548,6 +558,7 @@ impl ControllerIo for TorqueLaw {
         const A: &str = "chamber_a/pressure";
         const B: &str = "chamber_b/pressure";
         tokio::select! {
+            biased;
             r = s.joints.take() => joints(r, names, TorqueInput::Joints),
             r = s.pressure_a.take() => pressure(r, A, TorqueInput::PressureA),
             r = s.pressure_b.take() => pressure(r, B, TorqueInput::PressureB),
@@ -622,6 +633,7 @@ impl ControllerIo for PositionLaw {
     }
     async fn next(s: &PositionSubscriptions, names: &JointNames) -> Event<PositionInput> {
         tokio::select! {
+            biased;
             r = s.joints.take() => joints(r, names, PositionInput::Joints),
             r = s.reference.take() => position_reference(r),
             r = s.inner.take() => inner_answer(r),

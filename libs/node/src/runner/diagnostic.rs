@@ -128,6 +128,7 @@ impl ControllerIo for DiagnosticLaw {
         const A: &str = "chamber_a/pressure";
         const B: &str = "chamber_b/pressure";
         tokio::select! {
+            biased;
             r = s.joints.take() => joints(r, names, DiagnosticInput::Joints),
             r = s.pressure_a.take() => pressure(r, A, DiagnosticInput::PressureA),
             r = s.pressure_b.take() => pressure(r, B, DiagnosticInput::PressureB),

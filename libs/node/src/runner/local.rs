@@ -193,7 +193,7 @@ impl LocalBus {
         } else {
             let (tx, rx) = unbounded_channel();
             lock(&t.subscribers).push(tx);
-            Some(tokio::sync::Mutex::new(rx))
+            Some(Mutex::new(rx))
         };
         let dds = if closed && local.is_some() {
             None
@@ -250,7 +250,7 @@ impl<M: RosMessage + Clone> LoopOutput<M> {
 /// A loop topic's subscription: the hosted publishers' values in-process, the others' on DDS.
 pub struct LoopInput<M: RosMessage> {
     dds: Option<Subscription<M>>,
-    local: Option<tokio::sync::Mutex<UnboundedReceiver<M>>>,
+    local: Option<Mutex<UnboundedReceiver<M>>>,
     /// co-located DDS writers whose samples came in-process already
     skip: Vec<Gid>,
 }
@@ -261,7 +261,8 @@ impl<M: RosMessage + 'static> LoopInput<M> {
     pub async fn take(&self) -> Result<M, ros2_client::ReadError> {
         let local = async {
             match &self.local {
-                Some(rx) => match rx.lock().await.recv().await {
+                // a plain lock held only for the poll (no await under it): no semaphore per take
+                Some(rx) => match std::future::poll_fn(|cx| lock(rx).poll_recv(cx)).await {
                     Some(m) => m,
                     None => std::future::pending().await,
                 },
@@ -280,7 +281,9 @@ impl<M: RosMessage + 'static> LoopInput<M> {
                 }
             }
         };
+        // in-process first (and no random number per wait)
         tokio::select! {
+            biased;
             m = local => Ok(m),
             r = dds => r,
         }
@@ -290,10 +293,8 @@ impl<M: RosMessage + 'static> LoopInput<M> {
     /// the scenario): the in-process one first.
     pub fn try_take(&self) -> Result<Option<M>, ros2_client::ReadError> {
         if let Some(rx) = &self.local {
-            if let Ok(mut rx) = rx.try_lock() {
-                if let Ok(m) = rx.try_recv() {
-                    return Ok(Some(m));
-                }
+            if let Ok(m) = lock(rx).try_recv() {
+                return Ok(Some(m));
             }
         }
         let Some(sub) = &self.dds else {

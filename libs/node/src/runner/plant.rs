@@ -29,6 +29,9 @@ use ros2_client::Publisher;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// How often a loop with nothing to do still wakes up (its diagnostics and lifecycle requests).
+const IDLE: Duration = Duration::from_secs(1);
+
 struct Outputs {
     joints: LoopOutput<JointState>,
     chamber_a: LoopOutput<FluidPressure>,
@@ -349,15 +352,38 @@ fn connect(
             None
         };
         let mut last_diagnostics = Instant::now();
+        // the two timers are armed once and moved only when they fire (issue 25: no timer armed
+        // per wait): the re-publish deadline moves later with every publish, so a timer that fires
+        // before the current deadline is set to it and the loop waits again
+        let republish = tokio::time::sleep_until(plant.republish.deadline().into());
+        let idle = tokio::time::sleep(IDLE);
+        tokio::pin!(republish, idle);
         loop {
             let deadline = tokio::time::Instant::from_std(plant.republish.deadline());
+            if deadline < republish.deadline() {
+                republish.as_mut().reset(deadline);
+            }
             let wake = tokio::select! {
+                biased;
                 r = commands.take() => Wake::Command(r),
-                r = estop.async_take() => Wake::Estop(r),
-                _ = tokio::time::sleep_until(deadline), if !realtime => Wake::Republish,
                 elapsed = Ticker::next(ticks.as_mut()) => Wake::Tick(elapsed),
-                _ = tokio::time::sleep(Duration::from_secs(1)) => Wake::Idle,
+                r = estop.async_take() => Wake::Estop(r),
                 signal = shell.stop.requested() => Wake::Stop(signal),
+                _ = &mut republish, if !realtime => {
+                    let now = tokio::time::Instant::now();
+                    if now >= deadline {
+                        // set to the next deadline at the top of the loop, after the publish
+                        republish.as_mut().reset(now + IDLE * 3600);
+                        Wake::Republish
+                    } else {
+                        republish.as_mut().reset(deadline);
+                        continue;
+                    }
+                }
+                _ = &mut idle => {
+                    idle.as_mut().reset(tokio::time::Instant::now() + IDLE);
+                    Wake::Idle
+                }
             };
             let wall_ns = shell.now_ns()?;
             if let Wake::Stop(signal) = wake {
