@@ -519,6 +519,57 @@ fn hosted_scenario_run(recorder: bool, duration: Duration) -> Result<HostedRun, 
     })
 }
 
+/// Part 6's in-process baseline (issue 25): the same closed loop (`T-MB-50`, the MB torque loop
+/// on the reference plant) run by `limbact-sim` with no DDS and no threads, × real time. The rate is
+/// differential, (periods of a `long` chirp − periods of a 1 s chirp) / (wall time of the one −
+/// of the other), so that the process start and the result files cancel; the median of three pairs.
+fn in_process_sim_rate(long: Duration) -> Result<(f64, String), String> {
+    let exe = limbact_tests::graph::node_exe("limbact-sim");
+    let out = std::env::temp_dir().join(format!("limbact-bench-sim-{}", std::process::id()));
+    let run = |secs: f64| -> Result<f64, String> {
+        let _ = std::fs::remove_dir_all(&out);
+        let t0 = Instant::now();
+        let st = Command::new(&exe)
+            .args(["experiment", "--id", "T-MB-50", "--out"])
+            .arg(&out)
+            .args(["--chirp-duration", &format!("{secs}")])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .map_err(|e| format!("cannot run limbact-sim: {e}"))?;
+        if !st.success() {
+            return Err(format!("limbact-sim experiment failed ({st})"));
+        }
+        Ok(t0.elapsed().as_secs_f64())
+    };
+    let long_s = long.as_secs_f64().max(2.0);
+    let mut rates = Vec::new();
+    for _ in 0..3 {
+        let (a, b) = (run(long_s)?, run(1.0)?);
+        if a > b {
+            rates.push((long_s - 1.0) / (a - b));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    rates.sort_by(f64::total_cmp);
+    let median = rates
+        .get(rates.len() / 2)
+        .copied()
+        .ok_or("limbact-sim: the long chirp was never slower than the short one")?;
+    Ok((
+        median,
+        format!(
+            "{} pairs of {long_s:.0} s and 1 s chirps, × real time {}",
+            rates.len(),
+            rates
+                .iter()
+                .map(|r| format!("{r:.0}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    ))
+}
+
 struct HostedRun {
     rate: f64,
     line: String,
@@ -527,7 +578,7 @@ struct HostedRun {
     recorded: Option<u64>,
 }
 
-fn hosted_scenario_row(r: &HostedRun, pp: &PingPong, bound: f64) -> Row {
+fn hosted_scenario_row(r: &HostedRun, pp: &PingPong, bound: f64, sim: Option<f64>) -> Row {
     let graph = match r.recorded {
         Some(_) => "whole graph (scenario too) in limbact_container + recorder",
         None => "whole graph (scenario too) in limbact_container, no observer",
@@ -544,12 +595,23 @@ fn hosted_scenario_row(r: &HostedRun, pp: &PingPong, bound: f64) -> Row {
                 .map(|n| format!("; recorder took {n} joint_states"))
                 .unwrap_or_default()
         ),
-        format!(
-            "ping-pong {:.0} round trips/s → {:.2}× for 3 hops per period (1.5 round trips)",
-            pp.flat_rate, bound
-        ),
-        "≥ 50× real time",
-        verdict(r.rate >= 50.0),
+        match (sim, r.recorded) {
+            (Some(sim), None) => format!(
+                "in-process limbact-sim {sim:.0}× → {:.2} of it; ping-pong {:.0} round trips/s → {:.2}× for 3 hops",
+                r.rate / sim,
+                pp.flat_rate,
+                bound
+            ),
+            _ => format!(
+                "ping-pong {:.0} round trips/s → {:.2}× for 3 hops per period (1.5 round trips)",
+                pp.flat_rate, bound
+            ),
+        },
+        match r.recorded {
+            None => "≥ 50× real time and ≥ 0.25 of limbact-sim",
+            Some(_) => "≥ 50× real time",
+        },
+        verdict(r.rate >= 50.0 && (r.recorded.is_some() || sim.is_some_and(|s| r.rate >= 0.25 * s))),
     )
 }
 
@@ -2246,9 +2308,27 @@ fn run(cfg: &Config) -> ExitCode {
                 },
             );
         }
+        let sim = match in_process_sim_rate(cfg.lockstep) {
+            Ok((rate, detail)) => {
+                rows.push(row(
+                    "6",
+                    "closed loop in-process (limbact-sim, no DDS), the same T-MB-50",
+                    format!("{rate:.0}× real time ({detail})"),
+                    "(baseline)",
+                    "–",
+                    "",
+                ));
+                Some(rate)
+            }
+            Err(e) => {
+                failed = true;
+                eprintln!("{e}");
+                None
+            }
+        };
         for recorder in [true, false] {
             rows.push(match hosted_scenario_run(recorder, cfg.lockstep) {
-                Ok(r) => hosted_scenario_row(&r, &pp, bound),
+                Ok(r) => hosted_scenario_row(&r, &pp, bound, sim),
                 Err(e) => {
                     failed = true;
                     eprintln!("{e}");
