@@ -72,3 +72,29 @@ def test_each_hosted_node_has_its_own_services_and_topics(container, graph, node
     else:
         assert f"rt{NS}/valve_command" in writers, sorted(writers)
     assert "rt/rosout" in writers, sorted(writers)
+
+
+@pytest.fixture(scope="module")
+def lockstep_container():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
+    cmd = [str(node_binary("limbact_container")), "--nodes", "plant_sim", "--ros-args", "-r", "__ns:=/c25l",
+           "--params-file", str(REPO / "params" / "plant_sim.yaml"), "-p", "time_mode:=lockstep"]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(0.3)
+    assert p.poll() is None, p.stderr.read() if p.stderr else ""
+    yield p
+    p.terminate()
+    try:
+        p.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait(timeout=5)
+
+
+def test_a_hosted_plant_writes_clock_for_a_reader_outside_the_process(lockstep_container, graph):
+    """In the container `/clock` goes on DDS only while a reader outside the process is known
+    (decision 0026): a `ros2 topic echo /clock` still gets it (the plant re-publishes its state, and
+    the clock with it, while no controller answers)."""
+    from ros2_harness import Clock
+    got = graph.echo("/clock", Clock, timeout_s=20.0, reliable=False, count=2)
+    assert len(got) == 2, f"{len(got)} /clock samples in 20 s"
