@@ -164,3 +164,49 @@ fn publish_loop(
         std::thread::sleep(CHECK_EVERY);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ros2_client::NodeName;
+
+    /// A test GUID: a fixed participant prefix and entity `key` (reader or writer: only the bytes
+    /// matter here).
+    fn guid(key: u8) -> GUID {
+        let mut b = *b"limbact-test\0\0\0\0";
+        b[15] = key;
+        GUID::from_bytes(b)
+    }
+
+    fn node(name: &str) -> NodeEntitiesInfo {
+        NodeEntitiesInfo::new(NodeName::new("/elbow", name).expect("valid name"))
+    }
+
+    #[test]
+    fn each_node_of_a_shared_participant_gets_its_own_services_and_no_other() {
+        let (r1, w1) = (guid(1), guid(2));
+        let (r2, w2) = (guid(3), guid(4));
+        let participant = Gid::from(guid(9));
+        let info = ParticipantEntitiesInfo::new(
+            participant,
+            vec![
+                node("plant_sim"),
+                node("torque_controller"),
+                node("scenario"),
+            ],
+        );
+        let services = vec![
+            ("/elbow/plant_sim".to_string(), vec![(r1, w1)]),
+            ("/elbow/torque_controller".to_string(), vec![(r2, w2)]),
+        ];
+        let out = with_services(&info, &services);
+        let mut plant = node("plant_sim");
+        plant.add_reader(Gid::from(r1));
+        plant.add_writer(Gid::from(w1));
+        let mut torque = node("torque_controller");
+        torque.add_reader(Gid::from(r2));
+        torque.add_writer(Gid::from(w2));
+        assert_eq!(out.nodes(), &vec![plant, torque, node("scenario")]);
+        assert_eq!(out.gid(), participant);
+    }
+}
