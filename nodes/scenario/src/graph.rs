@@ -316,11 +316,7 @@ impl Graph {
         node: &str,
         parameters: Vec<Parameter>,
     ) -> anyhow::Result<()> {
-        let service = format!("{}/set_parameters", self.node_path(node));
-        if !self.set_clients.contains_key(&service) {
-            let c = Self::client(&mut self.node, &service, "rcl_interfaces", "SetParameters")?;
-            self.set_clients.insert(service.clone(), c);
-        }
+        let service = self.set_client(node)?;
         let client = self.set_clients.get(&service).context("client vanished")?;
         let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
         let req = SetParametersRequest { parameters };
@@ -344,6 +340,38 @@ impl Graph {
         Ok(())
     }
 
+    /// The `set_parameters` client of `node`, made at its first use; its service name.
+    fn set_client(&mut self, node: &str) -> anyhow::Result<String> {
+        let service = format!("{}/set_parameters", self.node_path(node));
+        if !self.set_clients.contains_key(&service) {
+            let c = Self::client(&mut self.node, &service, "rcl_interfaces", "SetParameters")?;
+            self.set_clients.insert(service.clone(), c);
+        }
+        Ok(service)
+    }
+
+    /// The `~/reset` client of `node`, made at its first use; its service name.
+    fn reset_client(&mut self, node: &str) -> anyhow::Result<String> {
+        let service = format!("{}/reset", self.node_path(node));
+        if !self.reset_clients.contains_key(&service) {
+            let c = Self::client(&mut self.node, &service, "std_srvs", "Trigger")?;
+            self.reset_clients.insert(service.clone(), c);
+        }
+        Ok(service)
+    }
+
+    /// Makes the `set_parameters` and `~/reset` clients of `nodes` now (issue 25): a client's
+    /// first request written before its writer matched the server's reader is lost and resent
+    /// only after `SERVICE_RESEND`; made while the scenario waits for the graph, they have matched
+    /// by the first run.
+    pub fn make_clients(&mut self, nodes: &[&str]) -> anyhow::Result<()> {
+        for node in nodes {
+            self.set_client(node)?;
+            self.reset_client(node)?;
+        }
+        Ok(())
+    }
+
     /// The scenario's node, for the subscriptions and publishers of other sequences (the
     /// diagnostic experiments on the graph, `crate::diagnostic_graph`).
     pub fn ros_node(&mut self) -> &mut RosNode {
@@ -352,11 +380,7 @@ impl Graph {
 
     /// Calls `node/reset`; fails when the node says it did not reset.
     pub fn reset(&mut self, node: &str) -> anyhow::Result<String> {
-        let service = format!("{}/reset", self.node_path(node));
-        if !self.reset_clients.contains_key(&service) {
-            let c = Self::client(&mut self.node, &service, "std_srvs", "Trigger")?;
-            self.reset_clients.insert(service.clone(), c);
-        }
+        let service = self.reset_client(node)?;
         let client = self
             .reset_clients
             .get(&service)

@@ -390,6 +390,11 @@ impl Connected {
             time_mode,
             graph.namespace()
         );
+        graph.make_clients(&[
+            limbact_scenario::PLANT,
+            limbact_scenario::TORQUE_CONTROLLER,
+            limbact_scenario::POSITION_CONTROLLER,
+        ])?;
         graph.wait_for_plant(&mut core, Duration::from_secs(60))?;
 
         let runs_dir = cli.out.join("runs");
