@@ -29,6 +29,9 @@ use ros2_client::Publisher;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// How often a loop with nothing to do still wakes up (its diagnostics and lifecycle requests).
+const IDLE: Duration = Duration::from_secs(1);
+
 struct Outputs {
     joints: LoopOutput<JointState>,
     chamber_a: LoopOutput<FluidPressure>,
@@ -38,19 +41,11 @@ struct Outputs {
     /// `load: arm` only: the cuff sensor and the arm's truth (nothing is published without an arm)
     interaction: LoopOutput<InteractionTorque>,
     arm: LoopOutput<ArmState>,
-    clock: Option<Publisher<Clock>>,
+    /// lockstep only; in a container written on DDS only while a reader outside is known, and
+    /// handed to the hosted nodes' clocks in-process (issue 25)
+    clock: Option<LoopOutput<Clock>>,
+    hosted: bool,
     names: JointNames,
-}
-
-fn publish<M: limbact_msgs::RosMessage>(
-    p: &Publisher<M>,
-    m: M,
-    topic: &'static str,
-) -> Result<(), PublishFailed> {
-    p.publish(m).map_err(|e| PublishFailed {
-        topic,
-        detail: format!("{e:?}"),
-    })
 }
 
 impl Outputs {
@@ -66,9 +61,12 @@ impl Outputs {
             interaction: bus.publisher(&mut shell.node, NAME, topics::INTERACTION_TORQUE, qos)?,
             arm: bus.publisher(&mut shell.node, NAME, topics::ARM_STATE, qos)?,
             clock: match shell.time_mode {
-                TimeMode::Lockstep => Some(shell.node.clock_publisher()?),
+                TimeMode::Lockstep => {
+                    Some(bus.publisher(&mut shell.node, NAME, topics::CLOCK, TopicQos::Clock)?)
+                }
                 TimeMode::Realtime => None,
             },
+            hosted: bus.is_shared(),
             names,
         })
     }
@@ -81,7 +79,10 @@ impl Outputs {
         let m = &s.measured;
         let v = s.pressure_variance_pa2;
         if let Some(c) = &self.clock {
-            publish(c, Clock { clock: stamp }, "/clock")?;
+            if self.hosted {
+                limbact_ros::clock::set_in_process(stamp);
+            }
+            c.publish(Clock { clock: stamp })?;
         }
         let a = convert::fluid_pressure(m.chamber_pressure_a_pa, v, "chamber_a", stamp);
         self.chamber_a.publish(a)?;
@@ -351,15 +352,38 @@ fn connect(
             None
         };
         let mut last_diagnostics = Instant::now();
+        // the two timers are armed once and moved only when they fire (issue 25: no timer armed
+        // per wait): the re-publish deadline moves later with every publish, so a timer that fires
+        // before the current deadline is set to it and the loop waits again
+        let republish = tokio::time::sleep_until(plant.republish.deadline().into());
+        let idle = tokio::time::sleep(IDLE);
+        tokio::pin!(republish, idle);
         loop {
             let deadline = tokio::time::Instant::from_std(plant.republish.deadline());
+            if deadline < republish.deadline() {
+                republish.as_mut().reset(deadline);
+            }
             let wake = tokio::select! {
+                biased;
                 r = commands.take() => Wake::Command(r),
-                r = estop.async_take() => Wake::Estop(r),
-                _ = tokio::time::sleep_until(deadline), if !realtime => Wake::Republish,
                 elapsed = Ticker::next(ticks.as_mut()) => Wake::Tick(elapsed),
-                _ = tokio::time::sleep(Duration::from_secs(1)) => Wake::Idle,
+                r = estop.async_take() => Wake::Estop(r),
                 signal = shell.stop.requested() => Wake::Stop(signal),
+                _ = &mut republish, if !realtime => {
+                    let now = tokio::time::Instant::now();
+                    if now >= deadline {
+                        // set to the next deadline at the top of the loop, after the publish
+                        republish.as_mut().reset(now + IDLE * 3600);
+                        Wake::Republish
+                    } else {
+                        republish.as_mut().reset(deadline);
+                        continue;
+                    }
+                }
+                _ = &mut idle => {
+                    idle.as_mut().reset(tokio::time::Instant::now() + IDLE);
+                    Wake::Idle
+                }
             };
             let wall_ns = shell.now_ns()?;
             if let Wake::Stop(signal) = wake {
