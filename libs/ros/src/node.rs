@@ -179,6 +179,8 @@ impl RosNode {
         let cli: Vec<_> = args.params_for(&node_name).cloned().collect();
         let params = Params::declare(spec, &fq, &files, &cli)?;
 
+        // RMW_IMPLEMENTATION=rmw_zenoh_cpp is refused; ROS_STATIC_PEERS warned about (decision 0025)
+        let unhonoured = crate::env::check_process_env().map_err(NodeError::Env)?;
         let participant = match env.build_participant_secured(&security) {
             Ok(p) => p,
             Err(e) => {
@@ -238,6 +240,7 @@ impl RosNode {
             clock.clone(),
         );
 
+        unhonoured.iter().for_each(|w| logger.warn(w));
         match &security {
             Security::Unsecured { warning, .. } => {
                 logger.warn(warning);
