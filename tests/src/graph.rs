@@ -43,6 +43,22 @@ pub fn container_ros_args(nodes: &str, ns: &str) -> Vec<String> {
     args
 }
 
+/// The `--ros-args` of [`Graph::start_node`]: the node's parameter file from `params/`
+/// (`<exe>.yaml`), namespace `ns`, `-p name:=value` overrides.
+pub fn node_ros_args(exe: &str, ns: &str, overrides: &[(&str, &str)]) -> Vec<String> {
+    let mut args = vec![
+        "--params-file".to_string(),
+        params_file(&format!("{exe}.yaml")),
+        "-r".into(),
+        format!("__ns:={ns}"),
+    ];
+    for (k, v) in overrides {
+        args.push("-p".into());
+        args.push(format!("{k}:={v}"));
+    }
+    args
+}
+
 /// Node processes, killed when dropped; their stderr goes to log files for the failure message.
 pub struct Graph {
     children: Vec<(String, Child, PathBuf)>,
@@ -129,16 +145,7 @@ impl Graph {
     /// Starts a node with its parameter file from `params/` (`<exe>.yaml`), in namespace `ns`, with
     /// `-p name:=value` overrides: the usual way the tests bring up a node.
     pub fn start_node(&mut self, exe: &str, ns: &str, overrides: &[(&str, &str)]) -> &mut Self {
-        let mut args = vec![
-            "--params-file".to_string(),
-            params_file(&format!("{exe}.yaml")),
-            "-r".into(),
-            format!("__ns:={ns}"),
-        ];
-        for (k, v) in overrides {
-            args.push("-p".into());
-            args.push(format!("{k}:={v}"));
-        }
+        let args = node_ros_args(exe, ns, overrides);
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         self.start(exe, &refs)
     }

@@ -9,6 +9,7 @@ pub mod deadline;
 pub mod diagnostics_log;
 pub mod ethercat;
 pub mod graph;
+pub mod hosts;
 pub mod link;
 pub mod lockstep;
 pub mod loop_cpu;

@@ -1,0 +1,242 @@
+//! Two hosts for one test, as a lab has them: the robot PC (plant or driver and the controllers)
+//! and the lab PC (the scenario, recorders and observers: here the test's probe). Each is a network
+//! namespace the test makes, with nothing in it but `lo` and one end of a veth pair
+//! ([`ROBOT_ADDR`] ↔ [`LAB_ADDR`], a /30 of its own); both are deleted after the test. DDS runs
+//! with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`, so it can reach the other namespace and nothing
+//! else. (Discovery is multicast on the veth link: rustdds 0.15 cannot do unicast static peers,
+//! decision 0025.)
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+
+/// Set in the child that runs the test body on the lab host.
+const INSIDE: &str = "LIMBACT_ON_LAB_HOST";
+/// The robot PC's end of the cable and its address.
+pub const ROBOT_IF: &str = "vrobot";
+pub const ROBOT_ADDR: &str = "10.232.0.1";
+/// The lab PC's end of the cable (inside the lab namespace) and its address.
+pub const LAB_IF: &str = "vlab";
+pub const LAB_ADDR: &str = "10.232.0.2";
+
+fn ip_in(ns: &str, args: &[&str]) -> Result<(), String> {
+    let mut full = vec!["netns", "exec", ns, "ip"];
+    full.extend_from_slice(args);
+    let out = Command::new("ip")
+        .args(&full)
+        .output()
+        .map_err(|e| format!("cannot run ip: {e} (needs iproute2 and root)"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "'ip {}' failed: {}",
+            full.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+/// On the lab host: takes the cable down or up (up restores the multicast route DDS discovery
+/// needs on it).
+pub fn set_lab_link(up: bool) -> Result<(), String> {
+    let run = |args: &[&str]| -> Result<(), String> {
+        let out = Command::new("ip")
+            .args(args)
+            .output()
+            .map_err(|e| format!("cannot run ip: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "'ip {}' failed: {}",
+                args.join(" "),
+                String::from_utf8_lossy(&out.stderr).trim()
+            ))
+        }
+    };
+    run(&["link", "set", LAB_IF, if up { "up" } else { "down" }])?;
+    if up {
+        run(&["route", "replace", "224.0.0.0/4", "dev", LAB_IF])?;
+    }
+    Ok(())
+}
+
+/// One process of the robot PC: an executable of the build and its `--ros-args`.
+pub struct RobotProcess {
+    pub exe: String,
+    pub ros_args: Vec<String>,
+}
+
+impl RobotProcess {
+    /// A node with its parameter file, namespace and overrides ([`crate::graph::node_ros_args`]).
+    pub fn node(exe: &str, ns: &str, overrides: &[(&str, &str)]) -> Self {
+        Self {
+            exe: exe.to_string(),
+            ros_args: crate::graph::node_ros_args(exe, ns, overrides),
+        }
+    }
+}
+
+/// The nftables table a lossy link adds to each namespace: every packet that arrives on the veth
+/// is dropped with probability `percent`/100 (each direction: the kernel here has no `netem`,
+/// decision 0025), counted.
+fn loss_rules(dev: &str, percent: u32) -> String {
+    format!(
+        "table inet limbact_loss {{\n  chain input {{\n    type filter hook input priority 0; policy accept;\n    iifname \"{dev}\" numgen random mod 100 < {percent} counter drop\n  }}\n}}\n"
+    )
+}
+
+/// Packets the lossy link dropped in namespace `ns` so far (the rule's counter).
+fn dropped_packets(ns: &str) -> Result<u64, String> {
+    let out = Command::new("ip")
+        .args([
+            "netns",
+            "exec",
+            ns,
+            "nft",
+            "list",
+            "chain",
+            "inet",
+            "limbact_loss",
+            "input",
+        ])
+        .output()
+        .map_err(|e| format!("cannot run nft: {e}"))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.split_whitespace()
+        .skip_while(|w| *w != "packets")
+        .nth(1)
+        .and_then(|n| n.parse().ok())
+        .ok_or_else(|| format!("no packet counter in namespace {ns}: {text}"))
+}
+
+/// Returns `true` on the lab host (run the test body there); `false` in the parent, after the
+/// body ran on the lab host while `robot` ran on the robot host (panics if the body failed, with
+/// the robot processes' logs).
+pub fn with_robot_host(test_name: &str, robot: &[RobotProcess]) -> bool {
+    with_robot_host_over(test_name, robot, 0).is_none()
+}
+
+/// [`with_robot_host`] over a link that loses `loss_percent` % of the packets in each direction
+/// (nftables in both namespaces; needs `nft`). `None` on the lab host (run the body);
+/// `Some((dropped towards the robot, dropped towards the lab))` in the parent after the body passed.
+pub fn with_robot_host_over(
+    test_name: &str,
+    robot: &[RobotProcess],
+    loss_percent: u32,
+) -> Option<(u64, u64)> {
+    if std::env::var_os(INSIDE).is_some() {
+        return None;
+    }
+    let mut dropped = (0, 0);
+    let id = std::process::id();
+    let (ns_r, ns_l) = (format!("robot-{id}"), format!("lab-{id}"));
+    let log_dir = std::env::temp_dir().join(format!("limbact-hosts-{id}"));
+    let mut children: Vec<(String, Child, PathBuf)> = Vec::new();
+    let mut run = || -> Result<(), String> {
+        std::fs::create_dir_all(&log_dir).map_err(|e| e.to_string())?;
+        for ns in [&ns_r, &ns_l] {
+            let st = Command::new("ip")
+                .args(["netns", "add", ns])
+                .status()
+                .map_err(|e| format!("cannot run ip: {e}"))?;
+            if !st.success() {
+                return Err(format!("'ip netns add {ns}' failed ({st})"));
+            }
+        }
+        ip_in(
+            &ns_r,
+            &[
+                "link", "add", ROBOT_IF, "type", "veth", "peer", "name", LAB_IF, "netns", &ns_l,
+            ],
+        )?;
+        for (ns, dev, addr) in [(&ns_r, ROBOT_IF, ROBOT_ADDR), (&ns_l, LAB_IF, LAB_ADDR)] {
+            ip_in(ns, &["link", "set", "lo", "up"])?;
+            ip_in(ns, &["addr", "add", &format!("{addr}/30"), "dev", dev])?;
+            ip_in(ns, &["link", "set", dev, "multicast", "on"])?;
+            ip_in(ns, &["link", "set", dev, "up"])?;
+            ip_in(ns, &["route", "add", "224.0.0.0/4", "dev", dev])?;
+            if loss_percent > 0 {
+                use std::io::Write;
+                let mut nft = Command::new("ip")
+                    .args(["netns", "exec", ns, "nft", "-f", "-"])
+                    .stdin(Stdio::piped())
+                    .spawn()
+                    .map_err(|e| format!("cannot run nft: {e} (apt package nftables)"))?;
+                nft.stdin
+                    .take()
+                    .ok_or("nft stdin")?
+                    .write_all(loss_rules(dev, loss_percent).as_bytes())
+                    .map_err(|e| e.to_string())?;
+                let st = nft.wait().map_err(|e| e.to_string())?;
+                if !st.success() {
+                    return Err(format!("nft refused the loss rules in {ns} ({st})"));
+                }
+            }
+        }
+        for (i, p) in robot.iter().enumerate() {
+            let tag = format!("{i}-{}", p.exe);
+            let log = log_dir.join(format!("{tag}.log"));
+            let file = std::fs::File::create(&log).map_err(|e| e.to_string())?;
+            let child = Command::new("ip")
+                .args(["netns", "exec", &ns_r])
+                .arg(crate::graph::node_exe(&p.exe))
+                .arg("--ros-args")
+                .args(&p.ros_args)
+                .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+                .stdout(Stdio::null())
+                .stderr(Stdio::from(file))
+                .spawn()
+                .map_err(|e| format!("cannot start {} on the robot host: {e}", p.exe))?;
+            children.push((tag, child, log));
+        }
+        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+        let out = Command::new("ip")
+            .args(["netns", "exec", &ns_l])
+            .arg(exe)
+            .args(["--exact", test_name, "--nocapture", "--test-threads", "1"])
+            .env(INSIDE, "1")
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+            .stderr(Stdio::inherit())
+            .output()
+            .map_err(|e| e.to_string())?;
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        print!("{stdout}");
+        let robot_logs = || -> String {
+            children
+                .iter()
+                .map(|(tag, _, log)| {
+                    format!(
+                        "--- robot host: {tag}\n{}",
+                        std::fs::read_to_string(log).unwrap_or_default()
+                    )
+                })
+                .collect()
+        };
+        if !out.status.success() {
+            return Err(format!(
+                "test {test_name} failed on the lab host {ns_l} ({}); robot host logs:\n{}",
+                out.status,
+                robot_logs()
+            ));
+        }
+        limbact_netns::check_single_test_passed(&stdout, test_name).map_err(|e| e.to_string())?;
+        if loss_percent > 0 {
+            dropped = (dropped_packets(&ns_r)?, dropped_packets(&ns_l)?);
+        }
+        Ok(())
+    };
+    let result = run();
+    for (_, child, _) in &mut children {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    for ns in [&ns_r, &ns_l] {
+        let _ = Command::new("ip").args(["netns", "del", ns]).status();
+    }
+    let _ = std::fs::remove_dir_all(&log_dir);
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    Some(dropped)
+}
