@@ -137,3 +137,100 @@ fn lockstep_across_two_hosts_over_a_link_losing_1_percent_equals_the_in_process_
         }
     }
 }
+
+/// The scenario's options for two short experiments of the quick matrix, results into `out`.
+fn scenario_options(out: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = vec!["--out".into(), out.display().to_string()];
+    v.extend(
+        [
+            "--quick",
+            "--only",
+            "T-MB-5,P-MB-10",
+            "--no-report",
+            "--no-diagnostic",
+            "--chirp-duration-s",
+            "0.3",
+            "--step-duration-s",
+            "0.2",
+        ]
+        .map(String::from),
+    );
+    for f in [
+        "plant_sim.yaml",
+        "torque_controller.yaml",
+        "position_controller.yaml",
+    ] {
+        v.push("--params".into());
+        v.push(limbact_tests::graph::params_file(f));
+    }
+    v
+}
+
+/// Runs the scenario here (the lab host) against the nodes of `/s` on the domain of the process
+/// environment; each run's `signals.csv`.
+fn scenario_signals(label: &str, graph: &mut Graph) -> Vec<(String, String)> {
+    let out = std::env::temp_dir().join(format!("limbact-hosts-{label}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let log = out.with_extension("log");
+    let status = std::process::Command::new(limbact_tests::graph::node_exe("scenario"))
+        .args(scenario_options(&out))
+        .args(["--ros-args", "-r", &format!("__ns:={NS}")])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::fs::File::create(&log).expect("log file"))
+        .status()
+        .expect("cannot run the scenario");
+    assert!(
+        status.success(),
+        "scenario ({label}) failed ({status}):\n{}\n{}",
+        std::fs::read_to_string(&log).unwrap_or_default(),
+        graph.logs()
+    );
+    graph.check_alive().unwrap();
+    let runs = ["T-MB-5", "P-MB-10"]
+        .iter()
+        .map(|id| {
+            let csv = out.join("runs").join(id).join("signals.csv");
+            let text =
+                std::fs::read_to_string(&csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
+            (id.to_string(), text)
+        })
+        .collect();
+    let _ = std::fs::remove_dir_all(&out);
+    runs
+}
+
+/// The scenario on the lab PC drives the nodes on the robot PC (parameters, resets, references)
+/// and records the same signals, byte for byte, as the same scenario with the same nodes on one
+/// host (the lab namespace's loopback, another DDS domain so the two graphs cannot meet).
+#[test]
+fn the_scenario_on_the_lab_host_records_the_same_runs_as_on_one_host() {
+    let _serial = serial();
+    let robot: Vec<RobotProcess> = ["plant_sim", "torque_controller", "position_controller"]
+        .iter()
+        .map(|exe| RobotProcess::node(exe, NS, &[]))
+        .collect();
+    if !with_robot_host(
+        "the_scenario_on_the_lab_host_records_the_same_runs_as_on_one_host",
+        &robot,
+    ) {
+        return;
+    }
+    let across = scenario_signals("across", &mut Graph::new("hosts-across"));
+    // one host: the same three nodes here, on loopback, domain 1
+    std::env::set_var("ROS_DOMAIN_ID", "1");
+    std::env::set_var("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
+    let mut graph = Graph::new("hosts-one");
+    for exe in ["plant_sim", "torque_controller", "position_controller"] {
+        graph.start_node(exe, NS, &[]);
+    }
+    let one = scenario_signals("one", &mut graph);
+    assert_eq!(across.len(), 2);
+    for ((id, a), (_, b)) in across.iter().zip(&one) {
+        let rows = a.lines().count();
+        assert!(rows > 100, "{id}: only {rows} lines recorded");
+        assert!(
+            a == b,
+            "{id}: signals.csv differs between the scenario across two hosts and on one host"
+        );
+    }
+}
