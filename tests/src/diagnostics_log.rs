@@ -26,10 +26,15 @@ impl Default for DiagnosticsLog {
 
 impl DiagnosticsLog {
     pub fn new() -> Self {
+        Self::with_range(DiscoveryRange::Localhost)
+    }
+
+    /// A log with another discovery range (only inside the test's own network namespaces).
+    pub fn with_range(discovery_range: DiscoveryRange) -> Self {
         let (args, _) = RosArgs::parse(["--ros-args"]).expect("args");
         let env = DdsEnv {
             domain_id: 0,
-            discovery_range: DiscoveryRange::Localhost,
+            discovery_range,
         };
         let mut node =
             RosNode::new("diagnostics_log", "/", ParamSpecSet::new(), args, env).expect("node");

@@ -6,8 +6,10 @@
 
 use limbact_experiments::LoopKind;
 use limbact_hydraulics::{LoadCondition, Mechanics};
+use limbact_msgs::sensor_msgs::JointState;
 use limbact_node::TimeMode;
 use limbact_ros::env::DiscoveryRange;
+use limbact_tests::diagnostics_log::{value, DiagnosticsLog};
 use limbact_tests::hosts::{set_lab_link, with_robot_host, with_robot_host_over, RobotProcess};
 use limbact_tests::lockstep::{assert_bit_identical, in_process, reference_setup};
 use limbact_tests::probe::Reference;
@@ -233,4 +235,114 @@ fn the_scenario_on_the_lab_host_records_the_same_runs_as_on_one_host() {
             "{id}: signals.csv differs between the scenario across two hosts and on one host"
         );
     }
+}
+
+fn torque(nm: f64) -> Option<Reference> {
+    Some(Reference::Torque {
+        torque_nm: nm,
+        rate_nm_s: 0.0,
+    })
+}
+
+/// A reference that starts at the measured torque (long enough for a controller still
+/// discovering its peers to arm on it) and then asks for `nm`.
+fn ramp_in(nm: f64) -> impl FnMut(f64, &JointState) -> Option<Reference> {
+    move |t, js| torque(if t < 0.3 { js.effort[1] } else { nm })
+}
+
+/// Follows with the measured torque until the controller answers, at most 30 s.
+fn warm_up(probe: &mut Probe) {
+    for _ in 0..300 {
+        let (_, commands) = probe.follow(Duration::from_millis(100), |_, js| torque(js.effort[1]));
+        if !commands.is_empty() {
+            return;
+        }
+    }
+    panic!("the torque controller never answered across the link");
+}
+
+/// Realtime, the torque loop on the robot PC (plant and controller on one host), its reference
+/// from the lab PC; the cable pulled for 2 s. The stop categories decide (decision 0010): the late
+/// reference is a controlled hold (Stop 2) at the controller, not latched; the plant's own
+/// controller keeps answering, so nothing latches at the plant. With the cable back and a fresh
+/// reference near the measured torque the loop follows again by itself, no reset.
+#[test]
+fn realtime_the_cable_to_the_lab_pulled_for_2_s_is_a_controlled_hold_not_a_latch() {
+    let _serial = serial();
+    let robot = vec![
+        RobotProcess::node(
+            "plant_sim",
+            NS,
+            &[
+                ("time_mode", "realtime"),
+                ("mechanics", "seha"),
+                ("load", "blocked"),
+            ],
+        ),
+        RobotProcess::node(
+            "torque_controller",
+            NS,
+            &[("time_mode", "realtime"), ("mode", "seha_pi")],
+        ),
+    ];
+    if !with_robot_host(
+        "realtime_the_cable_to_the_lab_pulled_for_2_s_is_a_controlled_hold_not_a_latch",
+        &robot,
+    ) {
+        return;
+    }
+    let mut probe = Probe::with_range(NS, TimeMode::Realtime, DiscoveryRange::Subnet);
+    let mut diag = DiagnosticsLog::with_range(DiscoveryRange::Subnet);
+    probe.wait_for_plant(Duration::from_secs(60));
+    warm_up(&mut probe);
+    let (seen, _) = probe.follow(Duration::from_millis(800), ramp_in(10.0));
+    assert!(
+        seen.iter().rev().take(100).any(|s| s.applied_u_v != 0.0),
+        "the loop never ran with the lab's reference"
+    );
+
+    set_lab_link(false).expect("cable down");
+    std::thread::sleep(Duration::from_secs(2));
+    set_lab_link(true).expect("cable up");
+
+    let name = "torque_controller: loop";
+    // the lab sends nothing yet: the controller still holds when its diagnostics come through
+    let held = diag.wait_for(name, Duration::from_secs(30), |kv| {
+        value(kv, "holds") == "1" && value(kv, "holding") == "true"
+    });
+    assert!(
+        value(&held, "_message").contains("controlled hold"),
+        "the hold is not told on /diagnostics: {held:?}"
+    );
+    let plant = diag.wait_for("plant_sim: actuator", Duration::from_secs(30), |_| true);
+    assert_eq!(value(&plant, "lifecycle_state"), "active", "{plant:?}");
+    assert_eq!(value(&plant, "faults"), "0", "the plant latched: {plant:?}");
+    // back: a fresh reference near the measured torque, then the step again; no reset
+    let (seen, commands) = probe.follow(Duration::from_millis(1500), ramp_in(10.0));
+    assert!(
+        !seen.is_empty() && !commands.is_empty(),
+        "no traffic after the cable came back"
+    );
+    let end = diag.wait_for(name, Duration::from_secs(10), |kv| {
+        value(kv, "holding") == "false" && value(kv, "armed") == "true"
+    });
+    assert_eq!(value(&end, "holds"), "1", "one hold for one cut: {end:?}");
+    let moving = seen
+        .iter()
+        .rev()
+        .take(200)
+        .filter(|s| s.applied_u_v != 0.0)
+        .count();
+    assert!(moving > 0, "did not follow again after the cable came back");
+    let plant = diag.wait_for("plant_sim: actuator", Duration::from_secs(10), |_| true);
+    eprintln!(
+        "FIGURE cable to the lab pulled 2 s (realtime): controller holds {}, resumed (holding {}, armed {}); {moving} of the last 200 periods with a non-zero valve command; plant {} faults {} missed periods {}",
+        value(&end, "holds"),
+        value(&end, "holding"),
+        value(&end, "armed"),
+        value(&plant, "lifecycle_state"),
+        value(&plant, "faults"),
+        value(&plant, "missed_periods"),
+    );
+    assert_eq!(value(&plant, "faults"), "0", "the plant latched: {plant:?}");
 }
