@@ -61,10 +61,12 @@ pub fn set_lab_link(up: bool) -> Result<(), String> {
     Ok(())
 }
 
-/// One process of the robot PC: an executable of the build and its `--ros-args`.
+/// One process of the robot PC: an executable of the build, its `--ros-args` and environment
+/// variables set on top of `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`.
 pub struct RobotProcess {
     pub exe: String,
     pub ros_args: Vec<String>,
+    pub env: Vec<(String, String)>,
 }
 
 impl RobotProcess {
@@ -73,7 +75,14 @@ impl RobotProcess {
         Self {
             exe: exe.to_string(),
             ros_args: crate::graph::node_ros_args(exe, ns, overrides),
+            env: Vec::new(),
         }
+    }
+
+    /// The same with an environment variable set (e.g. another discovery range).
+    pub fn with_env(mut self, key: &str, value: &str) -> Self {
+        self.env.push((key.to_string(), value.to_string()));
+        self
     }
 }
 
@@ -112,7 +121,7 @@ fn dropped_packets(ns: &str) -> Result<u64, String> {
 
 /// Returns `true` on the lab host (run the test body there); `false` in the parent, after the
 /// body ran on the lab host while `robot` ran on the robot host (panics if the body failed, with
-/// the robot processes' logs).
+/// the robot processes' logs, or if a robot process exited before the body ended).
 pub fn with_robot_host(test_name: &str, robot: &[RobotProcess]) -> bool {
     with_robot_host_over(test_name, robot, 0).is_none()
 }
@@ -184,6 +193,7 @@ pub fn with_robot_host_over(
                 .arg("--ros-args")
                 .args(&p.ros_args)
                 .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+                .envs(p.env.iter().map(|(k, v)| (k, v)))
                 .stdout(Stdio::null())
                 .stderr(Stdio::from(file))
                 .spawn()
@@ -221,6 +231,15 @@ pub fn with_robot_host_over(
             ));
         }
         limbact_netns::check_single_test_passed(&stdout, test_name).map_err(|e| e.to_string())?;
+        // a robot process that died would make "not seen on the lab host" pass for nothing
+        for (tag, child, log) in &mut children {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Err(format!(
+                    "{tag} on the robot host exited during the test ({status}):\n{}",
+                    std::fs::read_to_string(log).unwrap_or_default()
+                ));
+            }
+        }
         if loss_percent > 0 {
             dropped = (dropped_packets(&ns_r)?, dropped_packets(&ns_l)?);
         }

@@ -346,3 +346,47 @@ fn realtime_the_cable_to_the_lab_pulled_for_2_s_is_a_controlled_hold_not_a_latch
     );
     assert_eq!(value(&plant, "faults"), "0", "the plant latched: {plant:?}");
 }
+
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE` decides who sees a node across hosts: of two realtime plants on
+/// the robot host, the one with `SUBNET` streams to the lab host, the ones with `LOCALHOST` and
+/// `OFF` (treated as LOCALHOST, decision 0005) are never seen there.
+#[test]
+fn the_discovery_range_decides_which_robot_nodes_the_lab_host_sees() {
+    let _serial = serial();
+    let plant = |ns: &str, range: &str| {
+        RobotProcess::node("plant_sim", ns, &[("time_mode", "realtime")])
+            .with_env("ROS_AUTOMATIC_DISCOVERY_RANGE", range)
+    };
+    let robot = vec![
+        plant("/subnet", "SUBNET"),
+        plant("/localhost", "LOCALHOST"),
+        plant("/off", "OFF"),
+    ];
+    if !with_robot_host(
+        "the_discovery_range_decides_which_robot_nodes_the_lab_host_sees",
+        &robot,
+    ) {
+        return;
+    }
+    let mut seen_plant = Probe::with_range("/subnet", TimeMode::Realtime, DiscoveryRange::Subnet);
+    let mut localhost = Probe::with_range("/localhost", TimeMode::Realtime, DiscoveryRange::Subnet);
+    let mut off = Probe::with_range("/off", TimeMode::Realtime, DiscoveryRange::Subnet);
+    // the SUBNET plant is seen (so discovery across the cable works in this run) ...
+    seen_plant.wait_for_plant(Duration::from_secs(60));
+    let (streamed, _) = seen_plant.follow(Duration::from_millis(500), |_, _| None);
+    assert!(!streamed.is_empty(), "the SUBNET plant stopped streaming");
+    // ... and the other two, started at the same time, not even after 5 s more
+    let (from_localhost, _) = localhost.follow(Duration::from_secs(5), |_, _| None);
+    let (from_off, _) = off.follow(Duration::from_millis(500), |_, _| None);
+    println!(
+        "states seen on the lab host: SUBNET plant {} in 0.5 s, LOCALHOST plant {}, OFF plant {} in 5.5 s",
+        streamed.len(),
+        from_localhost.len(),
+        from_off.len()
+    );
+    assert!(
+        from_localhost.is_empty(),
+        "a LOCALHOST node was seen across the cable"
+    );
+    assert!(from_off.is_empty(), "an OFF node was seen across the cable");
+}
