@@ -45,6 +45,7 @@ fn step(k: usize) -> Reference {
 fn drive_from_the_lab(mut at_period: impl FnMut(usize)) {
     let mut probe = Probe::with_range(NS, TimeMode::Lockstep, DiscoveryRange::Subnet);
     probe.wait_for_plant(Duration::from_secs(60));
+    let driving = Instant::now();
     let rec = probe.drive(
         PERIODS,
         |k| {
@@ -58,6 +59,10 @@ fn drive_from_the_lab(mut at_period: impl FnMut(usize)) {
     setup.plant.load = LoadCondition::Free;
     setup.torque.mode = limbact_control::TorqueMode::Mb;
     setup.position.mode = limbact_control::PositionMode::MbCascade;
+    println!(
+        "FIGURE lockstep across two hosts: {PERIODS} periods in {:?}",
+        driving.elapsed()
+    );
     let expected = in_process(&setup, LoopKind::Position, PERIODS, step);
     // the robot host's processes are not children of this one: their logs come with a failure
     // from the parent; the graph here is empty
@@ -261,15 +266,9 @@ fn warm_up(probe: &mut Probe) {
     panic!("the torque controller never answered across the link");
 }
 
-/// Realtime, the torque loop on the robot PC (plant and controller on one host), its reference
-/// from the lab PC; the cable pulled for 2 s. The stop categories decide (decision 0010): the late
-/// reference is a controlled hold (Stop 2) at the controller, not latched; the plant's own
-/// controller keeps answering, so nothing latches at the plant. With the cable back and a fresh
-/// reference near the measured torque the loop follows again by itself, no reset.
-#[test]
-fn realtime_the_cable_to_the_lab_pulled_for_2_s_is_a_controlled_hold_not_a_latch() {
-    let _serial = serial();
-    let robot = vec![
+/// The realtime SEHA torque loop on a blocked load: plant and torque controller on the robot PC.
+fn realtime_robot_pc() -> Vec<RobotProcess> {
+    vec![
         RobotProcess::node(
             "plant_sim",
             NS,
@@ -284,10 +283,76 @@ fn realtime_the_cable_to_the_lab_pulled_for_2_s_is_a_controlled_hold_not_a_latch
             NS,
             &[("time_mode", "realtime"), ("mode", "seha_pi")],
         ),
-    ];
+    ]
+}
+
+/// Realtime over a link losing 1 % each way: a lost reference sample is replaced by the next one
+/// a period (1 ms) later, far inside the controller's 0.1 s reference timeout, so the stop categories see
+/// nothing to stop for: no hold, no latch, the loop follows the lab's reference throughout.
+#[test]
+fn realtime_over_a_link_losing_1_percent_the_loop_follows_without_a_hold_or_a_latch() {
+    let _serial = serial();
+    match with_robot_host_over(
+        "realtime_over_a_link_losing_1_percent_the_loop_follows_without_a_hold_or_a_latch",
+        &realtime_robot_pc(),
+        1,
+    ) {
+        Some((to_robot, to_lab)) => {
+            println!(
+                "packets dropped: {to_robot} towards the robot host, {to_lab} towards the lab host"
+            );
+            assert!(
+                to_robot > 0 && to_lab > 0,
+                "the link lost nothing ({to_robot}, {to_lab}): the loss rules did not apply"
+            );
+        }
+        None => {
+            let mut probe = Probe::with_range(NS, TimeMode::Realtime, DiscoveryRange::Subnet);
+            let mut diag = DiagnosticsLog::with_range(DiscoveryRange::Subnet);
+            probe.wait_for_plant(Duration::from_secs(60));
+            warm_up(&mut probe);
+            let (seen, commands) = probe.follow(Duration::from_secs(3), ramp_in(10.0));
+            let moving = seen.iter().filter(|s| s.applied_u_v != 0.0).count();
+            let name = "torque_controller: loop";
+            let end = diag.wait_for(name, Duration::from_secs(10), |kv| {
+                value(kv, "armed") == "true"
+            });
+            let plant = diag.wait_for("plant_sim: actuator", Duration::from_secs(10), |_| true);
+            eprintln!(
+                "FIGURE realtime over 1 % loss: {} states and {} commands seen on the lab host in 3 s, {moving} with a non-zero valve command; controller holds {} holding {}; plant {} faults {}",
+                seen.len(),
+                commands.len(),
+                value(&end, "holds"),
+                value(&end, "holding"),
+                value(&plant, "lifecycle_state"),
+                value(&plant, "faults"),
+            );
+            assert!(
+                moving > 1000,
+                "the loop did not follow: {moving} periods moving"
+            );
+            assert_eq!(
+                value(&end, "holds"),
+                "0",
+                "a hold over a lossy link: {end:?}"
+            );
+            assert_eq!(value(&plant, "lifecycle_state"), "active", "{plant:?}");
+            assert_eq!(value(&plant, "faults"), "0", "the plant latched: {plant:?}");
+        }
+    }
+}
+
+/// Realtime, the torque loop on the robot PC (plant and controller on one host), its reference
+/// from the lab PC; the cable pulled for 2 s. The stop categories decide (decision 0010): the late
+/// reference is a controlled hold (Stop 2) at the controller, not latched; the plant's own
+/// controller keeps answering, so nothing latches at the plant. With the cable back and a fresh
+/// reference near the measured torque the loop follows again by itself, no reset.
+#[test]
+fn realtime_the_cable_to_the_lab_pulled_for_2_s_is_a_controlled_hold_not_a_latch() {
+    let _serial = serial();
     if !with_robot_host(
         "realtime_the_cable_to_the_lab_pulled_for_2_s_is_a_controlled_hold_not_a_latch",
-        &robot,
+        &realtime_robot_pc(),
     ) {
         return;
     }
