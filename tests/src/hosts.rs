@@ -138,6 +138,11 @@ pub fn with_robot_host_over(
         return None;
     }
     let mut dropped = (0, 0);
+    // resolved before any namespace exists: a missing executable panics with nothing to clean up
+    let exes: Vec<PathBuf> = robot
+        .iter()
+        .map(|p| crate::graph::node_exe(&p.exe))
+        .collect();
     let id = std::process::id();
     let (ns_r, ns_l) = (format!("robot-{id}"), format!("lab-{id}"));
     let log_dir = std::env::temp_dir().join(format!("limbact-hosts-{id}"));
@@ -183,13 +188,13 @@ pub fn with_robot_host_over(
                 }
             }
         }
-        for (i, p) in robot.iter().enumerate() {
+        for (i, (p, exe)) in robot.iter().zip(&exes).enumerate() {
             let tag = format!("{i}-{}", p.exe);
             let log = log_dir.join(format!("{tag}.log"));
             let file = std::fs::File::create(&log).map_err(|e| e.to_string())?;
             let child = Command::new("ip")
                 .args(["netns", "exec", &ns_r])
-                .arg(crate::graph::node_exe(&p.exe))
+                .arg(exe)
                 .arg("--ros-args")
                 .args(&p.ros_args)
                 .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
