@@ -126,6 +126,11 @@ pub fn with_robot_host(test_name: &str, robot: &[RobotProcess]) -> bool {
     with_robot_host_over(test_name, robot, 0).is_none()
 }
 
+/// Whether this process is the lab host's part of a two-host run (the parent set the mark).
+pub fn on_lab_host() -> bool {
+    std::env::var_os(INSIDE).is_some()
+}
+
 /// [`with_robot_host`] over a link that loses `loss_percent` % of the packets in each direction
 /// (nftables in both namespaces; needs `nft`). `None` on the lab host (run the body);
 /// `Some((dropped towards the robot, dropped towards the lab))` in the parent after the body passed.
@@ -134,10 +139,45 @@ pub fn with_robot_host_over(
     robot: &[RobotProcess],
     loss_percent: u32,
 ) -> Option<(u64, u64)> {
-    if std::env::var_os(INSIDE).is_some() {
+    if on_lab_host() {
         return None;
     }
+    let args: Vec<String> = ["--exact", test_name, "--nocapture", "--test-threads", "1"]
+        .map(String::from)
+        .to_vec();
+    match run_on_two_hosts(&args, robot, loss_percent).and_then(|run| {
+        limbact_netns::check_single_test_passed(&run.lab_stdout, test_name)
+            .map_err(|e| e.to_string())?;
+        Ok(run.dropped)
+    }) {
+        Ok(dropped) => Some(dropped),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// What [`run_on_two_hosts`] brings back.
+#[derive(Debug)]
+pub struct TwoHostRun {
+    /// the lab side's standard output (also echoed)
+    pub lab_stdout: String,
+    /// packets the lossy link dropped (towards the robot host, towards the lab host)
+    pub dropped: (u64, u64),
+    /// when the robot processes were started, ns since the Unix epoch (wall clock)
+    pub robot_started_ns: u64,
+}
+
+/// Makes the two hosts, starts `robot` on the robot host, runs this program again with
+/// `lab_args` on the lab host (marked, so that [`on_lab_host`] is true there; the environment
+/// variable `LIMBACT_ROBOT_STARTED_NS` says when the robot processes were started), and tears
+/// everything down. Fails when the lab side fails or a robot process exited before it ended.
+pub fn run_on_two_hosts(
+    lab_args: &[String],
+    robot: &[RobotProcess],
+    loss_percent: u32,
+) -> Result<TwoHostRun, String> {
     let mut dropped = (0, 0);
+    let mut robot_started_ns = 0;
+    let mut lab_stdout = String::new();
     // resolved before any namespace exists: a missing executable panics with nothing to clean up
     let exes: Vec<PathBuf> = robot
         .iter()
@@ -188,6 +228,7 @@ pub fn with_robot_host_over(
                 }
             }
         }
+        robot_started_ns = wall_ns();
         for (i, (p, exe)) in robot.iter().zip(&exes).enumerate() {
             let tag = format!("{i}-{}", p.exe);
             let log = log_dir.join(format!("{tag}.log"));
@@ -209,8 +250,9 @@ pub fn with_robot_host_over(
         let out = Command::new("ip")
             .args(["netns", "exec", &ns_l])
             .arg(exe)
-            .args(["--exact", test_name, "--nocapture", "--test-threads", "1"])
+            .args(lab_args)
             .env(INSIDE, "1")
+            .env("LIMBACT_ROBOT_STARTED_NS", robot_started_ns.to_string())
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
             .stderr(Stdio::inherit())
             .output()
@@ -230,12 +272,12 @@ pub fn with_robot_host_over(
         };
         if !out.status.success() {
             return Err(format!(
-                "test {test_name} failed on the lab host {ns_l} ({}); robot host logs:\n{}",
+                "{lab_args:?} failed on the lab host {ns_l} ({}); robot host logs:\n{}",
                 out.status,
                 robot_logs()
             ));
         }
-        limbact_netns::check_single_test_passed(&stdout, test_name).map_err(|e| e.to_string())?;
+        lab_stdout = stdout.to_string();
         // a robot process that died would make "not seen on the lab host" pass for nothing
         for (tag, child, log) in &mut children {
             if let Ok(Some(status)) = child.try_wait() {
@@ -259,8 +301,17 @@ pub fn with_robot_host_over(
         let _ = Command::new("ip").args(["netns", "del", ns]).status();
     }
     let _ = std::fs::remove_dir_all(&log_dir);
-    if let Err(e) = result {
-        panic!("{e}");
-    }
-    Some(dropped)
+    result.map(|()| TwoHostRun {
+        lab_stdout,
+        dropped,
+        robot_started_ns,
+    })
+}
+
+/// Wall-clock time, ns since the Unix epoch.
+pub fn wall_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
 }

@@ -455,3 +455,38 @@ fn the_discovery_range_decides_which_robot_nodes_the_lab_host_sees() {
     );
     assert!(from_off.is_empty(), "an OFF node was seen across the cable");
 }
+
+/// The two-host benchmark program (`examples/across_hosts_bench.rs`) runs and prints its table
+/// (a short run: the figures themselves are judged in docs/across-machines.md, never here).
+#[test]
+fn the_across_hosts_benchmark_runs_and_prints_its_table() {
+    let _serial = serial();
+    let exe = limbact_tests::graph::bin_dir().join("examples/across_hosts_bench");
+    assert!(
+        exe.exists(),
+        "{} not built: `cargo build --release --workspace --examples` (scripts/build.sh)",
+        exe.display()
+    );
+    let done = limbact_tests::deadline::run_with_deadline(
+        std::process::Command::new(&exe).args(["--periods", "200"]),
+        // beyond the program's own bounds (2 × 2 × (30 s discovery + 60 s drive)): it fails and
+        // cleans up by itself first
+        Duration::from_secs(480),
+    )
+    .unwrap_or_else(|e| panic!("across_hosts_bench: {e}"));
+    assert!(
+        done.status.success(),
+        "across_hosts_bench failed ({}):\n{}\n{}",
+        done.status,
+        done.stdout,
+        done.stderr
+    );
+    for row in ["| veth | ", "| veth, 1 % loss each way | "] {
+        assert!(
+            done.stdout.lines().any(|l| l.starts_with(row)),
+            "no '{row}…' row in:\n{}",
+            done.stdout
+        );
+    }
+    print!("{}", done.stdout);
+}
