@@ -196,6 +196,8 @@ impl RosNode {
         let cli: Vec<_> = args.params_for(&node_name).cloned().collect();
         let params = Params::declare(spec, &fq, &files, &cli)?;
 
+        // RMW_IMPLEMENTATION=rmw_zenoh_cpp is refused; ROS_STATIC_PEERS warned about (decision 0025)
+        let unhonoured = crate::env::check_process_env().map_err(NodeError::Env)?;
         let shared = crate::participant::obtain(&env, &security, || {
             let participant = match env.build_participant_secured(&security) {
                 Ok(p) => p,
@@ -264,6 +266,7 @@ impl RosNode {
             clock.clone(),
         );
 
+        unhonoured.iter().for_each(|w| logger.warn(w));
         match &security {
             Security::Unsecured { warning, .. } => {
                 logger.warn(warning);
