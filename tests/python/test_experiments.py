@@ -308,3 +308,85 @@ def test_a_killed_run_leaves_no_process_behind(tmp_path, sig):
         if job.poll() is None:
             job.kill()
             job.wait()
+
+
+# -- issue 26 item 5: the viewer layouts of docs/layouts/ name only what a main-job bag holds --
+
+LAYOUT_DIR = REPO / "docs" / "layouts"
+
+
+def quick_bag(quick_run: pathlib.Path):
+    import layout_check
+
+    runs = sorted((quick_run / "runs").iterdir())
+    assert runs, "the main job recorded no run"
+    return layout_check.Bag([next((run / "bag").glob("*.mcap")) for run in runs])
+
+
+def test_the_layouts_name_only_topics_and_fields_a_main_job_bag_holds(quick_run):
+    import layout_check
+
+    bag = quick_bag(quick_run)
+    foxglove, plotjuggler = layout_check.load(LAYOUT_DIR)
+    assert layout_check.check_layouts(bag, foxglove, plotjuggler, REPO) == []
+    # what item 5 asks to see: the joint, the pressures, the torques, the 3D view from the URDF
+    paths, topics = layout_check.foxglove_references(foxglove)
+    curves = layout_check.plotjuggler_curves(plotjuggler)
+    for prefix in ("/elbow/joint_states", "/elbow/chamber_a/pressure", "/elbow/chamber_b/pressure",
+                   "/elbow/hydraulic_state", "/elbow/torque_controller/state", "/elbow/torque_reference"):
+        assert any(p.startswith(prefix + ".") for p, _ in paths), ("foxglove", prefix)
+        assert any(c.startswith(prefix + "/") for c in curves), ("plotjuggler", prefix)
+    layers = [layer for panel_id, cfg in foxglove["configById"].items() if panel_id.startswith("3D!")
+              for layer in cfg["layers"].values() if layer["layerId"] == "foxglove.Urdf"]
+    assert [layer["jointStatesTopic"] for layer in layers] == ["/elbow/joint_states"]
+    assert "/elbow/joint_states" in topics
+
+
+def test_the_layout_check_refuses_a_missing_topic_field_joint_or_urdf(quick_run):
+    import copy
+
+    import layout_check
+
+    bag = quick_bag(quick_run)
+    foxglove, plotjuggler = layout_check.load(LAYOUT_DIR)
+
+    def problems(fox=foxglove, pj=plotjuggler):
+        return layout_check.check_layouts(bag, fox, pj, REPO)
+
+    def with_plot_path(value, label=""):
+        fox = copy.deepcopy(foxglove)
+        fox["configById"]["Plot!joint"]["paths"].append({"value": value, "label": label, "enabled": True})
+        return fox
+
+    assert any("topic /elbow/no_such_topic is in no recorded bag" in p
+               for p in problems(with_plot_path("/elbow/no_such_topic.data")))
+    assert any("has no field 'chamber_pressure_c_pa'" in p
+               for p in problems(with_plot_path("/elbow/hydraulic_state.chamber_pressure_c_pa")))
+    assert any("position[2] is past the array's 2 elements" in p
+               for p in problems(with_plot_path("/elbow/joint_states.position[2]", "elbow_load")))
+    assert any("position[0] is joint 'elbow_actuator'" in p
+               for p in problems(with_plot_path("/elbow/joint_states.position[0]", "elbow_load position")))
+    assert any("is not a number" in p for p in problems(with_plot_path("/elbow/torque_controller/state.mode")))
+    # the live-only topics (docs/layouts/README.md) are not in a main-job bag
+    fox = copy.deepcopy(foxglove)
+    fox["configById"]["RawMessages!hydraulic"]["topicPath"] = "/elbow/robot_description"
+    assert any("topic /elbow/robot_description is in no recorded bag" in p for p in problems(fox))
+    fox = copy.deepcopy(foxglove)
+    fox["configById"]["3D!elbow"]["layers"]["elbow-urdf"]["url"] = "package://limbact_description/urdf/arm.urdf"
+    assert any("is no file of a package" in p for p in problems(fox))
+    fox = copy.deepcopy(foxglove)
+    fox["configById"]["3D!elbow"]["followTf"] = "world"
+    assert any("followTf 'world'" in p for p in problems(fox))
+    fox = copy.deepcopy(foxglove)
+    fox["configById"]["Plot!orphan"] = {"paths": []}
+    assert any("Plot!orphan is configured but not placed" in p for p in problems(fox))
+
+    def with_curve(name):
+        return plotjuggler.replace("<limitY/>", f'<limitY/>\n       <curve name="{name}" color="#000000"/>', 1)
+
+    assert any("no joint 'elbow_wrist'" in p
+               for p in problems(pj=with_curve("/elbow/joint_states/elbow_wrist/position")))
+    assert any("has no field 'fluid_pressure_pa'" in p
+               for p in problems(pj=with_curve("/elbow/chamber_a/pressure/fluid_pressure_pa")))
+    assert any("its topic is in no recorded bag" in p
+               for p in problems(pj=with_curve("/shoulder/joint_states/shoulder_load/position")))
