@@ -17,6 +17,7 @@ import dataclasses
 import json
 import pathlib
 import re
+import sys
 import xml.etree.ElementTree as ET
 
 PRIMITIVES_NUMERIC = {
@@ -306,3 +307,130 @@ def load(layout_dir: pathlib.Path) -> tuple[dict, str]:
     foxglove = json.loads((layout_dir / "limbact.foxglove.json").read_text())
     plotjuggler = (layout_dir / "limbact.plotjuggler.xml").read_text()
     return foxglove, plotjuggler
+
+
+# -- a picture of the Foxglove layout's plots, drawn from a recorded bag -------------------
+
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
+
+
+def value_at(msg, segments: list[str]) -> float:
+    """The number a resolved field path (`check_fields` said yes) points at in one message."""
+    value = msg
+    for seg in segments:
+        m = _SEGMENT.match(seg)
+        if m is None:
+            raise ValueError(f"malformed path segment {seg!r}")
+        value = getattr(value, m.group(1))
+        for i in re.findall(r"\[(\d+)\]", m.group(2)):
+            value = value[int(i)]
+    return float(value)
+
+
+def plot_series(bag_dir: pathlib.Path, foxglove: dict) -> list[tuple[str, list[tuple[str, list[tuple[float, float]]]]]]:
+    """Per Plot panel of the layout (in layout order): its title and, per path, (label, [(t s, y)]);
+    t is the header stamp from the run's first message, as the layout plots it."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    panels = [p for p in foxglove_panels_in_layout(foxglove["layout"]) if p.startswith("Plot!")]
+    wanted: dict[str, list[tuple[int, int, list[str]]]] = {}
+    out = []
+    for k, panel_id in enumerate(panels):
+        cfg = foxglove["configById"][panel_id]
+        series = []
+        for j, p in enumerate(cfg["paths"]):
+            topic, _, rest = p["value"].partition(".")
+            wanted.setdefault(topic, []).append((k, j, rest.split(".")))
+            series.append((p.get("label") or p["value"], []))
+        out.append((cfg.get("foxglovePanelTitle", panel_id), series))
+    t0 = None
+    with AnyReader([bag_dir], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic in wanted]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            t0 = stamp if t0 is None else t0
+            for k, j, segments in wanted[conn.topic]:
+                out[k][1][j][1].append((stamp - t0, value_at(msg, segments)))
+    return out
+
+
+def _ticks(lo: float, hi: float, n: int = 5) -> list[float]:
+    import math
+
+    span = hi - lo
+    if span <= 0:
+        return [lo]
+    raw = span / n
+    mag = 10 ** math.floor(math.log10(raw))
+    step = next(s * mag for s in (1, 2, 2.5, 5, 10) if s * mag >= raw)
+    first = math.ceil(lo / step) * step
+    return [first + i * step for i in range(int((hi - first) / step + 1e-9) + 1)]
+
+
+def render_svg(panels, title: str, width: int = 1100, panel_h: int = 210) -> str:
+    """An SVG of stacked time plots (one per panel, legend on the right); plain SVG, no fonts needed."""
+    from xml.sax.saxutils import escape
+
+    left, right, top, gap = 80, 300, 40, 34
+    height = top + len(panels) * (panel_h + gap) + 20
+    pw = width - left - right
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+             f'viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="12">',
+             f'<rect width="{width}" height="{height}" fill="white"/>',
+             f'<text x="{left}" y="22" font-size="15">{escape(title)}</text>']
+    t_max = max((pts[-1][0] for _, series in panels for _, pts in series if pts), default=1.0) or 1.0
+    for k, (ptitle, series) in enumerate(panels):
+        y0 = top + k * (panel_h + gap) + 16
+        ys = [y for _, pts in series for _, y in pts if y == y and abs(y) != float("inf")]
+        lo, hi = (min(ys), max(ys)) if ys else (-1.0, 1.0)
+        pad = max((hi - lo) * 0.08, 1e-12 if hi != lo else max(abs(hi) * 0.1, 1e-9))
+        lo, hi = lo - pad, hi + pad
+
+        def sx(t):
+            return left + pw * t / t_max
+
+        def sy(v):
+            return y0 + panel_h * (hi - v) / (hi - lo)
+
+        parts.append(f'<text x="{left}" y="{y0 - 5}" font-size="13">{escape(ptitle)}</text>')
+        parts.append(f'<rect x="{left}" y="{y0}" width="{pw}" height="{panel_h}" fill="none" stroke="#888"/>')
+        for v in _ticks(lo, hi):
+            parts.append(f'<line x1="{left}" x2="{left + pw}" y1="{sy(v):.1f}" y2="{sy(v):.1f}" stroke="#eee"/>')
+            parts.append(f'<text x="{left - 6}" y="{sy(v) + 4:.1f}" text-anchor="end">{v:.4g}</text>')
+        for t in _ticks(0.0, t_max):
+            parts.append(f'<text x="{sx(t):.1f}" y="{y0 + panel_h + 14}" text-anchor="middle">{t:.3g} s</text>')
+        for j, (label, pts) in enumerate(series):
+            color = PALETTE[j % len(PALETTE)]
+            finite = [(t, y) for t, y in pts if y == y and abs(y) != float("inf")]
+            coords = " ".join(f"{sx(t):.1f},{sy(y):.1f}" for t, y in finite)
+            parts.append(f'<polyline fill="none" stroke="{color}" stroke-width="1.3" points="{coords}"/>')
+            ly = y0 + 14 + 18 * j
+            parts.append(f'<line x1="{left + pw + 12}" x2="{left + pw + 36}" y1="{ly - 4}" y2="{ly - 4}" '
+                         f'stroke="{color}" stroke-width="2"/>')
+            parts.append(f'<text x="{left + pw + 42}" y="{ly}">{escape(label)}</text>')
+    parts.append("</svg>")
+    return "\n".join(parts) + "\n"
+
+
+def main(argv: list[str]) -> int:
+    """`layout_check.py render RUN_BAG_DIR OUT.svg`: the Foxglove layout's plots of one run."""
+    if len(argv) != 4 or argv[1] != "render":
+        print("usage: layout_check.py render RUN_BAG_DIR OUT.svg", file=sys.stderr)
+        return 2
+    bag_dir, out = pathlib.Path(argv[2]), pathlib.Path(argv[3])
+    layout_dir = pathlib.Path(__file__).resolve().parents[2] / "docs" / "layouts"
+    foxglove, _ = load(layout_dir)
+    panels = plot_series(bag_dir, foxglove)
+    empty = [label for _, series in panels for label, pts in series if not pts]
+    if empty:
+        print(f"{bag_dir}: no samples for {empty}", file=sys.stderr)
+        return 1
+    out.write_text(render_svg(panels, f"{bag_dir.parent.name}: the Foxglove layout's plots, from its bag"))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

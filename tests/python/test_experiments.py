@@ -390,3 +390,35 @@ def test_the_layout_check_refuses_a_missing_topic_field_joint_or_urdf(quick_run)
                for p in problems(pj=with_curve("/elbow/chamber_a/pressure/fluid_pressure_pa")))
     assert any("its topic is in no recorded bag" in p
                for p in problems(pj=with_curve("/shoulder/joint_states/shoulder_load/position")))
+
+
+def test_the_layout_picture_is_drawn_from_a_bag_of_the_run(quick_run):
+    """docs/layouts/view-P-MBFF-50.svg is `layout_check.py render` of a --quick run's bag: drawing
+    it again from this run's bag gives every plot of the Foxglove layout one sample per period, and
+    the committed picture has the same panels and curves (its numbers change with the gains)."""
+    import xml.etree.ElementTree as ET
+
+    import layout_check
+
+    run = quick_run / "runs" / "P-MBFF-50"
+    periods = json.loads((run / "messages.json").read_text())["periods"]
+    foxglove, _ = layout_check.load(LAYOUT_DIR)
+    panels = layout_check.plot_series(run / "bag", foxglove)
+    assert len(panels) == sum(1 for p in foxglove["configById"] if p.startswith("Plot!"))
+    for title, series in panels:
+        for label, pts in series:
+            assert len(pts) == periods, (title, label)
+            assert pts[0][0] == 0.0 and pts[-1][0] > 0.0, (title, label)
+    drawn = ET.fromstring(layout_check.render_svg(panels, "x"))
+    committed = ET.parse(LAYOUT_DIR / "view-P-MBFF-50.svg").getroot()
+
+    def texts(svg):
+        return [t.text for t in svg.iter("{http://www.w3.org/2000/svg}text") if t.text and not t.text.endswith(" s")
+                and not re.fullmatch(r"[-+0-9.e]+", t.text)][1:]
+
+    def lines(svg):
+        return [len(p.attrib["points"].split()) for p in svg.iter("{http://www.w3.org/2000/svg}polyline")]
+
+    assert texts(drawn) == texts(committed), "regenerate: .venv/bin/python tests/python/layout_check.py render ..."
+    assert lines(drawn) == [periods] * sum(len(s) for _, s in panels)
+    assert lines(committed) == lines(drawn)
