@@ -3,7 +3,8 @@
 //!
 //! * Standard packages: [`builtin_interfaces`], [`std_msgs`], [`sensor_msgs`], [`rosgraph_msgs`],
 //!   [`diagnostic_msgs`], [`rcl_interfaces`] (parameters, services, `Log`), [`std_srvs`],
-//!   [`lifecycle_msgs`].
+//!   [`lifecycle_msgs`], [`geometry_msgs`], [`trajectory_msgs`], [`control_msgs`] (Jazzy's
+//!   joint trajectory controller interface).
 //! * The project's own package [`limbact_interfaces`], whose ROS IDL lives in
 //!   `msgs/limbact_interfaces/msg/*.msg` (build it with colcon to use it from rclpy or rclcpp).
 //!
@@ -15,7 +16,9 @@
 
 pub mod builtin_interfaces;
 pub mod cdr;
+pub mod control_msgs;
 pub mod diagnostic_msgs;
+pub mod geometry_msgs;
 pub mod lifecycle_msgs;
 pub mod limbact_interfaces;
 pub mod rcl_interfaces;
@@ -23,6 +26,7 @@ pub mod rosgraph_msgs;
 pub mod sensor_msgs;
 pub mod std_msgs;
 pub mod std_srvs;
+pub mod trajectory_msgs;
 
 /// A ROS 2 message type with its ROS name.
 pub trait RosMessage: ros2_client::Message + Clone + std::fmt::Debug + Send + 'static {
