@@ -3,7 +3,8 @@
 //! `tests/python/interfaces/control_msgs/` to generate them with rosidl for the byte tests
 //! (control_msgs is not on the Python package index).
 
-use crate::builtin_interfaces::Duration;
+use crate::action_msgs::Uuid;
+use crate::builtin_interfaces::{Duration, Time};
 use crate::std_msgs::Header;
 use crate::trajectory_msgs::{
     JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint,
@@ -92,7 +93,7 @@ pub struct FollowJointTrajectoryFeedback {
 /// `control_msgs/srv/QueryTrajectoryState_Request`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct QueryTrajectoryStateRequest {
-    pub time: crate::builtin_interfaces::Time,
+    pub time: Time,
 }
 
 /// `control_msgs/srv/QueryTrajectoryState_Response`.
@@ -119,4 +120,47 @@ crate::ros_message! {
 
 crate::ros_service! {
     QueryTrajectoryState { QueryTrajectoryStateRequest, QueryTrajectoryStateResponse } => "control_msgs/srv/QueryTrajectoryState",
+}
+
+/// `control_msgs/action/FollowJointTrajectory_SendGoal_Request` (the action's `send_goal`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectorySendGoalRequest {
+    pub goal_id: Uuid,
+    pub goal: FollowJointTrajectoryGoal,
+}
+
+/// `control_msgs/action/FollowJointTrajectory_SendGoal_Response`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectorySendGoalResponse {
+    pub accepted: bool,
+    pub stamp: Time,
+}
+
+/// `control_msgs/action/FollowJointTrajectory_GetResult_Request`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectoryGetResultRequest {
+    pub goal_id: Uuid,
+}
+
+/// `control_msgs/action/FollowJointTrajectory_GetResult_Response` (`status`: a
+/// [`crate::action_msgs::GoalStatus`] code).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectoryGetResultResponse {
+    pub status: i8,
+    pub result: FollowJointTrajectoryResult,
+}
+
+/// `control_msgs/action/FollowJointTrajectory_FeedbackMessage` (the action's `feedback` topic).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectoryFeedbackMessage {
+    pub goal_id: Uuid,
+    pub feedback: FollowJointTrajectoryFeedback,
+}
+
+crate::ros_message! {
+    FollowJointTrajectorySendGoalRequest => "control_msgs/action/FollowJointTrajectory_SendGoal_Request",
+    FollowJointTrajectorySendGoalResponse => "control_msgs/action/FollowJointTrajectory_SendGoal_Response",
+    FollowJointTrajectoryGetResultRequest => "control_msgs/action/FollowJointTrajectory_GetResult_Request",
+    FollowJointTrajectoryGetResultResponse => "control_msgs/action/FollowJointTrajectory_GetResult_Response",
+    FollowJointTrajectoryFeedbackMessage => "control_msgs/action/FollowJointTrajectory_FeedbackMessage",
 }

@@ -3,7 +3,7 @@
 //!
 //! * Standard packages: [`builtin_interfaces`], [`std_msgs`], [`sensor_msgs`], [`rosgraph_msgs`],
 //!   [`diagnostic_msgs`], [`rcl_interfaces`] (parameters, services, `Log`), [`std_srvs`],
-//!   [`lifecycle_msgs`], [`geometry_msgs`], [`trajectory_msgs`], [`control_msgs`] (Jazzy's
+//!   [`lifecycle_msgs`], [`action_msgs`], [`geometry_msgs`], [`trajectory_msgs`], [`control_msgs`] (Jazzy's
 //!   joint trajectory controller interface).
 //! * The project's own package [`limbact_interfaces`], whose ROS IDL lives in
 //!   `msgs/limbact_interfaces/msg/*.msg` (build it with colcon to use it from rclpy or rclcpp).
@@ -14,6 +14,7 @@
 //!
 //! The wire contract has its own version (the crate version): change it when a type changes.
 
+pub mod action_msgs;
 pub mod builtin_interfaces;
 pub mod cdr;
 pub mod control_msgs;

@@ -8,6 +8,7 @@
 pub mod deadline;
 pub mod diagnostics_log;
 pub mod ethercat;
+pub mod follow;
 pub mod graph;
 pub mod link;
 pub mod lockstep;

@@ -247,6 +247,26 @@ impl Probe {
         out
     }
 
+    /// For `duration`, the (stamp ns, load joint position rad) of every `joint_states` received
+    /// (references are not sent: a trajectory controller gives them).
+    pub fn watch_load(&mut self, duration: Duration) -> Vec<(u64, f64)> {
+        let start = Instant::now();
+        let mut out = Vec::new();
+        while start.elapsed() < duration {
+            let mut idle = true;
+            while let Ok(Some((js, _))) = self.joints.take() {
+                idle = false;
+                if let Some(&q) = js.position.get(1) {
+                    out.push((ns_of(&js.header.stamp), q));
+                }
+            }
+            if idle {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+        }
+        out
+    }
+
     /// Waits until the plant publishes (discovery done).
     pub fn wait_for_plant(&mut self, timeout: Duration) {
         let start = Instant::now();

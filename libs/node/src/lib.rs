@@ -4,6 +4,7 @@
 //! ([`spec`]), and the one runner ([`runner`]) that puts a core of `limbact_cores` on DDS.
 
 pub mod convert;
+pub mod description;
 pub mod shutdown;
 pub mod spec;
 pub mod stamps;

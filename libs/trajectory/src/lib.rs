@@ -208,7 +208,11 @@ fn tolerance_of(
             )));
         }
         t = Tolerance {
-            position_rad: merged(t.position_rad, s.position, &format!("{kind} tolerance position"))?,
+            position_rad: merged(
+                t.position_rad,
+                s.position,
+                &format!("{kind} tolerance position"),
+            )?,
             velocity_rad_s: merged(
                 t.velocity_rad_s,
                 s.velocity,

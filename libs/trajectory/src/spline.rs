@@ -79,14 +79,24 @@ fn cubic(q0: f64, v0: f64, q1: f64, v1: f64, big_t: f64, t: f64) -> JointSample 
 }
 
 #[allow(clippy::too_many_arguments)]
-fn quintic(q0: f64, v0: f64, a0: f64, q1: f64, v1: f64, a1: f64, big_t: f64, t: f64) -> JointSample {
+fn quintic(
+    q0: f64,
+    v0: f64,
+    a0: f64,
+    q1: f64,
+    v1: f64,
+    a1: f64,
+    big_t: f64,
+    t: f64,
+) -> JointSample {
     let t2 = big_t * big_t;
     let t3 = t2 * big_t;
     let t4 = t3 * big_t;
     let t5 = t4 * big_t;
     let h = q1 - q0;
     let c3 = (20.0 * h - (8.0 * v1 + 12.0 * v0) * big_t - (3.0 * a0 - a1) * t2) / (2.0 * t3);
-    let c4 = (-30.0 * h + (14.0 * v1 + 16.0 * v0) * big_t + (3.0 * a0 - 2.0 * a1) * t2) / (2.0 * t4);
+    let c4 =
+        (-30.0 * h + (14.0 * v1 + 16.0 * v0) * big_t + (3.0 * a0 - 2.0 * a1) * t2) / (2.0 * t4);
     let c5 = (12.0 * h - 6.0 * (v1 + v0) * big_t + (a1 - a0) * t2) / (2.0 * t5);
     poly(&[q0, v0, a0 / 2.0, c3, c4, c5], t)
 }

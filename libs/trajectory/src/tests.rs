@@ -84,7 +84,10 @@ fn cubic_with_velocities_and_linear_with_positions_only() {
     // cubic: between the knots the velocity is not constant
     assert!((p.sample(S / 2).velocity_rad_s - p.sample(S / 4).velocity_rad_s).abs() > 1e-3);
 
-    let lin = goal(vec![point(0.4, None, None, S), point(0.2, None, None, 2 * S)]);
+    let lin = goal(vec![
+        point(0.4, None, None, S),
+        point(0.2, None, None, 2 * S),
+    ]);
     let p = plan(&lin, &settings(), 0, at(0.0)).unwrap();
     let s = p.sample(S / 2);
     assert!((s.position_rad - 0.2).abs() < 1e-12);
@@ -113,7 +116,9 @@ fn goals_are_refused_with_their_error_code_and_reason() {
     let moving = goal(vec![point(1.0, Some(0.3), None, 2 * S)]);
     let e = plan(&moving, &s, 0, at(0.0)).unwrap_err();
     assert_eq!(e.code, codes::INVALID_GOAL);
-    assert!(e.reason.contains("allow_nonzero_velocity_at_trajectory_end"));
+    assert!(e
+        .reason
+        .contains("allow_nonzero_velocity_at_trajectory_end"));
     let mut allowed = s.clone();
     allowed.allow_nonzero_velocity_at_trajectory_end = true;
     assert!(plan(&moving, &allowed, 0, at(0.0)).is_ok());
@@ -129,7 +134,10 @@ fn goals_are_refused_with_their_error_code_and_reason() {
     assert!(e.reason.contains("speed limit"), "{e}");
 
     let unordered = goal(vec![point(0.5, None, None, S), point(0.6, None, None, S)]);
-    assert_eq!(plan(&unordered, &s, 0, at(0.0)).unwrap_err().code, codes::INVALID_GOAL);
+    assert_eq!(
+        plan(&unordered, &s, 0, at(0.0)).unwrap_err().code,
+        codes::INVALID_GOAL
+    );
 
     let mut bad_tol = min_jerk();
     bad_tol.path_tolerance = vec![ToleranceSpec {
@@ -137,10 +145,16 @@ fn goals_are_refused_with_their_error_code_and_reason() {
         position: -2.0,
         ..Default::default()
     }];
-    assert_eq!(plan(&bad_tol, &s, 0, at(0.0)).unwrap_err().code, codes::INVALID_GOAL);
+    assert_eq!(
+        plan(&bad_tol, &s, 0, at(0.0)).unwrap_err().code,
+        codes::INVALID_GOAL
+    );
 
     let nan = goal(vec![point(f64::NAN, None, None, S)]);
-    assert!(plan(&nan, &s, 0, at(0.0)).unwrap_err().reason.contains("not a number"));
+    assert!(plan(&nan, &s, 0, at(0.0))
+        .unwrap_err()
+        .reason
+        .contains("not a number"));
 }
 
 #[test]
@@ -197,7 +211,10 @@ fn the_goal_succeeds_within_its_tolerance_or_aborts_after_the_goal_time() {
     x.start(&min_jerk(), 0, at(0.0)).unwrap();
     assert_eq!(x.sample(S, at(0.5)).unwrap().progress, Progress::Running);
     // at the end but 20 mrad short: waits for up to goal_time (0.5 s)
-    assert_eq!(x.sample(2 * S, at(0.98)).unwrap().progress, Progress::Running);
+    assert_eq!(
+        x.sample(2 * S, at(0.98)).unwrap().progress,
+        Progress::Running
+    );
     assert_eq!(
         x.sample(2 * S + S / 4, at(0.995)).unwrap().progress,
         Progress::Succeeded
@@ -208,7 +225,10 @@ fn the_goal_succeeds_within_its_tolerance_or_aborts_after_the_goal_time() {
 
     let mut x = Executor::new(settings());
     x.start(&min_jerk(), 0, at(0.0)).unwrap();
-    assert_eq!(x.sample(2 * S + S / 2, at(0.9)).unwrap().progress, Progress::Running);
+    assert_eq!(
+        x.sample(2 * S + S / 2, at(0.9)).unwrap().progress,
+        Progress::Running
+    );
     match x.sample(2 * S + S / 2 + 1, at(0.9)).unwrap().progress {
         Progress::Aborted(o) => assert_eq!(o.code, codes::GOAL_TOLERANCE_VIOLATED),
         other => panic!("{other:?}"),
@@ -229,8 +249,12 @@ fn a_new_goal_starts_from_the_desired_state_of_the_one_it_replaces() {
     let mut x = Executor::new(settings());
     x.start(&min_jerk(), 0, at(0.0)).unwrap();
     let mid = x.query(S).unwrap();
-    x.start(&goal(vec![point(0.0, Some(0.0), Some(0.0), 2 * S)]), S, at(0.3))
-        .unwrap();
+    x.start(
+        &goal(vec![point(0.0, Some(0.0), Some(0.0), 2 * S)]),
+        S,
+        at(0.3),
+    )
+    .unwrap();
     // continuous in position and velocity at the switch, not a jump to the measured 0.3 rad
     let s = x.query(S).unwrap();
     assert!((s.position_rad - mid.position_rad).abs() < 1e-12);

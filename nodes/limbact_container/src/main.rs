@@ -202,9 +202,10 @@ fn run() -> Result<(), RunnerError> {
                 Shell::hosted(kind, torque_controller::spec(), a, e)?,
                 &bus,
             )?,
-            "position_controller" => runner::prepare_controller::<PositionLaw>(
+            "position_controller" => runner::prepare_controller_with::<PositionLaw>(
                 Shell::hosted(kind, position_controller::spec(), a, e)?,
                 &bus,
+                Some(position_controller::companion()),
             )?,
             "diagnostic_controller" => runner::prepare_controller::<DiagnosticLaw>(
                 Shell::hosted(kind, diagnostic_controller::spec(), a, e)?,

@@ -19,6 +19,7 @@ pub fn spec() -> Result<ParamSpecSet, String> {
             limbact_node::realtime::thread_priority_spec(),
             ParamSpec::double("period_s", 1.0e-3).unit("s").range(1.0e-4, 0.1).read_only().describe("controller period T: one state sample per period"),
             ParamSpec::string("joint_prefix", "elbow_").read_only().describe("joint names in joint_states are <prefix>actuator and <prefix>load"),
+            limbact_node::description::spec(),
             ParamSpec::double("lockstep_republish_s", 0.05)
                 .unit("s")
                 .range(0.001, 10.0)

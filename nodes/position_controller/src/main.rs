@@ -8,7 +8,8 @@
 //! the torque controller) or, for the paper's direct SEHA PI (`mode: seha_pi`), `valve_command`,
 //! stamped with the state it answers, and its loop state on `~/state`. Gains are live parameters.
 //! Reads `torque_controller/state` for the torque loop's saturation (anti-windup across the
-//! cascade, decision 0013).
+//! cascade, decision 0013). Also a joint trajectory controller: `~/follow_joint_trajectory`,
+//! `~/joint_trajectory`, `~/joint_commands`, `~/controller_state`, `~/query_state` (decision 0024).
 
 use limbact_cores::controller::PositionLaw;
 use limbact_node::runner;
@@ -17,6 +18,9 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     runner::exit_code(
         "position_controller",
-        runner::run_controller::<PositionLaw>(position_controller::spec()),
+        runner::run_controller_with::<PositionLaw>(
+            position_controller::spec(),
+            position_controller::companion(),
+        ),
     )
 }

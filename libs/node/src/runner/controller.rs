@@ -55,6 +55,47 @@ pub struct PublishFailed {
     pub detail: String,
 }
 
+/// What a [`Companion`] does with an input before the core sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Before<I> {
+    /// an input of its own for the same stamp, given to the core first (a trajectory's reference)
+    pub first: Option<I>,
+    /// whether the input goes on to the core (false: a topic reference while a trajectory owns it)
+    pub pass: bool,
+}
+
+impl<I> Before<I> {
+    pub fn pass() -> Self {
+        Self {
+            first: None,
+            pass: true,
+        }
+    }
+}
+
+/// Something beside a controller's law on the loop's thread (the position controller's
+/// trajectory side): it sees each input with a valid stamp before the core, may give the core an
+/// input of its own first or keep one from it, and is told of answers, e-stops, lifecycle changes
+/// and resets.
+pub trait Companion<I> {
+    fn before(&mut self, stamp_ns: StampNs, input: &I) -> Before<I>;
+    /// The core answered the period `stamp_ns`; `armed`: its gate follows references (else the
+    /// safe output, for the reason `why`).
+    fn answered(&mut self, _stamp_ns: StampNs, _armed: bool, _why: &str) {}
+    fn estop(&mut self, _pressed: bool) {}
+    /// the node became active (true) or stopped answering (false)
+    fn active(&mut self, _active: bool) {}
+    /// `~/reset`
+    fn reset(&mut self) {}
+}
+
+/// The companion's own work (its topics and services), run with the node's loop until it fails.
+pub type CompanionTask = std::pin::Pin<Box<dyn Future<Output = Result<(), RunnerError>>>>;
+
+/// Makes a node's companion once its subscriptions exist.
+pub type MakeCompanion<I> =
+    Box<dyn FnOnce(&mut Shell) -> Result<(Box<dyn Companion<I>>, CompanionTask), RunnerError>>;
+
 /// The DDS side of a control law: its topics and how its messages map to the core's inputs.
 pub trait ControllerIo: Law + Sized {
     const NAME: &'static str;
@@ -129,6 +170,7 @@ struct Controller<L: ControllerIo> {
     events: Publisher<TransitionEvent>,
     life: u8,
     shared: Option<lifecycle::SharedState>,
+    companion: Option<Box<dyn Companion<L::Input>>>,
 }
 
 /// The law and core of the node's current parameters: what configure does.
@@ -151,14 +193,56 @@ impl<L: ControllerIo> Controller<L> {
         match event {
             // only an active node answers; an inactive one drops its inputs
             Event::Input(t, input) if active => {
-                if let Some(a) = core.input_stamped(t, input) {
-                    self.answer(a, "");
+                let Some(c) = self.companion.as_mut() else {
+                    if let Some(a) = core.input_stamped(t, input) {
+                        self.answer(a, "");
+                    }
+                    return;
+                };
+                let Ok(ts) = t else {
+                    core.input_stamped(t, input);
+                    return;
+                };
+                let before = c.before(ts, &input);
+                if let Some(first) = before.first {
+                    if let Some(a) = core.input(ts, first) {
+                        self.answer(a, "");
+                    }
+                }
+                if before.pass {
+                    self.input_to_core(ts, input);
                 }
             }
             Event::Input(..) => {}
             Event::Refused(what) => core.refuse(what),
             // the gate keeps the e-stop in any state: a later activate still waits for its release
-            Event::Estop(pressed) => core.set_estop(pressed),
+            Event::Estop(pressed) => {
+                core.set_estop(pressed);
+                if let Some(c) = self.companion.as_mut() {
+                    c.estop(pressed);
+                }
+            }
+        }
+    }
+
+    /// An input to the core; the companion hears of the answer.
+    fn input_to_core(&mut self, ts: StampNs, input: L::Input) {
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
+        let Some(a) = core.input(ts, input) else {
+            return;
+        };
+        let stamp = a.stamp_ns;
+        self.answer(a, "");
+        if let (Some(core), Some(c)) = (self.core.as_ref(), self.companion.as_mut()) {
+            let armed = core.armed();
+            let why = if armed {
+                String::new()
+            } else {
+                core.report().message
+            };
+            c.answered(stamp, armed, &why);
         }
     }
 
@@ -239,6 +323,9 @@ impl<L: ControllerIo> Controller<L> {
             if let Some(s) = &self.shared {
                 s.set(goal);
             }
+            if let Some(c) = self.companion.as_mut() {
+                c.active(goal == lifecycle::ACTIVE);
+            }
             let now = shell.now_ns().unwrap_or(0);
             if let Err(e) = self
                 .events
@@ -297,6 +384,9 @@ impl<L: ControllerIo> Controller<L> {
             match self.core.as_mut() {
                 Some(core) => {
                     core.reset();
+                    if let Some(c) = self.companion.as_mut() {
+                        c.reset();
+                    }
                     request.done(true, L::RESET_DONE);
                 }
                 None => request.done(false, "not configured: nothing to reset"),
@@ -358,8 +448,27 @@ pub fn run_controller<L: ControllerIo + 'static>(
 /// With `autostart` the parameters must make a law now (the node does not start otherwise, as
 /// before lifecycle); without, configure judges them later.
 pub fn prepare_controller<L: ControllerIo + 'static>(
+    shell: Shell,
+    bus: &LocalBus,
+) -> Result<Connect, RunnerError> {
+    prepare_controller_with::<L>(shell, bus, None)
+}
+
+/// Runs a controller node with a [`Companion`] alone in its process (see [`run_controller`]).
+pub fn run_controller_with<L: ControllerIo + 'static>(
+    spec: Result<ParamSpecSet, impl std::fmt::Display>,
+    companion: MakeCompanion<L::Input>,
+) -> Result<(), RunnerError> {
+    super::run_alone(Shell::start(L::NAME, spec)?, move |shell, bus| {
+        prepare_controller_with::<L>(shell, bus, Some(companion))
+    })
+}
+
+/// [`prepare_controller`] with a [`Companion`], made once the node's subscriptions exist.
+pub fn prepare_controller_with<L: ControllerIo + 'static>(
     mut shell: Shell,
     bus: &LocalBus,
+    companion: Option<MakeCompanion<L::Input>>,
 ) -> Result<Connect, RunnerError> {
     let autostart = shell.params.bool("autostart")?;
     let core = if autostart {
@@ -380,9 +489,10 @@ pub fn prepare_controller<L: ControllerIo + 'static>(
         events,
         life: lifecycle::UNCONFIGURED,
         shared: None,
+        companion: None,
     };
     Ok(Box::new(move |bus: &LocalBus| {
-        connect(shell, bus, c, autostart)
+        connect(shell, bus, c, autostart, companion)
     }))
 }
 
@@ -398,9 +508,18 @@ fn connect<L: ControllerIo + 'static>(
     bus: &LocalBus,
     mut c: Controller<L>,
     autostart: bool,
+    companion: Option<MakeCompanion<L::Input>>,
 ) -> Result<NodeLoop, RunnerError> {
     let names = shell.joint_names()?;
     let subs = L::subscribe(&mut shell, bus)?;
+    let mut task: CompanionTask = match companion {
+        Some(make) => {
+            let (companion, task) = make(&mut shell)?;
+            c.companion = Some(companion);
+            task
+        }
+        None => Box::pin(std::future::pending()),
+    };
     let estop = shell
         .node
         .subscription::<Bool>(topics::ESTOP, TopicQos::Latched)?;
@@ -430,6 +549,13 @@ fn connect<L: ControllerIo + 'static>(
                 e = L::next(&subs, &names) => Wake::Event(e),
                 r = estop.async_take() => Wake::Event(estop_event(r)),
                 signal = shell.stop.requested() => Wake::Stop(signal),
+                r = &mut task => match r {
+                    Ok(()) => {
+                        task = Box::pin(std::future::pending());
+                        Wake::Idle
+                    }
+                    Err(e) => return Err(e),
+                },
                 _ = tokio::time::sleep(Duration::from_millis(100)) => Wake::Idle,
             };
             c.requests(&shell, &lifecycle_requests);

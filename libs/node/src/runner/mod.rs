@@ -11,7 +11,10 @@ pub mod diagnostic;
 pub mod local;
 mod plant;
 
-pub use controller::{prepare_controller, run_controller, ControllerIo};
+pub use controller::{
+    prepare_controller, prepare_controller_with, run_controller, run_controller_with, Before,
+    Companion, CompanionTask, ControllerIo, MakeCompanion,
+};
 pub use local::LocalBus;
 pub use plant::{prepare_plant, run_plant};
 

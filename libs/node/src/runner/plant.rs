@@ -293,8 +293,18 @@ pub fn prepare_plant(mut shell: Shell, bus: &LocalBus) -> Result<Connect, Runner
     };
     let republish_s = p.f64("lockstep_republish_s")?;
     let out = Outputs::new(&mut shell, bus)?;
+    let description = crate::description::publish(&mut shell.node, &cfg.plant, &cfg.guard)
+        .map_err(|e| RunnerError::Setup {
+            what: "robot_description",
+            reason: e.to_string(),
+        })?;
     Ok(Box::new(move |bus: &LocalBus| {
-        connect(shell, bus, cfg, republish_s, out)
+        let node_loop = connect(shell, bus, cfg, republish_s, out)?;
+        // the latched description's publisher lives as long as the node
+        Ok(Box::pin(async move {
+            let _description = description;
+            node_loop.await
+        }) as NodeLoop)
     }))
 }
 

@@ -1,0 +1,168 @@
+//! The position controller as a joint trajectory controller (issue 26 item 1, decision 0024): a
+//! FollowJointTrajectory client (ros2-client's, an independent peer) drives the realtime graph of
+//! the real node processes in the test's loopback-only namespace: a 1 rad minimum-jerk move in
+//! 2 s succeeds with feedback at `action_monitor_rate` and holds its end; wrong joint names and a
+//! point past the end stop end with their error codes and reasons; a new goal aborts the active
+//! one; a cancel holds the position.
+
+use limbact_msgs::control_msgs::FollowJointTrajectoryResult as R;
+use limbact_node::TimeMode;
+use limbact_tests::follow::{min_jerk_goal, points_goal, Follower};
+use limbact_tests::{isolate, Graph, Probe};
+use ros2_client::action::GoalStatusEnum;
+use std::time::Duration;
+
+const NS: &str = "/t";
+const JOINT: &str = "elbow_load";
+
+fn last_q(samples: &[(u64, f64)]) -> f64 {
+    samples.last().expect("joint_states while watching").1
+}
+
+#[test]
+fn follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels() {
+    if !isolate("follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels") {
+        return;
+    }
+    let mut graph = Graph::new("follow-joint-trajectory");
+    let rt = [("time_mode", "realtime")];
+    // rigid mechanics, a free load: what the scenario sets for position moves
+    graph.start_node(
+        "plant_sim",
+        NS,
+        &[
+            ("time_mode", "realtime"),
+            ("mechanics", "rigid"),
+            ("load", "free"),
+        ],
+    );
+    for n in ["torque_controller", "position_controller"] {
+        graph.start_node(n, NS, &rt);
+    }
+    let mut probe = Probe::new(NS, TimeMode::Realtime);
+    let follower = Follower::new(
+        &mut probe,
+        &format!("{NS}/position_controller/follow_joint_trajectory"),
+    );
+    probe.wait_for_plant(Duration::from_secs(30));
+    follower.wait_for_server(&probe, Duration::from_secs(30));
+    let q0 = last_q(&probe.watch_load(Duration::from_millis(200)));
+    assert!(q0.abs() < 0.3, "the arm rests near 0 rad ({q0})");
+
+    // 1 rad in 2 s, minimum jerk (one quintic point from rest)
+    let target = q0 + 1.0;
+    let (id, accepted, latency) = follower.send(min_jerk_goal(JOINT, target, 2.0));
+    assert!(accepted);
+    eprintln!("goal accepted after {latency:?}");
+    let during = probe.watch_load(Duration::from_millis(2300));
+    let (status, result) = follower.result(id, Duration::from_secs(20));
+    if status != GoalStatusEnum::Succeeded {
+        eprintln!("{}", graph.logs());
+    }
+    assert_eq!(status, GoalStatusEnum::Succeeded, "{result:?}");
+    assert_eq!(result.error_code, R::SUCCESSFUL, "{result:?}");
+    let feedback = follower.feedback(id);
+    // 20 Hz over the 2 s move (node time): about 40 messages
+    assert!(
+        (25..=60).contains(&feedback.len()),
+        "{} feedback messages for a 2 s goal at 20 Hz",
+        feedback.len()
+    );
+    let fb_times: Vec<f64> = feedback
+        .iter()
+        .map(|f| f.header.stamp.sec as f64 + f.header.stamp.nanosec as f64 * 1e-9)
+        .collect();
+    let span = fb_times.last().unwrap() - fb_times.first().unwrap();
+    let rate = (fb_times.len() - 1) as f64 / span;
+    eprintln!(
+        "feedback: {} messages, {rate:.1} Hz by their stamps",
+        feedback.len()
+    );
+    assert!(
+        (15.0..=25.0).contains(&rate),
+        "feedback at {rate} Hz by stamp"
+    );
+    let f = &feedback[feedback.len() / 2];
+    assert_eq!(f.joint_names, [JOINT]);
+    let e = f.desired.positions[0] - f.actual.positions[0];
+    assert!(
+        (f.error.positions[0] - e).abs() < 1e-12,
+        "error = desired - actual"
+    );
+    let peak = during.iter().map(|s| s.1).fold(f64::MIN, f64::max);
+    assert!(peak > q0 + 0.9, "the joint moved ({q0} → peak {peak})");
+    // the end is held
+    let held = probe.watch_load(Duration::from_millis(1000));
+    let worst = held
+        .iter()
+        .map(|s| (s.1 - target).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "held: {} samples, at most {worst:.4} rad from the target",
+        held.len()
+    );
+    assert!(
+        !held.is_empty() && worst < 0.03,
+        "held at {target}: {worst} rad off"
+    );
+
+    // refused goals: accepted, then aborted at once with the code and the reason
+    let (id, _, _) = follower.send(min_jerk_goal("shoulder_load", 0.0, 2.0));
+    let (status, result) = follower.result(id, Duration::from_secs(10));
+    assert_eq!(
+        (status, result.error_code),
+        (GoalStatusEnum::Aborted, R::INVALID_JOINTS),
+        "{result:?}"
+    );
+    assert!(result.error_string.contains("shoulder_load"), "{result:?}");
+    let (id, _, _) = follower.send(points_goal(JOINT, &[(1.6, None, None, 2.0)]));
+    let (status, result) = follower.result(id, Duration::from_secs(10));
+    assert_eq!(
+        (status, result.error_code),
+        (GoalStatusEnum::Aborted, R::INVALID_GOAL),
+        "{result:?}"
+    );
+    assert!(result.error_string.contains("end stops"), "{result:?}");
+    let (id, _, _) = follower.send(points_goal(JOINT, &[(0.5, Some(0.2), None, 2.0)]));
+    let (_, result) = follower.result(id, Duration::from_secs(10));
+    assert!(
+        result
+            .error_string
+            .contains("allow_nonzero_velocity_at_trajectory_end"),
+        "{result:?}"
+    );
+    // the refusals left the hold alone
+    let q = last_q(&probe.watch_load(Duration::from_millis(200)));
+    assert!((q - target).abs() < 0.03, "still held at {target}: {q}");
+
+    // preemption: a new goal aborts the active one and runs from where the first one was
+    let (first, ..) = follower.send(min_jerk_goal(JOINT, q0, 2.0));
+    probe.watch_load(Duration::from_millis(500));
+    let (second, accepted, _) = follower.send(min_jerk_goal(JOINT, q0 + 0.5, 1.5));
+    assert!(accepted);
+    let (status, result) = follower.result(first, Duration::from_secs(10));
+    assert_eq!(status, GoalStatusEnum::Aborted, "{result:?}");
+    assert!(result.error_string.contains("replaced"), "{result:?}");
+    let (status, result) = follower.result(second, Duration::from_secs(20));
+    assert_eq!(status, GoalStatusEnum::Succeeded, "{result:?}");
+
+    // cancel: the position where it was is held
+    let (id, ..) = follower.send(min_jerk_goal(JOINT, q0 - 0.3, 3.0));
+    probe.watch_load(Duration::from_millis(1000));
+    let canceling = follower.cancel(id);
+    assert_eq!(canceling, [id]);
+    let (status, result) = follower.result(id, Duration::from_secs(10));
+    assert_eq!(status, GoalStatusEnum::Canceled, "{result:?}");
+    probe.watch_load(Duration::from_millis(300));
+    let after = probe.watch_load(Duration::from_millis(1000));
+    let (lo, hi) = after.iter().fold((f64::MAX, f64::MIN), |(lo, hi), s| {
+        (lo.min(s.1), hi.max(s.1))
+    });
+    eprintln!("after cancel: {lo:.4} .. {hi:.4} rad");
+    assert!(hi - lo < 0.02, "held after the cancel: {lo} .. {hi}");
+    assert!(
+        lo > q0 - 0.3 + 0.02 && hi < q0 + 0.5,
+        "stopped part-way: {lo} .. {hi}"
+    );
+    graph.check_alive().unwrap();
+}
