@@ -5,8 +5,9 @@
 //! is `tests/data/rclpy-cdr-vectors.seed.json`.
 
 use limbact_msgs::{
-    builtin_interfaces, cdr, diagnostic_msgs, lifecycle_msgs, limbact_interfaces, rcl_interfaces,
-    rosgraph_msgs, sensor_msgs, std_msgs, std_srvs, RosMessage,
+    action_msgs, builtin_interfaces, cdr, control_msgs, diagnostic_msgs, geometry_msgs,
+    lifecycle_msgs, limbact_interfaces, rcl_interfaces, rosgraph_msgs, sensor_msgs, std_msgs,
+    std_srvs, trajectory_msgs, RosMessage,
 };
 use serde_json::Value;
 
@@ -193,6 +194,65 @@ fn every_rclpy_vector_encodes_and_decodes_byte_for_byte() {
             "std_msgs/msg/Float64MultiArray" => check::<std_msgs::Float64MultiArray>(case),
             "std_srvs/srv/Trigger_Request" => check::<std_srvs::TriggerRequest>(case),
             "std_srvs/srv/Trigger_Response" => check::<std_srvs::TriggerResponse>(case),
+            "unique_identifier_msgs/msg/UUID" => check::<action_msgs::Uuid>(case),
+            "action_msgs/msg/GoalInfo" => check::<action_msgs::GoalInfo>(case),
+            "action_msgs/msg/GoalStatus" => check::<action_msgs::GoalStatus>(case),
+            "action_msgs/msg/GoalStatusArray" => check::<action_msgs::GoalStatusArray>(case),
+            "action_msgs/srv/CancelGoal_Request" => check::<action_msgs::CancelGoalRequest>(case),
+            "action_msgs/srv/CancelGoal_Response" => check::<action_msgs::CancelGoalResponse>(case),
+            "control_msgs/msg/JointTolerance" => check::<control_msgs::JointTolerance>(case),
+            "control_msgs/msg/JointComponentTolerance" => {
+                check::<control_msgs::JointComponentTolerance>(case)
+            }
+            "control_msgs/msg/JointTrajectoryControllerState" => {
+                check::<control_msgs::JointTrajectoryControllerState>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_Goal" => {
+                check::<control_msgs::FollowJointTrajectoryGoal>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_Result" => {
+                check::<control_msgs::FollowJointTrajectoryResult>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_Feedback" => {
+                check::<control_msgs::FollowJointTrajectoryFeedback>(case)
+            }
+            "control_msgs/srv/QueryTrajectoryState_Request" => {
+                check::<control_msgs::QueryTrajectoryStateRequest>(case)
+            }
+            "control_msgs/srv/QueryTrajectoryState_Response" => {
+                check::<control_msgs::QueryTrajectoryStateResponse>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_SendGoal_Request" => {
+                check::<control_msgs::FollowJointTrajectorySendGoalRequest>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_SendGoal_Response" => {
+                check::<control_msgs::FollowJointTrajectorySendGoalResponse>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_GetResult_Request" => {
+                check::<control_msgs::FollowJointTrajectoryGetResultRequest>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_GetResult_Response" => {
+                check::<control_msgs::FollowJointTrajectoryGetResultResponse>(case)
+            }
+            "control_msgs/action/FollowJointTrajectory_FeedbackMessage" => {
+                check::<control_msgs::FollowJointTrajectoryFeedbackMessage>(case)
+            }
+            "geometry_msgs/msg/Vector3" => check::<geometry_msgs::Vector3>(case),
+            "geometry_msgs/msg/Quaternion" => check::<geometry_msgs::Quaternion>(case),
+            "geometry_msgs/msg/Transform" => check::<geometry_msgs::Transform>(case),
+            "geometry_msgs/msg/Twist" => check::<geometry_msgs::Twist>(case),
+            "trajectory_msgs/msg/JointTrajectoryPoint" => {
+                check::<trajectory_msgs::JointTrajectoryPoint>(case)
+            }
+            "trajectory_msgs/msg/JointTrajectory" => {
+                check::<trajectory_msgs::JointTrajectory>(case)
+            }
+            "trajectory_msgs/msg/MultiDOFJointTrajectoryPoint" => {
+                check::<trajectory_msgs::MultiDOFJointTrajectoryPoint>(case)
+            }
+            "trajectory_msgs/msg/MultiDOFJointTrajectory" => {
+                check::<trajectory_msgs::MultiDOFJointTrajectory>(case)
+            }
             other => panic!("no Rust type mapped for vector type {other}"),
         };
         checked.push(name);

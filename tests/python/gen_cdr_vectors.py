@@ -35,7 +35,7 @@ SEED = REPO / "msgs" / "tests" / "data" / "rclpy-cdr-vectors.seed.json"
 def ros_types() -> list[str]:
     found = []
     for f in sorted((REPO / "msgs" / "src").glob("*.rs")):
-        for m in re.finditer(r'=>\s*"([a-z_]+/(?:msg|srv)/[A-Za-z0-9_]+)"', f.read_text()):
+        for m in re.finditer(r'=>\s*"([a-z_]+/(?:msg|srv|action)/[A-Za-z0-9_]+)"', f.read_text()):
             name = m.group(1)
             pkg, kind, ty = name.split("/")
             if kind == "srv" and not ty.endswith(("_Request", "_Response")):

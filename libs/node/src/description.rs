@@ -57,3 +57,19 @@ pub fn publish(
         .map_err(|e| DescriptionError::Publish(format!("{e:?}")))?;
     Ok(Some(publisher))
 }
+
+/// [`publish`] for the hardware driver, which has no plant model: the reference plant's figures
+/// with the driver's own V_r (`actuator.displacement_m3_per_rad`) and its `safety.*` limits.
+pub fn publish_for_driver(
+    node: &mut RosNode,
+    displacement_m3_per_rad: f64,
+) -> Result<Option<Publisher<StringMsg>>, DescriptionError> {
+    let guard = node
+        .params()
+        .values()
+        .deserialize_group::<GuardParams>("safety")
+        .map_err(|e| DescriptionError::Param(e.to_string()))?;
+    let mut plant = PlantParams::default();
+    plant.actuator.displacement_m3_per_rad = displacement_m3_per_rad;
+    publish(node, &plant, &guard)
+}

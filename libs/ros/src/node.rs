@@ -414,7 +414,20 @@ fn topic<M: RosMessage>(
     resolved: &str,
     qos: TopicQos,
 ) -> Result<rustdds::Topic, NodeError> {
-    let (pkg, _, name) = M::ros_type_parts();
+    let (pkg, kind, name) = M::ros_type_parts();
+    if kind != "msg" {
+        // an action's feedback message (`pkg::action::dds_::Name_`): ros2-client's type names
+        // know only `msg` from outside the crate
+        return context
+            .domain_participant()
+            .create_topic(
+                format!("rt{resolved}"),
+                M::dds_type_name(),
+                &qos.policies(),
+                rustdds::TopicKind::NoKey,
+            )
+            .map_err(|e| dds(&format!("topic {resolved}"), e.to_string()));
+    }
     context
         .create_topic(
             format!("rt{resolved}"),

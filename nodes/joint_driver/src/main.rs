@@ -125,7 +125,8 @@ fn spec(bus_values: &[(String, ParamValue)]) -> anyhow::Result<ParamSpecSet> {
         .param(ParamSpec::string("mechanics", Mechanics::Seha.serde_name()).choices(&mechanics).read_only().describe("seha: load torque k·(q_act − q_load); rigid: load torque = V_r·(p_A − p_B)"))
         .param(ParamSpec::double("actuator.displacement_m3_per_rad", 1.0e-5).unit("m³/rad").range(1e-9, 1e-2).read_only().describe("V_r, for the actuator torque V_r·(p_A − p_B) (eq. 11)"))
         .param(ParamSpec::double("spring.stiffness_nm_per_rad", 250.0).unit("N·m/rad").range(0.0, 1e6).read_only().describe("k of the SEHA spring (eq. 14)"))
-        .param(ParamSpec::bool("autostart", true).read_only().describe("configure and activate at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … configure/activate`"));
+        .param(ParamSpec::bool("autostart", true).read_only().describe("configure and activate at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … configure/activate`"))
+        .param(limbact_node::description::spec());
     for s in
         limbact_node::spec::group_specs("safety", &GuardParams::default(), &FieldMeta::default())
             .or_msg()?
@@ -334,6 +335,7 @@ fn run() -> anyhow::Result<()> {
     let vr = params.f64("actuator.displacement_m3_per_rad").or_msg()?;
     let k_spring = params.f64("spring.stiffness_nm_per_rad").or_msg()?;
     let autostart = params.bool("autostart").or_msg()?;
+    let _description = limbact_node::description::publish_for_driver(&mut node, vr)?;
     let core = DriverCore::new(
         &layout,
         params

@@ -17,10 +17,20 @@ _PRIM = {"boolean": 1, "octet": 1, "uint8": 1, "int8": 1, "char": 1, "byte": 1, 
 
 
 def message_type(name: str):
-    """'sensor_msgs/msg/JointState' (or 'std_msgs/Header', as rosidl names nested types) → the class."""
+    """'sensor_msgs/msg/JointState' (or 'std_msgs/Header', as rosidl names nested types) → the class.
+    An action's parts ('control_msgs/action/FollowJointTrajectory_Goal', nested as
+    'control_msgs/FollowJointTrajectory_Goal') live in the module of the action's class."""
     parts = name.split("/")
-    mod = importlib.import_module(f"{parts[0]}.{parts[1] if len(parts) == 3 else 'msg'}")
-    return getattr(mod, parts[-1])
+    kind = parts[1] if len(parts) == 3 else "msg"
+    mod = importlib.import_module(f"{parts[0]}.{kind}")
+    if hasattr(mod, parts[-1]):
+        return getattr(mod, parts[-1])
+    actions = importlib.import_module(f"{parts[0]}.action")
+    for attr in dir(actions):
+        owner = importlib.import_module(getattr(actions, attr).__module__) if isinstance(getattr(actions, attr), type) else None
+        if owner is not None and hasattr(owner, parts[-1]):
+            return getattr(owner, parts[-1])
+    raise AttributeError(f"no interface type {name}")
 
 
 class _Walker:
