@@ -267,6 +267,18 @@ impl Probe {
         out
     }
 
+    /// The joint names of the next `joint_states` received within `timeout`.
+    pub fn joint_names(&mut self, timeout: Duration) -> Vec<String> {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            if let Ok(Some((js, _))) = self.joints.take() {
+                return js.name;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        panic!("no joint_states within {timeout:?}");
+    }
+
     /// Waits until the plant publishes (discovery done).
     pub fn wait_for_plant(&mut self, timeout: Duration) {
         let start = Instant::now();

@@ -166,3 +166,103 @@ fn follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels() {
     );
     graph.check_alive().unwrap();
 }
+
+/// Issue 26 items 2 and 3 under a `joint_prefix`: plant_sim publishes `robot_description` when
+/// asked (latched: the probe subscribes after it was sent), with the joint names of its
+/// `joint_states` and the plant's end stops and velocity limit; the position controller follows
+/// `~/joint_commands` for its `left_load` as topic_based_ros2_control writes them (JointState,
+/// position), and ignores other joints' commands and positions past the end stops.
+#[test]
+fn robot_description_and_joint_commands_under_a_joint_prefix() {
+    if !isolate("robot_description_and_joint_commands_under_a_joint_prefix") {
+        return;
+    }
+    use limbact_msgs::sensor_msgs::JointState;
+    use limbact_msgs::std_msgs::{Header, StringMsg};
+    use limbact_ros::qos::TopicQos;
+    let mut graph = Graph::new("joint-commands");
+    let prefix = ("joint_prefix", "left_");
+    graph.start_node(
+        "plant_sim",
+        NS,
+        &[
+            ("time_mode", "realtime"),
+            ("mechanics", "rigid"),
+            ("load", "free"),
+            ("publish_robot_description", "true"),
+            prefix,
+        ],
+    );
+    for n in ["torque_controller", "position_controller"] {
+        graph.start_node(n, NS, &[("time_mode", "realtime"), prefix]);
+    }
+    let mut probe = Probe::new(NS, TimeMode::Realtime);
+    probe.wait_for_plant(Duration::from_secs(30));
+    let description = probe
+        .node
+        .subscription::<StringMsg>("robot_description", TopicQos::Latched)
+        .expect("robot_description subscription");
+    let mut urdf = None;
+    for _ in 0..1000 {
+        if let Ok(Some((m, _))) = description.take() {
+            urdf = Some(m.data);
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let urdf = urdf.expect("robot_description (latched) within 10 s");
+    let robot = urdf_rs::read_from_string(&urdf).expect("the published URDF parses");
+    let joints: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(joints, ["left_actuator", "left_load"], "{urdf}");
+    let load = &robot.joints[1];
+    assert_eq!(
+        (load.limit.lower, load.limit.upper),
+        (-1.4, 1.4),
+        "the plant's end stops"
+    );
+    assert_eq!(load.limit.velocity, 10.0, "safety.velocity_limit_rad_s");
+    let names = probe.joint_names(Duration::from_secs(5));
+    assert_eq!(names, joints, "joint_states names are the URDF's");
+
+    // ~/joint_commands as topic_based_ros2_control publishes them (absolute positions)
+    let commands = probe
+        .node
+        .publisher::<JointState>("position_controller/joint_commands", TopicQos::Events)
+        .expect("joint_commands publisher");
+    let q0 = last_q(&probe.watch_load(Duration::from_millis(200)));
+    let target = q0 + 0.3;
+    let command = |name: &str, q: f64| JointState {
+        header: Header::default(),
+        name: vec![name.into()],
+        position: vec![q],
+        ..Default::default()
+    };
+    // wait for the match, then command at 100 Hz as an upstream JTC does: from the measured
+    // position (the gate arms only near it, decision 0007) to the target in 1 s, then the target
+    // for 1 s; another joint's command and one past the end stop in between are ignored
+    std::thread::sleep(Duration::from_millis(1000));
+    for k in 0..200 {
+        let q = q0 + (target - q0) * (k as f64 / 100.0).min(1.0);
+        let m = match k % 10 {
+            3 => command("right_load", -1.0),
+            7 => command("left_load", 2.0),
+            _ => command("left_load", q),
+        };
+        commands.publish(m).expect("publish joint_commands");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let after = probe.watch_load(Duration::from_millis(500));
+    let worst = after
+        .iter()
+        .map(|s| (s.1 - target).abs())
+        .fold(0.0, f64::max);
+    eprintln!("joint_commands: at most {worst:.4} rad from {target:.4} over the last 0.5 s");
+    if worst >= 0.03 {
+        eprintln!("{}", graph.logs());
+    }
+    assert!(
+        !after.is_empty() && worst < 0.03,
+        "followed joint_commands to {target}: {worst} rad off"
+    );
+    graph.check_alive().unwrap();
+}
