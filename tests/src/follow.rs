@@ -109,7 +109,7 @@ impl Follower {
         while sent.elapsed() < Duration::from_secs(15) {
             match self.client.receive_goal_response(req) {
                 Ok(Some(r)) => return (id, r.accepted, sent.elapsed()),
-                Ok(None) => std::thread::sleep(Duration::from_millis(1)),
+                Ok(None) => std::thread::sleep(Duration::from_micros(100)),
                 Err(e) => panic!("goal response: {e:?}"),
             }
         }
