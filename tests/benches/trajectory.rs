@@ -73,7 +73,7 @@ struct Tracking {
 
 /// The 1 rad / 2 s move of `family` in the in-process lockstep loop: 1 s at rest (the gate arms
 /// on the executor's hold), then the goal, then 3 s.
-fn track(family: &str) -> Tracking {
+fn track(family: &str, lead_s: f64) -> Tracking {
     let mut s = setup();
     s.plant.load = LoadCondition::Free;
     match family {
@@ -155,7 +155,10 @@ fn track(family: &str) -> Tracking {
                 last_out_5 = Some(t);
             }
         }
-        cl.step(sample.desired.position_rad, sample.desired.velocity_rad_s)
+        // the reference is the trajectory `lead_s` ahead (the node's `trajectory_reference_lead_s`)
+        let lead_ns = (lead_s * 1e9).round() as i64;
+        let ahead = x.query(t + lead_ns).unwrap_or(sample.desired);
+        cl.step(ahead.position_rad, ahead.velocity_rad_s)
             .expect("a period");
         t += period_ns;
     }
@@ -275,22 +278,32 @@ pub fn main() -> ExitCode {
         || std::env::var("LIMBACT_BENCH_QUICK").as_deref() == Ok("1");
     match isolate_process("bench-trajectory") {
         Ok(Isolation::Inside) => {
-            println!("| family | position mode | RMS error (mrad) | max error (mrad) | executor | settle within 20 mrad after the end (s) | within 5 mrad (s) |");
-            println!("| --- | --- | --- | --- | --- | --- | --- |");
-            for (family, mode) in [
-                ("SEHA", "seha_pi"),
-                ("MB", "mb_cascade"),
-                ("MBFF", "mb_trajectory"),
-            ] {
-                let r = track(family);
+            for lead_s in [0.0, 0.03] {
                 println!(
-                    "| {family} | {mode} | {:.2} | {:.2} | {} | {} | {} |",
-                    r.rms_mrad,
-                    r.max_mrad,
-                    r.outcome,
-                    opt(r.settle_20_s),
-                    opt(r.settle_5_s)
+                    "trajectory_reference_lead_s = {lead_s} s{}",
+                    if lead_s == 0.0 {
+                        " (JTC's plain sampling)"
+                    } else {
+                        " (the default)"
+                    }
                 );
+                println!("| family | position mode | RMS error (mrad) | max error (mrad) | executor | settle within 20 mrad after the end (s) | within 5 mrad (s) |");
+                println!("| --- | --- | --- | --- | --- | --- | --- |");
+                for (family, mode) in [
+                    ("SEHA", "seha_pi"),
+                    ("MB", "mb_cascade"),
+                    ("MBFF", "mb_trajectory"),
+                ] {
+                    let r = track(family, lead_s);
+                    println!(
+                        "| {family} | {mode} | {:.2} | {:.2} | {} | {} | {} |",
+                        r.rms_mrad,
+                        r.max_mrad,
+                        r.outcome,
+                        opt(r.settle_20_s),
+                        opt(r.settle_5_s)
+                    );
+                }
             }
             graph_part(quick);
             ExitCode::SUCCESS

@@ -290,6 +290,8 @@ struct Follow {
     controller_state: Publisher<JointTrajectoryControllerState>,
     feedback_period_ns: i64,
     state_period_ns: i64,
+    /// `trajectory_reference_lead_s`
+    lead_ns: i64,
     next_feedback_ns: i64,
     next_state_ns: i64,
     last_desired: Option<JointSample>,
@@ -352,8 +354,10 @@ impl Companion<PositionInput> for Follow {
                 let sample = s.executor.sample(t, actual);
                 let mut first = None;
                 if let Some(sample) = &sample {
+                    // the reference leads the trajectory by the loop's own lag (0: JTC's sampling)
+                    let ahead = s.executor.query(t + self.lead_ns).unwrap_or(sample.desired);
                     first = Some(PositionInput::Reference {
-                        position_rad: sample.desired.position_rad,
+                        position_rad: ahead.position_rad,
                     });
                     self.last_desired = Some(sample.desired);
                     let ended = match &sample.progress {
@@ -727,6 +731,7 @@ pub fn companion(
     };
     let feedback_period_ns = rate(p::ACTION_MONITOR_RATE)?.max(1);
     let state_period_ns = rate(p::STATE_PUBLISH_RATE)?;
+    let lead_ns = (shell.params.f64(p::REFERENCE_LEAD)? * 1e9).round() as i64;
     let hub = Arc::new(Hub {
         shared: Mutex::new(Shared {
             executor: Executor::new(Settings {
@@ -779,6 +784,7 @@ pub fn companion(
         controller_state,
         feedback_period_ns,
         state_period_ns,
+        lead_ns,
         next_feedback_ns: 0,
         next_state_ns: 0,
         last_desired: None,

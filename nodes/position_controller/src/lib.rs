@@ -22,6 +22,7 @@ pub mod params {
     pub const GOAL: &str = "constraints.load.goal";
     pub const POSITION_MAX: &str = "limits.position_max_rad";
     pub const VELOCITY_MAX: &str = "limits.velocity_max_rad_s";
+    pub const REFERENCE_LEAD: &str = "trajectory_reference_lead_s";
 }
 
 fn trajectory_specs() -> Vec<ParamSpec> {
@@ -37,6 +38,11 @@ fn trajectory_specs() -> Vec<ParamSpec> {
             .range(0.0, 1000.0)
             .read_only()
             .describe("~/controller_state rate (node time); 0 = not published"),
+        ParamSpec::double(p::REFERENCE_LEAD, 0.03)
+            .unit("s")
+            .range(0.0, 0.2)
+            .read_only()
+            .describe("the reference is the trajectory this far ahead of the period (the position loop's own lag; tolerances and feedback judge the trajectory at the period)"),
         ParamSpec::bool(p::ALLOW_NONZERO_END_VELOCITY, false)
             .live()
             .describe("accept trajectories whose last point has a non-zero velocity"),
