@@ -266,3 +266,67 @@ fn robot_description_and_joint_commands_under_a_joint_prefix() {
     );
     graph.check_alive().unwrap();
 }
+
+/// Lockstep (simulated time): the loop waits for the position controller, which answers only
+/// once a trajectory gives it references; a goal starts the loop, succeeds, and its feedback comes
+/// at `action_monitor_rate` of simulated time (by the stamps).
+#[test]
+fn follow_joint_trajectory_in_lockstep() {
+    if !isolate("follow_joint_trajectory_in_lockstep") {
+        return;
+    }
+    let mut graph = Graph::new("follow-joint-trajectory-lockstep");
+    let ls = [("time_mode", "lockstep")];
+    graph.start_node(
+        "plant_sim",
+        NS,
+        &[
+            ("time_mode", "lockstep"),
+            ("mechanics", "rigid"),
+            ("load", "free"),
+        ],
+    );
+    for n in ["torque_controller", "position_controller"] {
+        graph.start_node(n, NS, &ls);
+    }
+    let mut probe = Probe::new(NS, TimeMode::Lockstep);
+    let follower = Follower::new(
+        &mut probe,
+        &format!("{NS}/position_controller/follow_joint_trajectory"),
+    );
+    probe.wait_for_plant(Duration::from_secs(30));
+    follower.wait_for_server(&probe, Duration::from_secs(30));
+    let before = probe.watch_load(Duration::from_millis(300));
+    let q0 = last_q(&before);
+    let (id, accepted, _) = follower.send(min_jerk_goal(JOINT, q0 + 1.0, 2.0));
+    assert!(accepted);
+    let (status, result) = follower.result(id, Duration::from_secs(60));
+    if status != GoalStatusEnum::Succeeded {
+        eprintln!("{}", graph.logs());
+    }
+    assert_eq!(status, GoalStatusEnum::Succeeded, "{result:?}");
+    let feedback = follower.feedback(id);
+    let stamps: Vec<i64> = feedback
+        .iter()
+        .map(|f| f.header.stamp.sec as i64 * 1_000_000_000 + f.header.stamp.nanosec as i64)
+        .collect();
+    // simulated time: exactly one feedback per 50 ms of stamps (the first at the goal's start)
+    assert!(
+        (38..=42).contains(&stamps.len()),
+        "{} feedback messages",
+        stamps.len()
+    );
+    for w in stamps.windows(2) {
+        assert_eq!(
+            w[1] - w[0],
+            50_000_000,
+            "feedback every 50 ms of simulated time"
+        );
+    }
+    let after = probe.watch_load(Duration::from_millis(300));
+    assert!(
+        after.iter().all(|s| (s.1 - (q0 + 1.0)).abs() < 0.03),
+        "held at the end"
+    );
+    graph.check_alive().unwrap();
+}
