@@ -26,6 +26,8 @@ class Spec:
     subs: dict  # relative name → type
     # streams a running (realtime, unconnected) node publishes periodically, with the nominal rate
     periodic: dict = field(default_factory=dict)
+    # services beyond the parameter, lifecycle and reset services: relative name → type
+    services: dict = field(default_factory=dict)
 
     @property
     def lifecycle(self) -> bool:
@@ -47,9 +49,17 @@ SPECS = {
                               {"~/state": 1000.0}),
     "position_controller": Spec("position_controller", {"torque_reference": (LI + "TorqueReference", COMMAND),
                                                         "valve_command": (LI + "ValveCommand", COMMAND),
-                                                        "~/state": (LI + "PositionControllerState", STATE), **COMMON_PUB},
+                                                        "~/state": (LI + "PositionControllerState", STATE),
+                                                        "~/controller_state": ("control_msgs/msg/JointTrajectoryControllerState",
+                                                                               STATE), **COMMON_PUB},
                                 {"joint_states": JS, "position_reference": LI + "PositionReference",
-                                 "estop": "std_msgs/msg/Bool"}, {"~/state": 1000.0}),
+                                 "estop": "std_msgs/msg/Bool", "~/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
+                                 "~/joint_commands": JS}, {"~/state": 1000.0, "~/controller_state": 50.0},
+                                # the joint trajectory controller side (decision 0024)
+                                {"~/follow_joint_trajectory/_action/send_goal": "control_msgs/action/FollowJointTrajectory_SendGoal",
+                                 "~/follow_joint_trajectory/_action/cancel_goal": "action_msgs/srv/CancelGoal",
+                                 "~/follow_joint_trajectory/_action/get_result": "control_msgs/action/FollowJointTrajectory_GetResult",
+                                 "~/query_state": "control_msgs/srv/QueryTrajectoryState"}),
     "diagnostic_controller": Spec("diagnostic_controller", {"valve_command": (LI + "ValveCommand", COMMAND),
                                                             "~/state": (LI + "DiagnosticControllerState", STATE),
                                                             **COMMON_PUB},

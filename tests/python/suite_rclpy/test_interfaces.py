@@ -45,12 +45,16 @@ def test_services_are_listed_with_their_types(ros, hosted, check):
         want = {f"{h.fqn}/{s}" for s in PARAMETER_SERVICES + ("reset",)}
         if h.spec.lifecycle:
             want |= {f"{h.fqn}/{s}" for s in LIFECYCLE_SERVICES}
+        extra = {resolve(r, h.fqn): t for r, t in h.spec.services.items()}
+        want |= set(extra)
         got = wait_until(lambda: (s := ros.services_of(h.fqn)) and want <= set(s) and s, 20.0) or ros.services_of(h.fqn)
         check(h.fqn, set(got) == want, f"services {sorted(got)} ≠ {sorted(want)}")
         check(h.fqn, got[f"{h.fqn}/reset"] == ["std_srvs/srv/Trigger"], got[f"{h.fqn}/reset"])
         check(h.fqn, got[f"{h.fqn}/describe_parameters"] == ["rcl_interfaces/srv/DescribeParameters"])
         if h.spec.lifecycle:
             check(h.fqn, got[f"{h.fqn}/change_state"] == ["lifecycle_msgs/srv/ChangeState"])
+        for name, ty in extra.items():
+            check(h.fqn, got.get(name) == [ty], f"service {name}: {got.get(name)} (want {ty})")
 
 
 def test_publishers_and_subscriptions_with_their_types(ros, hosted, check):
