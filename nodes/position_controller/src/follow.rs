@@ -818,3 +818,111 @@ impl Drop for Closing {
         self.0.changed.notify_all();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use limbact_msgs::std_msgs::Header;
+    use limbact_msgs::trajectory_msgs::MultiDOFJointTrajectory;
+
+    fn trajectory() -> JointTrajectory {
+        JointTrajectory {
+            header: Header::new(
+                Time {
+                    sec: 2,
+                    nanosec: 500,
+                },
+                "",
+            ),
+            joint_names: vec!["elbow_load".into()],
+            points: vec![JointTrajectoryPoint {
+                positions: vec![0.5],
+                velocities: vec![0.0],
+                accelerations: vec![],
+                effort: vec![],
+                time_from_start: Duration {
+                    sec: 1,
+                    nanosec: 250_000_000,
+                },
+            }],
+        }
+    }
+
+    #[test]
+    fn a_trajectory_message_becomes_the_executors_goal() {
+        let g = goal_spec(&trajectory());
+        assert_eq!(g.stamp_ns, 2_000_000_500);
+        assert_eq!(g.joint_names, ["elbow_load"]);
+        assert_eq!(g.points[0].time_from_start_ns, 1_250_000_000);
+        assert_eq!(g.points[0].velocities, [0.0]);
+        assert!(g.points[0].accelerations.is_empty());
+    }
+
+    #[test]
+    fn an_action_goal_brings_its_tolerances_and_refuses_multi_dof() {
+        let goal = FollowJointTrajectoryGoal {
+            trajectory: trajectory(),
+            path_tolerance: vec![JointTolerance {
+                name: "elbow_load".into(),
+                position: 0.1,
+                velocity: -1.0,
+                acceleration: 0.0,
+            }],
+            goal_time_tolerance: Duration { sec: 0, nanosec: 5 },
+            ..Default::default()
+        };
+        let g = action_goal_spec(&goal).unwrap();
+        assert_eq!(g.path_tolerance[0].position, 0.1);
+        assert_eq!(g.path_tolerance[0].velocity, -1.0);
+        assert_eq!(g.goal_time_tolerance_ns, 5);
+        let multi = FollowJointTrajectoryGoal {
+            multi_dof_trajectory: MultiDOFJointTrajectory {
+                joint_names: vec!["base".into()],
+                ..Default::default()
+            },
+            ..goal
+        };
+        let (code, reason) = action_goal_spec(&multi).unwrap_err();
+        assert_eq!(code, codes::INVALID_JOINTS);
+        assert!(reason.contains("multi_dof"));
+    }
+
+    #[test]
+    fn feedback_points_carry_the_time_from_the_start() {
+        let p = point(
+            JointSample {
+                position_rad: 0.1,
+                velocity_rad_s: 0.2,
+                acceleration_rad_s2: 0.3,
+            },
+            1_500_000_000,
+        );
+        assert_eq!(p.positions, [0.1]);
+        assert_eq!(
+            p.time_from_start,
+            Duration {
+                sec: 1,
+                nanosec: 500_000_000
+            }
+        );
+        assert_eq!(
+            point(JointSample::default(), -5).time_from_start,
+            Duration::default()
+        );
+    }
+
+    #[test]
+    fn the_spec_declares_the_trajectory_parameters() {
+        let spec = crate::spec().unwrap();
+        for name in [
+            p::ACTION_MONITOR_RATE,
+            p::GOAL,
+            p::PATH,
+            p::GOAL_TIME,
+            p::STOPPED_VELOCITY,
+            p::REFERENCE_LEAD,
+        ] {
+            assert!(spec.get(name).is_some(), "{name}");
+        }
+    }
+}
