@@ -3,7 +3,7 @@
 //! the real node processes in the test's loopback-only namespace: a 1 rad minimum-jerk move in
 //! 2 s succeeds with feedback at `action_monitor_rate` and holds its end; wrong joint names and a
 //! point past the end stop end with their error codes and reasons; a new goal aborts the active
-//! one; a cancel holds the position.
+//! one; a cancel holds the position; the e-stop aborts the goal.
 
 use limbact_msgs::control_msgs::FollowJointTrajectoryResult as R;
 use limbact_node::TimeMode;
@@ -164,6 +164,23 @@ fn follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels() {
         lo > q0 - 0.3 + 0.02 && hi < q0 + 0.5,
         "stopped part-way: {lo} .. {hi}"
     );
+
+    // the e-stop aborts the active goal with its reason; a goal while it is latched ends at its
+    // first period with the gate's reason (the safe output)
+    let estop = probe.estop_publisher();
+    let (id, ..) = follower.send(min_jerk_goal(JOINT, q0, 2.0));
+    probe.watch_load(Duration::from_millis(500));
+    estop
+        .publish(limbact_msgs::std_msgs::Bool { data: true })
+        .expect("estop");
+    let (status, result) = follower.result(id, Duration::from_secs(10));
+    assert_eq!(status, GoalStatusEnum::Aborted, "{result:?}");
+    assert!(result.error_string.contains("e-stop"), "{result:?}");
+    let (id, accepted, _) = follower.send(min_jerk_goal(JOINT, q0, 2.0));
+    assert!(accepted);
+    let (status, result) = follower.result(id, Duration::from_secs(10));
+    assert_eq!(status, GoalStatusEnum::Aborted, "{result:?}");
+    assert!(result.error_string.contains("safe output"), "{result:?}");
     graph.check_alive().unwrap();
 }
 
