@@ -1,13 +1,18 @@
 //! The floors of docs/architecture.md hold: every workspace crate is in its table, no crate uses
 //! one of a higher floor, and no crate marked "DDS: no" reaches rustdds, ros2-client or tokio
 //! through its normal dependencies. The table is read from the document, so the map and the check
-//! are one thing; `cargo metadata` gives the real dependency graph.
+//! are one thing; `cargo metadata` gives the real dependency graph. Inside the crates (read from
+//! the sources, [`sources`]): no `Result<_, String>` outside tests, no import circle between the
+//! files of a crate.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::Value;
+
+#[path = "architecture/sources.rs"]
+mod sources;
 
 const START: &str = "<!-- architecture-floors -->";
 const END: &str = "<!-- /architecture-floors -->";
@@ -266,4 +271,116 @@ fn the_table_reader_refuses_what_it_cannot_read() {
             dds: true
         }
     );
+}
+
+/// `path` from the workspace root, for messages.
+fn shown(path: &Path) -> String {
+    let root = sources::workspace();
+    path.strip_prefix(&root)
+        .unwrap_or(path)
+        .display()
+        .to_string()
+}
+
+#[test]
+fn no_result_with_a_string_error_outside_tests() {
+    let files = sources::production();
+    assert!(
+        files.len() > 100,
+        "only {} source files read: the roots were not found",
+        files.len()
+    );
+    let found: Vec<String> = files
+        .iter()
+        .flat_map(|s| {
+            sources::string_results(&s.code)
+                .into_iter()
+                .map(|(line, t)| format!("{}:{line}: {t}", shown(&s.path)))
+        })
+        .collect();
+    assert!(
+        found.is_empty(),
+        "a typed error (thiserror in a library, anyhow in a binary), not a String:\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn the_source_reader_finds_a_string_error_where_there_is_one() {
+    // the check above means something only if the reader sees what it looks for, and only there
+    let text = r##"fn a() -> Result<Vec<(String, u8)>, String> { todo!() }
+fn b() -> std::io::Result<String> { todo!() }
+fn c(f: impl Fn(&str) -> Result<(), String>) -> Result<u8, Error> { f("'}'") }
+// fn d() -> Result<(), String>
+const E: &str = "Result<(), String> {";
+const F: &str = r#"Result<(), String>"#;
+const G: char = '{';
+fn h<'a>(x: &'a str) -> std::result::Result<&'a str, String> { Ok(x) }
+#[cfg(test)]
+mod tests {
+    fn e() -> Result<(), String> { Ok(()) }
+}
+#[cfg(test)]
+mod more;
+fn last() -> Result<(), String> { Ok(()) }
+"##;
+    let (code, test_files) = sources::without_test_items(&sources::code_only(text));
+    let lines: Vec<usize> = sources::string_results(&code)
+        .into_iter()
+        .map(|(l, _)| l)
+        .collect();
+    assert_eq!(lines, vec![1, 3, 8, 15], "{code}");
+    assert_eq!(test_files, vec!["more".to_string()]);
+}
+
+#[test]
+fn no_import_circles_between_the_files_of_a_crate() {
+    let graphs = sources::module_edges(&sources::production());
+    let edges: usize = graphs.values().map(BTreeSet::len).sum();
+    assert!(
+        edges > 50,
+        "only {edges} edges between the files of the crates: the sources were not read"
+    );
+    let found: Vec<String> = graphs
+        .iter()
+        .flat_map(|(src, e)| {
+            sources::circles(e).into_iter().map(move |c| {
+                let c: Vec<String> = c.iter().map(|m| m.join("::")).collect();
+                format!("{}: {}", shown(src), c.join(" ↔ "))
+            })
+        })
+        .collect();
+    assert!(
+        found.is_empty(),
+        "files of one crate that import each other (move the shared type to the file that owns it):\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn the_circle_finder_sees_a_circle_through_paths_and_use_groups() {
+    let source = |path: &str, code: &str| sources::Source {
+        path: PathBuf::from(path),
+        code: code.to_string(),
+    };
+    let files = [
+        source(
+            "x/src/lib.rs",
+            "pub mod a; pub mod b; pub mod c; pub mod d;",
+        ),
+        source("x/src/a.rs", "use crate::{b::{self, B}, d::D};"),
+        source("x/src/b.rs", "fn f() -> crate::c::C { todo!() }"),
+        source("x/src/c/mod.rs", "use super::a::A; mod inner;"),
+        source("x/src/c/inner.rs", "use super::super::d::D; use super::C;"),
+        source("x/src/d.rs", "pub struct D;"),
+    ];
+    let graphs = sources::module_edges(&files);
+    let edges = &graphs[&PathBuf::from("x/src")];
+    let m = |s: &str| -> Vec<String> { s.split("::").map(String::from).collect() };
+    assert!(edges.contains(&(m("c::inner"), m("d"))), "{edges:?}");
+    assert!(
+        !edges.contains(&(m("c::inner"), m("c"))),
+        "a child may use its parent: {edges:?}"
+    );
+    assert_eq!(sources::circles(edges), vec![vec![m("a"), m("b"), m("c")]]);
 }

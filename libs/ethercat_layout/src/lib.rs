@@ -77,13 +77,6 @@ pub enum BusFileError {
     },
 }
 
-/// For the nodes' `Result<_, String>` (until they carry typed errors).
-impl From<BusFileError> for String {
-    fn from(e: BusFileError) -> String {
-        e.to_string()
-    }
-}
-
 /// A wrong layout, naming where it is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LayoutError {

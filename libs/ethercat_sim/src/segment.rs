@@ -64,8 +64,22 @@ pub enum Ignored {
     NotEtherCat,
     /// a frame a SubDevice already processed (its source MAC has the locally administered bit)
     AlreadyProcessed,
-    Malformed(String),
+    Malformed(Malformed),
     Dropped,
+}
+
+/// What is wrong with an EtherCAT frame the segment cannot process (byte offsets in the EtherCAT
+/// payload, after the Ethernet header).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Malformed {
+    #[error("EtherCAT header type {0} is not 1 (PDU)")]
+    NotPdu(u16),
+    #[error("header length {length} beyond the frame ({room})")]
+    LengthBeyondFrame { length: usize, room: usize },
+    #[error("datagram header at byte {at} runs past the frame")]
+    HeaderPastFrame { at: usize },
+    #[error("datagram at byte {at} ({data_bytes} data bytes) runs past the frame")]
+    DatagramPastFrame { at: usize, data_bytes: usize },
 }
 
 impl Segment {
@@ -124,35 +138,33 @@ impl Segment {
         Ok(out)
     }
 
-    fn process(&mut self, payload: &mut [u8], now: Duration) -> Result<(), String> {
+    fn process(&mut self, payload: &mut [u8], now: Duration) -> Result<(), Malformed> {
         let header = u16::from_le_bytes([payload[0], payload[1]]);
         let length = (header & 0x07FF) as usize;
         if header >> 12 != 1 {
-            return Err(format!(
-                "EtherCAT header type {} is not 1 (PDU)",
-                header >> 12
-            ));
+            return Err(Malformed::NotPdu(header >> 12));
         }
         if length + 2 > payload.len() {
-            return Err(format!(
-                "header length {length} beyond the frame ({})",
-                payload.len() - 2
-            ));
+            return Err(Malformed::LengthBeyondFrame {
+                length,
+                room: payload.len() - 2,
+            });
         }
         let mut at = 2;
         let end = 2 + length;
         loop {
             if at + DATAGRAM_HEADER + 2 > end {
-                return Err(format!("datagram header at byte {at} runs past the frame"));
+                return Err(Malformed::HeaderPastFrame { at });
             }
             let len_field = u16::from_le_bytes([payload[at + 6], payload[at + 7]]);
             let dlen = (len_field & 0x07FF) as usize;
             let more = len_field & 0x8000 != 0;
             let data_at = at + DATAGRAM_HEADER;
             if data_at + dlen + 2 > end {
-                return Err(format!(
-                    "datagram at byte {at} ({dlen} data bytes) runs past the frame"
-                ));
+                return Err(Malformed::DatagramPastFrame {
+                    at,
+                    data_bytes: dlen,
+                });
             }
             let command = payload[at];
             let mut address = [0u8; 4];

@@ -35,8 +35,6 @@ pub enum LoopError {
     Gains(#[from] GainError),
     #[error("{0}")]
     Setup(String),
-    #[error(transparent)]
-    Protocol(#[from] crate::diagnostic::ProtocolError),
 }
 
 /// Plant and controller parameters for a whole study (the contents of `params/`).

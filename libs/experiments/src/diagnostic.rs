@@ -498,6 +498,16 @@ fn transparency(reach: &[TrialSample], arm: &ArmParams) -> TransparencyResult {
     }
 }
 
+/// Why the measurement of one family under one condition failed: a refused protocol, or a
+/// closed loop that could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum FamilyError {
+    #[error(transparent)]
+    Protocol(#[from] ProtocolError),
+    #[error(transparent)]
+    Loop(#[from] LoopError),
+}
+
 /// Runs the whole measurement for one family under one condition: the transparent reach, the
 /// baselines, the perturbed repetitions and their identification.
 pub fn run_family(
@@ -506,7 +516,7 @@ pub fn run_family(
     family: DiagnosticFamily,
     condition: &Condition,
     protocol: &Protocol,
-) -> Result<FamilyResult, LoopError> {
+) -> Result<FamilyResult, FamilyError> {
     protocol.validate()?;
     let arm = &condition.arm;
     let trials = trial_plans(protocol, arm)
@@ -515,8 +525,10 @@ pub fn run_family(
             run_trial(setup, gains, family, arm, protocol, plan).map(|samples| (plan, samples))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    analyse(family, condition, protocol, setup.torque.period_s, trials)
-        .map_err(|e| LoopError::Setup(e.to_string()))
+    Ok(
+        analyse(family, condition, protocol, setup.torque.period_s, trials)
+            .map_err(|e| LoopError::Setup(e.to_string()))?,
+    )
 }
 
 /// The trials of [`trial_plans`] do not fit the protocol.
@@ -766,7 +778,7 @@ pub enum StudyError {
         condition: String,
         family: String,
         #[source]
-        source: Box<LoopError>,
+        source: Box<FamilyError>,
     },
 }
 

@@ -19,7 +19,7 @@
 //!
 //! Literature orders of magnitude for a relaxed elbow are in `docs/diagnostic-measurement.md`.
 
-use crate::params::ParamError;
+use crate::param_error::ParamError;
 use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 

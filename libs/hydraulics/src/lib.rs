@@ -12,12 +12,15 @@
 
 pub mod arm;
 pub mod friction;
+pub mod outputs;
+pub mod param_error;
 pub mod params;
 pub mod plant;
 pub mod sensors;
 pub mod valve;
 
 pub use arm::{ArmOutputs, ArmParams};
+pub use outputs::PlantOutputs;
 pub use params::{LoadCondition, Mechanics, ParamError, PlantParams};
-pub use plant::{Plant, PlantError, PlantOutputs};
+pub use plant::{Plant, PlantError};
 pub use sensors::Measurement;

@@ -4,6 +4,7 @@
 //! `valve.underlap_m`).
 
 pub use crate::arm::ArmParams;
+pub use crate::param_error::ParamError;
 use limbact_param_doc::ParamDoc;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -336,14 +337,6 @@ impl Default for PlantParams {
             arm: ArmParams::default(),
         }
     }
-}
-
-/// A refused parameter value: which field (dotted ROS name) and why.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {reason}")]
-pub struct ParamError {
-    pub field: String,
-    pub reason: String,
 }
 
 fn err(field: &str, reason: impl Into<String>) -> ParamError {

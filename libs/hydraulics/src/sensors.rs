@@ -2,8 +2,8 @@
 //! seeded Gaussian noise. The SEHA torque is measured as k·(q_act − q_load) from the two encoders
 //! (eq. 16).
 
+use crate::outputs::PlantOutputs;
 use crate::params::{Mechanics, SensorParams};
-use crate::plant::PlantOutputs;
 use std::f64::consts::PI;
 
 /// One sample of what the sensors report.

@@ -54,13 +54,6 @@ pub enum NetnsError {
     NotLoopbackOnly,
 }
 
-/// For the test programs' `Result<_, String>`.
-impl From<NetnsError> for String {
-    fn from(e: NetnsError) -> String {
-        e.to_string()
-    }
-}
-
 fn process(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> NetnsError {
     let what = what.into();
     move |source| NetnsError::Process { what, source }

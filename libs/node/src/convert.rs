@@ -211,13 +211,6 @@ pub enum ConvertError {
     NotFinite { what: String, value: f64 },
 }
 
-/// For the nodes' `Result<_, String>` (until they carry typed errors).
-impl From<ConvertError> for String {
-    fn from(e: ConvertError) -> String {
-        e.to_string()
-    }
-}
-
 fn finite(what: &str, v: f64) -> Result<f64, ConvertError> {
     if v.is_finite() {
         Ok(v)

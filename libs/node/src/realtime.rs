@@ -66,13 +66,6 @@ pub enum ProcError {
     Policy { path: String, text: String },
 }
 
-/// For the nodes' `Result<_, String>` (until they carry typed errors).
-impl From<ProcError> for String {
-    fn from(e: ProcError) -> String {
-        e.to_string()
-    }
-}
-
 /// The ids of the threads of this process.
 pub fn thread_ids() -> Result<Vec<i32>, ProcError> {
     let dir = std::fs::read_dir("/proc/self/task").map_err(ProcError::ListThreads)?;

@@ -103,7 +103,17 @@ impl Stop {
     }
 }
 
-static PROCESS: OnceLock<Result<Stop, String>> = OnceLock::new();
+/// Why the SIGINT/SIGTERM handling could not be installed (kept for every later call, hence the
+/// shared `io::Error`).
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum InstallError {
+    #[error("cannot register for SIGINT/SIGTERM: {0}")]
+    Register(#[source] Arc<std::io::Error>),
+    #[error("cannot start the signal thread: {0}")]
+    Thread(#[source] Arc<std::io::Error>),
+}
+
+static PROCESS: OnceLock<Result<Stop, InstallError>> = OnceLock::new();
 
 /// The program's name for the line printed when a second signal ends it.
 fn program() -> String {
@@ -118,12 +128,12 @@ fn program() -> String {
 }
 
 /// The process's stop request; the first call installs the SIGINT/SIGTERM handler thread.
-pub fn install() -> Result<Stop, std::io::Error> {
+pub fn install() -> Result<Stop, InstallError> {
     PROCESS
         .get_or_init(|| {
             let stop = Stop::never();
             let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| InstallError::Register(Arc::new(e)))?;
             let s = stop.clone();
             std::thread::Builder::new()
                 .name("signals".into())
@@ -142,11 +152,10 @@ pub fn install() -> Result<Stop, std::io::Error> {
                         }
                     }
                 })
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| InstallError::Thread(Arc::new(e)))?;
             Ok(stop)
         })
         .clone()
-        .map_err(std::io::Error::other)
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@
 
 pub use limbact_param_doc::FieldMeta;
 use limbact_param_doc::{Leaf, ParamDoc};
-use limbact_ros::spec::{ParamSpec, ParamSpecSet, ParamValues};
+use limbact_ros::spec::{ParamSpec, ParamSpecSet, ParamValues, RuleError};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::Value;
@@ -81,13 +81,6 @@ pub enum SpecError {
     Values(#[from] limbact_params::DeserializeError),
 }
 
-/// For the nodes' `Result<_, String>` and the rules (a rule says why in words).
-impl From<SpecError> for String {
-    fn from(e: SpecError) -> String {
-        e.to_string()
-    }
-}
-
 /// Dotted parameter names and defaults of a serde struct.
 pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Value)>, SpecError> {
     let v = serde_json::to_value(defaults).map_err(|e| SpecError::Defaults(e.to_string()))?;
@@ -99,14 +92,15 @@ pub fn parameter_defaults<T: Serialize>(defaults: &T) -> Result<Vec<(String, Val
 /// The spec of a node whose library parameters are `T` (defaults `defaults`), plus node-level
 /// parameters `extra` (which `T` does not know; they are left out when deserializing `T`).
 /// Every parameter must have a description.
-pub fn spec_for<T, F>(
+pub fn spec_for<T, F, E>(
     defaults: &T,
     extra: Vec<ParamSpec>,
     validate: F,
 ) -> Result<ParamSpecSet, SpecError>
 where
     T: Serialize + DeserializeOwned + ParamDoc + 'static,
-    F: Fn(&T) -> Result<(), String> + Send + Sync + 'static,
+    F: Fn(&T) -> Result<(), E> + Send + Sync + 'static,
+    E: std::error::Error + Send + Sync + 'static,
 {
     let mut set = ParamSpecSet::new();
     let library = specs_of(defaults, &limbact_param_doc::leaves_of::<T>(), "")?;
@@ -120,8 +114,8 @@ where
     Ok(set.rule(
         "the library's own validation of the whole set",
         move |values| {
-            let parsed: T = library_values(values, &library_names)?;
-            validate(&parsed)
+            let parsed: T = library_values(values, &library_names).map_err(RuleError::refused)?;
+            validate(&parsed).map_err(RuleError::refused)
         },
     ))
 }
@@ -221,14 +215,15 @@ pub fn group_specs<T: Serialize + ParamDoc>(
 /// gate's `safety.*` group (`gate` its defaults, `rearm_unit` the unit of the reference it
 /// watches), with the rule that the safety group is consistent. `torque_controller`,
 /// `position_controller` and `diagnostic_controller` are this with their own struct.
-pub fn controller_spec<T>(
+pub fn controller_spec<T, E>(
     defaults: &T,
     gate: &limbact_safety::GateParams,
     rearm_unit: &'static str,
-    validate: impl Fn(&T) -> Result<(), String> + Send + Sync + 'static,
-) -> Result<ParamSpecSet, String>
+    validate: impl Fn(&T) -> Result<(), E> + Send + Sync + 'static,
+) -> Result<ParamSpecSet, SpecError>
 where
     T: Serialize + DeserializeOwned + ParamDoc + 'static,
+    E: std::error::Error + Send + Sync + 'static,
 {
     let extra = vec![
         crate::time_mode_spec(),
@@ -246,15 +241,14 @@ where
             "safety",
             gate,
             &FieldMeta::default().leaf("rearm_window", FieldMeta::default().with_unit(rearm_unit)),
-        )
-        .map_err(|e| e.to_string())?,
+        )?,
     )
     .collect();
-    let set = spec_for(defaults, extra, validate).map_err(|e| e.to_string())?;
+    let set = spec_for(defaults, extra, validate)?;
     Ok(set.rule("safety parameters consistent", |v| {
         v.deserialize_group::<limbact_safety::GateParams>("safety")?
             .validate()
-            .map_err(|e| e.to_string())
+            .map_err(RuleError::refused)
     }))
 }
 
@@ -295,21 +289,25 @@ mod tests {
     use limbact_control::{PositionControllerParams, TorqueControllerParams};
     use limbact_hydraulics::PlantParams;
     use limbact_safety::{GateParams, GuardParams};
+    use std::convert::Infallible;
 
     fn all_specs() -> Vec<ParamSpec> {
         let mut all = Vec::new();
         for set in [
-            spec_for(&PlantParams::default(), vec![], |_: &PlantParams| Ok(())).unwrap(),
+            spec_for(&PlantParams::default(), vec![], |_: &PlantParams| {
+                Ok::<(), Infallible>(())
+            })
+            .unwrap(),
             spec_for(
                 &TorqueControllerParams::default(),
                 vec![],
-                |_: &TorqueControllerParams| Ok(()),
+                |_: &TorqueControllerParams| Ok::<(), Infallible>(()),
             )
             .unwrap(),
             spec_for(
                 &PositionControllerParams::default(),
                 vec![],
-                |_: &PositionControllerParams| Ok(()),
+                |_: &PositionControllerParams| Ok::<(), Infallible>(()),
             )
             .unwrap(),
         ] {
@@ -351,7 +349,7 @@ mod tests {
         let t = spec_for(
             &TorqueControllerParams::default(),
             vec![],
-            |_: &TorqueControllerParams| Ok(()),
+            |_: &TorqueControllerParams| Ok::<(), Infallible>(()),
         )
         .unwrap();
         let p = t.get("seha_pi.p").unwrap();
@@ -396,7 +394,7 @@ mod tests {
             (
                 "plant_sim",
                 spec_for(&PlantParams::default(), vec![], |p: &PlantParams| {
-                    p.validate().map_err(|e| e.to_string())
+                    p.validate()
                 })
                 .unwrap(),
             ),
@@ -405,7 +403,7 @@ mod tests {
                 spec_for(
                     &TorqueControllerParams::default(),
                     vec![],
-                    |p: &TorqueControllerParams| p.validate().map_err(|e| e.to_string()),
+                    |p: &TorqueControllerParams| p.validate(),
                 )
                 .unwrap(),
             ),
@@ -414,7 +412,7 @@ mod tests {
                 spec_for(
                     &PositionControllerParams::default(),
                     vec![],
-                    |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
+                    |p: &PositionControllerParams| p.validate(),
                 )
                 .unwrap(),
             ),
@@ -467,7 +465,7 @@ mod tests {
     #[test]
     fn the_plant_struct_becomes_a_spec_that_validates_with_the_library() {
         let spec = spec_for(&PlantParams::default(), vec![], |p: &PlantParams| {
-            p.validate().map_err(|e| e.to_string())
+            p.validate()
         })
         .unwrap();
         let s = spec.get("valve.underlap_m").unwrap();
@@ -504,7 +502,7 @@ mod tests {
         let e = spec_for(
             &GateParams::default(),
             vec![ParamSpec::double("gain", 1.0)],
-            |_: &GateParams| Ok(()),
+            |_: &GateParams| Ok::<(), Infallible>(()),
         )
         .unwrap_err();
         assert_eq!(

@@ -12,13 +12,6 @@ pub enum PeriodError {
     NotWholeNanoseconds(f64),
 }
 
-/// For the nodes' `Result<_, String>` (until they carry typed errors).
-impl From<PeriodError> for String {
-    fn from(e: PeriodError) -> String {
-        e.to_string()
-    }
-}
-
 /// T in whole nanoseconds; refuses periods that are not a whole number of ns or out of range.
 pub fn period_ns(period_s: f64) -> Result<u64, PeriodError> {
     if !(period_s.is_finite() && period_s > 0.0 && period_s <= 1.0) {

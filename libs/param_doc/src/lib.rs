@@ -235,12 +235,6 @@ pub struct ChoiceError {
     pub choices: Vec<String>,
 }
 
-impl From<ChoiceError> for String {
-    fn from(e: ChoiceError) -> String {
-        e.to_string()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

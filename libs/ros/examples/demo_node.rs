@@ -74,16 +74,7 @@ fn spec() -> ParamSpecSet {
                 .describe("valve underlap per edge"),
         )
         .param(ParamSpec::string("frame_id", "elbow_link").describe("frame of published messages"))
-        .rule("limits.u_min_v < limits.u_max_v", |v| {
-            let (lo, hi) = (v.f64("limits.u_min_v")?, v.f64("limits.u_max_v")?);
-            if lo < hi {
-                Ok(())
-            } else {
-                Err(format!(
-                    "limits.u_min_v ({lo} V) must be below limits.u_max_v ({hi} V)"
-                ))
-            }
-        })
+        .rule_less_than("limits.u_min_v", "limits.u_max_v")
 }
 
 fn main() {

@@ -8,6 +8,7 @@
 //! several times. Arguments outside are returned untouched for the program's own parser. A ROS
 //! argument this parser does not know is an error, never silently ignored.
 
+use crate::names::RemapRule;
 use limbact_params::ParamValue;
 use std::path::PathBuf;
 
@@ -23,14 +24,6 @@ pub enum ArgsError {
         rule: String,
         reason: String,
     },
-}
-
-/// A `-r from:=to` rule; `node` restricts it to one node name (`-r node:from:=to`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RemapRule {
-    pub node: Option<String>,
-    pub from: String,
-    pub to: String,
 }
 
 /// A `-p name:=value` override; `node` restricts it to one node name (`-p node:name:=value`).

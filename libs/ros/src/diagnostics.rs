@@ -2,6 +2,7 @@
 //! `<node>: <what>` (the diagnostic_updater convention) and stamped with the node's clock.
 
 use crate::clock::NodeClock;
+use crate::security::{Security, SecurityEvents};
 use limbact_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use limbact_msgs::std_msgs::Header;
 use ros2_client::Publisher;
@@ -64,7 +65,7 @@ pub struct Diagnostics {
     publisher: Publisher<DiagnosticArray>,
     node_name: String,
     clock: NodeClock,
-    security: crate::security::Security,
+    security: Security,
 }
 
 impl Diagnostics {
@@ -72,7 +73,7 @@ impl Diagnostics {
         publisher: Publisher<DiagnosticArray>,
         node_name: &str,
         clock: NodeClock,
-        security: crate::security::Security,
+        security: Security,
     ) -> Self {
         Self {
             publisher,
@@ -92,7 +93,7 @@ impl Diagnostics {
             },
             status: statuses
                 .into_iter()
-                .chain(std::iter::once(self.security.status()))
+                .chain(std::iter::once(security_status(&self.security)))
                 .map(|s| {
                     let mut m = s.into_msg();
                     m.name = format!("{}: {}", self.node_name, m.name);
@@ -107,4 +108,34 @@ impl Diagnostics {
             .publish(self.message(statuses))
             .map_err(|e| PublishError(format!("{e:?}")))
     }
+}
+
+/// The node's DDS security as a status: secured or not, with which enclave, and what the DDS
+/// plugins refused.
+pub fn security_status(security: &Security) -> Status {
+    let events = SecurityEvents::global();
+    let s = match security {
+        Security::Off => Status::new(
+            Level::Ok,
+            "dds security",
+            "not secured (ROS_SECURITY_ENABLE is not true)",
+        )
+        .value("secured", false),
+        Security::Unsecured { enclave, warning } => {
+            Status::new(Level::Warn, "dds security", warning.clone())
+                .value("secured", false)
+                .value("enclave", enclave)
+        }
+        Security::Secured { enclave, dir } => Status::new(
+            Level::Ok,
+            "dds security",
+            format!("secured, enclave {enclave}"),
+        )
+        .value("secured", true)
+        .value("enclave", enclave)
+        .value("enclave_dir", dir.display()),
+    };
+    s.value("refused_remote_writers", events.refused_writers())
+        .value("refused_remote_readers", events.refused_readers())
+        .value("last_refused_topic", events.last_refused_topic())
 }

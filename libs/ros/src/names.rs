@@ -5,7 +5,13 @@
 //! * A remap rule `from:=to` is applied after expanding both sides for the node: it matches an
 //!   expanded name exactly, and the first matching rule wins (rcl's order).
 
-use crate::args::RemapRule;
+/// A `-r from:=to` rule of `--ros-args`; `node` restricts it to one node name (`-r node:from:=to`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RemapRule {
+    pub node: Option<String>,
+    pub from: String,
+    pub to: String,
+}
 
 /// A name that ROS 2 would not accept; each variant quotes the name it refuses.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -68,13 +68,6 @@ pub enum NodeError {
     Spec(crate::spec::Refused),
 }
 
-/// For the nodes' `Result<_, String>` (until they carry typed errors or `anyhow`).
-impl From<NodeError> for String {
-    fn from(e: NodeError) -> String {
-        e.to_string()
-    }
-}
-
 /// Everything a node needs from ROS 2.
 pub struct RosNode {
     // field order = drop order: the service thread stops before the node and the context go

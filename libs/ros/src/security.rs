@@ -201,36 +201,6 @@ impl Security {
             _ => None,
         }
     }
-
-    /// The `/diagnostics` status: secured or not, and with which enclave.
-    pub fn status(&self) -> crate::diagnostics::Status {
-        use crate::diagnostics::{Level, Status};
-        let events = SecurityEvents::global();
-        let s = match self {
-            Security::Off => Status::new(
-                Level::Ok,
-                "dds security",
-                "not secured (ROS_SECURITY_ENABLE is not true)",
-            )
-            .value("secured", false),
-            Security::Unsecured { enclave, warning } => {
-                Status::new(Level::Warn, "dds security", warning.clone())
-                    .value("secured", false)
-                    .value("enclave", enclave)
-            }
-            Security::Secured { enclave, dir } => Status::new(
-                Level::Ok,
-                "dds security",
-                format!("secured, enclave {enclave}"),
-            )
-            .value("secured", true)
-            .value("enclave", enclave)
-            .value("enclave_dir", dir.display()),
-        };
-        s.value("refused_remote_writers", events.refused_writers())
-            .value("refused_remote_readers", events.refused_readers())
-            .value("last_refused_topic", events.last_refused_topic())
-    }
 }
 
 /// The enclave's files, checked as the DDS plugins will: certificates in their validity and

@@ -9,7 +9,7 @@ use limbact_msgs::{cdr, RosMessage};
 use limbact_ros::args::RosArgs;
 use limbact_ros::qos::TopicQos;
 use limbact_ros::services::service_qos;
-use limbact_ros::spec::{ParamSpec, ParamSpecSet};
+use limbact_ros::spec::{ParamSpec, ParamSpecSet, RuleError};
 use limbact_ros::wire::{RawAdapter, RawBody, RawSample};
 use limbact_ros::RosNode;
 use ros2_client::{Context, Name, NodeName, NodeOptions, ServiceMapping, ServiceTypeName};
@@ -46,7 +46,9 @@ fn spec() -> ParamSpecSet {
             if v.f64("u_min_v")? < v.f64("u_max_v")? {
                 Ok(())
             } else {
-                Err("u_min_v must be below u_max_v".into())
+                Err(RuleError::refused(std::io::Error::other(
+                    "u_min_v must be below u_max_v",
+                )))
             }
         })
 }

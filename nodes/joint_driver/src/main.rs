@@ -35,7 +35,7 @@ use limbact_param_doc::ParamChoice;
 use limbact_params::ParamValue;
 use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
-use limbact_ros::spec::{ParamSpec, ParamSpecSet};
+use limbact_ros::spec::{ParamSpec, ParamSpecSet, RuleError};
 use limbact_ros::RosNode;
 use limbact_safety::GuardParams;
 use ros2_client::Publisher;
@@ -144,7 +144,7 @@ fn spec(bus_values: &[(String, ParamValue)]) -> anyhow::Result<ParamSpecSet> {
     Ok(set.rule("safety limits consistent", |v| {
         v.deserialize_group::<GuardParams>("safety")?
             .validate()
-            .map_err(|e| e.to_string())
+            .map_err(RuleError::refused)
     }))
 }
 

@@ -2,13 +2,13 @@
 //! container (`limbact_container`), which hosts the same node.
 
 use limbact_hydraulics::PlantParams;
-use limbact_node::spec::{spec_for, FieldMeta};
+use limbact_node::spec::{spec_for, FieldMeta, SpecError};
 use limbact_node::time_mode_spec;
-use limbact_ros::spec::{ParamSpec, ParamSpecSet};
+use limbact_ros::spec::{ParamSpec, ParamSpecSet, RuleError};
 use limbact_safety::GuardParams;
 
 /// The node's parameter spec (with its validation rules).
-pub fn spec() -> Result<ParamSpecSet, String> {
+pub fn spec() -> Result<ParamSpecSet, SpecError> {
     let mut extra =
         limbact_node::spec::group_specs("safety", &GuardParams::default(), &FieldMeta::default())?;
     extra.push(ParamSpec::bool("autostart", true).read_only().describe("configure and activate (arm) at start and re-arm on ~/reset; false: wait for `ros2 lifecycle set … activate`"));
@@ -28,11 +28,11 @@ pub fn spec() -> Result<ParamSpecSet, String> {
         .into_iter()
         .chain(extra)
         .collect(),
-        |p: &PlantParams| p.validate().map_err(|e| e.to_string()),
+        |p: &PlantParams| p.validate(),
     )?;
     Ok(set.rule("safety limits consistent", |v| {
         v.deserialize_group::<GuardParams>("safety")?
             .validate()
-            .map_err(|e| e.to_string())
+            .map_err(RuleError::refused)
     }))
 }

@@ -3,14 +3,15 @@
 
 use limbact_control::PositionControllerParams;
 use limbact_cores::controller::position_gate_defaults;
+use limbact_node::spec::SpecError;
 use limbact_ros::spec::ParamSpecSet;
 
 /// The node's parameter spec (with its validation rules).
-pub fn spec() -> Result<ParamSpecSet, String> {
+pub fn spec() -> Result<ParamSpecSet, SpecError> {
     limbact_node::spec::controller_spec(
         &PositionControllerParams::default(),
         &position_gate_defaults(),
         "rad",
-        |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
+        |p: &PositionControllerParams| p.validate(),
     )
 }

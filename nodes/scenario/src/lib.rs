@@ -126,18 +126,26 @@ pub struct Cli {
     diagnostic_set: Vec<String>,
 }
 
+/// A duration option that is not a finite number of seconds above zero.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SecondsError {
+    #[error("'{0}' is not a number of seconds")]
+    NotANumber(String),
+    #[error("{0} s: must be finite, above 0 and at most 1e6 s")]
+    OutOfRange(f64),
+}
+
 /// A duration option: a finite number of seconds above zero (`Duration::from_secs_f64` panics on
-/// anything else).
-fn positive_seconds(text: &str) -> Result<f64, String> {
-    // (clap's value parser: the String is its error text, clap names the option)
+/// anything else). clap's value parser: clap names the option before the error.
+fn positive_seconds(text: &str) -> Result<f64, SecondsError> {
     let s: f64 = text
         .trim()
         .parse()
-        .map_err(|_| format!("'{text}' is not a number of seconds"))?;
+        .map_err(|_| SecondsError::NotANumber(text.to_string()))?;
     if s.is_finite() && s > 0.0 && s <= 1.0e6 {
         Ok(s)
     } else {
-        Err(format!("{s} s: must be finite, above 0 and at most 1e6 s"))
+        Err(SecondsError::OutOfRange(s))
     }
 }
 

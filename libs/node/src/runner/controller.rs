@@ -2,7 +2,7 @@
 //! core's inbox, its answers onto the command topic and `~/state`, the latched `estop`, parameter
 //! changes (at the next sample), `~/reset` and `/diagnostics`.
 
-use super::local::{LoopInput, LoopOutput};
+use super::local::{LoopInput, LoopOutput, PublishFailed};
 use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
 use crate::lifecycle;
@@ -46,14 +46,6 @@ pub enum Event<I> {
 }
 
 pub(super) type Taken<M> = Result<M, ros2_client::ReadError>;
-
-/// A sample that could not be published (counted on `/diagnostics`, never fatal).
-#[derive(Debug, thiserror::Error)]
-#[error("publishing {topic}: {detail}")]
-pub struct PublishFailed {
-    pub topic: &'static str,
-    pub detail: String,
-}
 
 /// The DDS side of a control law: its topics and how its messages map to the core's inputs.
 pub trait ControllerIo: Law + Sized {

@@ -3,7 +3,8 @@
 //! `~/state` (`limbact_interfaces/DiagnosticControllerState`) out. The rest (gate, e-stop, resets,
 //! parameters, `/diagnostics`) is the controllers' runner.
 
-use super::controller::{joints, stamped, ControllerIo, Event, PublishFailed, Taken};
+use super::controller::{joints, stamped, ControllerIo, Event, Taken};
+use super::local::PublishFailed;
 use super::local::{LoopInput, LoopOutput};
 use super::{LocalBus, RunnerError, Shell};
 use crate::convert::{self, JointNames};

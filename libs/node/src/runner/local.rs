@@ -17,7 +17,6 @@
 //! publish when every subscription is intra-process): an observer that appears gets the samples
 //! from its discovery on, as a volatile reader gets them from its match on.
 
-use super::controller::PublishFailed;
 use super::RunnerError;
 use limbact_msgs::RosMessage;
 use limbact_ros::qos::TopicQos;
@@ -27,6 +26,14 @@ use std::any::Any;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, PoisonError};
 use tokio::sync::mpsc::{unbounded_channel, UnboundedReceiver, UnboundedSender};
+
+/// A sample that could not be published (counted on `/diagnostics`, never fatal).
+#[derive(Debug, thiserror::Error)]
+#[error("publishing {topic}: {detail}")]
+pub struct PublishFailed {
+    pub topic: &'static str,
+    pub detail: String,
+}
 
 /// The loop topics (relative names, as their subscribers name them) and the node kinds that publish each in the limbact graph.
 /// A topic not listed here keeps its DDS reader in every case.

@@ -3,8 +3,7 @@
 //! (a thread sleeping to absolute deadlines, [`crate::tick`]) and the lockstep re-publish (counted
 //! from the last publish, [`RepublishTimer`]).
 
-use super::controller::PublishFailed;
-use super::local::{LoopInput, LoopOutput};
+use super::local::{LoopInput, LoopOutput, PublishFailed};
 use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
 use crate::lifecycle;

@@ -4,17 +4,19 @@
 //! table and the example YAML file.
 //!
 //! ```
-//! use limbact_ros::spec::{ParamSpec, ParamSpecSet};
+//! use limbact_ros::spec::{ParamSpec, ParamSpecSet, RuleError};
 //! let spec = ParamSpecSet::new()
 //!     .param(ParamSpec::double("kp_v_per_nm", 0.05).unit("V/(N·m)").range(0.0, 10.0).live()
 //!         .describe("proportional gain of the torque loop"))
 //!     .param(ParamSpec::double("u_clamp_min_v", -10.0).unit("V").live().describe("lowest valve command"))
 //!     .param(ParamSpec::double("u_clamp_max_v", 10.0).unit("V").live().describe("highest valve command"))
 //!     .param(ParamSpec::string("mode", "pi").choices(&["pi", "pid"]).describe("control law"))
-//!     .rule("u_clamp_min_v < u_clamp_max_v", |v| {
-//!         let (lo, hi) = (v.f64("u_clamp_min_v")?, v.f64("u_clamp_max_v")?);
-//!         if lo < hi { Ok(()) } else { Err(format!("u_clamp_min_v ({lo}) must be below u_clamp_max_v ({hi})")) }
-//!     });
+//!     .rule("a P gain needs a clamp", |v| {
+//!         let (kp, hi) = (v.f64("kp_v_per_nm")?, v.f64("u_clamp_max_v")?);
+//!         let e = RuleError::NotBelow { lower: "0".into(), lower_value: 0.0, upper: "u_clamp_max_v".into(), upper_value: hi };
+//!         if kp == 0.0 || hi > 0.0 { Ok(()) } else { Err(e) }
+//!     })
+//!     .rule_less_than("u_clamp_min_v", "u_clamp_max_v");
 //! let values = spec.defaults().unwrap();
 //! assert_eq!(values.f64("kp_v_per_nm").unwrap(), 0.05);
 //! ```
@@ -33,7 +35,7 @@ pub mod values;
 pub use docs::PrintFormat;
 pub use limbact_params::ParamValue;
 pub use model::{CheckError, Constraint, Mutability, ParamSpec, ParamType};
-pub use set::{CrossRule, ParamSpecSet, Refused, RuleFn, ValueSource};
+pub use set::{CrossRule, ParamSpecSet, Refused, RuleError, RuleFn, ValueSource};
 pub use values::{ParamValues, ValueError};
 
 #[cfg(test)]
@@ -80,16 +82,7 @@ pub(crate) mod tests {
                     .range(0.0, 1e-3)
                     .describe("underlap per edge"),
             )
-            .rule("limits.u_min_v < limits.u_max_v", |v| {
-                let (lo, hi) = (v.f64("limits.u_min_v")?, v.f64("limits.u_max_v")?);
-                if lo < hi {
-                    Ok(())
-                } else {
-                    Err(format!(
-                        "limits.u_min_v ({lo}) must be below limits.u_max_v ({hi})"
-                    ))
-                }
-            })
+            .rule_less_than("limits.u_min_v", "limits.u_max_v")
     }
 
     pub(crate) fn set(name: &str, v: ParamValue) -> (String, ParamValue) {

@@ -2,13 +2,39 @@
 //! every change is checked whole (types, constraints, read-only, rules) and refused whole.
 
 use super::model::{Mutability, ParamSpec};
-use super::values::ParamValues;
+use super::values::{ParamValues, ValueError};
 use limbact_params::ParamValue;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// A rule over several parameters, checked on the candidate values of every change.
-pub type RuleFn = dyn Fn(&ParamValues) -> Result<(), String> + Send + Sync;
+pub type RuleFn = dyn Fn(&ParamValues) -> Result<(), RuleError> + Send + Sync;
+
+/// Why a cross-field rule refuses a set of candidate values.
+#[derive(Debug, thiserror::Error)]
+pub enum RuleError {
+    /// a value the rule reads is not declared or not of the type it reads
+    #[error(transparent)]
+    Value(#[from] ValueError),
+    /// the two values of [`ParamSpecSet::rule_less_than`] out of order
+    #[error("{lower} ({lower_value}) must be below {upper} ({upper_value})")]
+    NotBelow {
+        lower: String,
+        lower_value: f64,
+        upper: String,
+        upper_value: f64,
+    },
+    /// the rule's own check refused the values (typically a library's `validate()` error)
+    #[error("{0}")]
+    Refused(Box<dyn std::error::Error + Send + Sync>),
+}
+
+impl RuleError {
+    /// A library's typed refusal as the rule's (`.map_err(RuleError::refused)`).
+    pub fn refused(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self::Refused(Box::new(e))
+    }
+}
 
 #[derive(Clone)]
 pub struct CrossRule {
@@ -72,7 +98,7 @@ impl ParamSpecSet {
     pub fn rule(
         mut self,
         description: impl Into<String>,
-        check: impl Fn(&ParamValues) -> Result<(), String> + Send + Sync + 'static,
+        check: impl Fn(&ParamValues) -> Result<(), RuleError> + Send + Sync + 'static,
     ) -> Self {
         self.rules.push(CrossRule {
             description: description.into(),
@@ -88,7 +114,12 @@ impl ParamSpecSet {
             if a < b {
                 Ok(())
             } else {
-                Err(format!("{lo} ({a}) must be below {hi} ({b})"))
+                Err(RuleError::NotBelow {
+                    lower: lo.clone(),
+                    lower_value: a,
+                    upper: hi.clone(),
+                    upper_value: b,
+                })
             }
         })
     }

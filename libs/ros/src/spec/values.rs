@@ -158,13 +158,6 @@ pub enum ValueError {
     Group { group: String, reason: String },
 }
 
-/// For the nodes' and rules' `Result<_, String>` (a rule says why in words).
-impl From<ValueError> for String {
-    fn from(e: ValueError) -> String {
-        e.to_string()
-    }
-}
-
 fn to_yaml(v: &ParamValue) -> serde_norway::Value {
     use serde_norway::Value as Y;
     match v {
