@@ -5,13 +5,13 @@
 use crate::bus::{self, BusError, ScanPolicy};
 use crate::core::DriverCore;
 use crate::cycle::{now_ns, percentile, spawn_cycle, CycleSample, CycleStats, Shared};
+use crate::outputs::{Outputs, TorqueModel};
 use anyhow::{anyhow, Context as _};
-use limbact_hydraulics::{Measurement, Mechanics, PlantOutputs};
+use limbact_hydraulics::Mechanics;
 use limbact_msgs::lifecycle_msgs::{Transition as T, TransitionEvent};
-use limbact_msgs::limbact_interfaces::{HydraulicState, ValveCommand};
-use limbact_msgs::sensor_msgs::{FluidPressure, JointState};
+use limbact_msgs::limbact_interfaces::ValveCommand;
 use limbact_msgs::std_msgs::Bool;
-use limbact_node::convert::{self, JointNames};
+use limbact_node::convert::JointNames;
 use limbact_node::lifecycle;
 use limbact_node::stamps::ns_from_time;
 use limbact_node::topics;
@@ -46,14 +46,6 @@ enum ArmError {
     Guard(String),
 }
 
-struct Outputs {
-    joints: Publisher<JointState>,
-    chamber_a: Publisher<FluidPressure>,
-    chamber_b: Publisher<FluidPressure>,
-    supply: Publisher<FluidPressure>,
-    hydraulic: Publisher<HydraulicState>,
-}
-
 /// The node: reads the command line, configures and arms the bus (with `autostart`), runs the
 /// cycle thread and the node loop until SIGINT/SIGTERM.
 pub fn run() -> anyhow::Result<()> {
@@ -83,9 +75,11 @@ pub fn run() -> anyhow::Result<()> {
     };
     let release_budget = configure_timeout / 4;
     let names = JointNames::with_prefix(&params.str("joint_prefix").or_msg()?);
-    let rigid = Mechanics::from_serde_name(&params.str("mechanics").or_msg()?)? == Mechanics::Rigid;
-    let vr = params.f64("actuator.displacement_m3_per_rad").or_msg()?;
-    let k_spring = params.f64("spring.stiffness_nm_per_rad").or_msg()?;
+    let torques = TorqueModel {
+        displacement_m3_per_rad: params.f64("actuator.displacement_m3_per_rad").or_msg()?,
+        stiffness_nm_per_rad: params.f64("spring.stiffness_nm_per_rad").or_msg()?,
+        rigid: Mechanics::from_serde_name(&params.str("mechanics").or_msg()?)? == Mechanics::Rigid,
+    };
     let autostart = params.bool("autostart").or_msg()?;
     let core = DriverCore::new(
         &layout,
@@ -94,19 +88,12 @@ pub fn run() -> anyhow::Result<()> {
             .deserialize_group::<GuardParams>("safety")
             .or_msg()?,
         params.f64("velocity_filter_hz").or_msg()?,
-        vr,
+        torques.displacement_m3_per_rad,
     )?;
     // SIGINT/SIGTERM: the runner's one shutdown path (decision 0019)
     let stop = limbact_node::shutdown::install().context("SIGINT/SIGTERM handling")?;
 
-    let qos = TimeMode::Realtime.stream_publisher_qos();
-    let outputs = Outputs {
-        joints: node.publisher(topics::JOINT_STATES, qos).or_msg()?,
-        chamber_a: node.publisher(topics::CHAMBER_A_PRESSURE, qos).or_msg()?,
-        chamber_b: node.publisher(topics::CHAMBER_B_PRESSURE, qos).or_msg()?,
-        supply: node.publisher(topics::SUPPLY_PRESSURE, qos).or_msg()?,
-        hydraulic: node.publisher(topics::HYDRAULIC_STATE, qos).or_msg()?,
-    };
+    let outputs = Outputs::advertise(&mut node)?;
     let commands = node
         .subscription::<ValveCommand>(
             topics::VALVE_COMMAND,
@@ -271,51 +258,8 @@ pub fn run() -> anyhow::Result<()> {
                         }
                         return Err(anyhow!("the cycle thread ended"));
                     };
-                    let r = s.reading;
-                    let torque_act = vr * (r.chamber_pressure_a_pa - r.chamber_pressure_b_pa);
-                    let load_torque = if rigid { torque_act } else { k_spring * (r.q_act_rad - r.q_load_rad) };
                     let t = ns_from_time(&s.stamp).unwrap_or(0) as f64 * 1e-9;
-                    let m = Measurement {
-                        time_s: t,
-                        q_act_rad: r.q_act_rad,
-                        q_load_rad: r.q_load_rad,
-                        qd_act_rad_s: r.qd_act_rad_s,
-                        qd_load_rad_s: r.qd_load_rad_s,
-                        chamber_pressure_a_pa: r.chamber_pressure_a_pa,
-                        chamber_pressure_b_pa: r.chamber_pressure_b_pa,
-                        supply_pressure_pa: r.supply_pressure_pa,
-                        torque_spring_nm: if rigid { 0.0 } else { load_torque },
-                    };
-                    let truth = PlantOutputs {
-                        time_s: t,
-                        u_v: s.u_v,
-                        spool_position_m: r.spool_position_m.unwrap_or(f64::NAN),
-                        spool_velocity_m_s: f64::NAN,
-                        valve_flow_a_m3_s: f64::NAN,
-                        valve_flow_b_m3_s: f64::NAN,
-                        port_pressure_a_pa: f64::NAN,
-                        port_pressure_b_pa: f64::NAN,
-                        chamber_pressure_a_pa: r.chamber_pressure_a_pa,
-                        chamber_pressure_b_pa: r.chamber_pressure_b_pa,
-                        supply_pressure_pa: r.supply_pressure_pa,
-                        q_act_rad: r.q_act_rad,
-                        qd_act_rad_s: r.qd_act_rad_s,
-                        q_load_rad: r.q_load_rad,
-                        qd_load_rad_s: r.qd_load_rad_s,
-                        torque_act_nm: torque_act,
-                        torque_spring_nm: if rigid { 0.0 } else { load_torque },
-                        // what the transducers see: the lower chamber; below 0 gauge it cavitates
-                        // for certain (the driver does not know the tank line's pressure)
-                        min_pressure_pa: r.chamber_pressure_a_pa.min(r.chamber_pressure_b_pa),
-                        cavitation: r.chamber_pressure_a_pa.min(r.chamber_pressure_b_pa) < 0.0,
-                        actuator_stuck: false,
-                        load_stuck: false,
-                    };
-                    let _ = outputs.chamber_a.publish(convert::fluid_pressure(r.chamber_pressure_a_pa, 0.0, "chamber_a", s.stamp));
-                    let _ = outputs.chamber_b.publish(convert::fluid_pressure(r.chamber_pressure_b_pa, 0.0, "chamber_b", s.stamp));
-                    let _ = outputs.joints.publish(convert::joint_state(&m, torque_act, load_torque, &names, s.stamp));
-                    let _ = outputs.hydraulic.publish(convert::hydraulic_state(&truth, s.stamp));
-                    let _ = outputs.supply.publish(convert::fluid_pressure(r.supply_pressure_pa, 0.0, "supply", s.stamp));
+                    outputs.publish(&torques.signals(&s.reading, s.u_v, t), &names, s.stamp);
                     last_sample = Some(s);
                     // the guard or a bus fault disarmed an active node: say so
                     let sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
