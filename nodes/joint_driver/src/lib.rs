@@ -6,6 +6,7 @@
 pub mod bus;
 pub mod core;
 pub mod cycle;
+mod error;
 pub mod node;
 pub mod outputs;
 pub mod socket;

@@ -5,6 +5,7 @@
 use crate::bus::{self, BusError, ScanPolicy};
 use crate::core::DriverCore;
 use crate::cycle::{now_ns, percentile, spawn_cycle, CycleSample, CycleStats, Shared};
+use crate::error::OrMsg;
 use crate::outputs::{Outputs, TorqueModel};
 use anyhow::{anyhow, Context as _};
 use limbact_hydraulics::Mechanics;
@@ -25,17 +26,6 @@ use ros2_client::Publisher;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-
-/// Any error of a library (typed or text) as an `anyhow` error that keeps its message.
-pub(crate) trait OrMsg<T> {
-    fn or_msg(self) -> anyhow::Result<T>;
-}
-
-impl<T, E: std::fmt::Display> OrMsg<T> for Result<T, E> {
-    fn or_msg(self) -> anyhow::Result<T> {
-        self.map_err(|e| anyhow!("{e}"))
-    }
-}
 
 /// Why configure or activate was refused.
 #[derive(Debug, thiserror::Error)]

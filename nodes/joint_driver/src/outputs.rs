@@ -2,7 +2,7 @@
 //! ([`TorqueModel::signals`], plain Rust), then as the messages ([`Outputs::publish`]).
 
 use crate::core::Reading;
-use crate::node::OrMsg;
+use crate::error::OrMsg;
 use limbact_hydraulics::{Measurement, PlantOutputs};
 use limbact_msgs::builtin_interfaces::Time;
 use limbact_msgs::limbact_interfaces::HydraulicState;

@@ -2,7 +2,7 @@
 //! `bus.*` layout, which is read from the `--params-file` before the node starts (its names depend
 //! on the rig).
 
-use crate::node::OrMsg;
+use crate::error::OrMsg;
 use anyhow::{anyhow, Context as _};
 use limbact_ethercat_layout::BusLayout;
 use limbact_hydraulics::Mechanics;
