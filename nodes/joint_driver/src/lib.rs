@@ -11,3 +11,4 @@ pub mod node;
 pub mod outputs;
 pub mod socket;
 pub mod spec;
+pub mod status;

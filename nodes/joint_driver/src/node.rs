@@ -4,9 +4,10 @@
 
 use crate::bus::{self, BusError, ScanPolicy};
 use crate::core::DriverCore;
-use crate::cycle::{now_ns, percentile, spawn_cycle, CycleSample, CycleStats, Shared};
+use crate::cycle::{now_ns, spawn_cycle, CycleSample, CycleStats, Shared};
 use crate::error::OrMsg;
 use crate::outputs::{Outputs, TorqueModel};
+use crate::status::{actuator_status, LoopView};
 use anyhow::{anyhow, Context as _};
 use limbact_hydraulics::Mechanics;
 use limbact_msgs::lifecycle_msgs::{Transition as T, TransitionEvent};
@@ -18,12 +19,10 @@ use limbact_node::stamps::ns_from_time;
 use limbact_node::topics;
 use limbact_node::TimeMode;
 use limbact_param_doc::ParamChoice;
-use limbact_ros::diagnostics::{Level, Status};
 use limbact_ros::qos::TopicQos;
 use limbact_ros::RosNode;
 use limbact_safety::GuardParams;
 use ros2_client::Publisher;
-use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -311,41 +310,17 @@ pub fn run() -> anyhow::Result<()> {
             if last_diag.elapsed() >= Duration::from_secs(1) {
                 last_diag = Instant::now();
                 let mut sh = shared.lock().map_err(|_| anyhow!("poisoned"))?;
-                let mut rtt = std::mem::take(&mut sh.stats.round_trips_us);
-                let mut cyc = std::mem::take(&mut sh.stats.cycle_times_us);
-                let c = sh.core.counters.clone();
-                let g = sh.core.guard.counters();
-                let (level, message) = match (&sh.core.bus_fault, sh.core.guard.latched(), life_state.get()) {
-                    (Some(f), _, _) => (Level::Error, format!("bus fault latched: {f}")),
-                    (None, Some(f), _) => (Level::Error, format!("safe state latched: {f}")),
-                    (None, None, lifecycle::ACTIVE) => (Level::Ok, "armed".to_string()),
-                    (None, None, s) => (Level::Warn, format!("{} (safe state)", lifecycle::state_label(s))),
-                };
-                let status = Status::new(level, "actuator", message)
-                    .value("lifecycle_state", lifecycle::state_label(life_state.get()))
-                    .value("interface", &interface)
-                    .value("cycles", c.cycles)
-                    .value("cycle_time_p50_us", format!("{:.1}", percentile(&mut cyc, 0.5)))
-                    .value("cycle_time_p99_us", format!("{:.1}", percentile(&mut cyc, 0.99)))
-                    .value("round_trip_p50_us", format!("{:.1}", percentile(&mut rtt, 0.5)))
-                    .value("round_trip_p99_us", format!("{:.1}", percentile(&mut rtt, 0.99)))
-                    .value("lost_frames", c.lost_frames)
-                    .value("stray_replies", sh.bus.as_ref().map_or(0, |b| b.tx_rx.stray.load(Ordering::Relaxed)))
-                    .value("send_errors", sh.bus.as_ref().map_or(0, |b| b.tx_rx.send_errors.load(Ordering::Relaxed)))
-                    .value("working_counter_errors", c.working_counter_errors)
-                    .value("not_op_cycles", c.not_op_cycles)
-                    .value("bus_faults", c.bus_faults)
-                    .value("last_bus_fault", &sh.last_bus_error)
-                    .value("bus_fault_cycle", sh.fault_cycle.map(|x| x.to_string()).unwrap_or_default())
-                    .value("loop_overruns", sh.stats.overruns)
-                    .value("last_fault", sh.core.guard.latched().map(|f| f.to_string()).unwrap_or_default())
-                    .value("dropped_commands", g.dropped() + undecodable)
-                    .value("own_stalls_excused", g.own_stalls)
-                    .value("limit_hits", g.limit_hits())
-                    .value("faults", g.faults)
-                    .value("valve_command_v", last_sample.as_ref().map_or(f64::NAN, |s| s.u_v))
-                    .value("last_error", &last_error)
-                    .value("scheduling", scheduling.describe());
+                let status = actuator_status(
+                    &mut sh,
+                    &LoopView {
+                        lifecycle_state: life_state.get(),
+                        interface: &interface,
+                        undecodable,
+                        last_error: &last_error,
+                        valve_command_v: last_sample.as_ref().map_or(f64::NAN, |s| s.u_v),
+                        scheduling: &scheduling.describe(),
+                    },
+                );
                 drop(sh);
                 if let Err(e) = diagnostics.publish([status]) {
                     logger.warn(&format!("cannot publish /diagnostics: {e}"));
