@@ -7,6 +7,7 @@ pub mod follow;
 use limbact_control::PositionControllerParams;
 use limbact_cores::controller::{position_gate_defaults, PositionInput};
 use limbact_node::runner::MakeCompanion;
+use limbact_node::spec::SpecError;
 use limbact_ros::spec::{ParamSpec, ParamSpecSet};
 
 /// The trajectory side's parameter names (JTC's where JTC has one; decision 0024).
@@ -80,12 +81,12 @@ fn trajectory_specs() -> Vec<ParamSpec> {
 }
 
 /// The node's parameter spec (with its validation rules).
-pub fn spec() -> Result<ParamSpecSet, String> {
+pub fn spec() -> Result<ParamSpecSet, SpecError> {
     let set = limbact_node::spec::controller_spec(
         &PositionControllerParams::default(),
         &position_gate_defaults(),
         "rad",
-        |p: &PositionControllerParams| p.validate().map_err(|e| e.to_string()),
+        |p: &PositionControllerParams| p.validate(),
     )?;
     Ok(trajectory_specs().into_iter().fold(set, |s, p| s.param(p)))
 }

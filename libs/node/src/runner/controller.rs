@@ -2,7 +2,7 @@
 //! core's inbox, its answers onto the command topic and `~/state`, the latched `estop`, parameter
 //! changes (at the next sample), `~/reset` and `/diagnostics`.
 
-use super::local::{LoopInput, LoopOutput};
+use super::local::{LoopInput, LoopOutput, PublishFailed};
 use super::{ns, Connect, LocalBus, NodeLoop, RunnerError, Shell};
 use crate::convert::{self, JointNames};
 use crate::lifecycle;
@@ -49,14 +49,6 @@ pub enum Event<I> {
 }
 
 pub(super) type Taken<M> = Result<M, ros2_client::ReadError>;
-
-/// A sample that could not be published (counted on `/diagnostics`, never fatal).
-#[derive(Debug, thiserror::Error)]
-#[error("publishing {topic}: {detail}")]
-pub struct PublishFailed {
-    pub topic: &'static str,
-    pub detail: String,
-}
 
 /// What a [`Companion`] does with an input before the core sees it.
 #[derive(Debug, Clone, PartialEq)]
