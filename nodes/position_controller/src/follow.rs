@@ -33,6 +33,7 @@ use limbact_ros::params::Params;
 use limbact_ros::qos::TopicQos;
 use limbact_ros::rosout::Logger;
 use limbact_ros::services::{ServiceDef, ServiceServer};
+use limbact_ros::spec::ValueError;
 use limbact_trajectory::{
     codes, Constraints, Executor, GoalSpec, JointSample, Limits, PointSpec, Progress, Settings,
     Tolerance, ToleranceSpec,
@@ -153,8 +154,8 @@ impl Hub {
     }
 
     /// The settings of the node's current parameters (read at each goal: they are live).
-    fn settings(&self) -> Result<Settings, String> {
-        let f = |name: &str| self.params.f64(name).map_err(|e| e.to_string());
+    fn settings(&self) -> Result<Settings, ValueError> {
+        let f = |name: &str| self.params.f64(name);
         Ok(Settings {
             joint: self.joint.clone(),
             limits: Limits {
@@ -175,8 +176,7 @@ impl Hub {
             },
             allow_nonzero_velocity_at_trajectory_end: self
                 .params
-                .bool(p::ALLOW_NONZERO_END_VELOCITY)
-                .map_err(|e| e.to_string())?,
+                .bool(p::ALLOW_NONZERO_END_VELOCITY)?,
         })
     }
 
@@ -199,7 +199,9 @@ impl Hub {
                 "no joint_states received yet: the trajectory has no state to start from".into(),
             ));
         };
-        let settings = self.settings().map_err(|e| (codes::INVALID_GOAL, e))?;
+        let settings = self
+            .settings()
+            .map_err(|e| (codes::INVALID_GOAL, e.to_string()))?;
         s.executor.set_settings(settings);
         s.executor
             .start(spec, now, actual)
