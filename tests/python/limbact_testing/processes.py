@@ -19,6 +19,8 @@ PARAMS = REPO / "params"
 LIFECYCLE_NODES = ("plant_sim", "joint_driver", "torque_controller", "position_controller", "diagnostic_controller")
 # the managed nodes next to the actuator: active = armed, the e-stop disarms them (decision 0007)
 ACTUATORS = ("plant_sim", "joint_driver")
+# every discovery stall that made a Graph start again, in this process (the suite prints them)
+STALLS: list[str] = []
 
 
 def binary(name: str) -> pathlib.Path:
@@ -164,6 +166,7 @@ class Graph:
                 if attempt + 1 == attempts:
                     raise AssertionError(f"{e}\n{self.logs()}") from None
                 print(f"FIGURE discovery stall (attempt {attempt + 1}, starting the graph again): {e}")
+                STALLS.append(str(e).split(";", 1)[0])
                 self.restarts += 1
                 self._relaunch()
         return []

@@ -11,7 +11,7 @@ from typing import Any, Callable, Iterable, Optional, TypeVar
 from . import env  # noqa: F401  (before rclpy)
 
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -71,13 +71,22 @@ def param(name: str, value: Any):
 
 
 class RosSession:
-    """An rclpy context and node (`node`), spun by a multi-threaded executor in a daemon thread."""
+    """An rclpy context and node (`node`), spun by a single-threaded executor in a daemon thread.
 
-    def __init__(self, name: str = "limbact_test"):
+    Callbacks run one at a time on that thread and must not block (a test waits on its own
+    thread: `call` waits for the future there). Single-threaded on purpose: rclpy's
+    MultiThreadedExecutor hands every callback to a thread pool, and on this 2-core VM under load
+    it delivered 150-800 of a 1 kHz topic's samples per second where the single-threaded one
+    delivers all of them (decision 0020, "Session throughput"; `bench_rclpy.py --throughput`)."""
+
+    def __init__(self, name: str = "limbact_test", executor_threads: int = 1):
+        """`executor_threads` > 1: a MultiThreadedExecutor with that many threads instead (for a
+        test whose callbacks block, and as the baseline of the throughput benchmark)."""
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node: Node = rclpy.create_node(name, context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor = (MultiThreadedExecutor(num_threads=executor_threads, context=self.context)
+                         if executor_threads > 1 else SingleThreadedExecutor(context=self.context))
         self.executor.add_node(self.node)
         self._closing = False
         # entities are destroyed on the spinner thread, between two waits: destroyed from another

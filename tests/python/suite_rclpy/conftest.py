@@ -25,6 +25,9 @@ def check():
 
 
 def pytest_terminal_summary(terminalreporter):
+    from limbact_testing.processes import STALLS
+    terminalreporter.write_line(f"discovery stalls (graph started again): {len(STALLS)}"
+                                + "".join(f"\n  {s}" for s in STALLS))
     if CHECKS:
         terminalreporter.write_line("rclpy checks per node: " + ", ".join(f"{n} {c}" for n, c in sorted(CHECKS.items()))
                                     + f" (total {sum(CHECKS.values())})")
