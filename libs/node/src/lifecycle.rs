@@ -102,6 +102,32 @@ pub fn shutdown_from(current: u8) -> Option<(u8, &'static str, u8)> {
         .map(|(id, label, _, to)| (*id, *label, *to))
 }
 
+/// Why `~/change_state` refused a transition that does not exist from `current` (or at all), as
+/// the node logs it on `/rosout`: `ChangeState`'s response has no text, so the log line is where a
+/// caller (`ros2 lifecycle set`, an rclpy test) reads the reason, as with rcl's lifecycle.
+pub fn refusal(current: u8, t: &Transition) -> String {
+    let asked = match (t.id, t.label.is_empty()) {
+        (0, true) => "an empty transition (id 0, no label)".to_string(),
+        (0, false) => format!("transition '{}'", t.label),
+        (id, true) => format!("transition id {id}"),
+        (id, false) => format!("transition id {id} ('{}')", t.label),
+    };
+    let available: Vec<&str> = TRANSITIONS
+        .iter()
+        .filter(|(_, _, from, _)| *from == current)
+        .map(|(_, label, _, _)| *label)
+        .collect();
+    format!(
+        "change_state refused: no {asked} from the state '{}' (available: {})",
+        state_label(current),
+        if available.is_empty() {
+            "none".to_string()
+        } else {
+            available.join(", ")
+        }
+    )
+}
+
 /// A change asked for through `~/change_state`, resolved against the current state.
 pub struct ChangeRequest {
     pub transition_id: u8,
@@ -138,10 +164,13 @@ pub fn serve(
     let shared = SharedState(Arc::new(AtomicU8::new(UNCONFIGURED)));
     let (tx, rx) = mpsc::channel::<ChangeRequest>();
     let tx = Mutex::new(tx);
+    let logger = node.logger().clone();
     let name = |leaf: &str| node.resolve(&format!("~/{leaf}"));
     let s = shared.clone();
     let change = ServiceDef::new(name("change_state")?, move |req: &ChangeStateRequest| {
-        let Some((transition_id, label, goal)) = resolve(s.get(), &req.transition) else {
+        let current = s.get();
+        let Some((transition_id, label, goal)) = resolve(current, &req.transition) else {
+            logger.warn(&refusal(current, &req.transition));
             return ChangeStateResponse { success: false };
         };
         let (reply, answer) = mpsc::channel();
@@ -220,6 +249,25 @@ pub fn event(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_refusal_names_the_transition_asked_for_the_state_and_what_is_available() {
+        let by_label = Transition {
+            id: 0,
+            label: "no_such_transition".into(),
+        };
+        assert_eq!(
+            refusal(INACTIVE, &by_label),
+            "change_state refused: no transition 'no_such_transition' from the state 'inactive' \
+             (available: cleanup, activate, shutdown)"
+        );
+        let by_id = Transition {
+            id: 77,
+            label: String::new(),
+        };
+        assert!(refusal(ACTIVE, &by_id).contains("no transition id 77 from the state 'active'"));
+        assert!(refusal(FINALIZED, &by_id).ends_with("(available: none)"));
+    }
 
     #[test]
     fn transitions_resolve_by_id_or_label_from_the_current_state_only() {

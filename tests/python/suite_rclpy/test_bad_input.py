@@ -76,6 +76,10 @@ def test_a_reference_beyond_the_joint_limits_is_stopped_at_the_limit_and_counted
     q = q_load(ros)
     check("plant_sim", q < limit + 0.1, f"q_load {q} rad beyond the soft limit {limit}")
     loop.value_rad = 0.0
-    check("plant_sim", wait_until(lambda: abs(q_load(ros)) < 0.05, 15.0), "the loop comes back from the limit")
+    # a hold of the position controller here would come from a reference later than its 100 ms
+    # timeout (this process stalled), and could then resume only near the measured 1.27 rad by
+    # design (decision 0010): its status is in the message
+    check("plant_sim", wait_until(lambda: abs(q_load(ros)) < 0.05, 15.0),
+          f"the loop comes back from the limit; position_controller: {controller(ros)}")
     check("plant_sim", ros.lifecycle_state(f"{NS}/plant_sim") == "active", "a limit hit latches nothing")
     check("plant_sim", latest_status(ros, "plant_sim:")[1].get("faults") == "0", latest_status(ros, "plant_sim:"))

@@ -99,8 +99,15 @@ def test_qos_as_rclpy_defaults_and_sensor_data_see_it(ros, hosted, check):
                 check(h.fqn, q.durability == DurabilityPolicy.TRANSIENT_LOCAL and q.lifespan.nanoseconds == 10_000_000_000,
                       f"/rosout offered {q}")
             elif kind == EVENTS:
-                # ros2-client offers /parameter_events transient local (rclpy: volatile); any reader matches
-                print(f"FIGURE {h.fqn}: /parameter_events offered {q.durability.name}")
+                # rcl's rmw_qos_profile_parameter_events: reliable, volatile, keep last 1000; the node's
+                # events writer offers that. ros2-client's Node also makes a writer of its own
+                # (transient local, keep last 1) that never publishes here: printed, not required
+                ns, name = h.fqn.rsplit("/", 1)
+                offered = [i.qos_profile for i in ros.node.get_publishers_info_by_topic(topic)
+                           if i.node_name == name and i.node_namespace == (ns or "/")]
+                check(h.fqn, any(o.durability == DurabilityPolicy.VOLATILE and o.reliability == ReliabilityPolicy.RELIABLE
+                                 for o in offered), f"/parameter_events: no reliable volatile writer in {offered}")
+                print(f"FIGURE {h.fqn}: /parameter_events writers offer {sorted(o.durability.name for o in offered)}")
             else:
                 check(h.fqn, q.durability == DurabilityPolicy.VOLATILE, f"{topic}: {q.durability}")
 

@@ -10,6 +10,7 @@ import time
 
 import pytest
 from lifecycle_msgs.msg import TransitionEvent
+from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
@@ -39,6 +40,10 @@ def test_states_transitions_and_events(ros, managed, check):
     fqn = managed
     events: list = []
     sub = ros.node.create_subscription(TransitionEvent, f"{fqn}/transition_event", events.append, 10)
+    logs: list = []
+    logger = fqn.lstrip("/").replace("/", ".")
+    rosout = ros.node.create_subscription(Log, "/rosout", lambda m: m.name == logger and logs.append(m.msg),
+                                          QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     try:
         check(fqn, wait_until(lambda: ros.lifecycle_state(fqn) == "active", 10.0), "autostart: active")
         check(fqn, {"unconfigured", "inactive", "active", "finalized"} <= set(ros.available_states(fqn)))
@@ -52,12 +57,19 @@ def test_states_transitions_and_events(ros, managed, check):
         check(fqn, not ros.change_state(fqn, "no_such_transition"), "an unknown label is refused")
         check(fqn, not ros.change_state(fqn, transition_id=77), "an unknown id is refused")
         check(fqn, ros.lifecycle_state(fqn) == "inactive", "a refused transition changes nothing")
+        # ChangeState's answer has no text: each refusal is a /rosout line that names it (as rcl's)
+        for named in ("no transition 'deactivate' from the state 'inactive'",
+                      "no transition 'no_such_transition' from the state 'inactive'",
+                      "no transition id 77 from the state 'inactive'"):
+            check(fqn, wait_until(lambda: any("change_state refused" in m and named in m for m in logs), 10.0),
+                  f"/rosout: no refusal naming {named!r}; lines from {logger}: {logs[-10:]}")
         check(fqn, ros.change_state(fqn, "activate"), "activate")
         check(fqn, ros.lifecycle_state(fqn) == "active")
         seen = wait_until(lambda: {(e.start_state.label, e.goal_state.label) for e in events}
                           >= {("active", "inactive"), ("inactive", "active")} and events, 10.0)
         check(fqn, seen, f"transition events: {[(e.start_state.label, e.goal_state.label) for e in events]}")
     finally:
+        ros.node.destroy_subscription(rosout)
         ros.node.destroy_subscription(sub)
 
 
