@@ -23,7 +23,10 @@ def test_the_scenario_node_while_it_runs(ros, check):
         try:
             g.loop(NS, "lockstep", plant={})
             g.wait_up(ros)
-            sc = g.start("scenario", ["--out", out, "--quick", "--only", "P-MB-50,T-MB-5,P-SEHA-50,T-SEHA-5,P-MB-10",
+            # a 3 s step (10-20 s of wall time in lockstep on this VM): the checks below take a few
+            # seconds and must all see the node while it runs (the quick 0.3 s steps ended first
+            # in one run: a service call then found no server)
+            sc = g.start("scenario", ["--out", out, "--quick", "--only", "T-MB-5,P-MB-50", "--step-duration-s", "3",
                                       "--no-report", "--no-diagnostic", "--ros-args", "-r", f"__ns:={NS}"])
             want = {f"{node}/{s}" for s in PARAMETER_SERVICES}
             services = wait_until(lambda: want <= set(s := ros.services_of(node)) and s, 15.0)
@@ -50,6 +53,7 @@ def test_the_scenario_node_while_it_runs(ros, check):
             clocks = ros.samples("/clock", Clock, count=5, timeout_s=10.0)
             t = [c.clock.sec * 1_000_000_000 + c.clock.nanosec for c in clocks]
             check(f"{NS}/plant_sim", t == sorted(t) and t[-1] > t[0], f"/clock advances in lockstep: {t}")
+            check(node, sc.alive(), "the checks above ran while the scenario ran (it had ended before they did)")
             check(node, sc.popen.wait(timeout=120) == 0, sc.log_text()[-2000:])
         finally:
             g.close()
