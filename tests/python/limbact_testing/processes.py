@@ -165,8 +165,10 @@ class Graph:
             except AssertionError as e:
                 if attempt + 1 == attempts:
                     raise AssertionError(f"{e}\n{self.logs()}") from None
-                print(f"FIGURE discovery stall (attempt {attempt + 1}, starting the graph again): {e}")
-                STALLS.append(str(e).split(";", 1)[0])
+                udp = udp_counters()
+                print(f"FIGURE discovery stall (attempt {attempt + 1}, starting the graph again): {e}; "
+                      f"UDP counters of this namespace: {udp}")
+                STALLS.append(str(e).split(";", 1)[0] + f" (UDP {udp})")
                 self.restarts += 1
                 self._relaunch()
         return []
@@ -206,6 +208,17 @@ class Graph:
         for link in self._links:
             subprocess.run(["ip", "link", "del", link], capture_output=True)
         self._links.clear()
+
+
+def udp_counters() -> dict:
+    """The kernel's UDP counters of this network namespace (/proc/net/snmp): `RcvbufErrors` counts
+    datagrams dropped because a socket's receive buffer was full."""
+    try:
+        lines = [l.split() for l in pathlib.Path("/proc/net/snmp").read_text().splitlines() if l.startswith("Udp:")]
+        return {k: int(v) for k, v in zip(lines[0][1:], lines[1][1:])
+                if k in ("InDatagrams", "RcvbufErrors", "SndbufErrors", "InErrors")}
+    except (OSError, IndexError, ValueError):
+        return {}
 
 
 def _param_text(v) -> str:

@@ -50,9 +50,12 @@ def test_the_scenario_node_while_it_runs(ros, check):
             names = list(ros.list_parameters(node).names)
             check(node, "use_sim_time" in names, names)
             check(node, len(ros.describe(node, names)) == len(names))
-            clocks = ros.samples("/clock", Clock, count=5, timeout_s=10.0)
-            t = [c.clock.sec * 1_000_000_000 + c.clock.nanosec for c in clocks]
-            check(f"{NS}/plant_sim", t == sorted(t) and t[-1] > t[0], f"/clock advances in lockstep: {t}")
+            # the lockstep plant re-publishes its current period while it waits (e.g. before the
+            # scenario's first reference, later under load): read until /clock has moved on
+            clocks = ros.collect("/clock", Clock, count=5000, timeout_s=20.0,
+                                 until=lambda ms: (ms[-1].clock.sec, ms[-1].clock.nanosec) != (ms[0].clock.sec, ms[0].clock.nanosec))
+            t = [c.clock.sec * 1_000_000_000 + c.clock.nanosec for _, c in clocks]
+            check(f"{NS}/plant_sim", t == sorted(t) and t[-1] > t[0], f"/clock advances in lockstep: {len(t)} samples, {sorted(set(t))[:8]}")
             check(node, sc.alive(), "the checks above ran while the scenario ran (it had ended before they did)")
             check(node, sc.popen.wait(timeout=120) == 0, sc.log_text()[-2000:])
         finally:
