@@ -12,7 +12,7 @@ with the same figures for a plain rclpy node in its own process as the same-run 
      single-threaded executor the harness uses against rclpy's MultiThreadedExecutor (2 threads,
      the harness before), alternated in the same run.
 
-    scripts/netns_run.sh bench -- .venv/bin/python tests/python/bench_rclpy.py [--throughput-only]
+    scripts/netns_run.sh bench -- .venv/bin/python tests/python/bench_rclpy.py [--throughput-only | --no-throughput]
 """
 
 from __future__ import annotations
@@ -137,7 +137,8 @@ def throughput(rounds: int = 3, secs: float = 5.0) -> None:
 
 
 def main() -> int:
-    throughput()
+    if "--no-throughput" not in sys.argv[1:]:
+        throughput()
     if "--throughput-only" in sys.argv[1:]:
         return 0
     ros = RosSession("bench_rclpy")

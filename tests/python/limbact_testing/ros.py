@@ -76,8 +76,8 @@ class RosSession:
     Callbacks run one at a time on that thread and must not block (a test waits on its own
     thread: `call` waits for the future there). Single-threaded on purpose: rclpy's
     MultiThreadedExecutor hands every callback to a thread pool, and on this 2-core VM under load
-    it delivered 150-800 of a 1 kHz topic's samples per second where the single-threaded one
-    delivers all of them (decision 0020, "Session throughput"; `bench_rclpy.py --throughput`)."""
+    it delivered 236-719 of a 1 kHz topic's samples per second where the single-threaded one
+    delivered 796-998 (decision 0020, "Session throughput"; `bench_rclpy.py --throughput-only`)."""
 
     def __init__(self, name: str = "limbact_test", executor_threads: int = 1):
         """`executor_threads` > 1: a MultiThreadedExecutor with that many threads instead (for a
@@ -93,6 +93,9 @@ class RosSession:
         # thread while the executor waits on it, an entity's event handler stays in the wait set
         # and every later wait raises InvalidHandle (a hot loop that starved the whole session)
         self._pending: queue.SimpleQueue = queue.SimpleQueue()
+        # wakes the executor's wait at once when something is pending (else it would run only
+        # when the wait's 50 ms timeout ends: every fresh client's call would take 50 ms longer)
+        self._wake = self.node.create_guard_condition(lambda: None)
         for name in ("destroy_subscription", "destroy_publisher", "destroy_client", "destroy_service",
                      "destroy_timer"):
             setattr(self.node, name, self._on_spinner_thread(getattr(self.node, name)))
@@ -105,6 +108,7 @@ class RosSession:
                 return destroy(entity)
             done, box = threading.Event(), {}
             self._pending.put((lambda: destroy(entity), done, box))
+            self._wake.trigger()
             if not done.wait(10.0):
                 raise TimeoutError(f"the spinner did not run {destroy.__name__} within 10 s")
             if "error" in box:
