@@ -11,7 +11,7 @@ from typing import Any, Callable, Iterable, Optional, TypeVar
 from . import env  # noqa: F401  (before rclpy)
 
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -71,19 +71,31 @@ def param(name: str, value: Any):
 
 
 class RosSession:
-    """An rclpy context and node (`node`), spun by a multi-threaded executor in a daemon thread."""
+    """An rclpy context and node (`node`), spun by a single-threaded executor in a daemon thread.
 
-    def __init__(self, name: str = "limbact_test"):
+    Callbacks run one at a time on that thread and must not block (a test waits on its own
+    thread: `call` waits for the future there). Single-threaded on purpose: rclpy's
+    MultiThreadedExecutor hands every callback to a thread pool, and on this 2-core VM under load
+    it delivered 236-719 of a 1 kHz topic's samples per second where the single-threaded one
+    delivered 796-998 (decision 0020, "Session throughput"; `bench_rclpy.py --throughput-only`)."""
+
+    def __init__(self, name: str = "limbact_test", executor_threads: int = 1):
+        """`executor_threads` > 1: a MultiThreadedExecutor with that many threads instead (for a
+        test whose callbacks block, and as the baseline of the throughput benchmark)."""
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node: Node = rclpy.create_node(name, context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor = (MultiThreadedExecutor(num_threads=executor_threads, context=self.context)
+                         if executor_threads > 1 else SingleThreadedExecutor(context=self.context))
         self.executor.add_node(self.node)
         self._closing = False
         # entities are destroyed on the spinner thread, between two waits: destroyed from another
         # thread while the executor waits on it, an entity's event handler stays in the wait set
         # and every later wait raises InvalidHandle (a hot loop that starved the whole session)
         self._pending: queue.SimpleQueue = queue.SimpleQueue()
+        # wakes the executor's wait at once when something is pending (else it would run only
+        # when the wait's 50 ms timeout ends: every fresh client's call would take 50 ms longer)
+        self._wake = self.node.create_guard_condition(lambda: None)
         for name in ("destroy_subscription", "destroy_publisher", "destroy_client", "destroy_service",
                      "destroy_timer"):
             setattr(self.node, name, self._on_spinner_thread(getattr(self.node, name)))
@@ -96,6 +108,7 @@ class RosSession:
                 return destroy(entity)
             done, box = threading.Event(), {}
             self._pending.put((lambda: destroy(entity), done, box))
+            self._wake.trigger()
             if not done.wait(10.0):
                 raise TimeoutError(f"the spinner did not run {destroy.__name__} within 10 s")
             if "error" in box:
