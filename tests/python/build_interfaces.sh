@@ -6,13 +6,13 @@
 # VENV/lib (on the library path the wheels' bootstrapper sets), the Python package in
 # site-packages. No ROS source build; needs cmake and a C/C++ compiler (Debian).
 #
-#   tests/python/build_interfaces.sh [VENV]      (default: .venv of the repository)
+#   tests/python/build_interfaces.sh [VENV]      (default: .venv-rclpy of the repository, as scripts/test.sh)
 #
 # The build tree is a cache (VENV/limbact_interfaces_build): nothing is rebuilt while the .msg
 # files, the package files and this script's inputs are unchanged.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-venv=$(cd "${1:-$repo/.venv}" && pwd)
+venv=$(cd "${1:-$repo/.venv-rclpy}" && pwd)
 py=$venv/bin/python
 fixups=$repo/tests/python/interfaces/wheel_fixups.cmake
 command -v cmake >/dev/null || { echo "$0: cmake not found (Debian: apt-get install cmake)" >&2; exit 1; }

@@ -37,6 +37,24 @@ def pytest_collection_modifyitems(config, items):
         )
 
 
+def running(cmd: list[str], settle_s: float = 0.3):
+    """A node process for a fixture (``yield from running(cmd)``): started on the test domain,
+    checked alive after ``settle_s``, then stopped with SIGTERM (SIGKILL after 5 s)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(settle_s)
+    assert p.poll() is None, p.stderr.read() if p.stderr else ""
+    try:
+        yield p
+    finally:
+        p.terminate()
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+
+
 def example_binary(name: str) -> pathlib.Path:
     candidates = []
     if os.environ.get("LIMBACT_EXAMPLES_DIR"):

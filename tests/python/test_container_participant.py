@@ -3,13 +3,9 @@ participant, and its ros_discovery_info still lists every node with its own endp
 node list` / `ros2 node info` (computed here as ros2cli computes them) see each hosted node with its
 topics and services."""
 
-import os
-import subprocess
-import time
-
 import pytest
 
-from conftest import DOMAIN_ID, REPO
+from conftest import REPO, running
 from ros2_harness import wait_until
 from test_nodes import node_binary
 
@@ -21,22 +17,12 @@ PARAMETER_SERVICES = ("get_parameters", "set_parameters", "set_parameters_atomic
 
 @pytest.fixture(scope="module")
 def container():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
     params = REPO / "params"
     cmd = [str(node_binary("limbact_container")), "--nodes", ",".join(HOSTED), "--ros-args", "-r", f"__ns:={NS}",
            "-p", "time_mode:=realtime"]
     for n in HOSTED:
         cmd += ["--params-file", str(params / f"{n}.yaml")]
-    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(0.3)
-    assert p.poll() is None, p.stderr.read() if p.stderr else ""
-    yield p
-    p.terminate()
-    try:
-        p.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait(timeout=5)
+    yield from running(cmd)
 
 
 def participants_of(graph, names):
@@ -76,19 +62,9 @@ def test_each_hosted_node_has_its_own_services_and_topics(container, graph, node
 
 @pytest.fixture(scope="module")
 def lockstep_container():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
     cmd = [str(node_binary("limbact_container")), "--nodes", "plant_sim", "--ros-args", "-r", "__ns:=/c25l",
            "--params-file", str(REPO / "params" / "plant_sim.yaml"), "-p", "time_mode:=lockstep"]
-    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(0.3)
-    assert p.poll() is None, p.stderr.read() if p.stderr else ""
-    yield p
-    p.terminate()
-    try:
-        p.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait(timeout=5)
+    yield from running(cmd)
 
 
 def test_a_hosted_plant_writes_clock_for_a_reader_outside_the_process(lockstep_container, graph):

@@ -3,8 +3,6 @@ get_state, get_available_states, change_state (deactivate / activate), transitio
 latched e-stop that forces `inactive` and refuses `activate` until released and reset."""
 
 
-import os
-import subprocess
 import time
 from dataclasses import dataclass, field
 
@@ -15,7 +13,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-from conftest import DOMAIN_ID, REPO
+from conftest import REPO, running
 from ros2_harness import TriggerRequest, TriggerResponse, qos, wait_until
 from test_nodes import node_binary
 
@@ -91,19 +89,8 @@ class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
 
 @pytest.fixture(scope="module")
 def plant():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
-    p = subprocess.Popen([str(node_binary("plant_sim")), "--ros-args", "--params-file", str(REPO / "params" / "plant_sim.yaml"),
-                          "-r", "__ns:=/arm", "-p", "time_mode:=realtime"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(0.3)
-    assert p.poll() is None, p.stderr.read() if p.stderr else ""
-    yield p
-    p.terminate()
-    try:
-        p.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait(timeout=5)
+    yield from running([str(node_binary("plant_sim")), "--ros-args", "--params-file", str(REPO / "params" / "plant_sim.yaml"),
+                        "-r", "__ns:=/arm", "-p", "time_mode:=realtime"])
 
 
 def get_state(graph) -> State:

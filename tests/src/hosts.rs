@@ -6,6 +6,7 @@
 //! else. (Discovery is multicast on the veth link: rustdds 0.15 cannot do unicast static peers,
 //! decision 0025.)
 
+use crate::link::ip as ip_in;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 
@@ -17,24 +18,6 @@ pub const ROBOT_ADDR: &str = "10.232.0.1";
 /// The lab PC's end of the cable (inside the lab namespace) and its address.
 pub const LAB_IF: &str = "vlab";
 pub const LAB_ADDR: &str = "10.232.0.2";
-
-fn ip_in(ns: &str, args: &[&str]) -> Result<(), String> {
-    let mut full = vec!["netns", "exec", ns, "ip"];
-    full.extend_from_slice(args);
-    let out = Command::new("ip")
-        .args(&full)
-        .output()
-        .map_err(|e| format!("cannot run ip: {e} (needs iproute2 and root)"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "'ip {}' failed: {}",
-            full.join(" "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
 
 /// On the lab host: takes the cable down or up (up restores the multicast route DDS discovery
 /// needs on it).

@@ -24,3 +24,16 @@ pub mod timer_baseline;
 pub use graph::Graph;
 pub use netns::{isolate, isolate_process, Isolation};
 pub use probe::Probe;
+
+/// The `signals.csv` of each run `ids` in a scenario's output folder `out` (`runs/<id>/`), as
+/// `(id, text)`; panics naming a missing file.
+pub fn run_signals(out: &std::path::Path, ids: &[&str]) -> Vec<(String, String)> {
+    ids.iter()
+        .map(|id| {
+            let csv = out.join("runs").join(id).join("signals.csv");
+            let text =
+                std::fs::read_to_string(&csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
+            (id.to_string(), text)
+        })
+        .collect()
+}

@@ -11,13 +11,14 @@ const INSIDE: &str = "LIMBACT_IN_LINK_TEST";
 pub const CONTROLLER_SIDE_IF: &str = "vlc";
 const PLANT_SIDE_IF: &str = "vlp";
 
-fn ip(ns: &str, args: &[&str]) -> Result<(), String> {
+/// `ip netns exec NS ip ARGS…`, the failure with the command and ip's own message.
+pub(crate) fn ip(ns: &str, args: &[&str]) -> Result<(), String> {
     let mut full = vec!["netns", "exec", ns, "ip"];
     full.extend_from_slice(args);
     let out = Command::new("ip")
         .args(&full)
         .output()
-        .map_err(|e| format!("cannot run ip: {e}"))?;
+        .map_err(|e| format!("cannot run ip: {e} (needs iproute2 and root)"))?;
     if out.status.success() {
         Ok(())
     } else {

@@ -275,15 +275,7 @@ fn scenario_runs(
         graph.logs()
     );
     graph.check_alive().unwrap();
-    let runs = ["T-MB-5", "P-MB-10"]
-        .iter()
-        .map(|id| {
-            let csv = out.join("runs").join(id).join("signals.csv");
-            let text =
-                std::fs::read_to_string(&csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
-            (id.to_string(), text)
-        })
-        .collect();
+    let runs = limbact_tests::run_signals(&out, &["T-MB-5", "P-MB-10"]);
     (runs, stderr)
 }
 

@@ -19,33 +19,42 @@ fn last_q(samples: &[(u64, f64)]) -> f64 {
     samples.last().expect("joint_states while watching").1
 }
 
-#[test]
-fn follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels() {
-    if !isolate("follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels") {
-        return;
-    }
-    let mut graph = Graph::new("follow-joint-trajectory");
-    let rt = [("time_mode", "realtime")];
-    // rigid mechanics, a free load: what the scenario sets for position moves
+/// The rigid plant with a free load (what the scenario sets for position moves), the torque and
+/// the position controller in `mode`, a probe and a FollowJointTrajectory client whose server is
+/// up.
+fn trajectory_graph(name: &str, mode: TimeMode) -> (Graph, Probe, Follower) {
+    let mut graph = Graph::new(name);
+    let time_mode = mode.to_string();
+    let time_mode = time_mode.as_str();
     graph.start_node(
         "plant_sim",
         NS,
         &[
-            ("time_mode", "realtime"),
+            ("time_mode", time_mode),
             ("mechanics", "rigid"),
             ("load", "free"),
         ],
     );
     for n in ["torque_controller", "position_controller"] {
-        graph.start_node(n, NS, &rt);
+        graph.start_node(n, NS, &[("time_mode", time_mode)]);
     }
-    let mut probe = Probe::new(NS, TimeMode::Realtime);
+    let mut probe = Probe::new(NS, mode);
     let follower = Follower::new(
         &mut probe,
         &format!("{NS}/position_controller/follow_joint_trajectory"),
     );
     probe.wait_for_plant(Duration::from_secs(30));
     follower.wait_for_server(&probe, Duration::from_secs(30));
+    (graph, probe, follower)
+}
+
+#[test]
+fn follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels() {
+    if !isolate("follow_joint_trajectory_moves_holds_refuses_preempts_and_cancels") {
+        return;
+    }
+    let (mut graph, mut probe, follower) =
+        trajectory_graph("follow-joint-trajectory", TimeMode::Realtime);
     let q0 = last_q(&probe.watch_load(Duration::from_millis(200)));
     assert!(q0.abs() < 0.3, "the arm rests near 0 rad ({q0})");
 
@@ -292,27 +301,8 @@ fn follow_joint_trajectory_in_lockstep() {
     if !isolate("follow_joint_trajectory_in_lockstep") {
         return;
     }
-    let mut graph = Graph::new("follow-joint-trajectory-lockstep");
-    let ls = [("time_mode", "lockstep")];
-    graph.start_node(
-        "plant_sim",
-        NS,
-        &[
-            ("time_mode", "lockstep"),
-            ("mechanics", "rigid"),
-            ("load", "free"),
-        ],
-    );
-    for n in ["torque_controller", "position_controller"] {
-        graph.start_node(n, NS, &ls);
-    }
-    let mut probe = Probe::new(NS, TimeMode::Lockstep);
-    let follower = Follower::new(
-        &mut probe,
-        &format!("{NS}/position_controller/follow_joint_trajectory"),
-    );
-    probe.wait_for_plant(Duration::from_secs(30));
-    follower.wait_for_server(&probe, Duration::from_secs(30));
+    let (mut graph, mut probe, follower) =
+        trajectory_graph("follow-joint-trajectory-lockstep", TimeMode::Lockstep);
     let before = probe.watch_load(Duration::from_millis(300));
     let q0 = last_q(&before);
     let (id, accepted, _) = follower.send(min_jerk_goal(JOINT, q0 + 1.0, 2.0));

@@ -827,6 +827,18 @@ mod tests {
     use limbact_msgs::std_msgs::Header;
     use limbact_msgs::trajectory_msgs::MultiDOFJointTrajectory;
 
+    #[test]
+    fn the_cores_error_codes_are_control_msgs_result_codes() {
+        // limbact_trajectory (no DDS) keeps its own copy of the codes: they must be the message's
+        type R = FollowJointTrajectoryResult;
+        assert_eq!(codes::SUCCESSFUL, R::SUCCESSFUL);
+        assert_eq!(codes::INVALID_GOAL, R::INVALID_GOAL);
+        assert_eq!(codes::INVALID_JOINTS, R::INVALID_JOINTS);
+        assert_eq!(codes::OLD_HEADER_TIMESTAMP, R::OLD_HEADER_TIMESTAMP);
+        assert_eq!(codes::PATH_TOLERANCE_VIOLATED, R::PATH_TOLERANCE_VIOLATED);
+        assert_eq!(codes::GOAL_TOLERANCE_VIOLATED, R::GOAL_TOLERANCE_VIOLATED);
+    }
+
     fn trajectory() -> JointTrajectory {
         JointTrajectory {
             header: Header::new(
