@@ -54,26 +54,34 @@ def _min_jerk(joint: str, target: float, t: float) -> FollowJointTrajectory.Goal
 class Joint:
     """The load joint's position from joint_states, as (stamp s, q) samples."""
 
+    KEEP = 5000
+
     def __init__(self, ros):
         self.samples: list[tuple[float, float]] = []
+        # samples received in all (the list keeps the last KEEP): `over` counts by it, since the
+        # list's length stops growing once it is full
+        self.received = 0
         self.lock = threading.Lock()
         self.sub = ros.node.create_subscription(JointState, f"{NS}/joint_states", self._on, qos_profile_sensor_data)
 
     def _on(self, m: JointState):
         with self.lock:
             self.samples.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.position[1]))
-            del self.samples[:-5000]
+            self.received += 1
+            del self.samples[:-self.KEEP]
 
     def q(self) -> float:
         with self.lock:
             return self.samples[-1][1]
 
     def over(self, seconds: float) -> list[float]:
+        """The positions received during the next `seconds`."""
         with self.lock:
-            start = len(self.samples)
+            start = self.received
         time.sleep(seconds)
         with self.lock:
-            return [q for _, q in self.samples[start:]]
+            new = min(self.received - start, len(self.samples))
+            return [q for _, q in self.samples[len(self.samples) - new:]]
 
 
 def _wait(future, timeout_s: float):
@@ -175,5 +183,6 @@ def test_follow_joint_trajectory_from_rclpy(ros, graph, check):
     check(NODE, res.status == GoalStatus.STATUS_CANCELED, f"canceled goal: {res.status} {res.result}")
     time.sleep(0.3)
     after = joint.over(1.0)
-    check(NODE, after and max(after) - min(after) < 0.02, f"held after the cancel: {min(after)} .. {max(after)}")
+    check(NODE, bool(after) and max(after) - min(after) < 0.02,
+          f"held after the cancel: {min(after, default=None)} .. {max(after, default=None)}")
     graph.check_alive()

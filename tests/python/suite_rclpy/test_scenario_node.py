@@ -23,10 +23,10 @@ def test_the_scenario_node_while_it_runs(ros, check):
         try:
             g.loop(NS, "lockstep", plant={})
             g.wait_up(ros)
-            # a 3 s step (10-20 s of wall time in lockstep on this VM): the checks below take a few
-            # seconds and must all see the node while it runs (the quick 0.3 s steps ended first
-            # in one run: a service call then found no server)
-            sc = g.start("scenario", ["--out", out, "--quick", "--only", "T-MB-5,P-MB-50", "--step-duration-s", "3",
+            # a 30 s step: the checks below take a few seconds and must all see the node while it
+            # runs. The scenario is fast (issue 25: 2.2-2.7x real time in lockstep here, the
+            # whole 0.3 s quick matrix in about 2 s), so a 3 s step ended before they did
+            sc = g.start("scenario", ["--out", out, "--quick", "--only", "T-MB-5,P-MB-50", "--step-duration-s", "30",
                                       "--no-report", "--no-diagnostic", "--ros-args", "-r", f"__ns:={NS}"])
             want = {f"{node}/{s}" for s in PARAMETER_SERVICES}
             services = wait_until(lambda: want <= set(s := ros.services_of(node)) and s, 15.0)
