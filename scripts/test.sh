@@ -77,4 +77,10 @@ else
 fi
 echo "== python 2/2: the second DDS stack (cyclonedds-python, rmw_cyclonedds conventions)"
 bounded "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
-    scripts/netns_run.sh "limbact-py-$$" -- .venv/bin/python -m pytest tests/python -q --ignore=tests/python/suite_rclpy
+    scripts/netns_run.sh "limbact-py-$$" -- .venv/bin/python -m pytest tests/python -q --ignore=tests/python/suite_rclpy \
+    --ignore=tests/python/test_ordered_bringup.py
+# in a process of its own: after test_lifecycle.py in the same process, deleting this test's
+# cyclonedds-python readers segfaults inside cyclonedds (reproduced with the two files alone;
+# each passes alone), so the crash of the binding cannot take the suite's result with it
+bounded "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
+    scripts/netns_run.sh "limbact-py2-$$" -- .venv/bin/python -m pytest tests/python/test_ordered_bringup.py -q

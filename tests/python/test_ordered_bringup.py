@@ -12,74 +12,25 @@ does (Cyclone DDS style):
 """
 
 import ast
-import gc
 import os
 import pathlib
 import signal
 import subprocess
 import time
-from dataclasses import dataclass, field
 
-import cyclonedds.idl.types as t
 import pytest
-from cyclonedds.idl import IdlStruct
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from conftest import DOMAIN_ID, REPO
 from ros2_harness import ValveCommand, qos, wait_until
+# the lifecycle types are defined once, in test_lifecycle
+from test_lifecycle import (ChangeStateRequest, ChangeStateResponse, GetStateRequest, GetStateResponse,
+                            Transition, TransitionEvent)
 
 LAUNCH = REPO / "scripts" / "limbact.launch.py"
 NS = "/ob"
 NODES = ["plant_sim", "torque_controller", "position_controller"]
-
-
-@dataclass
-class State(IdlStruct, typename="lifecycle_msgs::msg::dds_::State_"):
-    id: t.uint8 = 0
-    label: str = ""
-
-
-@dataclass
-class Transition(IdlStruct, typename="lifecycle_msgs::msg::dds_::Transition_"):
-    id: t.uint8 = 0
-    label: str = ""
-
-
-@dataclass
-class TransitionEvent(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionEvent_"):
-    timestamp: t.uint64 = 0
-    transition: Transition = field(default_factory=Transition)
-    start_state: State = field(default_factory=State)
-    goal_state: State = field(default_factory=State)
-
-
-@dataclass
-class ChangeStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Request_"):
-    client_id: t.uint64 = 0
-    seq: t.int64 = 0
-    transition: Transition = field(default_factory=Transition)
-
-
-@dataclass
-class ChangeStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Response_"):
-    client_id: t.uint64 = 0
-    seq: t.int64 = 0
-    success: bool = False
-
-
-@dataclass
-class GetStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Request_"):
-    client_id: t.uint64 = 0
-    seq: t.int64 = 0
-    structure_needs_at_least_one_member: t.uint8 = 0
-
-
-@dataclass
-class GetStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Response_"):
-    client_id: t.uint64 = 0
-    seq: t.int64 = 0
-    current_state: State = field(default_factory=State)
 
 
 def launch_tree():
@@ -150,54 +101,43 @@ def get_state(graph, node) -> str:
 
 
 def test_an_ordered_bring_up_then_sigint_ends_every_node_cleanly(unconfigured, graph):
-    # the topics are held here and the readers deleted before them, while the participant lives:
-    # cyclonedds-python deletes its entities from __del__, and left to the garbage collector in
-    # whatever order (a reader after its temporary topic) the process crashed once in CI
-    topics = {n: Topic(graph.dp, f"rt{NS}/{n}/transition_event", TransitionEvent) for n in NODES}
-    valve_topic = Topic(graph.dp, f"rt{NS}/valve_command", ValveCommand)
-    events = {n: DataReader(graph.dp, topics[n], qos=qos(True, False, 50)) for n in NODES}
-    valve = DataReader(graph.dp, valve_topic, qos=qos(False, False, 100))
-    try:
-        for n in NODES:
-            assert get_state(graph, n) == "unconfigured", n
-        time.sleep(0.5)
-        assert not valve.take(N=100), "an unconfigured controller sent a command"
-        seen = []
-        for node, transition in bring_up_order(NODES):
-            r = graph.call(f"{NS}/{node}/change_state", ChangeStateRequest, ChangeStateResponse,
-                           ChangeStateRequest(transition=Transition(id=0, label=transition)), 15.0)
-            assert r is not None and r.success, f"{transition} {node}"
-            seen.append((node, transition, get_state(graph, node)))
-        assert [s[2] for s in seen] == ["inactive"] * 3 + ["active"] * 3, seen
-        # each node's events in order, every configure before every activate
-        got = {n: [] for n in NODES}
+    events = {n: DataReader(graph.dp, Topic(graph.dp, f"rt{NS}/{n}/transition_event", TransitionEvent),
+                            qos=qos(True, False, 50)) for n in NODES}
+    valve = DataReader(graph.dp, Topic(graph.dp, f"rt{NS}/valve_command", ValveCommand), qos=qos(False, False, 100))
+    for n in NODES:
+        assert get_state(graph, n) == "unconfigured", n
+    time.sleep(0.5)
+    assert not valve.take(N=100), "an unconfigured controller sent a command"
+    seen = []
+    for node, transition in bring_up_order(NODES):
+        r = graph.call(f"{NS}/{node}/change_state", ChangeStateRequest, ChangeStateResponse,
+                       ChangeStateRequest(transition=Transition(id=0, label=transition)), 15.0)
+        assert r is not None and r.success, f"{transition} {node}"
+        seen.append((node, transition, get_state(graph, node)))
+    assert [s[2] for s in seen] == ["inactive"] * 3 + ["active"] * 3, seen
+    # each node's events in order, every configure before every activate
+    got = {n: [] for n in NODES}
 
-        def all_events():
-            for n, r in events.items():
-                got[n].extend((e.timestamp, e.transition.label) for e in r.take(N=50))
-            return all(len(v) >= 2 for v in got.values()) or None
-        assert wait_until(all_events, 10.0), got
-        configured = max(ts for v in got.values() for ts, label in v if label == "configure")
-        activated = min(ts for v in got.values() for ts, label in v if label == "activate")
-        assert configured <= activated, got
-        # the loop runs: the active torque loop answers every state (its safe output before a reference)
-        assert wait_until(lambda: valve.take(N=100) or None, 10.0), "no valve command after the bring-up"
-        # Ctrl-C: every node exits 0 with its shutdown transition
-        for n in reversed(NODES):
-            p = unconfigured[n]
-            p.send_signal(signal.SIGINT)
-            deadline = time.monotonic() + 10
-            shut = False
-            while time.monotonic() < deadline and not (shut and p.poll() is not None):
-                shut = shut or any(e.transition.label == "shutdown" for e in events[n].take(N=50))
-                time.sleep(0.01)
-            assert p.wait(timeout=5) == 0, f"{n}: exit {p.returncode}: {p.stderr.read() if p.stderr else ''}"
-            assert shut, f"{n}: no shutdown transition event"
-            log = p.stderr.read() if p.stderr else ""
-            assert "shutting down on SIGINT" in log, log
-    finally:
-        events.clear()
-        del valve
-        gc.collect()
-        del topics, valve_topic
-        gc.collect()
+    def all_events():
+        for n, r in events.items():
+            got[n].extend((e.timestamp, e.transition.label) for e in r.take(N=50))
+        return all(len(v) >= 2 for v in got.values()) or None
+    assert wait_until(all_events, 10.0), got
+    configured = max(ts for v in got.values() for ts, label in v if label == "configure")
+    activated = min(ts for v in got.values() for ts, label in v if label == "activate")
+    assert configured <= activated, got
+    # the loop runs: the active torque loop answers every state (its safe output before a reference)
+    assert wait_until(lambda: valve.take(N=100) or None, 10.0), "no valve command after the bring-up"
+    # Ctrl-C: every node exits 0 with its shutdown transition
+    for n in reversed(NODES):
+        p = unconfigured[n]
+        p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 10
+        shut = False
+        while time.monotonic() < deadline and not (shut and p.poll() is not None):
+            shut = shut or any(e.transition.label == "shutdown" for e in events[n].take(N=50))
+            time.sleep(0.01)
+        assert p.wait(timeout=5) == 0, f"{n}: exit {p.returncode}: {p.stderr.read() if p.stderr else ''}"
+        assert shut, f"{n}: no shutdown transition event"
+        log = p.stderr.read() if p.stderr else ""
+        assert "shutting down on SIGINT" in log, log
