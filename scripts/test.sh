@@ -76,11 +76,13 @@ else
     echo "== python 1/2: the rclpy suite is not run (LIMBACT_RCLPY_SUITE=0)"
 fi
 echo "== python 2/2: the second DDS stack (cyclonedds-python, rmw_cyclonedds conventions)"
-bounded "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
-    scripts/netns_run.sh "limbact-py-$$" -- .venv/bin/python -m pytest tests/python -q --ignore=tests/python/suite_rclpy \
-    --ignore=tests/python/test_ordered_bringup.py
-# in a process of its own: after test_lifecycle.py in the same process, deleting this test's
-# cyclonedds-python readers segfaults inside cyclonedds (reproduced with the two files alone;
-# each passes alone), so the crash of the binding cannot take the suite's result with it
-bounded "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
-    scripts/netns_run.sh "limbact-py2-$$" -- .venv/bin/python -m pytest tests/python/test_ordered_bringup.py -q
+# one pytest process per file: cyclonedds-python corrupts its process's heap when some files run
+# after test_lifecycle.py in one process (a segfault in a reader's __del__ in test_ordered_bringup,
+# "corrupted size vs. prev_size" at test_lifecycle's teardown; each file passes alone), so a crash
+# of the binding stays with the file that had it
+py_failed=0
+for f in tests/python/test_*.py; do
+    bounded "${LIMBACT_PYTEST_TIMEOUT_S:-1200}" \
+        scripts/netns_run.sh "limbact-py-$$" -- .venv/bin/python -m pytest "$f" -q || { echo "   $f: FAILED"; py_failed=1; }
+done
+exit "$py_failed"
